@@ -1,0 +1,162 @@
+//! The hot loops: velocity Verlet kicks and drift, and the contact forces. Work is split
+//! into fixed chunks of particles, each written by one worker, so the result does not
+//! depend on the number of threads.
+
+use crate::contact::{hertz_history, ContactInput, ContactModel};
+use crate::neighbor::{NeighborList, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
+use crate::particles::{Particles, BODY_FREE};
+use crate::system::{Domain, RigidBody};
+use crate::Vec3;
+use rayon::prelude::*;
+
+/// First half kick and drift of free particles; walls move with their bodies.
+/// Returns the largest displacement since the neighbour build, measured relative to the
+/// reference flow when there is one (see [`crate::neighbor`]).
+pub(crate) fn first_half(
+    p: &mut Particles,
+    bodies: &[RigidBody],
+    list: &NeighborList,
+    relative_to_flow: bool,
+    gravity: Vec3,
+    dt: f64,
+) -> f64 {
+    let half = 0.5 * dt;
+    let age = list.age;
+    let (force, torque, inv_mass, inv_inertia, body) =
+        (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia, &p.body);
+    p.position
+        .par_chunks_mut(CHUNK)
+        .zip(p.velocity.par_chunks_mut(CHUNK))
+        .zip(p.angular_velocity.par_chunks_mut(CHUNK))
+        .enumerate()
+        .map(|(c, ((x, v), w))| {
+            let base = c * CHUNK;
+            let mut max2: f64 = 0.0;
+            for k in 0..x.len() {
+                let i = base + k;
+                if body[i] == BODY_FREE {
+                    v[k] += half * (force[i] * inv_mass[i] + gravity);
+                    w[k] += half * inv_inertia[i] * torque[i];
+                } else {
+                    v[k] = bodies[body[i] as usize].velocity;
+                }
+                x[k] += dt * v[k];
+                let mut moved = x[k] - list.build_position[i];
+                if relative_to_flow {
+                    moved.x -= list.build_flow_velocity[i] * age;
+                }
+                max2 = max2.max(moved.length_squared());
+            }
+            max2
+        })
+        .reduce(|| 0.0, f64::max)
+        .sqrt()
+}
+
+/// Second half kick of free particles.
+pub(crate) fn second_half(p: &mut Particles, gravity: Vec3, dt: f64) {
+    let half = 0.5 * dt;
+    let (force, torque, inv_mass, inv_inertia, body) =
+        (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia, &p.body);
+    p.velocity
+        .par_chunks_mut(CHUNK)
+        .zip(p.angular_velocity.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(c, (v, w))| {
+            let base = c * CHUNK;
+            for k in 0..v.len() {
+                let i = base + k;
+                if body[i] == BODY_FREE {
+                    v[k] += half * (force[i] * inv_mass[i] + gravity);
+                    w[k] += half * inv_inertia[i] * torque[i];
+                }
+            }
+        });
+}
+
+/// Contact forces and torques on every particle from its full neighbour list, advancing the
+/// tangential history by `history_dt` (zero at set-up). Also records each particle's
+/// largest overlap fraction δ / min(r_i, r_j) for the guards.
+pub(crate) fn contact_forces(
+    p: &mut Particles,
+    list: &mut NeighborList,
+    domain: &Domain,
+    model: &ContactModel,
+    history_dt: f64,
+    overlap_fraction: &mut [f64],
+) {
+    let (x, v, w, radius, inv_mass, material) = (
+        &p.position,
+        &p.velocity,
+        &p.angular_velocity,
+        &p.radius,
+        &p.inv_mass,
+        &p.material,
+    );
+    let offsets = &list.offsets;
+    let entries_all = SharedMut::new(&mut list.entries);
+    let history_all = SharedMut::new(&mut list.history);
+    let scheme = model.scheme;
+    p.force
+        .par_chunks_mut(CHUNK)
+        .zip(p.torque.par_chunks_mut(CHUNK))
+        .zip(overlap_fraction.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(c, ((force, torque), overlap_out))| {
+            let base = c * CHUNK;
+            let end = base + force.len();
+            let entry_base = offsets[base] as usize;
+            let range = entry_base..offsets[end] as usize;
+            // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
+            let entries = unsafe { entries_all.slice(range.clone()) };
+            let history = unsafe { history_all.slice(range) };
+            for k in 0..force.len() {
+                let i = base + k;
+                let (xi, ri) = (x[i], radius[i]);
+                let mut f = Vec3::ZERO;
+                let mut t = Vec3::ZERO;
+                let mut worst: f64 = 0.0;
+                for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base {
+                    let entry = entries[e];
+                    let j = (entry & INDEX_MASK) as usize;
+                    let r = domain.minimum_image(xi - x[j]);
+                    let rj = radius[j];
+                    let contact = ri + rj;
+                    let d2 = r.length_squared();
+                    if d2 >= contact * contact {
+                        if entry & TOUCHING != 0 {
+                            entries[e] = entry & INDEX_MASK;
+                            history[e] = Vec3::ZERO;
+                        }
+                        continue;
+                    }
+                    entries[e] = entry | TOUCHING;
+                    let dist = d2.sqrt();
+                    let input = ContactInput {
+                        r,
+                        dist,
+                        radius_i: ri,
+                        radius_j: rj,
+                        inv_mass_sum: inv_mass[i] + inv_mass[j],
+                        v_rel: v[i] - v[j],
+                        omega_i: w[i],
+                        omega_j: w[j],
+                    };
+                    let out = hertz_history(
+                        &input,
+                        model.pair(material[i], material[j]),
+                        scheme,
+                        model.limit_normal_force,
+                        history_dt,
+                        &mut history[e],
+                    );
+                    f += out.force;
+                    t += out.torque;
+                    worst = worst.max((contact - dist) / ri.min(rj));
+                }
+                force[k] = f;
+                torque[k] = t;
+                overlap_out[k] = worst;
+            }
+        });
+}

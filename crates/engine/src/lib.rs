@@ -1,0 +1,35 @@
+//! The discrete element engine of segforce.
+//!
+//! Spheres with translation and rotation, advanced by velocity Verlet under the
+//! LIGGGHTS `hertz tangential history` contact law (SPEC §2). The state is plain data
+//! ([`System`]); [`System::step`] is a function of that state and of the caller's
+//! [`Forcing`] hooks, which is what makes bitwise restart and thread-count determinism
+//! testable.
+//!
+//! Order of one step (fixed, like LAMMPS `Verlet::run`):
+//! 1. first half kick and drift (free particles), prescribed motion (walls);
+//! 2. neighbour-list check, rebuild with spatial sort when needed;
+//! 3. contact forces, then wall (rigid body) force sums;
+//! 4. [`Forcing::post_force`]: the flow's own forces (stabilizing force, tether, ...);
+//! 5. second half kick; lid z-dynamics;
+//! 6. [`Forcing::end_of_step`]: samplers.
+
+mod checkpoint;
+mod contact;
+mod error;
+mod integrate;
+mod neighbor;
+mod particles;
+mod system;
+mod timestep;
+
+pub use checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT_VERSION};
+pub use contact::{ContactModel, Material, PairParameters, TangentialScheme};
+pub use error::EngineError;
+pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
+pub use particles::{Particles, BODY_FREE};
+pub use system::{Domain, Forcing, Guards, NoForcing, RigidBody, System, ZControl};
+pub use timestep::{hertz_collision_time, rayleigh_time, TimeStepReport};
+
+/// Three-vector of `f64` used for every position, velocity and force (SI units).
+pub use glam::DVec3 as Vec3;

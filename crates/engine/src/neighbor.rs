@@ -1,0 +1,437 @@
+//! Neighbour search: cell binning plus a Verlet list with a skin, a full list (each pair
+//! stored from both sides) with the tangential history ξ of each entry.
+//!
+//! Rebuild criterion. The textbook rule (rebuild once any particle has moved half the skin)
+//! rebuilds every few steps in a sheared bed whose top moves at metres per second. With a
+//! reference flow `s(z)` (the imposed or expected mean velocity, Lipschitz constant
+//! `L = max |ds/dz|`), a pair that was farther apart than `c + skin` at the build cannot have
+//! come within contact distance `c` while
+//! `2 max_i |Δx_i − s(z_i⁰) t| + L t (c_max + skin) < skin`,
+//! where `Δx_i` is the displacement since the build and `c_max` the largest contact distance.
+//! With no reference flow (`s = 0`, `L = 0`) this is the textbook rule.
+
+use crate::particles::Particles;
+use crate::system::Domain;
+use crate::Vec3;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// High bit of a list entry: the pair was in contact at the previous step.
+pub(crate) const TOUCHING: u32 = 1 << 31;
+pub(crate) const INDEX_MASK: u32 = !TOUCHING;
+
+/// Particles whose radius exceeds this multiple of the smallest radius are not binned
+/// (an intruder of R = 8 would make every cell huge); they are searched for directly.
+const LARGE_RADIUS_FACTOR: f64 = 1.5;
+
+/// Expected streamwise mean flow `u_x(z)` as a piecewise-linear table, used only to decide
+/// when the list must be rebuilt (never for forces).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ReferenceFlow {
+    /// Heights z_k [m], increasing.
+    pub z: Vec<f64>,
+    /// Velocities u_x(z_k) [m/s].
+    pub u: Vec<f64>,
+}
+
+impl ReferenceFlow {
+    /// Samples `u(z)` on `n` points over `[z_lo, z_hi]`.
+    pub fn sample(z_lo: f64, z_hi: f64, n: usize, u: impl Fn(f64) -> f64) -> Self {
+        let z: Vec<f64> = (0..n)
+            .map(|k| z_lo + (z_hi - z_lo) * k as f64 / (n - 1) as f64)
+            .collect();
+        let u = z.iter().map(|&z| u(z)).collect();
+        ReferenceFlow { z, u }
+    }
+
+    /// u_x at height z, constant beyond the ends.
+    pub fn velocity(&self, z: f64) -> f64 {
+        let n = self.z.len();
+        if z <= self.z[0] {
+            return self.u[0];
+        }
+        if z >= self.z[n - 1] {
+            return self.u[n - 1];
+        }
+        let k = self.z.partition_point(|&zk| zk <= z) - 1;
+        let w = (z - self.z[k]) / (self.z[k + 1] - self.z[k]);
+        self.u[k] + w * (self.u[k + 1] - self.u[k])
+    }
+
+    /// L = max |du/dz| [1/s].
+    pub fn lipschitz(&self) -> f64 {
+        self.z
+            .windows(2)
+            .zip(self.u.windows(2))
+            .map(|(z, u)| ((u[1] - u[0]) / (z[1] - z[0])).abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// User-facing neighbour settings.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct NeighborSettings {
+    /// Verlet skin [m].
+    pub skin: f64,
+    /// Mean flow for the rebuild criterion; `None` gives the textbook half-skin rule.
+    pub reference_flow: Option<ReferenceFlow>,
+    /// Reorder particles by cell at every rebuild so that neighbours sit close in memory.
+    pub spatial_sort: bool,
+}
+
+impl Default for NeighborSettings {
+    fn default() -> Self {
+        NeighborSettings {
+            skin: 1e-3,
+            reference_flow: None,
+            spatial_sort: true,
+        }
+    }
+}
+
+/// Full neighbour list in CSR form, with one tangential displacement per entry.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct NeighborList {
+    /// Entries of particle i are `entries[offsets[i]..offsets[i+1]]`.
+    pub offsets: Vec<u32>,
+    /// Neighbour index, with [`TOUCHING`] set while in contact.
+    pub entries: Vec<u32>,
+    /// Tangential displacement ξ [m] of each entry, zero while not touching.
+    pub history: Vec<Vec3>,
+    /// Positions at the last build.
+    pub build_position: Vec<Vec3>,
+    /// Reference-flow velocity at each particle's build height [m/s].
+    pub build_flow_velocity: Vec<f64>,
+    /// Time since the last build [s].
+    pub age: f64,
+    /// Number of builds so far.
+    pub builds: u64,
+    /// Largest contact distance r_i + r_j of any pair [m].
+    pub max_contact_distance: f64,
+}
+
+impl NeighborList {
+    /// Neighbour index and whether the entry is touching.
+    #[inline(always)]
+    pub fn entry(&self, k: usize) -> (usize, bool) {
+        let e = self.entries[k];
+        ((e & INDEX_MASK) as usize, e & TOUCHING != 0)
+    }
+
+    /// Number of entries currently in contact.
+    pub fn contact_count(&self) -> usize {
+        self.entries.iter().filter(|&&e| e & TOUCHING != 0).count()
+    }
+
+    /// Whether any pair may have come within contact distance since the build.
+    pub(crate) fn needs_rebuild(&self, max_fluctuation: f64, settings: &NeighborSettings) -> bool {
+        if self.offsets.is_empty() {
+            return true;
+        }
+        let lipschitz = settings
+            .reference_flow
+            .as_ref()
+            .map_or(0.0, ReferenceFlow::lipschitz);
+        2.0 * max_fluctuation + lipschitz * self.age * (self.max_contact_distance + settings.skin)
+            >= settings.skin
+    }
+}
+
+/// Reusable working memory of a rebuild.
+#[derive(Default)]
+pub(crate) struct RebuildScratch {
+    order: Vec<u32>,
+    cell_of: Vec<u32>,
+    cell_start: Vec<u32>,
+    old_offsets: Vec<u32>,
+    old_entries: Vec<u32>,
+    old_history: Vec<Vec3>,
+    tmp_vec: Vec<Vec3>,
+    tmp_f: Vec<f64>,
+    chunk_entries: Vec<Vec<u32>>,
+    chunk_counts: Vec<Vec<u32>>,
+}
+
+/// Particles per parallel chunk: large enough to amortize scheduling, small enough to balance.
+pub(crate) const CHUNK: usize = 512;
+
+struct Grid {
+    lo: Vec3,
+    n: [usize; 3],
+    inv_size: Vec3,
+    periodic: [bool; 3],
+}
+
+impl Grid {
+    fn coordinate(&self, x: Vec3) -> [usize; 3] {
+        let rel = (x - self.lo) * self.inv_size;
+        let c = [rel.x, rel.y, rel.z];
+        std::array::from_fn(|d| (c[d].floor().max(0.0) as usize).min(self.n[d] - 1))
+    }
+
+    fn index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.n[1] + c[1]) * self.n[0] + c[0]
+    }
+
+    /// Distinct cell coordinates within `reach` of `c` along dimension `d`.
+    fn around(&self, d: usize, c: usize, reach: usize, out: &mut Vec<usize>) {
+        out.clear();
+        let n = self.n[d] as i64;
+        let reach = reach as i64;
+        if self.periodic[d] && 2 * reach + 1 >= n {
+            out.extend(0..self.n[d]);
+            return;
+        }
+        let c = c as i64;
+        if self.periodic[d] {
+            out.extend((c - reach..=c + reach).map(|k| k.rem_euclid(n) as usize));
+        } else {
+            out.extend(((c - reach).max(0)..=(c + reach).min(n - 1)).map(|k| k as usize));
+        }
+    }
+}
+
+/// Rebuilds the list; with spatial sorting the particles are reordered and `order[k]`
+/// (old index of new particle k) is left in the scratch for callers that track indices.
+pub(crate) fn rebuild(
+    particles: &mut Particles,
+    list: &mut NeighborList,
+    domain: &Domain,
+    settings: &NeighborSettings,
+    scratch: &mut RebuildScratch,
+) {
+    let n = particles.len();
+    domain.wrap_all(&mut particles.position);
+
+    let r_min = particles
+        .radius
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    let large_limit = LARGE_RADIUS_FACTOR * r_min;
+    let r_small_max = particles
+        .radius
+        .iter()
+        .copied()
+        .filter(|&r| r <= large_limit)
+        .fold(0.0, f64::max);
+    let cell_size = 2.0 * r_small_max + settings.skin;
+    let extent = domain.hi - domain.lo;
+    let ext = [extent.x, extent.y, extent.z];
+    let ncell: [usize; 3] = std::array::from_fn(|d| ((ext[d] / cell_size).floor() as usize).max(1));
+    let grid = Grid {
+        lo: domain.lo,
+        n: ncell,
+        inv_size: Vec3::new(
+            ncell[0] as f64 / ext[0],
+            ncell[1] as f64 / ext[1],
+            ncell[2] as f64 / ext[2],
+        ),
+        periodic: domain.periodic,
+    };
+    let total_cells = ncell[0] * ncell[1] * ncell[2];
+
+    // Counting sort by cell: stable, so the order is a function of the positions only.
+    scratch.cell_of.clear();
+    scratch.cell_of.extend(
+        particles
+            .position
+            .iter()
+            .map(|&x| grid.index(grid.coordinate(x)) as u32),
+    );
+    scratch.cell_start.clear();
+    scratch.cell_start.resize(total_cells + 1, 0);
+    for &c in &scratch.cell_of {
+        scratch.cell_start[c as usize + 1] += 1;
+    }
+    for c in 0..total_cells {
+        scratch.cell_start[c + 1] += scratch.cell_start[c];
+    }
+    scratch.order.clear();
+    scratch.order.resize(n, 0);
+    {
+        let mut fill = scratch.cell_start.clone();
+        for (i, &c) in scratch.cell_of.iter().enumerate() {
+            scratch.order[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+    }
+
+    // Keep the old list to carry contact history over.
+    std::mem::swap(&mut scratch.old_offsets, &mut list.offsets);
+    std::mem::swap(&mut scratch.old_entries, &mut list.entries);
+    std::mem::swap(&mut scratch.old_history, &mut list.history);
+    let had_list = scratch.old_offsets.len() == n + 1;
+
+    if settings.spatial_sort {
+        particles.permute(&scratch.order, &mut scratch.tmp_vec, &mut scratch.tmp_f);
+    }
+    // Without sorting the particle arrays stay put and `order` is the cell listing.
+    let sorted = settings.spatial_sort;
+    // Particle listed at cell slot s: slot s itself when sorted, order[s] otherwise.
+    let order = &scratch.order;
+    let slot_particle = |s: usize| if sorted { s } else { order[s] as usize };
+
+    let large: Vec<usize> = (0..n)
+        .filter(|&i| particles.radius[i] > large_limit)
+        .collect();
+    let r_max = particles.radius.iter().copied().fold(0.0, f64::max);
+    let r_second = {
+        let mut r = particles.radius.clone();
+        r.sort_by(|a, b| b.total_cmp(a));
+        r.get(1).copied().unwrap_or(r_max)
+    };
+    list.max_contact_distance = r_max + r_second;
+
+    let n_chunks = n.div_ceil(CHUNK);
+    scratch.chunk_entries.resize_with(n_chunks, Vec::new);
+    scratch.chunk_counts.resize_with(n_chunks, Vec::new);
+    let cell_start = &scratch.cell_start;
+    let p = &*particles;
+    let skin = settings.skin;
+    let is_large = |i: usize| p.radius[i] > large_limit;
+
+    scratch
+        .chunk_entries
+        .par_iter_mut()
+        .zip(scratch.chunk_counts.par_iter_mut())
+        .enumerate()
+        .for_each(|(chunk, (entries, counts))| {
+            entries.clear();
+            counts.clear();
+            let mut around: [Vec<usize>; 3] = Default::default();
+            let start = chunk * CHUNK;
+            let end = (start + CHUNK).min(n);
+            for i in start..end {
+                let before = entries.len();
+                let xi = p.position[i];
+                let ri = p.radius[i];
+                let frozen_i = !p.is_free(i);
+                let consider = |j: usize, entries: &mut Vec<u32>| {
+                    if j == i || (frozen_i && !p.is_free(j)) {
+                        return;
+                    }
+                    let cut = ri + p.radius[j] + skin;
+                    let r = domain.minimum_image(xi - p.position[j]);
+                    if r.length_squared() < cut * cut {
+                        entries.push(j as u32);
+                    }
+                };
+                let reach = if is_large(i) {
+                    ((ri + r_small_max + skin) / cell_size).ceil() as usize
+                } else {
+                    1
+                };
+                let c = grid.coordinate(xi);
+                for d in 0..3 {
+                    grid.around(d, c[d], reach, &mut around[d]);
+                }
+                for &cz in &around[2] {
+                    for &cy in &around[1] {
+                        for &cx in &around[0] {
+                            let cell = grid.index([cx, cy, cz]);
+                            for s in cell_start[cell] as usize..cell_start[cell + 1] as usize {
+                                let j = slot_particle(s);
+                                if !is_large(j) {
+                                    consider(j, entries);
+                                }
+                            }
+                        }
+                    }
+                }
+                for &j in &large {
+                    consider(j, entries);
+                }
+                counts.push((entries.len() - before) as u32);
+            }
+        });
+
+    list.offsets.clear();
+    list.offsets.reserve(n + 1);
+    list.offsets.push(0);
+    list.entries.clear();
+    for (entries, counts) in scratch.chunk_entries.iter().zip(&scratch.chunk_counts) {
+        for &c in counts {
+            let last = *list.offsets.last().unwrap();
+            list.offsets.push(last + c);
+        }
+        list.entries.extend_from_slice(entries);
+    }
+    list.history.clear();
+    list.history.resize(list.entries.len(), Vec3::ZERO);
+
+    // Carry ξ over: new entry (i, j) is old entry (old(i), old(j)).
+    if had_list {
+        let identity = !sorted;
+        let old_index = |k: usize| {
+            if identity {
+                k
+            } else {
+                scratch.order[k] as usize
+            }
+        };
+        let old_offsets = &scratch.old_offsets;
+        let old_entries = &scratch.old_entries;
+        let old_history = &scratch.old_history;
+        let offsets = &list.offsets;
+        let entries_out = SharedMut::new(&mut list.entries);
+        let history_out = SharedMut::new(&mut list.history);
+        (0..n_chunks).into_par_iter().for_each(|chunk| {
+            let end = ((chunk + 1) * CHUNK).min(n);
+            let base = offsets[chunk * CHUNK] as usize;
+            let range = base..offsets[end] as usize;
+            // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
+            let entries = unsafe { entries_out.slice(range.clone()) };
+            let history = unsafe { history_out.slice(range) };
+            for i in chunk * CHUNK..end {
+                let oi = old_index(i);
+                let old = old_offsets[oi] as usize..old_offsets[oi + 1] as usize;
+                for k in offsets[i] as usize..offsets[i + 1] as usize {
+                    let oj = old_index(entries[k - base] as usize) as u32;
+                    if let Some(ok) = old.clone().find(|&ok| old_entries[ok] == (oj | TOUCHING)) {
+                        entries[k - base] |= TOUCHING;
+                        history[k - base] = old_history[ok];
+                    }
+                }
+            }
+        });
+    }
+
+    list.build_position.clone_from(&particles.position);
+    list.build_flow_velocity.clear();
+    match &settings.reference_flow {
+        Some(flow) => list
+            .build_flow_velocity
+            .extend(particles.position.iter().map(|x| flow.velocity(x.z))),
+        None => list.build_flow_velocity.resize(n, 0.0),
+    }
+    list.age = 0.0;
+    list.builds += 1;
+}
+
+/// A slice shared by parallel workers that each write their own disjoint range.
+pub(crate) struct SharedMut<T> {
+    ptr: *mut T,
+    len: usize,
+}
+
+// SAFETY: access goes through `slice`, whose callers guarantee disjoint ranges.
+unsafe impl<T: Send> Send for SharedMut<T> {}
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+
+impl<T> SharedMut<T> {
+    pub(crate) fn new(v: &mut [T]) -> Self {
+        SharedMut {
+            ptr: v.as_mut_ptr(),
+            len: v.len(),
+        }
+    }
+
+    /// # Safety
+    /// No two live slices obtained from the same `SharedMut` may overlap.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
+        assert!(range.start <= range.end && range.end <= self.len);
+        std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.end - range.start)
+    }
+}

@@ -1,0 +1,124 @@
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Marks a particle that is free (integrated), not part of a rigid wall.
+pub const BODY_FREE: u32 = u32::MAX;
+
+/// Per-particle data as structure of arrays. Index order changes when the
+/// neighbour list sorts particles spatially; `id` stays with the particle.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct Particles {
+    /// Stable identity, unchanged by spatial sorting.
+    pub id: Vec<u32>,
+    /// Centre position [m]. Periodic coordinates are wrapped at each neighbour rebuild.
+    pub position: Vec<Vec3>,
+    /// Velocity [m/s].
+    pub velocity: Vec<Vec3>,
+    /// Angular velocity ω [rad/s].
+    pub angular_velocity: Vec<Vec3>,
+    /// Net force of the last step [N]: contacts plus the forcing's own forces, gravity excluded.
+    pub force: Vec<Vec3>,
+    /// Net torque of the last step [N m].
+    pub torque: Vec<Vec3>,
+    /// Radius r [m].
+    pub radius: Vec<f64>,
+    /// Mass m [kg] (nominal for frozen particles).
+    pub mass: Vec<f64>,
+    /// 1/m [1/kg]; zero for frozen (wall) particles.
+    pub inv_mass: Vec<f64>,
+    /// 1/I with I = 2/5 m r² [1/(kg m²)]; zero for frozen particles.
+    pub inv_inertia: Vec<f64>,
+    /// Index into the contact model's materials.
+    pub material: Vec<u8>,
+    /// Rigid body (wall) index, or [`BODY_FREE`].
+    pub body: Vec<u32>,
+}
+
+impl Particles {
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+
+    /// Adds a free sphere of density `density` [kg/m³]; returns its id.
+    pub fn add_sphere(&mut self, position: Vec3, radius: f64, density: f64, material: u8) -> u32 {
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        self.push(position, radius, mass, material, BODY_FREE)
+    }
+
+    /// Adds a frozen sphere that moves with rigid body `body`; returns its id.
+    pub fn add_frozen(
+        &mut self,
+        position: Vec3,
+        radius: f64,
+        density: f64,
+        material: u8,
+        body: u32,
+    ) -> u32 {
+        let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+        self.push(position, radius, mass, material, body)
+    }
+
+    fn push(&mut self, position: Vec3, radius: f64, mass: f64, material: u8, body: u32) -> u32 {
+        let id = self.id.iter().max().map_or(0, |m| m + 1);
+        let free = body == BODY_FREE;
+        self.id.push(id);
+        self.position.push(position);
+        self.velocity.push(Vec3::ZERO);
+        self.angular_velocity.push(Vec3::ZERO);
+        self.force.push(Vec3::ZERO);
+        self.torque.push(Vec3::ZERO);
+        self.radius.push(radius);
+        self.mass.push(mass);
+        self.inv_mass.push(if free { 1.0 / mass } else { 0.0 });
+        self.inv_inertia.push(if free {
+            1.0 / (0.4 * mass * radius * radius)
+        } else {
+            0.0
+        });
+        self.material.push(material);
+        self.body.push(body);
+        id
+    }
+
+    /// Current index of the particle with identity `id` (linear search: for set-up and samplers
+    /// that cache it between rebuilds, not for per-pair work).
+    pub fn index_of(&self, id: u32) -> Option<usize> {
+        self.id.iter().position(|&x| x == id)
+    }
+
+    pub fn is_free(&self, i: usize) -> bool {
+        self.body[i] == BODY_FREE
+    }
+
+    /// Reorders every array so that new index `k` holds old particle `order[k]`.
+    pub(crate) fn permute(
+        &mut self,
+        order: &[u32],
+        scratch_vec: &mut Vec<Vec3>,
+        scratch_f: &mut Vec<f64>,
+    ) {
+        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
+            tmp.clear();
+            tmp.extend(order.iter().map(|&o| v[o as usize]));
+            std::mem::swap(v, tmp);
+        }
+        apply(&mut self.position, order, scratch_vec);
+        apply(&mut self.velocity, order, scratch_vec);
+        apply(&mut self.angular_velocity, order, scratch_vec);
+        apply(&mut self.force, order, scratch_vec);
+        apply(&mut self.torque, order, scratch_vec);
+        apply(&mut self.radius, order, scratch_f);
+        apply(&mut self.mass, order, scratch_f);
+        apply(&mut self.inv_mass, order, scratch_f);
+        apply(&mut self.inv_inertia, order, scratch_f);
+        let mut tmp_u32 = Vec::with_capacity(order.len());
+        apply(&mut self.id, order, &mut tmp_u32);
+        apply(&mut self.body, order, &mut tmp_u32);
+        let mut tmp_u8 = Vec::with_capacity(order.len());
+        apply(&mut self.material, order, &mut tmp_u8);
+    }
+}

@@ -1,0 +1,456 @@
+use crate::contact::ContactModel;
+use crate::error::EngineError;
+use crate::integrate;
+use crate::neighbor::{self, NeighborList, NeighborSettings, RebuildScratch};
+use crate::particles::{Particles, BODY_FREE};
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// The simulation box: periodic along the flagged axes, bounded along the others.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Domain {
+    /// Lower corner [m].
+    pub lo: Vec3,
+    /// Upper corner [m].
+    pub hi: Vec3,
+    /// Periodic in x, y, z.
+    pub periodic: [bool; 3],
+}
+
+impl Domain {
+    /// Minimum-image separation. Valid while the true separation is below half the box
+    /// and positions are at most one box length outside it (they are wrapped at rebuilds).
+    #[inline(always)]
+    pub fn minimum_image(&self, mut r: Vec3) -> Vec3 {
+        let l = self.hi - self.lo;
+        if self.periodic[0] {
+            r.x = fold(r.x, l.x);
+        }
+        if self.periodic[1] {
+            r.y = fold(r.y, l.y);
+        }
+        if self.periodic[2] {
+            r.z = fold(r.z, l.z);
+        }
+        r
+    }
+
+    /// Wraps periodic coordinates into `[lo, hi)`.
+    pub fn wrap_all(&self, positions: &mut [Vec3]) {
+        let l = self.hi - self.lo;
+        for x in positions {
+            for d in 0..3 {
+                if self.periodic[d] {
+                    let rel = (x[d] - self.lo[d]).rem_euclid(l[d]);
+                    // rem_euclid can round up to l for tiny negative inputs.
+                    x[d] = self.lo[d] + if rel >= l[d] { 0.0 } else { rel };
+                }
+            }
+        }
+    }
+
+    /// Whether a position lies outside a bounded (non-periodic) direction.
+    pub fn outside(&self, x: Vec3) -> bool {
+        (0..3).any(|d| !self.periodic[d] && (x[d] < self.lo[d] || x[d] > self.hi[d]))
+    }
+
+    pub fn volume(&self) -> f64 {
+        let l = self.hi - self.lo;
+        l.x * l.y * l.z
+    }
+}
+
+#[inline(always)]
+fn fold(x: f64, l: f64) -> f64 {
+    let half = 0.5 * l;
+    if x > half {
+        x - l
+    } else if x < -half {
+        x + l
+    } else {
+        x
+    }
+}
+
+/// z-dynamics of a rigid wall held by a force law:
+/// `M z̈ = F_contact,z + applied_force − damping ż`.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ZControl {
+    /// Wall mass M [kg] (only sets how fast it follows).
+    pub mass: f64,
+    /// Linear damping c [N s/m].
+    pub damping: f64,
+    /// Applied force [N]; `−P_0 L_x L_y` holds the overburden pressure P_0.
+    pub applied_force: f64,
+}
+
+/// A rigid group of frozen particles (a wall).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
+pub struct RigidBody {
+    /// Velocity [m/s]; x and y are prescribed, z too unless `z_control` is set.
+    pub velocity: Vec3,
+    pub z_control: Option<ZControl>,
+    /// Sum of the contact (and forcing) forces on its particles in the last step [N].
+    pub force: Vec3,
+    /// z acceleration of the last step [m/s²] (velocity Verlet for `z_control`).
+    pub acceleration_z: f64,
+    /// Displacement since the start [m].
+    pub displacement: Vec3,
+}
+
+/// Stop conditions checked during the run.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Guards {
+    /// Largest allowed overlap δ / min(r_i, r_j).
+    pub max_overlap_fraction: f64,
+    /// Largest allowed dt / (Rayleigh time of the smallest free particle).
+    pub max_rayleigh_fraction: f64,
+    /// Largest allowed dt / (Hertz collision time at the characteristic speed).
+    pub max_collision_fraction: f64,
+    /// Check for NaN, overlaps and escapes every this many steps.
+    pub check_interval: u64,
+}
+
+impl Default for Guards {
+    fn default() -> Self {
+        Guards {
+            max_overlap_fraction: 0.1,
+            max_rayleigh_fraction: 0.2,
+            max_collision_fraction: 0.1,
+            check_interval: 100,
+        }
+    }
+}
+
+/// Hooks called once per step with the whole state (orchestration, not per pair:
+/// the loops inside them are the implementor's own, monomorphic code).
+pub trait Forcing {
+    /// After contact forces, before the second half kick: add the flow's forces to
+    /// `particles.force` (stabilizing force, tether) or set a wall's applied force.
+    fn post_force(&mut self, _system: &mut System) {}
+    /// After the step is complete: sampling.
+    fn end_of_step(&mut self, _system: &System) {}
+}
+
+/// No extra forcing.
+pub struct NoForcing;
+impl Forcing for NoForcing {}
+
+/// The whole state of a simulation: a plain value that checkpoints bitwise.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct System {
+    pub particles: Particles,
+    pub bodies: Vec<RigidBody>,
+    pub domain: Domain,
+    pub contact: ContactModel,
+    /// Gravitational acceleration g [m/s²], applied to free particles.
+    pub gravity: Vec3,
+    /// Time step Δt [s].
+    pub dt: f64,
+    /// Steps done.
+    pub step: u64,
+    pub neighbor_settings: NeighborSettings,
+    pub neighbors: NeighborList,
+    pub guards: Guards,
+    /// Largest overlap fraction per particle in the last force evaluation.
+    #[serde(skip)]
+    pub(crate) overlap_fraction: Vec<f64>,
+    #[serde(skip)]
+    scratch: Scratch,
+}
+
+#[derive(Default)]
+struct Scratch(RebuildScratch);
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch::default()
+    }
+}
+
+impl std::fmt::Debug for Scratch {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Scratch")
+    }
+}
+
+impl PartialEq for Scratch {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl System {
+    pub fn new(
+        particles: Particles,
+        bodies: Vec<RigidBody>,
+        domain: Domain,
+        contact: ContactModel,
+        gravity: Vec3,
+        dt: f64,
+        neighbor_settings: NeighborSettings,
+    ) -> Result<Self, EngineError> {
+        let system = System {
+            particles,
+            bodies,
+            domain,
+            contact,
+            gravity,
+            dt,
+            step: 0,
+            neighbor_settings,
+            neighbors: NeighborList::default(),
+            guards: Guards::default(),
+            overlap_fraction: Vec::new(),
+            scratch: Scratch::default(),
+        };
+        system.validate()?;
+        Ok(system)
+    }
+
+    fn validate(&self) -> Result<(), EngineError> {
+        let p = &self.particles;
+        let n = p.len();
+        if n >= super::neighbor::INDEX_MASK as usize {
+            return Err(EngineError::Invalid(format!(
+                "{n} particles exceed the engine's limit"
+            )));
+        }
+        if !(self.dt > 0.0 && self.dt.is_finite()) {
+            return Err(EngineError::Invalid(format!(
+                "time step {} s must be positive",
+                self.dt
+            )));
+        }
+        if self.neighbor_settings.skin <= 0.0 {
+            return Err(EngineError::Invalid(
+                "neighbour skin must be positive".into(),
+            ));
+        }
+        for i in 0..n {
+            if !(p.radius[i] > 0.0) {
+                return Err(EngineError::Invalid(format!(
+                    "particle id {} has radius {}",
+                    p.id[i], p.radius[i]
+                )));
+            }
+            if p.material[i] as usize >= self.contact.materials.len() {
+                return Err(EngineError::Invalid(format!(
+                    "particle id {} has unknown material {}",
+                    p.id[i], p.material[i]
+                )));
+            }
+            if p.body[i] != BODY_FREE && p.body[i] as usize >= self.bodies.len() {
+                return Err(EngineError::Invalid(format!(
+                    "particle id {} belongs to unknown wall {}",
+                    p.id[i], p.body[i]
+                )));
+            }
+        }
+        let l = self.domain.hi - self.domain.lo;
+        let r_max = p.radius.iter().copied().fold(0.0, f64::max);
+        for d in 0..3 {
+            if self.domain.periodic[d] && l[d] <= 2.0 * (2.0 * r_max + self.neighbor_settings.skin)
+            {
+                return Err(EngineError::Invalid(format!(
+                    "periodic box length {:.4e} m along axis {d} must exceed twice the largest neighbour cut-off {:.4e} m",
+                    l[d],
+                    2.0 * r_max + self.neighbor_settings.skin
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Simulated time [s].
+    pub fn time(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// Builds the neighbour list and evaluates the forces of the initial state without
+    /// advancing contact history. Done by the first [`System::step`] when needed.
+    pub fn setup<F: Forcing>(&mut self, forcing: &mut F) {
+        self.rebuild_neighbors();
+        self.compute_forces(0.0);
+        forcing.post_force(self);
+    }
+
+    fn rebuild_neighbors(&mut self) {
+        neighbor::rebuild(
+            &mut self.particles,
+            &mut self.neighbors,
+            &self.domain,
+            &self.neighbor_settings,
+            &mut self.scratch.0,
+        );
+    }
+
+    fn compute_forces(&mut self, history_dt: f64) {
+        self.overlap_fraction.resize(self.particles.len(), 0.0);
+        integrate::contact_forces(
+            &mut self.particles,
+            &mut self.neighbors,
+            &self.domain,
+            &self.contact,
+            history_dt,
+            &mut self.overlap_fraction,
+        );
+        for body in &mut self.bodies {
+            body.force = Vec3::ZERO;
+        }
+        let p = &self.particles;
+        for i in 0..p.len() {
+            if p.body[i] != BODY_FREE {
+                self.bodies[p.body[i] as usize].force += p.force[i];
+            }
+        }
+    }
+
+    /// Advances one time step (see the crate docs for the order of stages).
+    pub fn step<F: Forcing>(&mut self, forcing: &mut F) -> Result<(), EngineError> {
+        if self.neighbors.offsets.len() != self.particles.len() + 1 {
+            self.setup(forcing);
+        }
+        let dt = self.dt;
+        for body in &mut self.bodies {
+            if body.z_control.is_some() {
+                body.velocity.z += 0.5 * dt * body.acceleration_z;
+            }
+            body.displacement += dt * body.velocity;
+        }
+        self.neighbors.age += dt;
+        let max_fluctuation = integrate::first_half(
+            &mut self.particles,
+            &self.bodies,
+            &self.neighbors,
+            self.neighbor_settings.reference_flow.is_some(),
+            self.gravity,
+            dt,
+        );
+        if self
+            .neighbors
+            .needs_rebuild(max_fluctuation, &self.neighbor_settings)
+        {
+            self.rebuild_neighbors();
+        }
+        self.compute_forces(dt);
+        forcing.post_force(self);
+        integrate::second_half(&mut self.particles, self.gravity, dt);
+        for body in &mut self.bodies {
+            if let Some(zc) = body.z_control {
+                body.acceleration_z =
+                    (body.force.z + zc.applied_force - zc.damping * body.velocity.z) / zc.mass;
+                body.velocity.z += 0.5 * dt * body.acceleration_z;
+            }
+        }
+        self.step += 1;
+        if self.guards.check_interval > 0 && self.step % self.guards.check_interval == 0 {
+            self.check()?;
+        }
+        forcing.end_of_step(self);
+        Ok(())
+    }
+
+    /// Runs `steps` steps.
+    pub fn run<F: Forcing>(&mut self, steps: u64, forcing: &mut F) -> Result<(), EngineError> {
+        for _ in 0..steps {
+            self.step(forcing)?;
+        }
+        Ok(())
+    }
+
+    /// Stops on a NaN, an overlap beyond the guard, or a free particle outside a bounded
+    /// direction of the box, naming the particle.
+    pub fn check(&self) -> Result<(), EngineError> {
+        let p = &self.particles;
+        let blow_up = |i: usize, reason: String| EngineError::BlowUp {
+            step: self.step,
+            id: p.id[i],
+            reason,
+        };
+        for i in 0..p.len() {
+            let (x, v) = (p.position[i], p.velocity[i]);
+            if !x.is_finite() || !v.is_finite() || !p.angular_velocity[i].is_finite() {
+                return Err(blow_up(
+                    i,
+                    format!("has a non-finite state (position {x}, velocity {v})"),
+                ));
+            }
+            if let Some(&f) = self.overlap_fraction.get(i) {
+                if f > self.guards.max_overlap_fraction {
+                    return Err(blow_up(
+                        i,
+                        format!(
+                            "overlaps a neighbour by {:.3} of the smaller radius (limit {}): the time step is too large or the material too soft for the load",
+                            f, self.guards.max_overlap_fraction
+                        ),
+                    ));
+                }
+            }
+            if p.is_free(i) && self.domain.outside(x) {
+                return Err(blow_up(
+                    i,
+                    format!(
+                        "left the box at {x} (box {} to {})",
+                        self.domain.lo, self.domain.hi
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Translational plus rotational kinetic energy of the free particles [J].
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.is_free(i))
+            .map(|i| {
+                let inertia = 0.4 * p.mass[i] * p.radius[i] * p.radius[i];
+                0.5 * p.mass[i] * p.velocity[i].length_squared()
+                    + 0.5 * inertia * p.angular_velocity[i].length_squared()
+            })
+            .sum()
+    }
+
+    /// Elastic energy stored in the normal Hertz springs, Σ_pairs 8/15 Y* sqrt(R*) δ^{5/2} [J].
+    pub fn normal_elastic_energy(&self) -> f64 {
+        let p = &self.particles;
+        let mut energy = 0.0;
+        for i in 0..p.len() {
+            for k in self.neighbors.offsets[i] as usize..self.neighbors.offsets[i + 1] as usize {
+                let (j, _) = self.neighbors.entry(k);
+                let r = self
+                    .domain
+                    .minimum_image(p.position[i] - p.position[j])
+                    .length();
+                let overlap = p.radius[i] + p.radius[j] - r;
+                if overlap > 0.0 {
+                    let pair = self.contact.pair(p.material[i], p.material[j]);
+                    let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
+                    // Each pair appears twice in the full list.
+                    energy += 0.5 * 8.0 / 15.0 * pair.y_star * r_star.sqrt() * overlap.powf(2.5);
+                }
+            }
+        }
+        energy
+    }
+
+    /// Gravitational potential energy of the free particles relative to the origin [J].
+    pub fn potential_energy(&self) -> f64 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.is_free(i))
+            .map(|i| -p.mass[i] * self.gravity.dot(p.position[i]))
+            .sum()
+    }
+
+    /// Total linear momentum of the free particles [kg m/s].
+    pub fn momentum(&self) -> Vec3 {
+        let p = &self.particles;
+        (0..p.len())
+            .filter(|&i| p.is_free(i))
+            .map(|i| p.mass[i] * p.velocity[i])
+            .sum()
+    }
+}

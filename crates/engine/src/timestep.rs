@@ -1,0 +1,106 @@
+//! Time-step limits: the Hertz collision time and the Rayleigh time (SPEC §2, §6).
+
+use crate::contact::PairParameters;
+use crate::error::EngineError;
+use crate::system::{Guards, System};
+use serde::Serialize;
+
+/// Hertz collision time of a normal impact at relative speed `v` [m/s]:
+/// `t_c = 2.868 (m*² / (R* Y*² v))^{1/5}` [s].
+pub fn hertz_collision_time(m_star: f64, r_star: f64, y_star: f64, v: f64) -> f64 {
+    2.868 * (m_star * m_star / (r_star * y_star * y_star * v)).powf(0.2)
+}
+
+/// Rayleigh time of a sphere: `T_R = π r sqrt(ρ/G) / (0.1631 ν + 0.8766)`, G = Y / (2(1+ν)) [s].
+pub fn rayleigh_time(radius: f64, density: f64, youngs_modulus: f64, poisson_ratio: f64) -> f64 {
+    let shear_modulus = youngs_modulus / (2.0 * (1.0 + poisson_ratio));
+    std::f64::consts::PI * radius * (density / shear_modulus).sqrt()
+        / (0.1631 * poisson_ratio + 0.8766)
+}
+
+/// The step's limits, for the log.
+#[derive(Clone, Debug, Serialize)]
+pub struct TimeStepReport {
+    pub dt: f64,
+    /// Hertz collision time of two of the smallest free particles at the characteristic speed [s].
+    pub collision_time: f64,
+    /// Rayleigh time of the smallest free particle [s].
+    pub rayleigh_time: f64,
+    /// Characteristic impact speed used for the collision time [m/s].
+    pub characteristic_speed: f64,
+}
+
+impl TimeStepReport {
+    /// The larger step the guards allow [s].
+    pub fn limit(&self, guards: &Guards) -> f64 {
+        (guards.max_collision_fraction * self.collision_time)
+            .min(guards.max_rayleigh_fraction * self.rayleigh_time)
+    }
+}
+
+impl std::fmt::Display for TimeStepReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "dt = {:.3e} s; Hertz collision time {:.3e} s at {} m/s (t_c/dt = {:.1}); Rayleigh time {:.3e} s (dt/T_R = {:.3})",
+            self.dt,
+            self.collision_time,
+            self.characteristic_speed,
+            self.collision_time / self.dt,
+            self.rayleigh_time,
+            self.dt / self.rayleigh_time
+        )
+    }
+}
+
+impl System {
+    /// Computes both times for the smallest free particle and refuses a step beyond
+    /// the guards' fractions of either, naming the limit.
+    pub fn check_time_step(
+        &self,
+        characteristic_speed: f64,
+    ) -> Result<TimeStepReport, EngineError> {
+        let p = &self.particles;
+        let smallest = (0..p.len())
+            .filter(|&i| p.is_free(i))
+            .min_by(|&a, &b| p.radius[a].total_cmp(&p.radius[b]))
+            .ok_or_else(|| EngineError::Invalid("no free particles".into()))?;
+        let r = p.radius[smallest];
+        let material = self.contact.materials[p.material[smallest] as usize];
+        let density = p.mass[smallest] / (4.0 / 3.0 * std::f64::consts::PI * r.powi(3));
+        let pair: &PairParameters = self
+            .contact
+            .pair(p.material[smallest], p.material[smallest]);
+        let report = TimeStepReport {
+            dt: self.dt,
+            collision_time: hertz_collision_time(
+                0.5 * p.mass[smallest],
+                0.5 * r,
+                pair.y_star,
+                characteristic_speed,
+            ),
+            rayleigh_time: rayleigh_time(
+                r,
+                density,
+                material.youngs_modulus,
+                material.poisson_ratio,
+            ),
+            characteristic_speed,
+        };
+        let limit = report.limit(&self.guards);
+        if self.dt > limit {
+            return Err(EngineError::TimeStepTooLarge {
+                dt: self.dt,
+                limit,
+                what: format!(
+                    "at most {} of the collision time {:.3e} s and {} of the Rayleigh time {:.3e} s",
+                    self.guards.max_collision_fraction,
+                    report.collision_time,
+                    self.guards.max_rayleigh_fraction,
+                    report.rayleigh_time
+                ),
+            });
+        }
+        Ok(report)
+    }
+}
