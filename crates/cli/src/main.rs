@@ -1,0 +1,49 @@
+//! `segforce`: the command-line front end. Each subcommand lives in its own module; this file
+//! only dispatches and turns errors into one line on stderr.
+//!
+//! Exit codes: 0 on success, 2 on any error (bad input, unreadable or unwritable files), the
+//! same code clap uses for usage errors, so a script needs to check only one.
+
+use std::io;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod plot;
+mod predict;
+
+/// Segregation forces in dense granular flows (Jing, Ottino, Lueptow & Umbanhowar, JFM 2021).
+#[derive(Parser)]
+#[command(name = "segforce", version)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Predict(predict::PredictArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let outcome = match cli.command {
+        Command::Predict(args) => predict::run(args),
+    };
+    match outcome {
+        Ok(()) => ExitCode::SUCCESS,
+        // A reader that stops early (`| head`) is not a failure of ours.
+        Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
+        Err(error) => {
+            // `{:#}` joins the context chain with ": ", keeping the message on one line.
+            eprintln!("error: {error:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn is_broken_pipe(error: &anyhow::Error) -> bool {
+    error
+        .downcast_ref::<io::Error>()
+        .is_some_and(|error| error.kind() == io::ErrorKind::BrokenPipe)
+}

@@ -1,0 +1,150 @@
+//! Plots drawn with `plotters`, to PNG or SVG by the file's extension.
+//!
+//! Text needs a TrueType font. plotters' default `ttf` feature finds one through the system's
+//! fontconfig and freetype libraries at build time; we use its pure-Rust `ab_glyph` renderer
+//! instead and load DejaVu Sans from Debian's `fonts-dejavu-core` (or `SEGFORCE_FONT`), so
+//! the build needs no C libraries.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use anyhow::{anyhow, bail, Context, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use segforce_model::Prediction;
+
+/// Where a fresh Debian or Ubuntu machine with `fonts-dejavu-core` has DejaVu Sans.
+const FONT_CANDIDATES: [&str; 2] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+];
+
+const SIZE: (u32, u32) = (900, 600);
+
+/// Draws `F_seg/(m_i g_z)` against `R` with the line `F_seg = m_i g_z` that separates rise
+/// from sink, as in the paper's fig. 10.
+pub fn ratio_against_size_ratio(
+    path: &Path,
+    predictions: &[Prediction],
+    title: &str,
+) -> Result<()> {
+    let points = predictions
+        .iter()
+        .map(|p| p.ratio.map(|ratio| (p.size_ratio, ratio)))
+        .collect::<Option<Vec<_>>>()
+        .context("--plot needs gravity_z > 0: F_seg/(m_i g_z) is undefined without gravity")?;
+    register_font()?;
+    let extension = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    match extension.as_deref() {
+        Some("png") => draw(
+            BitMapBackend::new(path, SIZE).into_drawing_area(),
+            &points,
+            title,
+        ),
+        Some("svg") => draw(
+            SVGBackend::new(path, SIZE).into_drawing_area(),
+            &points,
+            title,
+        ),
+        _ => bail!(
+            "--plot {}: the file name must end in .png or .svg",
+            path.display()
+        ),
+    }
+    .with_context(|| format!("cannot draw {}", path.display()))
+}
+
+fn draw<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    points: &[(f64, f64)],
+    title: &str,
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    // plotters' errors borrow nothing but are not always Send + Sync; keep their message.
+    let failed = |error: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{error}");
+    root.fill(&WHITE).map_err(failed)?;
+    let (r_min, r_max) = bounds(points.iter().map(|p| p.0));
+    let (y_min, y_max) = bounds(points.iter().map(|p| p.1).chain([1.0]));
+    let pad = 0.05 * (y_max - y_min).max(1e-3);
+    let mut chart = ChartBuilder::on(&root)
+        .caption(title, ("sans-serif", 22))
+        .margin(20)
+        .x_label_area_size(50)
+        .y_label_area_size(70)
+        .build_cartesian_2d(r_min..r_max.max(r_min + 1e-9), (y_min - pad)..(y_max + pad))
+        .map_err(failed)?;
+    chart
+        .configure_mesh()
+        .x_desc("size ratio R = d_i / d")
+        .y_desc("F_seg / (m_i g_z)")
+        .axis_desc_style(("sans-serif", 20))
+        .label_style(("sans-serif", 16))
+        .draw()
+        .map_err(failed)?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(r_min, 1.0), (r_max, 1.0)],
+            8,
+            6,
+            BLACK.stroke_width(1),
+        ))
+        .map_err(failed)?
+        .label("F_seg = m_i g_z, dashed: rise above, sink below")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLACK));
+    chart
+        .draw_series(LineSeries::new(
+            points.iter().copied(),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(failed)?
+        .label("scaling law, Jing et al. (2021)")
+        .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    chart
+        .configure_series_labels()
+        .position(SeriesLabelPosition::UpperRight)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 16))
+        .draw()
+        .map_err(failed)?;
+    root.present().map_err(failed)?;
+    Ok(())
+}
+
+fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
+}
+
+/// Registers the font for "sans-serif" once per process. plotters keeps fonts as `'static`
+/// bytes, so the file's contents are leaked deliberately (a few hundred kB, once).
+fn register_font() -> Result<()> {
+    static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
+    REGISTERED
+        .get_or_init(|| {
+            let path = std::env::var("SEGFORCE_FONT")
+                .ok()
+                .or_else(|| {
+                    FONT_CANDIDATES
+                        .iter()
+                        .find(|candidate| Path::new(candidate).exists())
+                        .map(|candidate| candidate.to_string())
+                })
+                .ok_or(
+                    "no font for the plot's text: install fonts-dejavu-core or set \
+                     SEGFORCE_FONT to a .ttf file",
+                )?;
+            let bytes =
+                std::fs::read(&path).map_err(|e| format!("cannot read font {path}: {e}"))?;
+            plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into()))
+                .map_err(|_| format!("{path} is not a TrueType font"))
+        })
+        .clone()
+        .map_err(|message| anyhow!(message))
+}

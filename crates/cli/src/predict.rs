@@ -1,0 +1,541 @@
+//! `segforce predict`: the scaling law's segregation force on one intruder in given local
+//! conditions, and whether it rises or sinks; or the same over a sweep of size ratios.
+//!
+//! The inputs come in layers, each overriding the one before: the defaults, then `--example`
+//! or `--input FILE.toml`, then the flags. A required quantity missing from every layer is an
+//! error naming it.
+
+use std::fmt::Display;
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{ensure, Context, Result};
+use clap::{Args, ValueEnum};
+use segforce_model::{
+    parse_toml, predict, rise_sink_transitions, Bed, Coefficients, Intruder, LocalConditions,
+    LocalFlow, PaperFlow, Prediction, JING2021,
+};
+use serde::Deserialize;
+use serde_json::json;
+
+use crate::plot;
+
+/// `g_z` when neither a file, an example nor a flag gives one: upright gravity, θ = 0.
+const DEFAULT_GRAVITY_Z: f64 = 9.81;
+/// `R_ρ` when none is given: the paper's intruders are of the bed's material.
+const DEFAULT_DENSITY_RATIO: f64 = 1.0;
+
+/// Predict the segregation force on an intruder from the local flow, and whether it rises or
+/// sinks (F_seg against the intruder's weight m_i g_z).
+#[derive(Args)]
+pub struct PredictArgs {
+    #[command(flatten)]
+    fields: FlowFields,
+
+    /// TOML file holding the same quantities as the flags above, keys in snake_case
+    /// (`pressure = 1300.0`); unknown keys are errors. Flags given as well override it.
+    #[arg(long, value_name = "FILE.toml", conflicts_with = "example")]
+    input: Option<PathBuf>,
+
+    /// Start from a flow of the paper's fig. 10, with its local values at the intruder
+    /// (bed d = 5 mm, rho = 2500 kg/m^3). Flags given as well override them.
+    #[arg(long, value_enum)]
+    example: Option<Example>,
+
+    /// TOML file with your own f_g/f_k coefficients, in the format of
+    /// crates/model/coefficients/jing2021.toml [default: the paper's set, jing2021]
+    #[arg(long, value_name = "FILE.toml")]
+    coefficients: Option<PathBuf>,
+
+    /// Print JSON (SI units) instead of a table.
+    #[arg(long)]
+    json: bool,
+
+    /// Sweep the size ratio R from MIN to MAX in steps of STEP instead of a single
+    /// --size-ratio; prints one row per R and the R where F_seg/(m_i g_z) crosses 1.
+    #[arg(long, value_name = "MIN:MAX:STEP", value_parser = parse_sweep, conflicts_with = "size_ratio")]
+    sweep_r: Option<Sweep>,
+
+    /// With --sweep-r: draw F_seg/(m_i g_z) against R, with the rise/sink line at 1, to FILE
+    /// (.png or .svg).
+    #[arg(long, value_name = "FILE", requires = "sweep_r")]
+    plot: Option<PathBuf>,
+}
+
+/// The local quantities, each optional so that the layers can be merged and a missing one
+/// named. The same struct reads the `--input` file, so its keys are the flags' names.
+#[derive(Args, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct FlowFields {
+    /// Intruder size ratio R = d_i/d.
+    #[arg(long, value_name = "R", allow_negative_numbers = true)]
+    size_ratio: Option<f64>,
+    /// Intruder density ratio R_rho = rho_i/rho [default: 1].
+    #[arg(long, value_name = "R_RHO", allow_negative_numbers = true)]
+    density_ratio: Option<f64>,
+    /// Local pressure p [Pa].
+    #[arg(long, value_name = "PA", allow_negative_numbers = true)]
+    pressure: Option<f64>,
+    /// Local pressure gradient dp/dz [Pa/m], z up (negative in a bed under gravity).
+    #[arg(long, value_name = "PA_PER_M", allow_negative_numbers = true)]
+    pressure_gradient: Option<f64>,
+    /// Local shear rate du/dz [1/s].
+    #[arg(long, value_name = "PER_S", allow_negative_numbers = true)]
+    shear_rate: Option<f64>,
+    /// Local shear-rate gradient d(shear rate)/dz [1/(m s)].
+    #[arg(long, value_name = "PER_M_S", allow_negative_numbers = true)]
+    shear_rate_gradient: Option<f64>,
+    /// Gravity along -z, g_z = g cos(theta) [m/s^2]; 0 for a vertical silo [default: 9.81].
+    #[arg(long, value_name = "M_PER_S2", allow_negative_numbers = true)]
+    gravity_z: Option<f64>,
+    /// Bed particle diameter d [m] [default: 0.005].
+    #[arg(long, value_name = "M", allow_negative_numbers = true)]
+    bed_diameter: Option<f64>,
+    /// Bed particle density rho [kg/m^3] [default: 2500].
+    #[arg(long, value_name = "KG_PER_M3", allow_negative_numbers = true)]
+    bed_density: Option<f64>,
+}
+
+impl FlowFields {
+    /// `self`'s values where given, `base`'s elsewhere.
+    fn or(self, base: FlowFields) -> FlowFields {
+        FlowFields {
+            size_ratio: self.size_ratio.or(base.size_ratio),
+            density_ratio: self.density_ratio.or(base.density_ratio),
+            pressure: self.pressure.or(base.pressure),
+            pressure_gradient: self.pressure_gradient.or(base.pressure_gradient),
+            shear_rate: self.shear_rate.or(base.shear_rate),
+            shear_rate_gradient: self.shear_rate_gradient.or(base.shear_rate_gradient),
+            gravity_z: self.gravity_z.or(base.gravity_z),
+            bed_diameter: self.bed_diameter.or(base.bed_diameter),
+            bed_density: self.bed_density.or(base.bed_density),
+        }
+    }
+
+    /// The local conditions, from the merged fields and the defaults.
+    fn conditions(&self) -> Result<LocalConditions> {
+        let flow = LocalFlow::new(
+            required(self.pressure, "pressure")?,
+            required(self.pressure_gradient, "pressure_gradient")?,
+            required(self.shear_rate, "shear_rate")?,
+            required(self.shear_rate_gradient, "shear_rate_gradient")?,
+        )?;
+        let bed = Bed::new(
+            self.bed_diameter.unwrap_or(Bed::STUDY.diameter()),
+            self.bed_density.unwrap_or(Bed::STUDY.density()),
+        )?;
+        Ok(LocalConditions::new(
+            flow,
+            bed,
+            self.gravity_z.unwrap_or(DEFAULT_GRAVITY_Z),
+        )?)
+    }
+
+    fn density_ratio(&self) -> f64 {
+        self.density_ratio.unwrap_or(DEFAULT_DENSITY_RATIO)
+    }
+}
+
+fn required(value: Option<f64>, key: &str) -> Result<f64> {
+    value.with_context(|| {
+        format!(
+            "missing {key}: give --{} or `{key} = ...` in the --input file",
+            key.replace('_', "-")
+        )
+    })
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Example {
+    /// Inclined chute, theta = 24 deg, g = 9.81 m/s^2: -dp/dz = 1.3e4 Pa/m,
+    /// (p/shear rate) d(shear rate)/dz = -0.6e4 Pa/m.
+    #[value(name = "chute-24deg")]
+    Chute24Deg,
+    /// Wall-driven, P0 = 1500 Pa, shear rate 20 1/s, g = 3 m/s^2: -dp/dz = 0.4e4 Pa/m,
+    /// (p/shear rate) d(shear rate)/dz = 3.3e4 Pa/m.
+    #[value(name = "wall-driven")]
+    WallDriven,
+}
+
+impl Example {
+    fn paper_flow(self) -> PaperFlow {
+        match self {
+            Example::Chute24Deg => PaperFlow::InclinedChute24Deg,
+            Example::WallDriven => PaperFlow::WallDriven,
+        }
+    }
+
+    /// The example's local conditions as a layer of fields (no intruder).
+    fn fields(self) -> FlowFields {
+        let conditions = self.paper_flow().conditions();
+        FlowFields {
+            pressure: Some(conditions.flow.pressure()),
+            pressure_gradient: Some(conditions.flow.pressure_gradient()),
+            shear_rate: Some(conditions.flow.shear_rate()),
+            shear_rate_gradient: Some(conditions.flow.shear_rate_gradient()),
+            gravity_z: Some(conditions.gravity_z()),
+            bed_diameter: Some(conditions.bed.diameter()),
+            bed_density: Some(conditions.bed.density()),
+            ..FlowFields::default()
+        }
+    }
+}
+
+/// `--sweep-r MIN:MAX:STEP`, as written; checked in [`Sweep::size_ratios`].
+#[derive(Clone, Copy)]
+struct Sweep {
+    min: f64,
+    max: f64,
+    step: f64,
+}
+
+fn parse_sweep(text: &str) -> Result<Sweep, String> {
+    let parts: Vec<&str> = text.split(':').collect();
+    let [min, max, step] = parts[..] else {
+        return Err("expected MIN:MAX:STEP, e.g. 0.2:8:0.1".into());
+    };
+    let number = |part: &str| {
+        part.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("`{part}` is not a number"))
+    };
+    Ok(Sweep {
+        min: number(min)?,
+        max: number(max)?,
+        step: number(step)?,
+    })
+}
+
+impl Sweep {
+    /// The most rows a sweep prints, so that a typo in STEP cannot flood the terminal.
+    const MAX_POINTS: f64 = 1e6;
+
+    fn size_ratios(&self) -> Result<Vec<f64>> {
+        ensure!(
+            self.step.is_finite() && self.step > 0.0,
+            "--sweep-r: STEP must be positive, got {}",
+            self.step
+        );
+        ensure!(
+            self.max.is_finite() && self.max >= self.min,
+            "--sweep-r: MAX ({}) must not be below MIN ({})",
+            self.max,
+            self.min
+        );
+        // A little slack so that 0.2:8:0.1 ends at 8 despite rounding.
+        let intervals = ((self.max - self.min) / self.step + 1e-9).floor();
+        ensure!(
+            intervals < Self::MAX_POINTS,
+            "--sweep-r: {intervals} steps, at most {} allowed",
+            Self::MAX_POINTS
+        );
+        Ok((0..=intervals as usize)
+            .map(|i| self.min + i as f64 * self.step)
+            .collect())
+    }
+}
+
+pub fn run(args: PredictArgs) -> Result<()> {
+    let (coefficients, coefficients_name) = match &args.coefficients {
+        Some(path) => (read_coefficients(path)?, path.display().to_string()),
+        None => (Coefficients::jing2021(), JING2021.to_owned()),
+    };
+    let base = match (&args.input, args.example) {
+        (Some(path), _) => read_input(path)?,
+        (None, Some(example)) => example.fields(),
+        (None, None) => FlowFields::default(),
+    };
+    let fields = args.fields.or(base);
+    let conditions = fields.conditions()?;
+    let density_ratio = fields.density_ratio();
+    let mut out = io::stdout().lock();
+    match args.sweep_r {
+        Some(sweep) => {
+            let size_ratios = sweep.size_ratios()?;
+            let predictions = size_ratios
+                .iter()
+                .map(|&size_ratio| {
+                    let intruder = Intruder::new(size_ratio, density_ratio)?;
+                    Ok(predict(&coefficients, &conditions, &intruder))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            let transitions =
+                rise_sink_transitions(&coefficients, &conditions, density_ratio, &size_ratios)?;
+            if let Some(path) = &args.plot {
+                let title = args.example.map_or_else(
+                    || format!("Jing et al. (2021) scaling law, coefficients {coefficients_name}"),
+                    |example| example.paper_flow().description().to_owned(),
+                );
+                plot::ratio_against_size_ratio(path, &predictions, &title)?;
+            }
+            if args.json {
+                writeln!(out, "{}", serde_json::to_string_pretty(&predictions)?)?;
+            } else {
+                write_sweep_table(
+                    &mut out,
+                    &coefficients_name,
+                    &conditions,
+                    &predictions,
+                    &transitions,
+                )?;
+            }
+        }
+        None => {
+            let size_ratio = required(fields.size_ratio, "size_ratio")?;
+            let intruder = Intruder::new(size_ratio, density_ratio)?;
+            let prediction = predict(&coefficients, &conditions, &intruder);
+            if args.json {
+                let mut inputs = serde_json::to_value(conditions)?;
+                inputs["intruder"] = serde_json::to_value(intruder)?;
+                let mut report = serde_json::to_value(prediction)?;
+                report["inputs"] = inputs;
+                report["coefficients"] = json!(coefficients_name);
+                report["units"] = units();
+                writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
+            } else {
+                write_table(
+                    &mut out,
+                    &coefficients_name,
+                    &conditions,
+                    &intruder,
+                    &prediction,
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
+
+fn read_coefficients(path: &Path) -> Result<Coefficients> {
+    let text = read(path)?;
+    Coefficients::from_toml_str(&text).with_context(|| path.display().to_string())
+}
+
+fn read_input(path: &Path) -> Result<FlowFields> {
+    let text = read(path)?;
+    parse_toml(&text).with_context(|| path.display().to_string())
+}
+
+fn read(path: &Path) -> Result<String> {
+    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+}
+
+/// The SI unit of each JSON key (dimensionless ones are marked so).
+fn units() -> serde_json::Value {
+    json!({
+        "pressure": "Pa", "pressure_gradient": "Pa/m", "shear_rate": "1/s",
+        "shear_rate_gradient": "1/(m s)", "gravity_z": "m/s^2", "diameter": "m",
+        "density": "kg/m^3", "size_ratio": "1", "density_ratio": "1", "f_g": "1", "f_k": "1",
+        "gravity_scale": "N", "kinematic_scale": "N", "gravity": "N", "kinematic": "N",
+        "total": "N", "weight": "N", "ratio": "1",
+    })
+}
+
+fn write_table(
+    out: &mut dyn Write,
+    coefficients_name: &str,
+    conditions: &LocalConditions,
+    intruder: &Intruder,
+    prediction: &Prediction,
+) -> Result<()> {
+    let flow = &conditions.flow;
+    let row = |out: &mut dyn Write, name: &str, symbol: &str, value: &dyn Display, unit: &str| {
+        writeln!(out, "{name:<22}{symbol:<34}{value:>12}  {unit}")
+    };
+    writeln!(
+        out,
+        "segregation force, Jing et al. (2021) scaling law, coefficients {coefficients_name}"
+    )?;
+    row(out, "size ratio", "R = d_i/d", &intruder.size_ratio(), "")?;
+    row(
+        out,
+        "density ratio",
+        "R_rho = rho_i/rho",
+        &intruder.density_ratio(),
+        "",
+    )?;
+    row(out, "pressure", "p", &flow.pressure(), "Pa")?;
+    row(
+        out,
+        "pressure gradient",
+        "dp/dz",
+        &flow.pressure_gradient(),
+        "Pa/m",
+    )?;
+    row(out, "shear rate", "gdot", &Sci(flow.shear_rate()), "1/s")?;
+    row(
+        out,
+        "shear-rate gradient",
+        "dgdot/dz",
+        &Sci(flow.shear_rate_gradient()),
+        "1/(m s)",
+    )?;
+    row(
+        out,
+        "rescaled curvature",
+        "(p/gdot) dgdot/dz",
+        &Sci(flow.rescaled_curvature()),
+        "Pa/m",
+    )?;
+    row(out, "gravity", "g_z", &Sci(conditions.gravity_z()), "m/s^2")?;
+    row(out, "bed diameter", "d", &conditions.bed.diameter(), "m")?;
+    row(
+        out,
+        "bed density",
+        "rho",
+        &conditions.bed.density(),
+        "kg/m^3",
+    )?;
+    row(out, "gravity factor", "f_g(R)", &Sci(prediction.f_g), "")?;
+    row(out, "kinematic factor", "f_k(R)", &Sci(prediction.f_k), "")?;
+    row(
+        out,
+        "gravity force",
+        "F_g = -f_g dp/dz V_i",
+        &Sci(prediction.gravity),
+        "N",
+    )?;
+    row(
+        out,
+        "kinematic force",
+        "F_k = f_k (p/gdot) dgdot/dz V_i",
+        &Sci(prediction.kinematic),
+        "N",
+    )?;
+    row(
+        out,
+        "segregation force",
+        "F_seg = F_g + F_k",
+        &Sci(prediction.total),
+        "N",
+    )?;
+    row(
+        out,
+        "intruder weight",
+        "m_i g_z",
+        &Sci(prediction.weight),
+        "N",
+    )?;
+    match prediction.ratio {
+        Some(ratio) => row(out, "ratio", "F_seg/(m_i g_z)", &Sci(ratio), "")?,
+        None => row(
+            out,
+            "ratio",
+            "F_seg/(m_i g_z)",
+            &"undefined",
+            "(g_z = 0: the sign of F_seg decides)",
+        )?,
+    }
+    writeln!(out, "{}", prediction.verdict)?;
+    Ok(())
+}
+
+fn write_sweep_table(
+    out: &mut dyn Write,
+    coefficients_name: &str,
+    conditions: &LocalConditions,
+    predictions: &[Prediction],
+    transitions: &[f64],
+) -> Result<()> {
+    let flow = &conditions.flow;
+    writeln!(
+        out,
+        "# coefficients {coefficients_name}; p = {} Pa, dp/dz = {} Pa/m, gdot = {} 1/s, \
+         dgdot/dz = {} 1/(m s), g_z = {} m/s^2, d = {} m, rho = {} kg/m^3",
+        Sci(flow.pressure()),
+        Sci(flow.pressure_gradient()),
+        Sci(flow.shear_rate()),
+        Sci(flow.shear_rate_gradient()),
+        Sci(conditions.gravity_z()),
+        conditions.bed.diameter(),
+        conditions.bed.density(),
+    )?;
+    writeln!(
+        out,
+        "R,f_g,f_k,gravity_N,kinematic_N,total_N,weight_N,ratio,verdict"
+    )?;
+    for p in predictions {
+        let ratio = p
+            .ratio
+            .map_or_else(String::new, |ratio| Sci(ratio).to_string());
+        writeln!(
+            out,
+            "{},{},{},{},{},{},{},{},{}",
+            Sci(p.size_ratio),
+            Sci(p.f_g),
+            Sci(p.f_k),
+            Sci(p.gravity),
+            Sci(p.kinematic),
+            Sci(p.total),
+            Sci(p.weight),
+            ratio,
+            p.verdict
+        )?;
+    }
+    let lo = predictions.first().map_or(0.0, |p| p.size_ratio);
+    let hi = predictions.last().map_or(0.0, |p| p.size_ratio);
+    if transitions.is_empty() {
+        writeln!(
+            out,
+            "# no rise-sink transition for {} <= R <= {}",
+            Sci(lo),
+            Sci(hi)
+        )?;
+    } else {
+        let at: Vec<String> = transitions.iter().map(|r| format!("{r:.4}")).collect();
+        writeln!(
+            out,
+            "# rise-sink transition (F_seg = m_i g_z) at R = {}",
+            at.join(", ")
+        )?;
+    }
+    Ok(())
+}
+
+/// A number to six significant digits without trailing zeros; in exponent form outside
+/// `1e-3 ≤ |x| < 1e6`.
+struct Sci(f64);
+
+impl Display for Sci {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let value = self.0;
+        let magnitude = if value == 0.0 {
+            0
+        } else {
+            value.abs().log10().floor() as i32
+        };
+        if (-3..6).contains(&magnitude) {
+            let decimals = (5 - magnitude) as usize;
+            f.pad(trim_fraction(&format!("{value:.decimals$}")))
+        } else {
+            let text = format!("{value:.5e}");
+            let (mantissa, exponent) = text.split_once('e').expect("exponent form has an e");
+            f.pad(&format!("{}e{exponent}", trim_fraction(mantissa)))
+        }
+    }
+}
+
+/// `"19.870"` → `"19.87"`, `"1300.00"` → `"1300"`; integers are left alone.
+fn trim_fraction(text: &str) -> &str {
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.')
+    } else {
+        text
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Sci;
+
+    #[test]
+    fn numbers_print_to_six_significant_digits() {
+        assert_eq!(Sci(1300.0).to_string(), "1300");
+        assert_eq!(Sci(19.87341234).to_string(), "19.8734");
+        assert_eq!(Sci(-0.0012345678).to_string(), "-0.00123457");
+        assert_eq!(Sci(0.0).to_string(), "0");
+        assert_eq!(Sci(1.23456789e-5).to_string(), "1.23457e-5");
+        assert_eq!(Sci(2.5e7).to_string(), "2.5e7");
+        assert_eq!(Sci(-1.3e4).to_string(), "-13000");
+    }
+}

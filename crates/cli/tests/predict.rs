@@ -1,0 +1,367 @@
+//! `segforce predict` end to end: the binary as a user or a script runs it.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn segforce(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .arg("predict")
+        .args(args)
+        .output()
+        .expect("the segforce binary runs")
+}
+
+fn stdout(output: &Output) -> String {
+    assert!(
+        output.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    String::from_utf8(output.stdout.clone()).unwrap()
+}
+
+/// The verdict line, which scripts grep for: the word alone on its line.
+fn verdict(args: &[&str]) -> String {
+    let text = stdout(&segforce(args));
+    let verdicts: Vec<&str> = text
+        .lines()
+        .filter(|line| ["rise", "sink", "balanced"].contains(line))
+        .collect();
+    assert_eq!(verdicts.len(), 1, "one verdict line in:\n{text}");
+    verdicts[0].to_owned()
+}
+
+/// A file in this test binary's scratch folder, unique per test.
+fn scratch(name: &str) -> PathBuf {
+    let path = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("segforce-predict");
+    std::fs::create_dir_all(&path).unwrap();
+    path.join(name)
+}
+
+/// Runs with bad input and returns stderr after checking the exit code 2 and the one line.
+fn rejected(args: &[&str]) -> String {
+    let output = segforce(args);
+    let stderr = String::from_utf8(output.stderr).unwrap();
+    assert_eq!(
+        output.status.code(),
+        Some(2),
+        "exit code for {args:?}, stderr: {stderr}"
+    );
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    stderr
+}
+
+#[test]
+fn chute_small_large_intruder_rises() {
+    assert_eq!(
+        verdict(&["--example", "chute-24deg", "--size-ratio", "2"]),
+        "rise"
+    );
+}
+
+#[test]
+fn chute_very_large_intruder_sinks() {
+    assert_eq!(
+        verdict(&["--example", "chute-24deg", "--size-ratio", "6"]),
+        "sink"
+    );
+}
+
+#[test]
+fn wall_driven_very_large_intruder_still_rises() {
+    assert_eq!(
+        verdict(&["--example", "wall-driven", "--size-ratio", "6"]),
+        "rise"
+    );
+}
+
+#[test]
+fn json_output_parses_and_is_consistent() {
+    let text = stdout(&segforce(&[
+        "--example",
+        "chute-24deg",
+        "--size-ratio",
+        "2",
+        "--json",
+    ]));
+    let report: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let number = |key: &str| {
+        report[key]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{key} in {report}"))
+    };
+    assert_eq!(report["verdict"], "rise");
+    assert!((number("gravity") + number("kinematic") - number("total")).abs() < 1e-15);
+    assert!((number("total") / number("weight") - number("ratio")).abs() < 1e-12);
+    assert_eq!(report["inputs"]["intruder"]["size_ratio"], 2.0);
+    assert_eq!(report["inputs"]["flow"]["pressure_gradient"], -13000.0);
+    assert_eq!(report["coefficients"], "jing2021");
+    assert_eq!(report["units"]["total"], "N");
+}
+
+#[test]
+fn input_file_gives_the_same_answer_as_flags_and_flags_override_it() {
+    let flags = [
+        "--size-ratio",
+        "3",
+        "--pressure",
+        "1900",
+        "--pressure-gradient",
+        "-4000",
+        "--shear-rate",
+        "20",
+        "--shear-rate-gradient",
+        "347",
+        "--gravity-z",
+        "3",
+        "--json",
+    ];
+    let path = scratch("flow.toml");
+    std::fs::write(
+        &path,
+        "size_ratio = 3.0\npressure = 1900.0\npressure_gradient = -4000.0\nshear_rate = 20.0\n\
+         shear_rate_gradient = 347.0\ngravity_z = 3.0\n",
+    )
+    .unwrap();
+    let from_flags = stdout(&segforce(&flags));
+    let from_file = stdout(&segforce(&["--input", path.to_str().unwrap(), "--json"]));
+    assert_eq!(from_flags, from_file);
+    let overridden: serde_json::Value = serde_json::from_str(&stdout(&segforce(&[
+        "--input",
+        path.to_str().unwrap(),
+        "--size-ratio",
+        "5",
+        "--json",
+    ])))
+    .unwrap();
+    assert_eq!(overridden["size_ratio"], 5.0);
+}
+
+#[test]
+fn without_gravity_the_sign_of_the_force_decides() {
+    let silo = [
+        "--pressure",
+        "1000",
+        "--pressure-gradient",
+        "0",
+        "--shear-rate",
+        "30",
+        "--shear-rate-gradient",
+        "-500",
+        "--gravity-z",
+        "0",
+        "--size-ratio",
+    ];
+    let large: Vec<&str> = silo.iter().copied().chain(["2"]).collect();
+    let small: Vec<&str> = silo.iter().copied().chain(["0.5"]).collect();
+    // Shear rate grows downward: large intruders go toward it, small ones away.
+    assert_eq!(verdict(&large), "sink");
+    assert_eq!(verdict(&small), "rise");
+}
+
+#[test]
+fn sweep_prints_one_row_per_size_ratio_and_the_chute_crossover() {
+    let text = stdout(&segforce(&[
+        "--example",
+        "chute-24deg",
+        "--sweep-r",
+        "0.2:8:0.1",
+    ]));
+    let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(
+        rows[0],
+        "R,f_g,f_k,gravity_N,kinematic_N,total_N,weight_N,ratio,verdict"
+    );
+    assert_eq!(rows.len() - 1, 79, "R = 0.2, 0.3, ..., 8");
+    assert!(rows[1].starts_with("0.2,") && rows[79].starts_with("8,"));
+    let transitions = text
+        .lines()
+        .find_map(|l| l.strip_prefix("# rise-sink transition (F_seg = m_i g_z) at R = "))
+        .expect("a transition line");
+    let crossovers: Vec<f64> = transitions
+        .split(", ")
+        .map(|r| r.parse().unwrap())
+        .collect();
+    assert!(
+        crossovers.iter().any(|r| (3.0..5.0).contains(r)),
+        "{crossovers:?}"
+    );
+}
+
+#[test]
+fn sweep_json_is_an_array() {
+    let text = stdout(&segforce(&[
+        "--example",
+        "wall-driven",
+        "--sweep-r",
+        "1:8:0.5",
+        "--json",
+    ]));
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    assert_eq!(rows.len(), 15);
+    assert_eq!(rows[14]["size_ratio"], 8.0);
+    assert_eq!(rows[14]["verdict"], "rise");
+}
+
+#[test]
+fn plot_writes_a_png() {
+    let path = scratch("ratio.png");
+    let _ = std::fs::remove_file(&path);
+    stdout(&segforce(&[
+        "--example",
+        "chute-24deg",
+        "--sweep-r",
+        "0.2:8:0.1",
+        "--plot",
+        path.to_str().unwrap(),
+    ]));
+    let bytes = std::fs::read(&path).unwrap();
+    assert!(bytes.starts_with(b"\x89PNG\r\n\x1a\n"), "not a PNG");
+    assert!(
+        bytes.len() > 10_000,
+        "{} bytes: an empty canvas?",
+        bytes.len()
+    );
+}
+
+#[test]
+fn plot_writes_an_svg() {
+    let path = scratch("ratio.svg");
+    let _ = std::fs::remove_file(&path);
+    stdout(&segforce(&[
+        "--example",
+        "wall-driven",
+        "--sweep-r",
+        "0.2:8:0.1",
+        "--plot",
+        path.to_str().unwrap(),
+    ]));
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.starts_with("<svg") && text.contains("F_seg / (m_i g_z)"));
+}
+
+#[test]
+fn non_positive_size_ratio_is_rejected_by_name() {
+    for value in ["0", "-2"] {
+        let stderr = rejected(&["--example", "chute-24deg", "--size-ratio", value]);
+        assert!(stderr.contains("size_ratio"), "{stderr}");
+    }
+}
+
+#[test]
+fn non_positive_pressure_is_rejected_by_name() {
+    for value in ["0", "-1500"] {
+        let stderr = rejected(&[
+            "--example",
+            "chute-24deg",
+            "--size-ratio",
+            "2",
+            "--pressure",
+            value,
+        ]);
+        assert!(stderr.contains("pressure must be positive"), "{stderr}");
+    }
+}
+
+#[test]
+fn non_positive_shear_rate_is_rejected_by_name() {
+    for value in ["0", "-20"] {
+        let stderr = rejected(&[
+            "--example",
+            "chute-24deg",
+            "--size-ratio",
+            "2",
+            "--shear-rate",
+            value,
+        ]);
+        assert!(stderr.contains("shear_rate must be positive"), "{stderr}");
+    }
+}
+
+#[test]
+fn missing_quantity_is_named() {
+    let stderr = rejected(&[
+        "--size-ratio",
+        "2",
+        "--pressure-gradient",
+        "-1e4",
+        "--shear-rate",
+        "20",
+        "--shear-rate-gradient",
+        "0",
+    ]);
+    assert!(stderr.contains("missing pressure"), "{stderr}");
+    let stderr = rejected(&["--example", "wall-driven"]);
+    assert!(stderr.contains("missing size_ratio"), "{stderr}");
+}
+
+#[test]
+fn unknown_key_in_a_coefficient_file_is_named() {
+    let path = scratch("coefficients.toml");
+    std::fs::write(
+        &path,
+        "[f_g]\nc1 = 1.43\nR1 = 0.92\nc2 = 3.55\nR2 = 2.94\n\
+         [f_k]\nf_inf = 0.19\nR1 = 0.59\nc2 = 3.63\nR2 = 5.48\nR3 = 1.0\n",
+    )
+    .unwrap();
+    let stderr = rejected(&[
+        "--example",
+        "chute-24deg",
+        "--size-ratio",
+        "2",
+        "--coefficients",
+        path.to_str().unwrap(),
+    ]);
+    assert!(stderr.contains("unknown field `R3`"), "{stderr}");
+}
+
+#[test]
+fn user_coefficients_change_the_answer() {
+    // A set whose gravity factor is Archimedes' alone (c1 = c2 = 0, f_g = 1) and no kinematic
+    // force: a bed-material intruder then sinks at any size, since phi < 1.
+    let path = scratch("archimedes.toml");
+    std::fs::write(
+        &path,
+        "[f_g]\nc1 = 0.0\nR1 = 1.0\nc2 = 0.0\nR2 = 1.0\n[f_k]\nf_inf = 0.0\nR1 = 1.0\nc2 = 0.0\nR2 = 1.0\n",
+    )
+    .unwrap();
+    let coefficients = path.to_str().unwrap();
+    assert_eq!(
+        verdict(&[
+            "--example",
+            "chute-24deg",
+            "--size-ratio",
+            "2",
+            "--coefficients",
+            coefficients
+        ]),
+        "sink"
+    );
+}
+
+#[test]
+fn unknown_key_in_an_input_file_is_named() {
+    let path = scratch("typo.toml");
+    std::fs::write(&path, "size_ratio = 2.0\npresure = 1300.0\n").unwrap();
+    let stderr = rejected(&["--input", path.to_str().unwrap()]);
+    assert!(
+        stderr.contains("unknown field `presure`") && stderr.contains("line 2"),
+        "{stderr}"
+    );
+}
+
+#[test]
+fn usage_errors_exit_with_two() {
+    let output = segforce(&[
+        "--example",
+        "chute-24deg",
+        "--size-ratio",
+        "2",
+        "--sweep-r",
+        "1:8:1",
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let output = segforce(&["--example", "no-such-flow", "--size-ratio", "2"]);
+    assert_eq!(output.status.code(), Some(2));
+}

@@ -1,0 +1,237 @@
+//! The size-ratio factors `f_g(R)` and `f_k(R)` and the coefficient sets that define them.
+//!
+//! The coefficients are data, not code: the paper's set ships as `coefficients/jing2021.toml`
+//! (read at compile time, so the default and the user's template cannot drift apart), and a
+//! user supplies another set in the same format.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{finite, parse_toml, positive, ModelError};
+
+/// A dimensionless factor of the size ratio `R = d_i/d` with four fitted parameters.
+///
+/// Both factors of the scaling law have this shape, which lets [`crate::fit::fit_factor`] fit
+/// either one with the same code.
+pub trait SizeRatioFactor: Sized {
+    /// The parameters' names, as in the coefficient file, in the order of [`Self::parameters`].
+    const PARAMETER_NAMES: [&'static str; 4];
+
+    /// The factor at size ratio `size_ratio` for raw `parameters` (not validated, so that an
+    /// optimizer may pass through any value).
+    fn evaluate(parameters: &[f64; 4], size_ratio: f64) -> f64;
+
+    /// The partial derivatives of [`Self::evaluate`] with respect to each parameter.
+    fn parameter_gradient(parameters: &[f64; 4], size_ratio: f64) -> [f64; 4];
+
+    /// This factor's parameters, in the order of [`Self::PARAMETER_NAMES`].
+    fn parameters(&self) -> [f64; 4];
+
+    /// Builds the factor from parameters in the order of [`Self::PARAMETER_NAMES`], validating
+    /// them.
+    fn from_parameters(parameters: [f64; 4]) -> Result<Self, ModelError>;
+
+    /// The factor at size ratio `size_ratio`.
+    fn value(&self, size_ratio: f64) -> f64 {
+        Self::evaluate(&self.parameters(), size_ratio)
+    }
+}
+
+/// The gravity-induced (buoyancy-like) factor, paper eq. (3.4):
+///
+/// `f_g(R) = [1 - c1 exp(-R/R1)] [1 + c2 exp(-R/R2)]`   (dimensionless)
+///
+/// The first bracket accounts for percolation of small intruders, the second for the enhanced
+/// enduring contacts on large ones; `f_g → 1` (Archimedes) as `R → ∞`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GravityFactor {
+    c1: f64,
+    #[serde(rename = "R1")]
+    r1: f64,
+    c2: f64,
+    #[serde(rename = "R2")]
+    r2: f64,
+}
+
+impl GravityFactor {
+    /// `f_g` with amplitudes `c1`, `c2` and characteristic size ratios `r1`, `r2` (> 0).
+    pub fn new(c1: f64, r1: f64, c2: f64, r2: f64) -> Result<Self, ModelError> {
+        Ok(Self {
+            c1: finite("f_g.c1", c1)?,
+            r1: positive("f_g.R1", r1)?,
+            c2: finite("f_g.c2", c2)?,
+            r2: positive("f_g.R2", r2)?,
+        })
+    }
+}
+
+impl SizeRatioFactor for GravityFactor {
+    const PARAMETER_NAMES: [&'static str; 4] = ["c1", "R1", "c2", "R2"];
+
+    fn evaluate(&[c1, r1, c2, r2]: &[f64; 4], size_ratio: f64) -> f64 {
+        let percolation = 1.0 - c1 * (-size_ratio / r1).exp();
+        let contacts = 1.0 + c2 * (-size_ratio / r2).exp();
+        percolation * contacts
+    }
+
+    fn parameter_gradient(&[c1, r1, c2, r2]: &[f64; 4], size_ratio: f64) -> [f64; 4] {
+        let e1 = (-size_ratio / r1).exp();
+        let e2 = (-size_ratio / r2).exp();
+        let percolation = 1.0 - c1 * e1;
+        let contacts = 1.0 + c2 * e2;
+        [
+            -e1 * contacts,
+            -c1 * e1 * size_ratio / (r1 * r1) * contacts,
+            percolation * e2,
+            percolation * c2 * e2 * size_ratio / (r2 * r2),
+        ]
+    }
+
+    fn parameters(&self) -> [f64; 4] {
+        [self.c1, self.r1, self.c2, self.r2]
+    }
+
+    fn from_parameters([c1, r1, c2, r2]: [f64; 4]) -> Result<Self, ModelError> {
+        Self::new(c1, r1, c2, r2)
+    }
+}
+
+/// The kinematics-induced (shear-rate-gradient) factor, paper eq. (3.5):
+///
+/// `f_k(R) = f_inf tanh((R - 1)/R1) [1 + c2 exp(-R/R2)]`   (dimensionless)
+///
+/// It vanishes at `R = 1` (a monodisperse bed has no net force), is negative below (small
+/// intruders are pushed to lower shear rate) and tends to `f_inf` as `R → ∞`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct KinematicFactor {
+    f_inf: f64,
+    #[serde(rename = "R1")]
+    r1: f64,
+    c2: f64,
+    #[serde(rename = "R2")]
+    r2: f64,
+}
+
+impl KinematicFactor {
+    /// `f_k` with large-R limit `f_inf`, amplitude `c2` and characteristic size ratios `r1`,
+    /// `r2` (> 0).
+    pub fn new(f_inf: f64, r1: f64, c2: f64, r2: f64) -> Result<Self, ModelError> {
+        Ok(Self {
+            f_inf: finite("f_k.f_inf", f_inf)?,
+            r1: positive("f_k.R1", r1)?,
+            c2: finite("f_k.c2", c2)?,
+            r2: positive("f_k.R2", r2)?,
+        })
+    }
+}
+
+impl SizeRatioFactor for KinematicFactor {
+    const PARAMETER_NAMES: [&'static str; 4] = ["f_inf", "R1", "c2", "R2"];
+
+    fn evaluate(&[f_inf, r1, c2, r2]: &[f64; 4], size_ratio: f64) -> f64 {
+        let sign_change = ((size_ratio - 1.0) / r1).tanh();
+        let contacts = 1.0 + c2 * (-size_ratio / r2).exp();
+        f_inf * sign_change * contacts
+    }
+
+    fn parameter_gradient(&[f_inf, r1, c2, r2]: &[f64; 4], size_ratio: f64) -> [f64; 4] {
+        let sign_change = ((size_ratio - 1.0) / r1).tanh();
+        let e2 = (-size_ratio / r2).exp();
+        let contacts = 1.0 + c2 * e2;
+        let d_sign_change_d_r1 =
+            -(1.0 - sign_change * sign_change) * (size_ratio - 1.0) / (r1 * r1);
+        [
+            sign_change * contacts,
+            f_inf * d_sign_change_d_r1 * contacts,
+            f_inf * sign_change * e2,
+            f_inf * sign_change * c2 * e2 * size_ratio / (r2 * r2),
+        ]
+    }
+
+    fn parameters(&self) -> [f64; 4] {
+        [self.f_inf, self.r1, self.c2, self.r2]
+    }
+
+    fn from_parameters([f_inf, r1, c2, r2]: [f64; 4]) -> Result<Self, ModelError> {
+        Self::new(f_inf, r1, c2, r2)
+    }
+}
+
+/// A complete coefficient set: both size-ratio factors of the scaling law.
+///
+/// TOML form (see `coefficients/jing2021.toml`): a `[f_g]` table with `c1`, `R1`, `c2`, `R2`
+/// and an `[f_k]` table with `f_inf`, `R1`, `c2`, `R2`; unknown keys are errors.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Coefficients {
+    /// The gravity-induced factor `f_g(R)`.
+    pub f_g: GravityFactor,
+    /// The kinematics-induced factor `f_k(R)`.
+    pub f_k: KinematicFactor,
+}
+
+/// The name under which the paper's set is known in output.
+pub const JING2021: &str = "jing2021";
+
+impl Coefficients {
+    /// The set printed in the paper: `R1g=0.92, R2g=2.94, c1g=1.43, c2g=3.55` and
+    /// `fk_inf=0.19, R1k=0.59, R2k=5.48, c2k=3.63`.
+    pub fn jing2021() -> Self {
+        Self::from_toml_str(include_str!("../coefficients/jing2021.toml"))
+            .expect("the bundled jing2021 coefficient file is valid (checked by a test)")
+    }
+
+    /// Reads a set from TOML text and validates it (length scales `R1`, `R2` > 0, every value
+    /// finite). A missing or unknown key is an error naming the key and its line.
+    pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
+        let raw: Self = parse_toml(text)?;
+        Ok(Self {
+            f_g: GravityFactor::from_parameters(raw.f_g.parameters())?,
+            f_k: KinematicFactor::from_parameters(raw.f_k.parameters())?,
+        })
+    }
+}
+
+impl Default for Coefficients {
+    fn default() -> Self {
+        Self::jing2021()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The analytic parameter gradients (the fit's Jacobian) against central differences.
+    fn check_gradient<F: SizeRatioFactor>(factor: &F) {
+        let parameters = factor.parameters();
+        for size_ratio in [0.3, 0.9, 1.0, 1.7, 3.0, 7.5] {
+            let analytic = F::parameter_gradient(&parameters, size_ratio);
+            for k in 0..4 {
+                let h = 1e-6 * parameters[k].abs().max(1.0);
+                let (mut up, mut down) = (parameters, parameters);
+                up[k] += h;
+                down[k] -= h;
+                let numeric =
+                    (F::evaluate(&up, size_ratio) - F::evaluate(&down, size_ratio)) / (2.0 * h);
+                assert!(
+                    (analytic[k] - numeric).abs() <= 1e-6 * numeric.abs().max(1e-3),
+                    "{} at R = {size_ratio}: analytic {} vs numeric {numeric}",
+                    F::PARAMETER_NAMES[k],
+                    analytic[k]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn gravity_gradient_matches_finite_differences() {
+        check_gradient(&Coefficients::jing2021().f_g);
+    }
+
+    #[test]
+    fn kinematic_gradient_matches_finite_differences() {
+        check_gradient(&Coefficients::jing2021().f_k);
+    }
+}
