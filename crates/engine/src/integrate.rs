@@ -9,9 +9,15 @@ use crate::system::{Domain, RigidBody};
 use crate::Vec3;
 use rayon::prelude::*;
 
+/// What the drift saw: the largest displacement since the neighbour build, measured
+/// relative to the reference flow when there is one (see [`crate::neighbor`]), and the
+/// first particle whose state is no longer finite.
+pub(crate) struct Drift {
+    pub max_fluctuation: f64,
+    pub first_non_finite: Option<usize>,
+}
+
 /// First half kick and drift of free particles; walls move with their bodies.
-/// Returns the largest displacement since the neighbour build, measured relative to the
-/// reference flow when there is one (see [`crate::neighbor`]).
 pub(crate) fn first_half(
     p: &mut Particles,
     bodies: &[RigidBody],
@@ -19,12 +25,13 @@ pub(crate) fn first_half(
     relative_to_flow: bool,
     gravity: Vec3,
     dt: f64,
-) -> f64 {
+) -> Drift {
     let half = 0.5 * dt;
     let age = list.age;
     let (force, torque, inv_mass, inv_inertia, body) =
         (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia, &p.body);
-    p.position
+    let (max2, first_non_finite) = p
+        .position
         .par_chunks_mut(CHUNK)
         .zip(p.velocity.par_chunks_mut(CHUNK))
         .zip(p.angular_velocity.par_chunks_mut(CHUNK))
@@ -32,6 +39,7 @@ pub(crate) fn first_half(
         .map(|(c, ((x, v), w))| {
             let base = c * CHUNK;
             let mut max2: f64 = 0.0;
+            let mut bad = None;
             for k in 0..x.len() {
                 let i = base + k;
                 if body[i] == BODY_FREE {
@@ -46,11 +54,24 @@ pub(crate) fn first_half(
                     moved.x -= list.build_flow_velocity[i] * age;
                 }
                 max2 = max2.max(moved.length_squared());
+                if bad.is_none() && !(x[k].is_finite() && v[k].is_finite() && w[k].is_finite()) {
+                    bad = Some(i);
+                }
             }
-            max2
+            (max2, bad)
         })
-        .reduce(|| 0.0, f64::max)
-        .sqrt()
+        .reduce(|| (0.0, None), |a, b| (a.0.max(b.0), first_of(a.1, b.1)));
+    Drift {
+        max_fluctuation: max2.sqrt(),
+        first_non_finite,
+    }
+}
+
+fn first_of(a: Option<usize>, b: Option<usize>) -> Option<usize> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        _ => a.or(b),
+    }
 }
 
 /// Second half kick of free particles.

@@ -10,9 +10,9 @@
 //! 1. first half kick and drift (free particles), prescribed motion (walls);
 //! 2. neighbour-list check, rebuild with spatial sort when needed;
 //! 3. contact forces, then wall (rigid body) force sums;
-//! 4. [`Forcing::post_force`]: the flow's own forces (stabilizing force, tether, ...);
+//! 4. `Forcing::post_force`: the flow's own forces (stabilizing force, tether, ...);
 //! 5. second half kick; lid z-dynamics;
-//! 6. [`Forcing::end_of_step`]: samplers.
+//! 6. `Forcing::end_of_step`: samplers.
 
 mod checkpoint;
 mod contact;

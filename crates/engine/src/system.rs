@@ -228,7 +228,7 @@ impl System {
             ));
         }
         for i in 0..n {
-            if !(p.radius[i] > 0.0) {
+            if p.radius[i].is_nan() || p.radius[i] <= 0.0 {
                 return Err(EngineError::Invalid(format!(
                     "particle id {} has radius {}",
                     p.id[i], p.radius[i]
@@ -319,7 +319,7 @@ impl System {
             body.displacement += dt * body.velocity;
         }
         self.neighbors.age += dt;
-        let max_fluctuation = integrate::first_half(
+        let drift = integrate::first_half(
             &mut self.particles,
             &self.bodies,
             &self.neighbors,
@@ -327,9 +327,19 @@ impl System {
             self.gravity,
             dt,
         );
+        if let Some(i) = drift.first_non_finite {
+            return Err(EngineError::BlowUp {
+                step: self.step,
+                id: self.particles.id[i],
+                reason: format!(
+                    "has a non-finite state (position {}, velocity {})",
+                    self.particles.position[i], self.particles.velocity[i]
+                ),
+            });
+        }
         if self
             .neighbors
-            .needs_rebuild(max_fluctuation, &self.neighbor_settings)
+            .needs_rebuild(drift.max_fluctuation, &self.neighbor_settings)
         {
             self.rebuild_neighbors();
         }
@@ -344,7 +354,7 @@ impl System {
             }
         }
         self.step += 1;
-        if self.guards.check_interval > 0 && self.step % self.guards.check_interval == 0 {
+        if self.guards.check_interval > 0 && self.step.is_multiple_of(self.guards.check_interval) {
             self.check()?;
         }
         forcing.end_of_step(self);

@@ -174,3 +174,151 @@ pub fn interpolate(curve: &[(f64, f64)], x: f64) -> f64 {
     let (a, b) = (c[k - 1], c[k]);
     a.1 + (x - a.0) * (b.1 - a.1) / (b.0 - a.0)
 }
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Bed diameter of the study [m].
+pub const D: f64 = 0.005;
+
+/// A dense disordered packing in a box periodic in x, y and z: an FCC lattice of
+/// `cells`³ unit cells with neighbours `(1 - squeeze) d` apart, diameters uniform in
+/// [(1 - squeeze) d, (1 + squeeze) d], random velocity components up to `speed`.
+pub fn dense_periodic_packing(
+    cells: usize,
+    material: Material,
+    squeeze: f64,
+    speed: f64,
+    seed: u64,
+) -> System {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let a = (1.0 - squeeze) * D * 2f64.sqrt();
+    let side = cells as f64 * a;
+    let basis = [
+        Vec3::ZERO,
+        Vec3::new(0.5, 0.5, 0.0),
+        Vec3::new(0.5, 0.0, 0.5),
+        Vec3::new(0.0, 0.5, 0.5),
+    ];
+    let mut p = Particles::default();
+    for i in 0..cells {
+        for j in 0..cells {
+            for k in 0..cells {
+                for b in basis {
+                    let x = (Vec3::new(i as f64, j as f64, k as f64) + b + Vec3::splat(0.25)) * a;
+                    let id = p.add_sphere(
+                        x,
+                        0.5 * D * rng.gen_range(1.0 - squeeze..1.0 + squeeze),
+                        2500.0,
+                        0,
+                    );
+                    let v = Vec3::new(
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                        rng.gen_range(-1.0..1.0),
+                    );
+                    p.velocity[id as usize] = speed * v;
+                }
+            }
+        }
+    }
+    let domain = Domain {
+        lo: Vec3::ZERO,
+        hi: Vec3::splat(side),
+        periodic: [true; 3],
+    };
+    let model = ContactModel::new(vec![material], TangentialScheme::Plain);
+    let settings = NeighborSettings {
+        skin: 0.2 * D,
+        ..Default::default()
+    };
+    System::new(p, vec![], domain, model, Vec3::ZERO, 1e-5, settings).unwrap()
+}
+
+/// A bed between rough walls of frozen particles, periodic in x and y: `nx` × `ny` bed
+/// diameters wide, `layers` layers of free particles on a jittered lattice, diameters
+/// uniform in [0.9 d, 1.1 d]. Body 0 is the bottom wall (fixed); with `top` a top wall
+/// (body 1) holds `pressure` [Pa] and moves at `wall_speed` [m/s] in x.
+pub struct BedSpec {
+    pub nx: usize,
+    pub ny: usize,
+    pub layers: usize,
+    pub top: bool,
+    pub pressure: f64,
+    pub wall_speed: f64,
+    pub gravity: f64,
+    pub seed: u64,
+}
+
+pub fn bed(spec: &BedSpec) -> System {
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
+    let (lx, ly) = (spec.nx as f64 * D, spec.ny as f64 * D);
+    let height = (spec.layers as f64 + 4.0) * D * 1.1;
+    let mut p = Particles::default();
+    let wall = |p: &mut Particles, z: f64, body: u32, rng: &mut ChaCha8Rng| {
+        // A randomly placed monolayer: one particle per d² with jitter.
+        for i in 0..spec.nx {
+            for j in 0..spec.ny {
+                let x = Vec3::new(
+                    (i as f64 + rng.gen_range(0.2..0.8)) * D,
+                    (j as f64 + rng.gen_range(0.2..0.8)) * D,
+                    z + rng.gen_range(-0.1..0.1) * D,
+                );
+                p.add_frozen(x, 0.5 * D * rng.gen_range(0.9..1.1), 2500.0, 0, body);
+            }
+        }
+    };
+    wall(&mut p, 0.5 * D, 0, &mut rng);
+    // Lattice spacing of at least 1.15 d so that no two fresh spheres overlap.
+    let (mx, my) = ((lx / (1.15 * D)) as usize, (ly / (1.15 * D)) as usize);
+    for k in 0..spec.layers {
+        for i in 0..mx {
+            for j in 0..my {
+                let x = Vec3::new(
+                    (i as f64 + 0.5 + rng.gen_range(-0.02..0.02)) * lx / mx as f64,
+                    (j as f64 + 0.5 + rng.gen_range(-0.02..0.02)) * ly / my as f64,
+                    (2.0 + 1.15 * k as f64) * D,
+                );
+                p.add_sphere(x, 0.5 * D * rng.gen_range(0.9..1.1), 2500.0, 0);
+            }
+        }
+    }
+    let mut bodies = vec![RigidBody::default()];
+    if spec.top {
+        wall(
+            &mut p,
+            (2.0 + 1.15 * spec.layers as f64 + 0.3) * D,
+            1,
+            &mut rng,
+        );
+        bodies.push(RigidBody {
+            velocity: Vec3::new(spec.wall_speed, 0.0, 0.0),
+            z_control: Some(ZControl {
+                mass: 0.05,
+                damping: 2.0,
+                applied_force: -spec.pressure * lx * ly,
+            }),
+            ..Default::default()
+        });
+    }
+    let domain = Domain {
+        lo: Vec3::ZERO,
+        hi: Vec3::new(lx, ly, 2.0 * height),
+        periodic: [true, true, false],
+    };
+    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
+    let settings = NeighborSettings {
+        skin: 0.2 * D,
+        ..Default::default()
+    };
+    System::new(
+        p,
+        bodies,
+        domain,
+        model,
+        Vec3::new(0.0, 0.0, -spec.gravity),
+        1e-5,
+        settings,
+    )
+    .unwrap()
+}

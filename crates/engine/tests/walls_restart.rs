@@ -1,0 +1,183 @@
+//! Walls carry the bed's weight; checkpoints restart bitwise; results do not depend on the
+//! number of threads; bad set-ups are refused before anything runs.
+
+mod common;
+use common::*;
+use rand::{Rng, SeedableRng};
+use segforce_engine::*;
+
+/// A bed settled under gravity on a bottom wall: the wall force equals the bed's weight
+/// within 0.5 % (time average once the kinetic energy has decayed).
+#[test]
+fn settled_bed_weight_rests_on_bottom_wall() {
+    let g = 9.81;
+    let mut s = bed(&BedSpec {
+        nx: 8,
+        ny: 8,
+        layers: 8,
+        top: false,
+        pressure: 0.0,
+        wall_speed: 0.0,
+        gravity: g,
+        seed: 11,
+    });
+    let p = &s.particles;
+    let weight: f64 = (0..p.len())
+        .filter(|&i| p.is_free(i))
+        .map(|i| p.mass[i] * g)
+        .sum();
+    let mut settled = false;
+    for _ in 0..100 {
+        s.run(1_000, &mut NoForcing).unwrap();
+        if s.kinetic_energy() < 1e-9 * weight * D {
+            settled = true;
+            break;
+        }
+    }
+    assert!(
+        settled,
+        "bed still moving after {} s: KE {}",
+        s.time(),
+        s.kinetic_energy()
+    );
+    let mut force = 0.0;
+    let samples = 2_000;
+    for _ in 0..samples {
+        s.step(&mut NoForcing).unwrap();
+        force += -s.bodies[0].force.z;
+    }
+    force /= samples as f64;
+    eprintln!(
+        "settled after {:.3} s: wall force {force:.6} N, weight {weight:.6} N",
+        s.time()
+    );
+    assert!(
+        relative_error(force, weight) < 5e-3,
+        "wall force {force} N, weight {weight} N"
+    );
+}
+
+fn sheared_bed() -> System {
+    let mut s = bed(&BedSpec {
+        nx: 8,
+        ny: 7,
+        layers: 8,
+        top: true,
+        pressure: 1000.0,
+        wall_speed: 0.3,
+        gravity: 9.81,
+        seed: 3,
+    });
+    s.contact.scheme = TangentialScheme::Synchronized;
+    s
+}
+
+/// Stop at a random step, write a checkpoint, read it back, resume: the final state is
+/// bitwise that of a run that never stopped.
+#[test]
+fn restart_from_checkpoint_is_bitwise() {
+    let total = 3_000;
+    let mut reference = sheared_bed();
+    reference.run(total, &mut NoForcing).unwrap();
+
+    let stop = rand_chacha::ChaCha8Rng::seed_from_u64(99).gen_range(1..total);
+    let mut first = sheared_bed();
+    first.run(stop, &mut NoForcing).unwrap();
+    let dir = std::env::temp_dir().join(format!("segforce-restart-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ckpt");
+    write_checkpoint(&path, &first, b"sampler state").unwrap();
+    drop(first);
+    let (mut resumed, payload) = read_checkpoint(&path).unwrap();
+    assert_eq!(payload, b"sampler state");
+    resumed.run(total - stop, &mut NoForcing).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(resumed.neighbors.contact_count() > 0);
+    assert_eq!(
+        resumed, reference,
+        "resumed run (stopped at step {stop}) differs"
+    );
+}
+
+/// Same scenario and thread count: same numbers; and here also across thread counts,
+/// since work is split in fixed chunks.
+#[test]
+fn results_are_bitwise_identical_across_runs_and_threads() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut s = sheared_bed();
+            s.run(2_000, &mut NoForcing).unwrap();
+            s
+        })
+    };
+    let one = run(1);
+    assert_eq!(one, run(1));
+    assert_eq!(one, run(2));
+    assert_eq!(one, run(3));
+}
+
+#[test]
+fn checkpoint_of_another_version_or_garbage_is_refused() {
+    let dir = std::env::temp_dir().join(format!("segforce-ckpt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bad.ckpt");
+    std::fs::write(&path, b"not a checkpoint").unwrap();
+    let err = read_checkpoint(&path).unwrap_err().to_string();
+    assert!(err.contains("not a segforce checkpoint"), "{err}");
+    let mut bytes = b"SEGFCKPT".to_vec();
+    bytes.extend_from_slice(&(CHECKPOINT_VERSION + 1).to_le_bytes());
+    std::fs::write(&path, &bytes).unwrap();
+    let err = read_checkpoint(&path).unwrap_err().to_string();
+    assert!(err.contains("format version"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// SPEC §6: dt = 1e-5 s is about t_c/35 and 0.11 of the Rayleigh time for the study's
+/// bed; a step twice the Rayleigh limit is refused with the limit in the message.
+#[test]
+fn time_step_guard_reports_and_refuses() {
+    let mut s = sheared_bed();
+    let report = s.check_time_step(0.15).unwrap();
+    assert!(
+        (report.collision_time / report.dt - 35.0).abs() < 5.0,
+        "{report}"
+    );
+    assert!(
+        (report.dt / report.rayleigh_time - 0.11).abs() < 0.02,
+        "{report}"
+    );
+    s.dt = 5e-5;
+    let err = s.check_time_step(0.15).unwrap_err().to_string();
+    assert!(
+        err.contains("exceeds the limit") && err.contains("Rayleigh"),
+        "{err}"
+    );
+}
+
+/// A blown-up state stops the run with a diagnostic naming the particle.
+#[test]
+fn blow_up_names_the_particle() {
+    let mut s = sheared_bed();
+    s.run(10, &mut NoForcing).unwrap();
+    let victim = s.particles.index_of(100).unwrap();
+    s.particles.velocity[victim].z = f64::NAN;
+    let err = s.run(200, &mut NoForcing).unwrap_err().to_string();
+    assert!(
+        err.contains("particle id 100") && err.contains("non-finite"),
+        "{err}"
+    );
+
+    let mut s = sheared_bed();
+    s.run(10, &mut NoForcing).unwrap();
+    let victim = s.particles.index_of(100).unwrap();
+    s.particles.position[victim].z = -1.0;
+    let err = s.run(200, &mut NoForcing).unwrap_err().to_string();
+    assert!(
+        err.contains("particle id 100") && err.contains("left the box"),
+        "{err}"
+    );
+}
