@@ -97,7 +97,8 @@ pub(crate) fn second_half(p: &mut Particles, gravity: Vec3, dt: f64) {
 
 /// Contact forces and torques on every particle from its full neighbour list, advancing the
 /// tangential history by `history_dt` (zero at set-up). Also records each particle's
-/// largest overlap fraction δ / min(r_i, r_j) for the guards.
+/// largest overlap fraction δ / min(r_i, r_j) for the guards, and, with `record`, the force
+/// of each touching list entry (for stress sampling).
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,
@@ -105,6 +106,7 @@ pub(crate) fn contact_forces(
     model: &ContactModel,
     history_dt: f64,
     overlap_fraction: &mut [f64],
+    record: Option<&mut Vec<Vec3>>,
 ) {
     let (x, v, w, radius, inv_mass, material) = (
         &p.position,
@@ -117,6 +119,10 @@ pub(crate) fn contact_forces(
     let offsets = &list.offsets;
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
+    let record_all = record.map(|r| {
+        r.resize(list.entries.len(), Vec3::ZERO);
+        SharedMut::new(r)
+    });
     let scheme = model.scheme;
     p.force
         .par_chunks_mut(CHUNK)
@@ -130,7 +136,8 @@ pub(crate) fn contact_forces(
             let range = entry_base..offsets[end] as usize;
             // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
             let entries = unsafe { entries_all.slice(range.clone()) };
-            let history = unsafe { history_all.slice(range) };
+            let history = unsafe { history_all.slice(range.clone()) };
+            let mut recorded = record_all.as_ref().map(|r| unsafe { r.slice(range) });
             for k in 0..force.len() {
                 let i = base + k;
                 let (xi, ri) = (x[i], radius[i]);
@@ -171,6 +178,9 @@ pub(crate) fn contact_forces(
                         history_dt,
                         &mut history[e],
                     );
+                    if let Some(rec) = recorded.as_deref_mut() {
+                        rec[e] = out.force;
+                    }
                     f += out.force;
                     t += out.torque;
                     worst = worst.max((contact - dist) / ri.min(rj));

@@ -28,7 +28,7 @@ pub use contact::{ContactModel, Material, PairParameters, TangentialScheme};
 pub use error::EngineError;
 pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
 pub use particles::{Particles, BODY_FREE};
-pub use system::{Domain, Forcing, Guards, NoForcing, RigidBody, System, ZControl};
+pub use system::{ContactRecord, Domain, Forcing, Guards, NoForcing, RigidBody, System, ZControl};
 pub use timestep::{hertz_collision_time, rayleigh_time, TimeStepReport};
 
 /// Three-vector of `f64` used for every position, velocity and force (SI units).

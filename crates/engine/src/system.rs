@@ -155,8 +155,23 @@ pub struct System {
     /// Largest overlap fraction per particle in the last force evaluation.
     #[serde(skip)]
     pub(crate) overlap_fraction: Vec<f64>,
+    /// Force of each touching list entry at the last evaluation, while recording.
+    #[serde(skip)]
+    contact_record: Option<Vec<Vec3>>,
     #[serde(skip)]
     scratch: Scratch,
+}
+
+/// One contact of the last force evaluation, seen from particle `i`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactRecord {
+    /// Current indices of the two particles.
+    pub i: usize,
+    pub j: usize,
+    /// Branch vector r_ij = x_i − x_j (minimum image) [m].
+    pub branch: Vec3,
+    /// Force on i from j [N].
+    pub force: Vec3,
 }
 
 #[derive(Default)]
@@ -202,6 +217,7 @@ impl System {
             neighbors: NeighborList::default(),
             guards: Guards::default(),
             overlap_fraction: Vec::new(),
+            contact_record: None,
             scratch: Scratch::default(),
         };
         system.validate()?;
@@ -294,6 +310,7 @@ impl System {
             &self.contact,
             history_dt,
             &mut self.overlap_fraction,
+            self.contact_record.as_mut(),
         );
         for body in &mut self.bodies {
             body.force = Vec3::ZERO;
@@ -359,6 +376,41 @@ impl System {
         }
         forcing.end_of_step(self);
         Ok(())
+    }
+
+    /// Starts or stops storing each contact's force at every force evaluation (costs one
+    /// store per contact while on; samplers switch it on for the steps they sample).
+    pub fn record_contacts(&mut self, on: bool) {
+        self.contact_record = if on {
+            Some(self.contact_record.take().unwrap_or_default())
+        } else {
+            None
+        };
+    }
+
+    /// Contacts of the last force evaluation, each pair once (from the side of the lower
+    /// index); empty unless [`System::record_contacts`] was on for it.
+    pub fn recorded_contacts(&self) -> impl Iterator<Item = ContactRecord> + '_ {
+        let record = self.contact_record.as_deref().unwrap_or(&[]);
+        let list = &self.neighbors;
+        let n = if record.len() == list.entries.len() {
+            self.particles.len()
+        } else {
+            0
+        };
+        (0..n).flat_map(move |i| {
+            (list.offsets[i] as usize..list.offsets[i + 1] as usize).filter_map(move |k| {
+                let (j, touching) = list.entry(k);
+                (touching && i < j).then(|| ContactRecord {
+                    i,
+                    j,
+                    branch: self
+                        .domain
+                        .minimum_image(self.particles.position[i] - self.particles.position[j]),
+                    force: record[k],
+                })
+            })
+        })
     }
 
     /// Runs `steps` steps.

@@ -181,3 +181,29 @@ fn blow_up_names_the_particle() {
         "{err}"
     );
 }
+
+/// Recorded contacts (each pair once) add up to every particle's net contact force.
+#[test]
+fn recorded_contacts_add_up_to_particle_forces() {
+    let mut s = sheared_bed();
+    s.run(500, &mut NoForcing).unwrap();
+    s.record_contacts(true);
+    s.step(&mut NoForcing).unwrap();
+    let mut sum = vec![Vec3::ZERO; s.particles.len()];
+    let mut count = 0;
+    for c in s.recorded_contacts() {
+        sum[c.i] += c.force;
+        sum[c.j] -= c.force;
+        assert!(c.branch.length() < s.particles.radius[c.i] + s.particles.radius[c.j]);
+        count += 1;
+    }
+    assert_eq!(count, s.neighbors.contact_count() / 2);
+    for (i, f) in sum.iter().enumerate() {
+        let scale = s.particles.force[i].length().max(1e-6);
+        assert!(
+            (*f - s.particles.force[i]).length() < 1e-9 * scale,
+            "particle {i}: {f} vs {}",
+            s.particles.force[i]
+        );
+    }
+}
