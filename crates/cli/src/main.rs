@@ -9,6 +9,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod plot;
 mod predict;
 
@@ -23,12 +24,15 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Predict(predict::PredictArgs),
+    /// Throughput of the engine on the study's sheared bed (particle-steps per second).
+    Bench(bench::BenchArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
         Command::Predict(args) => predict::run(args),
+        Command::Bench(args) => bench::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

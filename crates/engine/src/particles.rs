@@ -94,7 +94,14 @@ impl Particles {
         self.body[i] == BODY_FREE
     }
 
-    /// Reorders every array so that new index `k` holds old particle `order[k]`.
+    /// Keeps only the particles for which `keep(index)` is true, in order; ids are kept.
+    pub fn retain(&mut self, keep: impl Fn(usize) -> bool) {
+        let order: Vec<u32> = (0..self.len() as u32).filter(|&i| keep(i as usize)).collect();
+        self.permute(&order, &mut Vec::new(), &mut Vec::new());
+    }
+
+    /// Reorders every array so that new index `k` holds old particle `order[k]`
+    /// (particles missing from `order` are dropped).
     pub(crate) fn permute(
         &mut self,
         order: &[u32],

@@ -80,7 +80,7 @@ fn restart_from_checkpoint_is_bitwise() {
     let mut reference = sheared_bed();
     reference.run(total, &mut NoForcing).unwrap();
 
-    let stop = rand_chacha::ChaCha8Rng::seed_from_u64(99).gen_range(1..total);
+    let stop = rand_chacha::ChaCha8Rng::seed_from_u64(99).random_range(1..total);
     let mut first = sheared_bed();
     first.run(stop, &mut NoForcing).unwrap();
     let dir = std::env::temp_dir().join(format!("segforce-restart-{}", std::process::id()));

@@ -208,14 +208,14 @@ pub fn dense_periodic_packing(
                     let x = (Vec3::new(i as f64, j as f64, k as f64) + b + Vec3::splat(0.25)) * a;
                     let id = p.add_sphere(
                         x,
-                        0.5 * D * rng.gen_range(1.0 - squeeze..1.0 + squeeze),
+                        0.5 * D * rng.random_range(1.0 - squeeze..1.0 + squeeze),
                         2500.0,
                         0,
                     );
                     let v = Vec3::new(
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(-1.0..1.0),
-                        rng.gen_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
+                        rng.random_range(-1.0..1.0),
                     );
                     p.velocity[id as usize] = speed * v;
                 }
@@ -260,11 +260,11 @@ pub fn bed(spec: &BedSpec) -> System {
         for i in 0..spec.nx {
             for j in 0..spec.ny {
                 let x = Vec3::new(
-                    (i as f64 + rng.gen_range(0.2..0.8)) * D,
-                    (j as f64 + rng.gen_range(0.2..0.8)) * D,
-                    z + rng.gen_range(-0.1..0.1) * D,
+                    (i as f64 + rng.random_range(0.2..0.8)) * D,
+                    (j as f64 + rng.random_range(0.2..0.8)) * D,
+                    z + rng.random_range(-0.1..0.1) * D,
                 );
-                p.add_frozen(x, 0.5 * D * rng.gen_range(0.9..1.1), 2500.0, 0, body);
+                p.add_frozen(x, 0.5 * D * rng.random_range(0.9..1.1), 2500.0, 0, body);
             }
         }
     };
@@ -275,11 +275,11 @@ pub fn bed(spec: &BedSpec) -> System {
         for i in 0..mx {
             for j in 0..my {
                 let x = Vec3::new(
-                    (i as f64 + 0.5 + rng.gen_range(-0.02..0.02)) * lx / mx as f64,
-                    (j as f64 + 0.5 + rng.gen_range(-0.02..0.02)) * ly / my as f64,
+                    (i as f64 + 0.5 + rng.random_range(-0.02..0.02)) * lx / mx as f64,
+                    (j as f64 + 0.5 + rng.random_range(-0.02..0.02)) * ly / my as f64,
                     (2.0 + 1.15 * k as f64) * D,
                 );
-                p.add_sphere(x, 0.5 * D * rng.gen_range(0.9..1.1), 2500.0, 0);
+                p.add_sphere(x, 0.5 * D * rng.random_range(0.9..1.1), 2500.0, 0);
             }
         }
     }

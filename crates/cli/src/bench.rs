@@ -1,0 +1,116 @@
+//! `segforce bench`: particle-steps per second and peak memory on the study's sheared bed.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use segforce_flows::bench::{prepared_tile, BenchBed, TILE};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Args)]
+pub struct BenchArgs {
+    /// Number of particles wanted (walls included); the bed is made of whole
+    /// 15 d × 10 d × 40 d tiles (about 7,000 particles each).
+    #[arg(long, default_value_t = 7000)]
+    particles: usize,
+    /// Steps timed.
+    #[arg(long, default_value_t = 2000)]
+    steps: u64,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Steps that prepare the tile (lid at P₀) before timing; not timed.
+    #[arg(long, default_value_t = 20_000)]
+    prepare_steps: u64,
+    /// Untimed steps on the final bed before the timed ones.
+    #[arg(long, default_value_t = 200)]
+    warmup_steps: u64,
+    /// Seed of the bed.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Reuse (or create) the prepared tile in this checkpoint file.
+    #[arg(long)]
+    tile_cache: Option<PathBuf>,
+    /// Also write the same problem for LIGGGHTS 3.8 (`bench.data`, `in.bench`) in this folder.
+    #[arg(long)]
+    export_liggghts: Option<PathBuf>,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn run(args: BenchArgs) -> Result<()> {
+    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    pool.install(|| bench(&args, threads))
+}
+
+fn tile(args: &BenchArgs) -> Result<BenchBed> {
+    if let Some(path) = &args.tile_cache {
+        if path.exists() {
+            let (system, _) = segforce_engine::read_checkpoint(path)?;
+            let mut bed = prepared_tile(0, args.seed)?;
+            bed.system = system;
+            return Ok(bed);
+        }
+    }
+    let bed = prepared_tile(args.prepare_steps, args.seed)?;
+    if let Some(path) = &args.tile_cache {
+        segforce_engine::write_checkpoint(path, &bed.system, &[])?;
+    }
+    Ok(bed)
+}
+
+fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
+    let tile = tile(args)?;
+    let per_tile = tile.system.particles.len();
+    let tiles = ((args.particles as f64 / per_tile as f64).round() as usize).max(1);
+    // Keep the tiled bed as square as the 3:2 tile allows.
+    let tiles_y = (1..=tiles).rev().find(|&ty| tiles % ty == 0 && ty * ty <= tiles).unwrap_or(1);
+    let tiles_x = tiles / tiles_y;
+    let mut bed = tile.tiled(tiles_x, tiles_y)?;
+    if let Some(dir) = &args.export_liggghts {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let (data, script) = bed.liggghts_input(args.warmup_steps + args.steps, "bench.data");
+        std::fs::write(dir.join("bench.data"), data)?;
+        std::fs::write(dir.join("in.bench"), script)?;
+    }
+    bed.system.run(args.warmup_steps, &mut bed.forcing)?;
+    let builds_before = bed.system.neighbors.builds;
+    let start = Instant::now();
+    bed.system.run(args.steps, &mut bed.forcing)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let n = bed.system.particles.len();
+    let rate = (n as u64 * args.steps) as f64 / seconds;
+    let rebuilds = bed.system.neighbors.builds - builds_before;
+    let contacts = bed.system.neighbors.contact_count() as f64 / n as f64;
+    let peak = peak_memory_bytes();
+    let l = bed.system.domain.hi - bed.system.domain.lo;
+    let d = segforce_flows::bench::DIAMETER;
+    if args.json {
+        let value = serde_json::json!({
+            "particles": n, "steps": args.steps, "threads": threads, "seconds": seconds,
+            "particle_steps_per_second": rate, "neighbor_rebuilds": rebuilds,
+            "contacts_per_particle": contacts, "peak_memory_bytes": peak,
+            "box_in_bed_diameters": [l.x / d, l.y / d, l.z / d],
+        });
+        println!("{value}");
+    } else {
+        println!("bed: {n} particles ({tiles_x} × {tiles_y} tiles of {:?} d), {threads} thread(s)", TILE);
+        println!("{} steps in {seconds:.3} s: {rate:.4e} particle-steps/s", args.steps);
+        println!("neighbour rebuilds: {rebuilds} ({:.0} steps each)", args.steps as f64 / rebuilds.max(1) as f64);
+        println!("contacts per particle: {contacts:.2}");
+        match peak {
+            Some(bytes) => println!("peak memory: {:.1} MiB", bytes as f64 / (1024.0 * 1024.0)),
+            None => println!("peak memory: unknown on this system"),
+        }
+    }
+    Ok(())
+}
+
+/// Peak resident set size of this process (Linux `VmHWM`).
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}

@@ -1,0 +1,198 @@
+//! The benchmark bed (issue 3): the study's controlled-velocity bed between rough particle
+//! walls, sheared with the stabilizing force, in a tile of 15 d × 10 d × 40 d that is
+//! prepared once (lid held at P₀ until the packing has compacted) and then repeated
+//! periodically in x and y to reach the requested size. During the timed part the lid keeps
+//! its height and moves at u(h), so LIGGGHTS can run the very same problem.
+
+use crate::bed::{BedBuilder, BOTTOM_WALL, TOP_WALL};
+use crate::forcing::{FlowForcing, StabilizingForce};
+use crate::profile::VelocityProfile;
+use segforce_engine::{
+    ContactModel, Domain, EngineError, Material, NeighborSettings, Particles, RigidBody, System, TangentialScheme,
+    Vec3, ZControl,
+};
+use std::fmt::Write as _;
+
+/// Bed diameter d [m], density ρ [kg/m³] and the flow of the benchmark (SPEC §2, §6).
+pub const DIAMETER: f64 = 0.005;
+pub const DENSITY: f64 = 2500.0;
+pub const SHEAR_RATE: f64 = 30.0;
+pub const OVERBURDEN_PRESSURE: f64 = 1000.0;
+pub const GRAVITY: f64 = 9.81;
+pub const STABILIZING_COEFFICIENT: f64 = 0.1;
+/// Tile size in bed diameters.
+pub const TILE: [f64; 3] = [15.0, 12.0, 40.0];
+/// Verlet skin [m] (0.2 d), the same in both codes.
+pub const SKIN: f64 = 0.001;
+
+/// A benchmark problem: state plus forcing.
+pub struct BenchBed {
+    pub system: System,
+    pub forcing: FlowForcing,
+    /// The imposed profile (quadratic, C₀ h/γ̇₀ = 2: the steepest of the study).
+    pub profile: VelocityProfile,
+    pub z_bottom: f64,
+}
+
+fn profile(depth: f64) -> VelocityProfile {
+    VelocityProfile::Quadratic { shear_rate: SHEAR_RATE, curvature: 2.0 * SHEAR_RATE / depth, depth }
+}
+
+/// Builds and prepares one tile: `prepare_steps` steps with the lid held at P₀.
+pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineError> {
+    let depth = TILE[2] * DIAMETER;
+    let builder = BedBuilder {
+        length: TILE[0] * DIAMETER,
+        width: TILE[1] * DIAMETER,
+        depth,
+        diameter: DIAMETER,
+        polydispersity: 0.1,
+        density: DENSITY,
+        top_wall: true,
+        seed,
+    };
+    let built = builder.build();
+    let profile = profile(depth);
+    let mut bodies = built.bodies;
+    let area = builder.length * builder.width;
+    bodies[TOP_WALL as usize] = RigidBody {
+        velocity: Vec3::new(profile.top_velocity(), 0.0, 0.0),
+        // A lid of ten bed layers' mass, critically damped enough not to ring.
+        z_control: Some(ZControl { mass: 0.5, damping: 50.0, applied_force: -OVERBURDEN_PRESSURE * area }),
+        ..Default::default()
+    };
+    let domain = Domain {
+        lo: Vec3::ZERO,
+        hi: Vec3::new(builder.length, builder.width, built.z_top + 10.0 * DIAMETER),
+        periodic: [true, true, false],
+    };
+    let mut particles = built.particles;
+    // Start the bed moving with the imposed profile.
+    for i in 0..particles.len() {
+        if particles.is_free(i) {
+            particles.velocity[i].x = profile.velocity(particles.position[i].z - built.z_bottom);
+        }
+    }
+    let settings = NeighborSettings {
+        skin: SKIN,
+        reference_flow: Some(profile.reference_flow(built.z_bottom)),
+        spatial_sort: true,
+    };
+    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
+    let system = System::new(particles, bodies, domain, model, Vec3::new(0.0, 0.0, -GRAVITY), 1e-5, settings)?;
+    let forcing = FlowForcing {
+        stabilizing: Some(StabilizingForce { profile, coefficient: STABILIZING_COEFFICIENT, z_bottom: built.z_bottom }),
+        tethers: Vec::new(),
+    };
+    let mut bed = BenchBed { system, forcing, profile, z_bottom: built.z_bottom };
+    bed.system.run(prepare_steps, &mut bed.forcing)?;
+    Ok(bed)
+}
+
+impl BenchBed {
+    /// Repeats the bed `tiles_x` × `tiles_y` times in x and y and fixes the lid's height.
+    pub fn tiled(&self, tiles_x: usize, tiles_y: usize) -> Result<BenchBed, EngineError> {
+        let s = &self.system;
+        let l = s.domain.hi - s.domain.lo;
+        let mut particles = Particles::default();
+        for ty in 0..tiles_y {
+            for tx in 0..tiles_x {
+                let shift = Vec3::new(tx as f64 * l.x, ty as f64 * l.y, 0.0);
+                for i in 0..s.particles.len() {
+                    let p = &s.particles;
+                    let mut x = p.position[i];
+                    s.domain.wrap_all(std::slice::from_mut(&mut x));
+                    let density = p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
+                    let id = if p.is_free(i) {
+                        particles.add_sphere(x + shift, p.radius[i], density, p.material[i])
+                    } else {
+                        particles.add_frozen(x + shift, p.radius[i], density, p.material[i], p.body[i])
+                    } as usize;
+                    particles.velocity[id] = p.velocity[i];
+                    particles.angular_velocity[id] = p.angular_velocity[i];
+                }
+            }
+        }
+        let mut bodies = s.bodies.clone();
+        bodies[TOP_WALL as usize].z_control = None;
+        bodies[TOP_WALL as usize].velocity = Vec3::new(self.profile.top_velocity(), 0.0, 0.0);
+        for b in &mut bodies {
+            b.acceleration_z = 0.0;
+        }
+        let domain = Domain {
+            lo: s.domain.lo,
+            hi: Vec3::new(s.domain.lo.x + tiles_x as f64 * l.x, s.domain.lo.y + tiles_y as f64 * l.y, s.domain.hi.z),
+            periodic: s.domain.periodic,
+        };
+        let system = System::new(particles, bodies, domain, s.contact.clone(), s.gravity, s.dt, s.neighbor_settings.clone())?;
+        Ok(BenchBed { system, forcing: self.forcing.clone(), profile: self.profile, z_bottom: self.z_bottom })
+    }
+
+    /// The same state and problem as a LIGGGHTS 3.8 data file and input script running
+    /// `steps` steps; types 1 = bed, 2 = bottom wall, 3 = top wall.
+    pub fn liggghts_input(&self, steps: u64, data_file: &str) -> (String, String) {
+        let s = &self.system;
+        let p = &s.particles;
+        let mut data = String::new();
+        let kind = |i: usize| match p.body[i] {
+            b if b == BOTTOM_WALL => 2,
+            b if b == TOP_WALL => 3,
+            _ => 1,
+        };
+        writeln!(data, "segforce benchmark bed\n\n{} atoms\n3 atom types\n", p.len()).unwrap();
+        let (lo, hi) = (s.domain.lo, s.domain.hi);
+        writeln!(data, "{:.17e} {:.17e} xlo xhi\n{:.17e} {:.17e} ylo yhi\n{:.17e} {:.17e} zlo zhi\n", lo.x, hi.x, lo.y, hi.y, lo.z, hi.z).unwrap();
+        writeln!(data, "Atoms\n").unwrap();
+        let mut wrapped = p.position.clone();
+        s.domain.wrap_all(&mut wrapped);
+        for i in 0..p.len() {
+            let density = p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
+            let x = wrapped[i];
+            writeln!(data, "{} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, kind(i), 2.0 * p.radius[i], density, x.x, x.y, x.z).unwrap();
+        }
+        writeln!(data, "\nVelocities\n").unwrap();
+        for i in 0..p.len() {
+            let (v, w) = (p.velocity[i], p.angular_velocity[i]);
+            writeln!(data, "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, v.x, v.y, v.z, w.x, w.y, w.z).unwrap();
+        }
+        let m = Material::STUDY;
+        let VelocityProfile::Quadratic { shear_rate, curvature, depth } = self.profile else {
+            unreachable!("the benchmark profile is quadratic")
+        };
+        let pairs = |v: f64| vec![format!("{v}"); 9].join(" ");
+        let script = format!(
+            "# segforce benchmark: the same bed, contact law and forcing as `segforce bench`\n\
+             atom_style granular\natom_modify map array\nboundary p p f\nnewton off\n\
+             communicate single vel yes\nunits si\nprocessors * * 1\n\
+             read_data {data_file}\n\
+             neighbor {SKIN} bin\nneigh_modify delay 0 exclude type 2 2 exclude type 3 3 exclude type 2 3\n\
+             fix m1 all property/global youngsModulus peratomtype {y} {y} {y}\n\
+             fix m2 all property/global poissonsRatio peratomtype {nu} {nu} {nu}\n\
+             fix m3 all property/global coefficientRestitution peratomtypepair 3 {e}\n\
+             fix m4 all property/global coefficientFriction peratomtypepair 3 {mu}\n\
+             pair_style gran model hertz tangential history\npair_coeff * *\n\
+             timestep {dt}\n\
+             group bed type 1\ngroup top type 3\n\
+             fix gravity bed gravity {GRAVITY} vector 0.0 0.0 -1.0\n\
+             fix integrate bed nve/sphere\n\
+             fix lid top move linear {u0} 0.0 0.0\n\
+             variable z_flow atom z-{zb}\n\
+             variable u_imposed atom ({a})*v_z_flow+({c})*v_z_flow*v_z_flow\n\
+             variable f_stab atom {coef}*(v_u_imposed-vx)\n\
+             fix stabilize bed addforce v_f_stab 0.0 0.0\n\
+             thermo 1000\n\
+             run {steps}\n",
+            y = m.youngs_modulus,
+            nu = m.poisson_ratio,
+            e = pairs(m.restitution),
+            mu = pairs(m.friction),
+            dt = s.dt,
+            u0 = self.profile.top_velocity(),
+            zb = self.z_bottom,
+            a = shear_rate - 0.5 * curvature * depth,
+            c = 0.5 * curvature,
+            coef = STABILIZING_COEFFICIENT,
+        );
+        (data, script)
+    }
+}
