@@ -39,8 +39,12 @@ pub struct BenchArgs {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
     pool.install(|| bench(&args, threads))
 }
 
@@ -65,7 +69,10 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let per_tile = tile.system.particles.len();
     let tiles = ((args.particles as f64 / per_tile as f64).round() as usize).max(1);
     // Keep the tiled bed as square as the 3:2 tile allows.
-    let tiles_y = (1..=tiles).rev().find(|&ty| tiles % ty == 0 && ty * ty <= tiles).unwrap_or(1);
+    let tiles_y = (1..=tiles)
+        .rev()
+        .find(|&ty| tiles % ty == 0 && ty * ty <= tiles)
+        .unwrap_or(1);
     let tiles_x = tiles / tiles_y;
     let mut bed = tile.tiled(tiles_x, tiles_y)?;
     if let Some(dir) = &args.export_liggghts {
@@ -82,7 +89,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let n = bed.system.particles.len();
     let rate = (n as u64 * args.steps) as f64 / seconds;
     let rebuilds = bed.system.neighbors.builds - builds_before;
-    let contacts = bed.system.neighbors.contact_count() as f64 / n as f64;
+    let contacts = 2.0 * bed.system.neighbors.contact_count() as f64 / n as f64;
     let peak = peak_memory_bytes();
     let l = bed.system.domain.hi - bed.system.domain.lo;
     let d = segforce_flows::bench::DIAMETER;
@@ -95,9 +102,18 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
         });
         println!("{value}");
     } else {
-        println!("bed: {n} particles ({tiles_x} × {tiles_y} tiles of {:?} d), {threads} thread(s)", TILE);
-        println!("{} steps in {seconds:.3} s: {rate:.4e} particle-steps/s", args.steps);
-        println!("neighbour rebuilds: {rebuilds} ({:.0} steps each)", args.steps as f64 / rebuilds.max(1) as f64);
+        println!(
+            "bed: {n} particles ({tiles_x} × {tiles_y} tiles of {:?} d), {threads} thread(s)",
+            TILE
+        );
+        println!(
+            "{} steps in {seconds:.3} s: {rate:.4e} particle-steps/s",
+            args.steps
+        );
+        println!(
+            "neighbour rebuilds: {rebuilds} ({:.0} steps each)",
+            args.steps as f64 / rebuilds.max(1) as f64
+        );
         println!("contacts per particle: {contacts:.2}");
         match peak {
             Some(bytes) => println!("peak memory: {:.1} MiB", bytes as f64 / (1024.0 * 1024.0)),

@@ -2,8 +2,7 @@
 //!
 //! Every expression below is written so that evaluating the pair as (i, j) and as (j, i)
 //! gives forces that are exact negatives in floating point (only negation, commutative
-//! sums and products): the engine keeps a full neighbour list, evaluates each contact
-//! from both sides, and still conserves momentum to rounding.
+//! sums and products), so the result does not depend on which side the list stores.
 
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
@@ -34,7 +33,7 @@ impl Material {
 /// How the tangential displacement ξ is advanced (SPEC §2, "Known pitfall").
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 pub enum TangentialScheme {
-    /// LIGGGHTS: full-step normal, half-step velocities.
+    /// LIGGGHTS: full-step normal, half-step velocities; ξ projected onto the tangent plane.
     #[default]
     Plain,
     /// Vyas et al. 2025 (LAMMPS `synchronized_verlet`): ξ advanced in the half-step
@@ -143,10 +142,10 @@ pub(crate) struct ContactInput {
     pub omega_j: Vec3,
 }
 
-/// Force on i and the torque on i.
+/// Force on i, and n × F_t: the torque on i is −r_i n × F_t, on j −r_j n × F_t.
 pub(crate) struct ContactOutput {
     pub force: Vec3,
-    pub torque: Vec3,
+    pub torque_axis: Vec3,
 }
 
 /// Normal unit vector, or its half-step counterpart, and the tangential relative velocity
@@ -206,7 +205,8 @@ pub(crate) fn hertz_history(
 
     let v_t = tangential_velocity(input, n);
     *xi = match scheme {
-        TangentialScheme::Plain => rotate_into_plane(*xi, n) + dt * v_t,
+        // LIGGGHTS projects ξ onto the new tangent plane (its length shrinks by O(Δn²)).
+        TangentialScheme::Plain => *xi - xi.dot(n) * n + dt * v_t,
         TangentialScheme::Synchronized => {
             let r_half = input.r - (0.5 * dt) * input.v_rel;
             let n_half = r_half * (1.0 / r_half.length());
@@ -227,7 +227,7 @@ pub(crate) fn hertz_history(
     };
     ContactOutput {
         force: f_n * n + f_t,
-        torque: -input.radius_i * n.cross(f_t),
+        torque_axis: n.cross(f_t),
     }
 }
 
@@ -248,7 +248,7 @@ mod tests {
         }
     }
 
-    /// The full neighbour list relies on (i,j) and (j,i) giving exact negatives.
+    /// Which side of a pair the list stores must not matter: (i,j) and (j,i) give exact negatives.
     #[test]
     fn pair_forces_are_exact_negatives() {
         let pair = PairParameters::mix(&Material::STUDY, &Material::STUDY, 0.8, 0.5);

@@ -95,10 +95,12 @@ pub(crate) fn second_half(p: &mut Particles, gravity: Vec3, dt: f64) {
         });
 }
 
-/// Contact forces and torques on every particle from its full neighbour list, advancing the
-/// tangential history by `history_dt` (zero at set-up). Also records each particle's
-/// largest overlap fraction δ / min(r_i, r_j) for the guards, and, with `record`, the force
-/// of each touching list entry (for stress sampling).
+/// Contact forces and torques on every particle, advancing the tangential history by
+/// `history_dt` (zero at set-up). Each pair is evaluated once, from the half list: the
+/// owner `i` adds it to its own force at once and leaves it in the list's pair buffers;
+/// then every particle adds the pairs it is the `j` of, in a fixed order. Entries not in
+/// contact keep zeros in the buffers, so that gathering needs no test. Also records each
+/// particle's largest overlap fraction δ / min(r_i, r_j) over its own pairs, for the guards.
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,
@@ -106,7 +108,6 @@ pub(crate) fn contact_forces(
     model: &ContactModel,
     history_dt: f64,
     overlap_fraction: &mut [f64],
-    record: Option<&mut Vec<Vec3>>,
 ) {
     let (x, v, w, radius, inv_mass, material) = (
         &p.position,
@@ -119,10 +120,8 @@ pub(crate) fn contact_forces(
     let offsets = &list.offsets;
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
-    let record_all = record.map(|r| {
-        r.resize(list.entries.len(), Vec3::ZERO);
-        SharedMut::new(r)
-    });
+    let force_all = SharedMut::new(&mut list.pair_force);
+    let axis_all = SharedMut::new(&mut list.pair_torque_axis);
     let scheme = model.scheme;
     p.force
         .par_chunks_mut(CHUNK)
@@ -135,14 +134,19 @@ pub(crate) fn contact_forces(
             let entry_base = offsets[base] as usize;
             let range = entry_base..offsets[end] as usize;
             // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-            let entries = unsafe { entries_all.slice(range.clone()) };
-            let history = unsafe { history_all.slice(range.clone()) };
-            let mut recorded = record_all.as_ref().map(|r| unsafe { r.slice(range) });
+            let (entries, history, pair_force, pair_axis) = unsafe {
+                (
+                    entries_all.slice(range.clone()),
+                    history_all.slice(range.clone()),
+                    force_all.slice(range.clone()),
+                    axis_all.slice(range),
+                )
+            };
             for k in 0..force.len() {
                 let i = base + k;
                 let (xi, ri) = (x[i], radius[i]);
                 let mut f = Vec3::ZERO;
-                let mut t = Vec3::ZERO;
+                let mut axis = Vec3::ZERO;
                 let mut worst: f64 = 0.0;
                 for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base {
                     let entry = entries[e];
@@ -155,6 +159,8 @@ pub(crate) fn contact_forces(
                         if entry & TOUCHING != 0 {
                             entries[e] = entry & INDEX_MASK;
                             history[e] = Vec3::ZERO;
+                            pair_force[e] = Vec3::ZERO;
+                            pair_axis[e] = Vec3::ZERO;
                         }
                         continue;
                     }
@@ -178,16 +184,38 @@ pub(crate) fn contact_forces(
                         history_dt,
                         &mut history[e],
                     );
-                    if let Some(rec) = recorded.as_deref_mut() {
-                        rec[e] = out.force;
-                    }
+                    pair_force[e] = out.force;
+                    pair_axis[e] = out.torque_axis;
                     f += out.force;
-                    t += out.torque;
+                    axis += out.torque_axis;
                     worst = worst.max((contact - dist) / ri.min(rj));
                 }
                 force[k] = f;
-                torque[k] = t;
+                torque[k] = -ri * axis;
                 overlap_out[k] = worst;
+            }
+        });
+
+    let (pair_force, pair_axis) = (&list.pair_force, &list.pair_torque_axis);
+    let (reverse_offsets, reverse_entries) = (&list.reverse_offsets, &list.reverse_entries);
+    p.force
+        .par_chunks_mut(CHUNK)
+        .zip(p.torque.par_chunks_mut(CHUNK))
+        .enumerate()
+        .for_each(|(c, (force, torque))| {
+            let base = c * CHUNK;
+            for k in 0..force.len() {
+                let i = base + k;
+                let mut f = Vec3::ZERO;
+                let mut axis = Vec3::ZERO;
+                for &e in
+                    &reverse_entries[reverse_offsets[i] as usize..reverse_offsets[i + 1] as usize]
+                {
+                    f += pair_force[e as usize];
+                    axis += pair_axis[e as usize];
+                }
+                force[k] -= f;
+                torque[k] -= radius[i] * axis;
             }
         });
 }

@@ -1,5 +1,6 @@
-//! Neighbour search: cell binning plus a Verlet list with a skin, a full list (each pair
-//! stored from both sides) with the tangential history ξ of each entry.
+//! Neighbour search: cell binning plus a Verlet list with a skin. The list is a half list
+//! (pair (i, j) stored once, under i < j) with the tangential history ξ of each entry, and a
+//! reverse index so that each particle can gather the forces of the pairs it is the `j` of.
 //!
 //! Rebuild criterion. The textbook rule (rebuild once any particle has moved half the skin)
 //! rebuilds every few steps in a sheared bed whose top moves at metres per second. With a
@@ -89,15 +90,22 @@ impl Default for NeighborSettings {
     }
 }
 
-/// Full neighbour list in CSR form, with one tangential displacement per entry.
+/// Half neighbour list in CSR form, with one tangential displacement per entry.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct NeighborList {
     /// Entries of particle i are `entries[offsets[i]..offsets[i+1]]`.
     pub offsets: Vec<u32>,
-    /// Neighbour index, with [`TOUCHING`] set while in contact.
+    /// Neighbour index j > i, with [`TOUCHING`] set while in contact.
     pub entries: Vec<u32>,
-    /// Tangential displacement ξ [m] of each entry, zero while not touching.
+    /// Tangential displacement ξ [m] of each entry, seen from i; zero while not touching.
     pub history: Vec<Vec3>,
+    /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
+    pub reverse_offsets: Vec<u32>,
+    pub reverse_entries: Vec<u32>,
+    /// Force on i from j of each touching entry at the last evaluation [N].
+    pub pair_force: Vec<Vec3>,
+    /// n × F_t of each touching entry (the torque on each side is −r n × F_t) [N].
+    pub pair_torque_axis: Vec<Vec3>,
     /// Positions at the last build.
     pub build_position: Vec<Vec3>,
     /// Reference-flow velocity at each particle's build height [m/s].
@@ -118,7 +126,7 @@ impl NeighborList {
         ((e & INDEX_MASK) as usize, e & TOUCHING != 0)
     }
 
-    /// Number of entries currently in contact.
+    /// Number of pairs currently in contact.
     pub fn contact_count(&self) -> usize {
         self.entries.iter().filter(|&&e| e & TOUCHING != 0).count()
     }
@@ -153,7 +161,7 @@ pub(crate) struct RebuildScratch {
 }
 
 /// Particles per parallel chunk: large enough to amortize scheduling, small enough to balance.
-pub(crate) const CHUNK: usize = 512;
+pub(crate) const CHUNK: usize = 256;
 
 struct Grid {
     lo: Vec3,
@@ -308,7 +316,7 @@ pub(crate) fn rebuild(
                 let ri = p.radius[i];
                 let frozen_i = !p.is_free(i);
                 let consider = |j: usize, entries: &mut Vec<u32>| {
-                    if j == i || (frozen_i && !p.is_free(j)) {
+                    if j <= i || (frozen_i && !p.is_free(j)) {
                         return;
                     }
                     let cut = ri + p.radius[j] + skin;
@@ -360,7 +368,8 @@ pub(crate) fn rebuild(
     list.history.clear();
     list.history.resize(list.entries.len(), Vec3::ZERO);
 
-    // Carry ξ over: new entry (i, j) is old entry (old(i), old(j)).
+    // Carry ξ over: new entry (i, j) is the old pair (old(i), old(j)), stored under the
+    // smaller old index; seen from the other side, ξ changes sign.
     if had_list {
         let identity = !sorted;
         let old_index = |k: usize| {
@@ -373,6 +382,10 @@ pub(crate) fn rebuild(
         let old_offsets = &scratch.old_offsets;
         let old_entries = &scratch.old_entries;
         let old_history = &scratch.old_history;
+        let find = |owner: usize, other: usize| {
+            (old_offsets[owner] as usize..old_offsets[owner + 1] as usize)
+                .find(|&ok| old_entries[ok] == (other as u32 | TOUCHING))
+        };
         let offsets = &list.offsets;
         let entries_out = SharedMut::new(&mut list.entries);
         let history_out = SharedMut::new(&mut list.history);
@@ -385,17 +398,45 @@ pub(crate) fn rebuild(
             let history = unsafe { history_out.slice(range) };
             for i in chunk * CHUNK..end {
                 let oi = old_index(i);
-                let old = old_offsets[oi] as usize..old_offsets[oi + 1] as usize;
-                for k in offsets[i] as usize..offsets[i + 1] as usize {
-                    let oj = old_index(entries[k - base] as usize) as u32;
-                    if let Some(ok) = old.clone().find(|&ok| old_entries[ok] == (oj | TOUCHING)) {
-                        entries[k - base] |= TOUCHING;
-                        history[k - base] = old_history[ok];
+                for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
+                    let oj = old_index(entries[k] as usize);
+                    let carried = if oi < oj {
+                        find(oi, oj).map(|ok| old_history[ok])
+                    } else {
+                        find(oj, oi).map(|ok| -old_history[ok])
+                    };
+                    if let Some(xi) = carried {
+                        entries[k] |= TOUCHING;
+                        history[k] = xi;
                     }
                 }
             }
         });
     }
+
+    // Reverse index, in entry order so that gathering is deterministic.
+    list.reverse_offsets.clear();
+    list.reverse_offsets.resize(n + 1, 0);
+    for &e in &list.entries {
+        list.reverse_offsets[(e & INDEX_MASK) as usize + 1] += 1;
+    }
+    for i in 0..n {
+        list.reverse_offsets[i + 1] += list.reverse_offsets[i];
+    }
+    list.reverse_entries.clear();
+    list.reverse_entries.resize(list.entries.len(), 0);
+    {
+        let mut fill = list.reverse_offsets.clone();
+        for (k, &e) in list.entries.iter().enumerate() {
+            let j = (e & INDEX_MASK) as usize;
+            list.reverse_entries[fill[j] as usize] = k as u32;
+            fill[j] += 1;
+        }
+    }
+    list.pair_force.clear();
+    list.pair_force.resize(list.entries.len(), Vec3::ZERO);
+    list.pair_torque_axis.clear();
+    list.pair_torque_axis.resize(list.entries.len(), Vec3::ZERO);
 
     list.build_position.clone_from(&particles.position);
     list.build_flow_velocity.clear();

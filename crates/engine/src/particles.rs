@@ -96,7 +96,9 @@ impl Particles {
 
     /// Keeps only the particles for which `keep(index)` is true, in order; ids are kept.
     pub fn retain(&mut self, keep: impl Fn(usize) -> bool) {
-        let order: Vec<u32> = (0..self.len() as u32).filter(|&i| keep(i as usize)).collect();
+        let order: Vec<u32> = (0..self.len() as u32)
+            .filter(|&i| keep(i as usize))
+            .collect();
         self.permute(&order, &mut Vec::new(), &mut Vec::new());
     }
 

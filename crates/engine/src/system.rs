@@ -155,9 +155,6 @@ pub struct System {
     /// Largest overlap fraction per particle in the last force evaluation.
     #[serde(skip)]
     pub(crate) overlap_fraction: Vec<f64>,
-    /// Force of each touching list entry at the last evaluation, while recording.
-    #[serde(skip)]
-    contact_record: Option<Vec<Vec3>>,
     #[serde(skip)]
     scratch: Scratch,
 }
@@ -217,7 +214,6 @@ impl System {
             neighbors: NeighborList::default(),
             guards: Guards::default(),
             overlap_fraction: Vec::new(),
-            contact_record: None,
             scratch: Scratch::default(),
         };
         system.validate()?;
@@ -310,7 +306,6 @@ impl System {
             &self.contact,
             history_dt,
             &mut self.overlap_fraction,
-            self.contact_record.as_mut(),
         );
         for body in &mut self.bodies {
             body.force = Vec3::ZERO;
@@ -378,22 +373,11 @@ impl System {
         Ok(())
     }
 
-    /// Starts or stops storing each contact's force at every force evaluation (costs one
-    /// store per contact while on; samplers switch it on for the steps they sample).
-    pub fn record_contacts(&mut self, on: bool) {
-        self.contact_record = if on {
-            Some(self.contact_record.take().unwrap_or_default())
-        } else {
-            None
-        };
-    }
-
-    /// Contacts of the last force evaluation, each pair once (from the side of the lower
-    /// index); empty unless [`System::record_contacts`] was on for it.
+    /// Contacts of the last force evaluation, each pair once, with the force on i from j.
+    /// Always available: the force loop stores every pair's force anyway (half list).
     pub fn recorded_contacts(&self) -> impl Iterator<Item = ContactRecord> + '_ {
-        let record = self.contact_record.as_deref().unwrap_or(&[]);
         let list = &self.neighbors;
-        let n = if record.len() == list.entries.len() {
+        let n = if list.offsets.len() == self.particles.len() + 1 {
             self.particles.len()
         } else {
             0
@@ -401,13 +385,13 @@ impl System {
         (0..n).flat_map(move |i| {
             (list.offsets[i] as usize..list.offsets[i + 1] as usize).filter_map(move |k| {
                 let (j, touching) = list.entry(k);
-                (touching && i < j).then(|| ContactRecord {
+                touching.then(|| ContactRecord {
                     i,
                     j,
                     branch: self
                         .domain
                         .minimum_image(self.particles.position[i] - self.particles.position[j]),
-                    force: record[k],
+                    force: list.pair_force[k],
                 })
             })
         })
@@ -490,8 +474,7 @@ impl System {
                 if overlap > 0.0 {
                     let pair = self.contact.pair(p.material[i], p.material[j]);
                     let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-                    // Each pair appears twice in the full list.
-                    energy += 0.5 * 8.0 / 15.0 * pair.y_star * r_star.sqrt() * overlap.powf(2.5);
+                    energy += 8.0 / 15.0 * pair.y_star * r_star.sqrt() * overlap.powf(2.5);
                 }
             }
         }

@@ -21,7 +21,7 @@ fn elastic_frictionless_packing_conserves_energy() {
     };
     let mut s = dense_periodic_packing(4, frictionless, 0.003, 0.1, 1);
     s.setup(&mut NoForcing);
-    let contacts = s.neighbors.contact_count() / 2;
+    let contacts = s.neighbors.contact_count();
     assert!(
         contacts > s.particles.len(),
         "not dense: {contacts} contacts for {} spheres",

@@ -7,14 +7,19 @@ use proptest::prelude::*;
 use segforce_engine::*;
 use std::collections::BTreeSet;
 
-/// Pairs (id_i, id_j) of the list, as stored from i's side.
+/// Pairs (id_i, id_j) of the half list, in both orders.
 fn listed_pairs(s: &System) -> BTreeSet<(u32, u32)> {
     let p = &s.particles;
     let mut set = BTreeSet::new();
     for i in 0..p.len() {
         for k in s.neighbors.offsets[i] as usize..s.neighbors.offsets[i + 1] as usize {
             let (j, _) = s.neighbors.entry(k);
+            assert!(i < j, "half list stores j > i");
             assert!(set.insert((p.id[i], p.id[j])), "pair listed twice");
+            assert!(
+                set.insert((p.id[j], p.id[i])),
+                "pair listed from both sides"
+            );
         }
     }
     set

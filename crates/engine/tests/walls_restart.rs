@@ -187,7 +187,6 @@ fn blow_up_names_the_particle() {
 fn recorded_contacts_add_up_to_particle_forces() {
     let mut s = sheared_bed();
     s.run(500, &mut NoForcing).unwrap();
-    s.record_contacts(true);
     s.step(&mut NoForcing).unwrap();
     let mut sum = vec![Vec3::ZERO; s.particles.len()];
     let mut count = 0;
@@ -197,7 +196,7 @@ fn recorded_contacts_add_up_to_particle_forces() {
         assert!(c.branch.length() < s.particles.radius[c.i] + s.particles.radius[c.j]);
         count += 1;
     }
-    assert_eq!(count, s.neighbors.contact_count() / 2);
+    assert_eq!(count, s.neighbors.contact_count());
     for (i, f) in sum.iter().enumerate() {
         let scale = s.particles.force[i].length().max(1e-6);
         assert!(

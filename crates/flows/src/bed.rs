@@ -96,12 +96,20 @@ impl BedBuilder {
         let clearance = 1.25 * self.diameter * (1.0 + self.polydispersity);
         let nearest = self.diameter * (1.0 + self.polydispersity);
         let cell = nearest * std::f64::consts::SQRT_2;
-        let (nx, ny) = ((self.length / cell).floor().max(1.0) as usize, (self.width / cell).floor().max(1.0) as usize);
+        let (nx, ny) = (
+            (self.length / cell).floor().max(1.0) as usize,
+            (self.width / cell).floor().max(1.0) as usize,
+        );
         let (ax, ay) = (self.length / nx as f64, self.width / ny as f64);
         let z_first = z_bottom + clearance;
         let z_last = z_bottom + self.depth - if self.top_wall { clearance } else { 0.0 };
         let nz = ((z_last - z_first) / cell).floor().max(0.0) as usize;
-        let basis = [(0.0, 0.0, 0.0), (0.5, 0.5, 0.0), (0.5, 0.0, 0.5), (0.0, 0.5, 0.5)];
+        let basis = [
+            (0.0, 0.0, 0.0),
+            (0.5, 0.5, 0.0),
+            (0.5, 0.0, 0.5),
+            (0.0, 0.5, 0.5),
+        ];
         let mut top: f64 = z_first;
         for k in 0..=nz {
             for j in 0..ny {
@@ -111,7 +119,8 @@ impl BedBuilder {
                         if z > z_last {
                             continue;
                         }
-                        let x = Vec3::new((i as f64 + bx + 0.25) * ax, (j as f64 + by + 0.25) * ay, z);
+                        let x =
+                            Vec3::new((i as f64 + bx + 0.25) * ax, (j as f64 + by + 0.25) * ay, z);
                         let d = self.diameter_sample(&mut rng);
                         particles.add_sphere(x, 0.5 * d, self.density, 0);
                         top = top.max(z);
@@ -127,7 +136,12 @@ impl BedBuilder {
         } else {
             top
         };
-        Built { particles, bodies, z_bottom, z_top }
+        Built {
+            particles,
+            bodies,
+            z_bottom,
+            z_top,
+        }
     }
 }
 
@@ -135,9 +149,19 @@ impl Built {
     /// Replaces the bed particles overlapping a sphere of diameter `diameter` at `at` by it
     /// (density `density`, material `material`), periodic in x and y with `period`; returns
     /// its id.
-    pub fn insert_intruder(&mut self, at: Vec3, diameter: f64, density: f64, material: u8, period: Vec3) -> u32 {
+    pub fn insert_intruder(
+        &mut self,
+        at: Vec3,
+        diameter: f64,
+        density: f64,
+        material: u8,
+        period: Vec3,
+    ) -> u32 {
         let r = 0.5 * diameter;
-        let (position, radius) = (self.particles.position.clone(), self.particles.radius.clone());
+        let (position, radius) = (
+            self.particles.position.clone(),
+            self.particles.radius.clone(),
+        );
         self.particles.retain(|i| {
             let mut d = position[i] - at;
             d.x -= period.x * (d.x / period.x).round();

@@ -8,8 +8,8 @@ use crate::bed::{BedBuilder, BOTTOM_WALL, TOP_WALL};
 use crate::forcing::{FlowForcing, StabilizingForce};
 use crate::profile::VelocityProfile;
 use segforce_engine::{
-    ContactModel, Domain, EngineError, Material, NeighborSettings, Particles, RigidBody, System, TangentialScheme,
-    Vec3, ZControl,
+    ContactModel, Domain, EngineError, Material, NeighborSettings, Particles, RigidBody, System,
+    TangentialScheme, Vec3, ZControl,
 };
 use std::fmt::Write as _;
 
@@ -21,7 +21,7 @@ pub const OVERBURDEN_PRESSURE: f64 = 1000.0;
 pub const GRAVITY: f64 = 9.81;
 pub const STABILIZING_COEFFICIENT: f64 = 0.1;
 /// Tile size in bed diameters.
-pub const TILE: [f64; 3] = [15.0, 12.0, 40.0];
+pub const TILE: [f64; 3] = [15.0, 10.0, 40.0];
 /// Verlet skin [m] (0.2 d), the same in both codes.
 pub const SKIN: f64 = 0.001;
 
@@ -35,7 +35,11 @@ pub struct BenchBed {
 }
 
 fn profile(depth: f64) -> VelocityProfile {
-    VelocityProfile::Quadratic { shear_rate: SHEAR_RATE, curvature: 2.0 * SHEAR_RATE / depth, depth }
+    VelocityProfile::Quadratic {
+        shear_rate: SHEAR_RATE,
+        curvature: 2.0 * SHEAR_RATE / depth,
+        depth,
+    }
 }
 
 /// Builds and prepares one tile: `prepare_steps` steps with the lid held at P₀.
@@ -58,7 +62,11 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
     bodies[TOP_WALL as usize] = RigidBody {
         velocity: Vec3::new(profile.top_velocity(), 0.0, 0.0),
         // A lid of ten bed layers' mass, critically damped enough not to ring.
-        z_control: Some(ZControl { mass: 0.5, damping: 50.0, applied_force: -OVERBURDEN_PRESSURE * area }),
+        z_control: Some(ZControl {
+            mass: 0.5,
+            damping: 50.0,
+            applied_force: -OVERBURDEN_PRESSURE * area,
+        }),
         ..Default::default()
     };
     let domain = Domain {
@@ -79,12 +87,29 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         spatial_sort: true,
     };
     let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
-    let system = System::new(particles, bodies, domain, model, Vec3::new(0.0, 0.0, -GRAVITY), 1e-5, settings)?;
+    let system = System::new(
+        particles,
+        bodies,
+        domain,
+        model,
+        Vec3::new(0.0, 0.0, -GRAVITY),
+        1e-5,
+        settings,
+    )?;
     let forcing = FlowForcing {
-        stabilizing: Some(StabilizingForce { profile, coefficient: STABILIZING_COEFFICIENT, z_bottom: built.z_bottom }),
+        stabilizing: Some(StabilizingForce {
+            profile,
+            coefficient: STABILIZING_COEFFICIENT,
+            z_bottom: built.z_bottom,
+        }),
         tethers: Vec::new(),
     };
-    let mut bed = BenchBed { system, forcing, profile, z_bottom: built.z_bottom };
+    let mut bed = BenchBed {
+        system,
+        forcing,
+        profile,
+        z_bottom: built.z_bottom,
+    };
     bed.system.run(prepare_steps, &mut bed.forcing)?;
     Ok(bed)
 }
@@ -102,11 +127,18 @@ impl BenchBed {
                     let p = &s.particles;
                     let mut x = p.position[i];
                     s.domain.wrap_all(std::slice::from_mut(&mut x));
-                    let density = p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
+                    let density =
+                        p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
                     let id = if p.is_free(i) {
                         particles.add_sphere(x + shift, p.radius[i], density, p.material[i])
                     } else {
-                        particles.add_frozen(x + shift, p.radius[i], density, p.material[i], p.body[i])
+                        particles.add_frozen(
+                            x + shift,
+                            p.radius[i],
+                            density,
+                            p.material[i],
+                            p.body[i],
+                        )
                     } as usize;
                     particles.velocity[id] = p.velocity[i];
                     particles.angular_velocity[id] = p.angular_velocity[i];
@@ -121,11 +153,28 @@ impl BenchBed {
         }
         let domain = Domain {
             lo: s.domain.lo,
-            hi: Vec3::new(s.domain.lo.x + tiles_x as f64 * l.x, s.domain.lo.y + tiles_y as f64 * l.y, s.domain.hi.z),
+            hi: Vec3::new(
+                s.domain.lo.x + tiles_x as f64 * l.x,
+                s.domain.lo.y + tiles_y as f64 * l.y,
+                s.domain.hi.z,
+            ),
             periodic: s.domain.periodic,
         };
-        let system = System::new(particles, bodies, domain, s.contact.clone(), s.gravity, s.dt, s.neighbor_settings.clone())?;
-        Ok(BenchBed { system, forcing: self.forcing.clone(), profile: self.profile, z_bottom: self.z_bottom })
+        let system = System::new(
+            particles,
+            bodies,
+            domain,
+            s.contact.clone(),
+            s.gravity,
+            s.dt,
+            s.neighbor_settings.clone(),
+        )?;
+        Ok(BenchBed {
+            system,
+            forcing: self.forcing.clone(),
+            profile: self.profile,
+            z_bottom: self.z_bottom,
+        })
     }
 
     /// The same state and problem as a LIGGGHTS 3.8 data file and input script running
@@ -139,24 +188,61 @@ impl BenchBed {
             b if b == TOP_WALL => 3,
             _ => 1,
         };
-        writeln!(data, "segforce benchmark bed\n\n{} atoms\n3 atom types\n", p.len()).unwrap();
+        writeln!(
+            data,
+            "segforce benchmark bed\n\n{} atoms\n3 atom types\n",
+            p.len()
+        )
+        .unwrap();
         let (lo, hi) = (s.domain.lo, s.domain.hi);
-        writeln!(data, "{:.17e} {:.17e} xlo xhi\n{:.17e} {:.17e} ylo yhi\n{:.17e} {:.17e} zlo zhi\n", lo.x, hi.x, lo.y, hi.y, lo.z, hi.z).unwrap();
+        writeln!(
+            data,
+            "{:.17e} {:.17e} xlo xhi\n{:.17e} {:.17e} ylo yhi\n{:.17e} {:.17e} zlo zhi\n",
+            lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
+        )
+        .unwrap();
         writeln!(data, "Atoms\n").unwrap();
         let mut wrapped = p.position.clone();
         s.domain.wrap_all(&mut wrapped);
         for i in 0..p.len() {
             let density = p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
             let x = wrapped[i];
-            writeln!(data, "{} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, kind(i), 2.0 * p.radius[i], density, x.x, x.y, x.z).unwrap();
+            writeln!(
+                data,
+                "{} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                i + 1,
+                kind(i),
+                2.0 * p.radius[i],
+                density,
+                x.x,
+                x.y,
+                x.z
+            )
+            .unwrap();
         }
         writeln!(data, "\nVelocities\n").unwrap();
         for i in 0..p.len() {
             let (v, w) = (p.velocity[i], p.angular_velocity[i]);
-            writeln!(data, "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}", i + 1, v.x, v.y, v.z, w.x, w.y, w.z).unwrap();
+            writeln!(
+                data,
+                "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
+                i + 1,
+                v.x,
+                v.y,
+                v.z,
+                w.x,
+                w.y,
+                w.z
+            )
+            .unwrap();
         }
         let m = Material::STUDY;
-        let VelocityProfile::Quadratic { shear_rate, curvature, depth } = self.profile else {
+        let VelocityProfile::Quadratic {
+            shear_rate,
+            curvature,
+            depth,
+        } = self.profile
+        else {
             unreachable!("the benchmark profile is quadratic")
         };
         let pairs = |v: f64| vec![format!("{v}"); 9].join(" ");

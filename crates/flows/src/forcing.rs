@@ -30,14 +30,22 @@ pub struct Tether {
 
 impl Tether {
     pub fn new(intruder: u32, stiffness: f64, z0: f64) -> Self {
-        Tether { intruder, stiffness, z0, cached_index: 0 }
+        Tether {
+            intruder,
+            stiffness,
+            z0,
+            cached_index: 0,
+        }
     }
 
     /// Current index of the intruder (a linear search only after a reorder).
     pub fn index(&mut self, system: &System) -> usize {
         let ids = &system.particles.id;
         if ids.get(self.cached_index) != Some(&self.intruder) {
-            self.cached_index = system.particles.index_of(self.intruder).expect("intruder present");
+            self.cached_index = system
+                .particles
+                .index_of(self.intruder)
+                .expect("intruder present");
         }
         self.cached_index
     }
