@@ -1,0 +1,85 @@
+//! Samplers of a sheared granular bed, for the run loop to call every so many steps.
+//!
+//! Each sampler is a plain function of `&System` (no state, no cost between samples):
+//!
+//! - [`sample_intruder`]: the intruder's height, tether force, net contact force and the
+//!   segregation force `F_seg(t) = k (z_i(t) − z_0) + m_i g_z` (SPEC §4);
+//! - [`depth_profile`]: binned depth profiles after Silbert et al. (2001) and the paper's
+//!   §2.3 (packing fraction, velocity, fluctuations, kinetic and contact stress);
+//! - [`kernel_profile`]: the same fields coarse-grained with a Gaussian or Lucy kernel in z
+//!   (Goldhirsch 2010; Weinhart et al. 2012), smooth enough to differentiate twice;
+//! - [`sample_global`]: kinetic energy, contact count, wall heights and pressures;
+//! - [`write_vtu`]: a particle snapshot as a VTK XML UnstructuredGrid (`.vtu`).
+//!
+//! The samplers that need contact forces read `System::recorded_contacts`, the touching
+//! pairs of the last force evaluation with their branch vectors and forces, so they are
+//! called after a completed step (`Forcing::end_of_step`). Conventions (SPEC §0): SI units,
+//! z up, stress compressive-positive.
+
+mod error;
+mod global;
+mod intruder;
+mod kernel;
+mod profile;
+mod tensor;
+mod vtu;
+
+pub use error::SamplerError;
+pub use global::{sample_global, GlobalSample, Walls};
+pub use intruder::{sample_intruder, ContactForce, IntruderSample, Tether};
+pub use kernel::{kernel_profile, Kernel};
+pub use profile::{depth_profile, field_names, BinGrid, PointFields, Profile, FIELD_COUNT};
+pub use tensor::{SymmetricTensor, COMPONENTS};
+pub use vtu::{write_vtu, ParticleType, VtuEncoding};
+
+use std::io::Write;
+use std::path::Path;
+
+use segforce_engine::{ContactRecord, System};
+
+/// The contacts of the last force evaluation, each touching pair once; an error when the
+/// neighbour list has touching entries but no force was recorded for them.
+fn recorded_contacts(system: &System) -> Result<Vec<ContactRecord>, SamplerError> {
+    let contacts: Vec<ContactRecord> = system.recorded_contacts().collect();
+    let touching = system.neighbors.contact_count();
+    if contacts.is_empty() && touching > 0 {
+        return Err(SamplerError::ContactsNotRecorded { touching });
+    }
+    Ok(contacts)
+}
+
+/// `L_x L_y` [m²], the area a depth profile spans.
+fn xy_area(system: &System) -> f64 {
+    let l = system.domain.hi - system.domain.lo;
+    l.x * l.y
+}
+
+/// Volume `4/3 π r³` of a sphere of radius `radius` [m³].
+fn sphere_volume(radius: f64) -> f64 {
+    4.0 / 3.0 * std::f64::consts::PI * radius.powi(3)
+}
+
+/// Writes `bytes` to `path` atomically: into a temporary file in the same directory, flushed
+/// to disk, then renamed over `path`, so that a reader (or a crash) never sees half a file.
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SamplerError> {
+    let io = |source| SamplerError::Io {
+        path: path.display().to_string(),
+        source,
+    };
+    let name = path
+        .file_name()
+        .ok_or_else(|| io(std::io::Error::other("not a file name")))?;
+    let mut temporary_name = std::ffi::OsString::from(".");
+    temporary_name.push(name);
+    temporary_name.push(format!(".{}.tmp", std::process::id()));
+    let temporary = path.with_file_name(temporary_name);
+    let written = std::fs::File::create(&temporary).and_then(|mut file| {
+        file.write_all(bytes)?;
+        file.sync_all()
+    });
+    if let Err(error) = written.and_then(|()| std::fs::rename(&temporary, path)) {
+        let _ = std::fs::remove_file(&temporary);
+        return Err(io(error));
+    }
+    Ok(())
+}
