@@ -1,0 +1,28 @@
+//! Segregation force and local flow from a run's saved samples (SPEC §4, paper §2.3).
+//!
+//! - [`run_dir`]: the run directory's layout and [`RunInfo`];
+//! - [`Recorder`]: the samples kept in memory during a run and written as raw tables;
+//! - [`averaging`]: time-averaged, smoothed profiles with gradients, local values;
+//! - [`statistics`]: means of autocorrelated series with Zhang's and the blocking error;
+//! - [`table`]: CSV and Parquet tables with units;
+//! - [`analyze`]: raw tables → `profiles.{csv,parquet}` and `summary.json`.
+//!
+//! The runner's side, in order: [`RunDir::create`], [`RunDir::write_run_info`], push the
+//! samplers' results into a [`Recorder`] (checkpoint it with the run), call
+//! [`Recorder::write_raw`] to flush, and finally [`analyze`]. `segforce analyze` calls
+//! [`analyze`] again on saved data with other options.
+
+pub mod averaging;
+mod error;
+mod recorder;
+pub mod run_dir;
+pub mod statistics;
+mod summary;
+pub mod table;
+
+pub use averaging::{AveragedProfile, Smoothing};
+pub use error::AnalysisError;
+pub use recorder::Recorder;
+pub use run_dir::{RunDir, RunInfo};
+pub use statistics::{mean_estimate, MeanEstimate};
+pub use summary::{analyze, AnalysisOptions, Summary};

@@ -1,0 +1,134 @@
+//! The layout of a run directory, shared by the runner (`segforce run`) and
+//! `segforce analyze`:
+//!
+//! ```text
+//! RUN_DIR/
+//!   run_info.json                  RunInfo: what the analysis needs beyond the tables
+//!   profiles_raw.{csv,parquet}     per-snapshot binned profiles, long format
+//!   intruder.{csv,parquet}         intruder series
+//!   global.{csv,parquet}           global series
+//!   profiles.{csv,parquet}         analysis: averaged profiles with gradients
+//!   summary.json                   analysis: F_seg, local flow, prediction
+//!   snapshots/particles_NNNNNN.vtu particle snapshots
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use segforce_samplers::{write_atomically, BinGrid, Tether};
+use serde::{Deserialize, Serialize};
+
+use crate::AnalysisError;
+
+/// Stem of the raw per-snapshot profile table.
+pub const PROFILES_RAW: &str = "profiles_raw";
+/// Stem of the intruder series.
+pub const INTRUDER: &str = "intruder";
+/// Stem of the global series.
+pub const GLOBAL: &str = "global";
+/// Stem of the averaged profile table the analysis writes.
+pub const PROFILES: &str = "profiles";
+
+/// What the analysis needs to know about a run that is not in its tables (SI units).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunInfo {
+    /// Bed particle mean diameter `d` [m].
+    pub bed_diameter: f64,
+    /// Bed particle density `ρ` [kg/m³].
+    pub bed_density: f64,
+    /// Intruder size ratio `R = d_i/d`.
+    pub size_ratio: f64,
+    /// Intruder density ratio `R_ρ = ρ_i/ρ`.
+    pub density_ratio: f64,
+    /// Intruder's stable particle id.
+    pub intruder_id: u32,
+    /// Intruder mass `m_i` [kg] (as simulated, which a polydisperse bed's `d` need not give
+    /// exactly).
+    pub intruder_mass: f64,
+    /// The tether's stiffness `k` [N/m] and anchor `z_0` [m]; absent for a free intruder.
+    pub tether: Option<Tether>,
+    /// Gravity along −z, `g_z = g cos θ` [m/s²].
+    pub gravity_z: f64,
+    /// The bins of the raw profiles: lower edge, width and count (the z range).
+    pub bins: BinGrid,
+    /// Time between intruder samples [s].
+    pub intruder_interval: f64,
+    /// Time between profile snapshots [s].
+    pub profile_interval: f64,
+    /// Start of the steady window [s]: the default window runs from here to the end.
+    pub steady_start: f64,
+    /// The model's coefficient set: `jing2021` for the paper's, else the path of a TOML file
+    /// (relative to the run directory unless absolute).
+    pub coefficients: String,
+}
+
+/// A run directory (see the module docs for its files).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunDir {
+    root: PathBuf,
+}
+
+impl RunDir {
+    /// The run directory at `root` (nothing is created).
+    pub fn new(root: impl Into<PathBuf>) -> Self {
+        RunDir { root: root.into() }
+    }
+
+    /// Creates `root` and `root/snapshots` if missing.
+    pub fn create(root: impl Into<PathBuf>) -> Result<Self, AnalysisError> {
+        let run = RunDir::new(root);
+        let snapshots = run.root.join("snapshots");
+        std::fs::create_dir_all(&snapshots).map_err(|e| AnalysisError::io(&snapshots, e))?;
+        Ok(run)
+    }
+
+    pub fn root(&self) -> &Path {
+        &self.root
+    }
+
+    /// `run_info.json`.
+    pub fn run_info_path(&self) -> PathBuf {
+        self.root.join("run_info.json")
+    }
+
+    /// `summary.json`.
+    pub fn summary_path(&self) -> PathBuf {
+        self.root.join("summary.json")
+    }
+
+    /// `STEM.csv` of a table.
+    pub fn csv_path(&self, stem: &str) -> PathBuf {
+        self.root.join(format!("{stem}.csv"))
+    }
+
+    /// `snapshots/particles_NNNNNN.vtu`, for the `index`-th snapshot.
+    pub fn snapshot_path(&self, index: u64) -> PathBuf {
+        self.root
+            .join("snapshots")
+            .join(format!("particles_{index:06}.vtu"))
+    }
+
+    /// Writes `run_info.json` (atomically).
+    pub fn write_run_info(&self, info: &RunInfo) -> Result<(), AnalysisError> {
+        write_json(&self.run_info_path(), info)
+    }
+
+    /// Reads `run_info.json`.
+    pub fn read_run_info(&self) -> Result<RunInfo, AnalysisError> {
+        let path = self.run_info_path();
+        let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::io(&path, e))?;
+        serde_json::from_str(&text).map_err(|source| AnalysisError::Json {
+            path: path.display().to_string(),
+            source,
+        })
+    }
+}
+
+/// Writes `value` as pretty JSON to `path`, atomically.
+pub(crate) fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), AnalysisError> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|source| AnalysisError::Json {
+        path: path.display().to_string(),
+        source,
+    })?;
+    text.push('\n');
+    Ok(write_atomically(path, text.as_bytes())?)
+}

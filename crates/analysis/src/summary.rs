@@ -1,0 +1,477 @@
+//! `analyze`: from a run directory's raw tables and `run_info.json` to the averaged
+//! profiles (`profiles.{csv,parquet}`) and `summary.json`.
+
+use std::path::Path;
+
+use segforce_model::flow::gravity_force_scale;
+use segforce_model::{
+    predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, Verdict, JING2021,
+};
+use segforce_samplers::{field_names, Profile};
+use serde::Serialize;
+
+use crate::averaging::{average_profiles, interpolate, AveragedProfile, Smoothing};
+use crate::recorder::Recorder;
+use crate::run_dir::{write_json, RunDir, RunInfo, PROFILES};
+use crate::statistics::{mean_estimate, MeanEstimate};
+use crate::table::{Column, Table};
+use crate::AnalysisError;
+
+/// Fewer effective samples than this make the error bar itself unreliable.
+const FEW_EFFECTIVE_SAMPLES: f64 = 20.0;
+/// Relative disagreement of the two error estimates worth a warning.
+const ERROR_ESTIMATES_DISAGREE: f64 = 0.3;
+/// Standard errors by which `F_seg` must differ from the weight for a measured verdict.
+const VERDICT_SIGMAS: f64 = 2.0;
+
+/// What to average and how; the default is the steady window, the raw bins and the
+/// paper's five-bin moving average.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct AnalysisOptions {
+    /// Time window `[t0, t1]` [s]; `None` runs from `RunInfo::steady_start` to the end.
+    pub window: Option<(f64, f64)>,
+    /// Bin width [m]; `None` keeps the raw bins. Raw bins can only be merged, so this must
+    /// be a whole multiple of the raw width (see [`Profile::coarsen`]).
+    pub bin_width: Option<f64>,
+    /// Spatial smoothing of each snapshot.
+    pub smoothing: Smoothing,
+}
+
+/// The reported segregation force: the spring-displacement estimator when the intruder is
+/// tethered, else the mean contact force (SI units).
+#[derive(Clone, Debug, Serialize)]
+pub struct SegregationForce {
+    /// `spring` or `contact`.
+    pub estimator: &'static str,
+    /// `F_seg` [N].
+    pub mean: f64,
+    /// Zhang's standard error [N].
+    pub stderr: f64,
+    /// Blocking standard error [N].
+    pub block_stderr: f64,
+    /// `s/√n` [N].
+    pub naive_stderr: f64,
+    pub effective_samples: f64,
+    /// `τ_int` [s].
+    pub correlation_time: f64,
+    pub samples: usize,
+    /// The intruder's weight `m_i g_z` [N].
+    pub weight: f64,
+    /// `F_seg / (m_i g_z)`; null when `g_z = 0`.
+    pub ratio: f64,
+    /// `rise`, `sink`, or `undecided` when `F_seg − m_i g_z` is within 2 standard errors
+    /// of zero.
+    pub verdict: &'static str,
+}
+
+/// Each estimator of `F_seg` the run gives (SPEC §4).
+#[derive(Clone, Debug, Serialize)]
+pub struct Estimators {
+    /// `k (z_i − z_0) + m_i g_z` [N]; null without a tether.
+    pub spring: Option<MeanEstimate>,
+    /// The z component of the net contact force on the intruder [N].
+    pub contact: Option<MeanEstimate>,
+}
+
+/// The local flow at `z_eq`, interpolated in the averaged profile; null outside it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Local {
+    /// `z_eq`, the mean intruder height over the window [m].
+    pub z_eq: f64,
+    /// `p` [Pa].
+    pub pressure: f64,
+    /// `∂p/∂z` [Pa/m].
+    pub pressure_gradient: f64,
+    /// `γ̇` [1/s].
+    pub shear_rate: f64,
+    /// `∂γ̇/∂z` [1/(m s)].
+    pub shear_rate_gradient: f64,
+    /// `τ = −σ_xz` [Pa].
+    pub shear_stress: f64,
+    /// `∂τ/∂z` [Pa/m].
+    pub shear_stress_gradient: f64,
+    /// `φ` [-].
+    pub packing_fraction: f64,
+    /// `I = γ̇ d sqrt(ρ/p)` [-].
+    pub inertial_number: f64,
+    /// `μ = τ/p` [-].
+    pub friction: f64,
+}
+
+/// The model's two force scales at `z_eq` [N].
+#[derive(Clone, Debug, Serialize)]
+pub struct ForceScales {
+    /// `−(∂p/∂z) V_i`.
+    pub gravity: f64,
+    /// `(p/γ̇)(∂γ̇/∂z) V_i`.
+    pub kinematic: f64,
+}
+
+/// The scaling law's prediction from the measured local flow; numbers are null where the
+/// local flow is not one the law takes (`p ≤ 0` or `γ̇ ≤ 0`).
+#[derive(Clone, Debug, Serialize)]
+pub struct PredictionSummary {
+    /// The coefficient set (`jing2021` or a file).
+    pub coefficients: String,
+    pub f_g: f64,
+    pub f_k: f64,
+    /// `F_g = −f_g (∂p/∂z) V_i` [N].
+    pub gravity: f64,
+    /// `F_k = f_k (p/γ̇)(∂γ̇/∂z) V_i` [N].
+    pub kinematic: f64,
+    /// `F_g + F_k` [N].
+    pub total: f64,
+    /// The model's `m_i g_z` [N] (nominal intruder mass).
+    pub weight: f64,
+    pub ratio: Option<f64>,
+    pub verdict: Option<Verdict>,
+}
+
+/// The time window used [s].
+#[derive(Clone, Debug, Serialize)]
+pub struct Window {
+    pub start: f64,
+    pub end: f64,
+    pub snapshots: usize,
+    pub intruder_samples: usize,
+}
+
+/// How the profiles were averaged.
+#[derive(Clone, Debug, Serialize)]
+pub struct Averaging {
+    /// Bin width of the raw profiles [m].
+    pub raw_bin_width: f64,
+    /// Bin width analysed [m].
+    pub bin_width: f64,
+    /// The smoothing, in words.
+    pub smoothing: String,
+    /// Bins at each end of the profile where curved profiles are not differentiated exactly.
+    pub edge_bins: usize,
+}
+
+/// Means of the global series over the window.
+#[derive(Clone, Debug, Serialize)]
+pub struct GlobalMeans {
+    /// [Pa]; null without a top wall.
+    pub top_wall_pressure: f64,
+    /// [Pa].
+    pub bottom_wall_pressure: f64,
+    /// [J].
+    pub kinetic_energy: f64,
+}
+
+/// Everything `summary.json` holds (SI units; NaN is written as null).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub segregation_force: SegregationForce,
+    pub estimators: Estimators,
+    /// `z_eq` [m], as in `local`.
+    pub z_eq: f64,
+    pub local: Local,
+    pub force_scales: ForceScales,
+    pub prediction: PredictionSummary,
+    pub window: Window,
+    pub averaging: Averaging,
+    pub global: GlobalMeans,
+    pub warnings: Vec<String>,
+}
+
+/// Reads the raw tables and `run_info.json` of `run`, writes `profiles.{csv,parquet}` and
+/// `summary.json` there, and returns the summary.
+pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, AnalysisError> {
+    let info = run.read_run_info()?;
+    let recorder = Recorder::read_raw(run)?;
+    let mut warnings = Vec::new();
+    let (start, end) = options.window.unwrap_or((info.steady_start, f64::INFINITY));
+    if end <= start || start.is_nan() || end.is_nan() {
+        return Err(AnalysisError::Invalid(format!(
+            "window {start}:{end} s is empty"
+        )));
+    }
+    let inside = |t: f64| t >= start && t <= end;
+
+    let factor = coarsening_factor(&info, options.bin_width)?;
+    let profiles: Vec<Profile> = recorder
+        .profiles
+        .iter()
+        .filter(|p| inside(p.time))
+        .map(|p| p.coarsen(factor))
+        .collect();
+    let averaged = average_profiles(
+        &profiles,
+        &options.smoothing,
+        info.bed_diameter,
+        info.bed_density,
+    )?;
+    profile_table(&averaged).write_both(run.root(), PROFILES)?;
+
+    let samples: Vec<_> = recorder
+        .intruder
+        .iter()
+        .filter(|s| inside(s.time))
+        .collect();
+    let spring = info.tether.and_then(|_| {
+        let series: Vec<f64> = samples.iter().map(|s| s.segregation_force).collect();
+        mean_estimate(&series, info.intruder_interval)
+    });
+    let contact_series: Vec<f64> = samples.iter().map(|s| s.contact_force.z).collect();
+    let contact = mean_estimate(&contact_series, info.intruder_interval);
+    let (estimator, chosen) = match (spring, contact) {
+        (Some(s), _) => ("spring", s),
+        (None, Some(c)) => ("contact", c),
+        (None, None) => {
+            return Err(AnalysisError::Invalid(format!(
+                "the window {start}:{end} s holds {} intruder samples, too few for a mean",
+                samples.len()
+            )))
+        }
+    };
+    let weight = info.intruder_mass * info.gravity_z;
+    let net = chosen.mean - weight;
+    let verdict = if net > VERDICT_SIGMAS * chosen.stderr {
+        "rise"
+    } else if net < -VERDICT_SIGMAS * chosen.stderr {
+        "sink"
+    } else {
+        "undecided"
+    };
+    if chosen.effective_samples < FEW_EFFECTIVE_SAMPLES {
+        warnings.push(format!(
+            "only {:.1} effective samples of F_seg: its error bar is itself uncertain; run longer",
+            chosen.effective_samples
+        ));
+    }
+    if !chosen.block_plateau {
+        warnings.push(
+            "the blocking estimate of the error found no plateau: the window is short against the correlation time".into(),
+        );
+    }
+    if (chosen.block_stderr - chosen.stderr).abs() > ERROR_ESTIMATES_DISAGREE * chosen.stderr {
+        warnings.push(format!(
+            "the two error estimates disagree: Zhang {:.3e} N, blocking {:.3e} N",
+            chosen.stderr, chosen.block_stderr
+        ));
+    }
+    let segregation_force = SegregationForce {
+        estimator,
+        mean: chosen.mean,
+        stderr: chosen.stderr,
+        block_stderr: chosen.block_stderr,
+        naive_stderr: chosen.naive_stderr,
+        effective_samples: chosen.effective_samples,
+        correlation_time: chosen.correlation_time,
+        samples: chosen.samples,
+        weight,
+        ratio: if weight > 0.0 {
+            chosen.mean / weight
+        } else {
+            f64::NAN
+        },
+        verdict,
+    };
+
+    let z_eq = samples.iter().map(|s| s.z).sum::<f64>() / samples.len() as f64;
+    let intruder = Intruder::new(info.size_ratio, info.density_ratio)?;
+    let bed = Bed::new(info.bed_diameter, info.bed_density)?;
+    let local = local_values(&averaged, &bed, z_eq, &mut warnings);
+    let volume = intruder.volume(&bed);
+    let force_scales = ForceScales {
+        gravity: gravity_force_scale(local.pressure_gradient, volume),
+        kinematic: local.pressure / local.shear_rate * local.shear_rate_gradient * volume,
+    };
+    let coefficients = read_coefficients(run.root(), &info.coefficients)?;
+    let prediction = prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
+
+    let global: Vec<_> = recorder.global.iter().filter(|g| inside(g.time)).collect();
+    let mean_of = |f: fn(&segforce_samplers::GlobalSample) -> f64| {
+        global.iter().map(|g| f(g)).sum::<f64>() / global.len() as f64
+    };
+    let summary = Summary {
+        segregation_force,
+        estimators: Estimators { spring, contact },
+        z_eq,
+        local,
+        force_scales,
+        prediction,
+        window: Window {
+            start: profiles.first().map_or(start, |p| p.time).max(start),
+            end: samples.last().map_or(end, |s| s.time).min(end),
+            snapshots: profiles.len(),
+            intruder_samples: samples.len(),
+        },
+        averaging: Averaging {
+            raw_bin_width: info.bins.width,
+            bin_width: info.bins.width * factor as f64,
+            smoothing: options.smoothing.to_string(),
+            edge_bins: averaged.edge_bins,
+        },
+        global: GlobalMeans {
+            top_wall_pressure: mean_of(|g| g.top_wall_pressure),
+            bottom_wall_pressure: mean_of(|g| g.bottom_wall_pressure),
+            kinetic_energy: mean_of(|g| g.kinetic_energy),
+        },
+        warnings,
+    };
+    write_json(&run.summary_path(), &summary)?;
+    Ok(summary)
+}
+
+/// How many raw bins make one analysed bin.
+fn coarsening_factor(info: &RunInfo, bin_width: Option<f64>) -> Result<usize, AnalysisError> {
+    let Some(width) = bin_width else {
+        return Ok(1);
+    };
+    let raw = info.bins.width;
+    let factor = (width / raw).round();
+    if factor < 1.0 || factor.is_nan() || (width - factor * raw).abs() > 1e-6 * raw {
+        return Err(AnalysisError::Invalid(format!(
+            "bin width {width} m: the raw profiles have bins of {raw} m, and re-binning can only \
+             merge whole raw bins, so the width must be a multiple of {raw} m"
+        )));
+    }
+    Ok(factor as usize)
+}
+
+fn local_values(
+    averaged: &AveragedProfile,
+    bed: &Bed,
+    z_eq: f64,
+    warnings: &mut Vec<String>,
+) -> Local {
+    let at = |values: &[f64]| interpolate(&averaged.z, values, z_eq).unwrap_or(f64::NAN);
+    let z = &averaged.z;
+    let n = z.len();
+    let edge = averaged.edge_bins.min(n / 2);
+    if interpolate(z, z, z_eq).is_none() {
+        warnings.push(format!(
+            "z_eq = {z_eq:.5} m lies outside the profile ({:.5} to {:.5} m): no local values",
+            z[0],
+            z[n - 1]
+        ));
+    } else if z_eq < z[edge] || z_eq > z[n - 1 - edge] {
+        warnings.push(format!(
+            "z_eq = {z_eq:.5} m lies within {edge} bins of the profile's end, where smoothing and \
+             differencing are not exact"
+        ));
+    }
+    let packing: Vec<f64> = averaged.fields.iter().map(|f| f.packing_fraction).collect();
+    let (pressure, shear_rate, shear_stress) = (
+        at(&averaged.pressure),
+        at(&averaged.shear_rate),
+        at(&averaged.shear_stress),
+    );
+    // I and μ of the interpolated p, γ̇ and τ (not interpolated ratios), as the model
+    // would compute them from these local values.
+    let (inertial_number, friction) = if pressure > 0.0 {
+        (
+            shear_rate * bed.diameter() * (bed.density() / pressure).sqrt(),
+            shear_stress / pressure,
+        )
+    } else {
+        (f64::NAN, f64::NAN)
+    };
+    Local {
+        z_eq,
+        pressure,
+        pressure_gradient: at(&averaged.pressure_gradient),
+        shear_rate,
+        shear_rate_gradient: at(&averaged.shear_rate_gradient),
+        shear_stress,
+        shear_stress_gradient: at(&averaged.shear_stress_gradient),
+        packing_fraction: at(&packing),
+        inertial_number,
+        friction,
+    }
+}
+
+/// The paper's set, or a TOML file (relative paths from the run directory).
+fn read_coefficients(root: &Path, name: &str) -> Result<Coefficients, AnalysisError> {
+    if name == JING2021 {
+        return Ok(Coefficients::jing2021());
+    }
+    let path = root.join(name);
+    let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::io(&path, e))?;
+    Ok(Coefficients::from_toml_str(&text)?)
+}
+
+fn prediction(
+    coefficients: &Coefficients,
+    info: &RunInfo,
+    local: &Local,
+    bed: Bed,
+    intruder: &Intruder,
+    warnings: &mut Vec<String>,
+) -> PredictionSummary {
+    let flow = LocalFlow::new(
+        local.pressure,
+        local.pressure_gradient,
+        local.shear_rate,
+        local.shear_rate_gradient,
+    )
+    .and_then(|flow| LocalConditions::new(flow, bed, info.gravity_z));
+    match flow {
+        Ok(conditions) => {
+            let p = predict(coefficients, &conditions, intruder);
+            PredictionSummary {
+                coefficients: info.coefficients.clone(),
+                f_g: p.f_g,
+                f_k: p.f_k,
+                gravity: p.gravity,
+                kinematic: p.kinematic,
+                total: p.total,
+                weight: p.weight,
+                ratio: p.ratio,
+                verdict: Some(p.verdict),
+            }
+        }
+        Err(error) => {
+            warnings.push(format!(
+                "no prediction: the local flow at z_eq is not one the scaling law takes ({error})"
+            ));
+            PredictionSummary {
+                coefficients: info.coefficients.clone(),
+                f_g: f64::NAN,
+                f_k: f64::NAN,
+                gravity: f64::NAN,
+                kinematic: f64::NAN,
+                total: f64::NAN,
+                weight: f64::NAN,
+                ratio: None,
+                verdict: None,
+            }
+        }
+    }
+}
+
+fn profile_table(averaged: &AveragedProfile) -> Table {
+    let mut columns = vec![Column::float("z", "m", averaged.z.clone())];
+    let values: Vec<_> = averaged.fields.iter().map(|f| f.to_values()).collect();
+    for (f, (name, unit)) in field_names().into_iter().enumerate() {
+        columns.push(Column::float(
+            name,
+            unit,
+            values.iter().map(|v| v[f]).collect(),
+        ));
+    }
+    for (name, unit, values) in [
+        ("pressure", "Pa", &averaged.pressure),
+        ("shear_stress", "Pa", &averaged.shear_stress),
+        ("shear_rate", "1/s", &averaged.shear_rate),
+        (
+            "shear_rate_gradient",
+            "1/(m s)",
+            &averaged.shear_rate_gradient,
+        ),
+        ("pressure_gradient", "Pa/m", &averaged.pressure_gradient),
+        (
+            "shear_stress_gradient",
+            "Pa/m",
+            &averaged.shear_stress_gradient,
+        ),
+        ("inertial_number", "1", &averaged.inertial_number),
+        ("friction", "1", &averaged.friction),
+    ] {
+        columns.push(Column::float(name, unit, values.clone()));
+    }
+    Table { columns }
+}

@@ -1,0 +1,247 @@
+//! Column tables with units, written as CSV (units in the header, `z [m]`) and as Parquet
+//! (units in the file's key-value metadata under `units`, a JSON object column → unit),
+//! and read back from CSV.
+//!
+//! The Parquet files are plain: one row group, required DOUBLE and INT64 columns, no
+//! compression (the crate is built without codecs), which every Parquet reader opens.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::sync::Arc;
+
+use parquet::basic::{Repetition, Type as PhysicalType};
+use parquet::column::writer::ColumnWriter;
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::types::Type;
+use segforce_samplers::write_atomically;
+
+use crate::AnalysisError;
+
+/// The values of one column.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Values {
+    Float(Vec<f64>),
+    Integer(Vec<i64>),
+}
+
+impl Values {
+    fn len(&self) -> usize {
+        match self {
+            Values::Float(v) => v.len(),
+            Values::Integer(v) => v.len(),
+        }
+    }
+}
+
+/// One named column with its unit (`"1"` for dimensionless, `""` for a count or index).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Column {
+    pub name: String,
+    pub unit: String,
+    pub values: Values,
+}
+
+impl Column {
+    pub fn float(name: impl Into<String>, unit: impl Into<String>, values: Vec<f64>) -> Self {
+        Column {
+            name: name.into(),
+            unit: unit.into(),
+            values: Values::Float(values),
+        }
+    }
+
+    pub fn integer(name: impl Into<String>, values: Vec<i64>) -> Self {
+        Column {
+            name: name.into(),
+            unit: String::new(),
+            values: Values::Integer(values),
+        }
+    }
+
+    /// The CSV header cell: `name [unit]`, or `name` for a unitless count.
+    fn header(&self) -> String {
+        if self.unit.is_empty() {
+            self.name.clone()
+        } else {
+            format!("{} [{}]", self.name, self.unit)
+        }
+    }
+}
+
+/// Columns of equal length.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Table {
+    pub columns: Vec<Column>,
+}
+
+impl Table {
+    pub fn rows(&self) -> usize {
+        self.columns.first().map_or(0, |c| c.values.len())
+    }
+
+    /// The float values of column `name` (an integer column is converted).
+    pub fn floats(&self, name: &str) -> Option<Vec<f64>> {
+        self.columns
+            .iter()
+            .find(|c| c.name == name)
+            .map(|c| match &c.values {
+                Values::Float(v) => v.clone(),
+                Values::Integer(v) => v.iter().map(|&x| x as f64).collect(),
+            })
+    }
+
+    /// Like [`Table::floats`], an error naming the file and column when it is missing.
+    pub fn require(&self, name: &str, path: &Path) -> Result<Vec<f64>, AnalysisError> {
+        self.floats(name)
+            .ok_or_else(|| AnalysisError::table(path, format!("no column '{name}'")))
+    }
+
+    fn check(&self) {
+        let rows = self.rows();
+        assert!(
+            self.columns.iter().all(|c| c.values.len() == rows),
+            "columns of unequal length"
+        );
+    }
+
+    /// Writes the table as CSV (atomically). Floats are written in the shortest form that
+    /// reads back to the same bits.
+    pub fn write_csv(&self, path: &Path) -> Result<(), AnalysisError> {
+        self.check();
+        let mut writer = csv::Writer::from_writer(Vec::new());
+        let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
+        writer
+            .write_record(self.columns.iter().map(Column::header))
+            .map_err(fail)?;
+        for row in 0..self.rows() {
+            writer
+                .write_record(self.columns.iter().map(|c| match &c.values {
+                    Values::Float(v) => format!("{:e}", v[row]),
+                    Values::Integer(v) => v[row].to_string(),
+                }))
+                .map_err(fail)?;
+        }
+        let bytes = writer
+            .into_inner()
+            .map_err(|e| AnalysisError::table(path, e.to_string()))?;
+        Ok(write_atomically(path, &bytes)?)
+    }
+
+    /// Reads a CSV written by [`Table::write_csv`]; columns whose every cell is an integer
+    /// and that have no unit read back as integers.
+    pub fn read_csv(path: &Path) -> Result<Table, AnalysisError> {
+        let text = std::fs::read(path).map_err(|e| AnalysisError::io(path, e))?;
+        let mut reader = csv::Reader::from_reader(text.as_slice());
+        let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
+        let headers: Vec<(String, String)> = reader
+            .headers()
+            .map_err(fail)?
+            .iter()
+            .map(|h| match h.split_once(" [") {
+                Some((name, unit)) => (name.to_string(), unit.trim_end_matches(']').to_string()),
+                None => (h.to_string(), String::new()),
+            })
+            .collect();
+        let mut cells: Vec<Vec<String>> = vec![Vec::new(); headers.len()];
+        for record in reader.records() {
+            let record = record.map_err(fail)?;
+            for (column, cell) in cells.iter_mut().zip(record.iter()) {
+                column.push(cell.to_string());
+            }
+        }
+        let columns = headers
+            .into_iter()
+            .zip(cells)
+            .map(|((name, unit), cells)| {
+                let integers: Option<Vec<i64>> = unit
+                    .is_empty()
+                    .then(|| cells.iter().map(|c| c.parse().ok()).collect())
+                    .flatten();
+                let values = match integers {
+                    Some(v) => Values::Integer(v),
+                    None => Values::Float(
+                        cells
+                            .iter()
+                            .map(|c| {
+                                c.parse().map_err(|_| {
+                                    AnalysisError::table(
+                                        path,
+                                        format!("column '{name}': '{c}' is not a number"),
+                                    )
+                                })
+                            })
+                            .collect::<Result<_, _>>()?,
+                    ),
+                };
+                Ok(Column { name, unit, values })
+            })
+            .collect::<Result<_, AnalysisError>>()?;
+        Ok(Table { columns })
+    }
+
+    /// Writes the table as Parquet (atomically), units in the key-value metadata `units`.
+    pub fn write_parquet(&self, path: &Path) -> Result<(), AnalysisError> {
+        self.check();
+        let fail = |source| AnalysisError::Parquet {
+            path: path.display().to_string(),
+            source,
+        };
+        let fields = self
+            .columns
+            .iter()
+            .map(|c| {
+                let physical = match c.values {
+                    Values::Float(_) => PhysicalType::DOUBLE,
+                    Values::Integer(_) => PhysicalType::INT64,
+                };
+                Type::primitive_type_builder(&c.name, physical)
+                    .with_repetition(Repetition::REQUIRED)
+                    .build()
+                    .map(Arc::new)
+            })
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(fail)?;
+        let schema = Type::group_type_builder("schema")
+            .with_fields(fields)
+            .build()
+            .map_err(fail)?;
+        let units: BTreeMap<&str, &str> = self
+            .columns
+            .iter()
+            .map(|c| (c.name.as_str(), c.unit.as_str()))
+            .collect();
+        let units = serde_json::to_string(&units).expect("a map of strings serializes");
+        let properties = WriterProperties::builder()
+            .set_key_value_metadata(Some(vec![KeyValue::new("units".to_string(), units)]))
+            .build();
+        let mut writer =
+            SerializedFileWriter::new(Vec::new(), Arc::new(schema), Arc::new(properties))
+                .map_err(fail)?;
+        let mut group = writer.next_row_group().map_err(fail)?;
+        let mut columns = self.columns.iter();
+        while let Some(mut column) = group.next_column().map_err(fail)? {
+            let values = &columns.next().expect("one writer per column").values;
+            match (column.untyped(), values) {
+                (ColumnWriter::DoubleColumnWriter(w), Values::Float(v)) => {
+                    w.write_batch(v, None, None).map_err(fail)?;
+                }
+                (ColumnWriter::Int64ColumnWriter(w), Values::Integer(v)) => {
+                    w.write_batch(v, None, None).map_err(fail)?;
+                }
+                _ => unreachable!("the schema follows the columns' types"),
+            }
+            column.close().map_err(fail)?;
+        }
+        group.close().map_err(fail)?;
+        let bytes = writer.into_inner().map_err(fail)?;
+        Ok(write_atomically(path, &bytes)?)
+    }
+
+    /// Writes `STEM.csv` and `STEM.parquet` in `dir`.
+    pub fn write_both(&self, dir: &Path, stem: &str) -> Result<(), AnalysisError> {
+        self.write_csv(&dir.join(format!("{stem}.csv")))?;
+        self.write_parquet(&dir.join(format!("{stem}.parquet")))
+    }
+}

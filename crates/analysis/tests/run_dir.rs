@@ -1,0 +1,265 @@
+//! A run directory end to end: raw tables written and read back, analysed, and opened by
+//! pandas and pyarrow (`pip install vtk pandas pyarrow`; the test fails, naming that line,
+//! without them).
+
+mod common;
+
+use std::path::Path;
+use std::process::Command;
+
+use common::synthetic_profile;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use segforce_analysis::{analyze, mean_estimate, AnalysisOptions, Recorder, RunDir, RunInfo};
+use segforce_model::{predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow};
+use segforce_samplers::{BinGrid, GlobalSample, IntruderSample, Tether, Vec3};
+
+const D: f64 = 0.005;
+const BINS: usize = 40;
+const CURVATURE: f64 = 1.5e3;
+const PRESSURE_SLOPE: f64 = -1.2e4;
+
+fn u(z: f64) -> f64 {
+    10.0 * z + 0.5 * CURVATURE * z * z
+}
+fn p(z: f64) -> f64 {
+    2500.0 + PRESSURE_SLOPE * z
+}
+fn tau(z: f64) -> f64 {
+    800.0 - 2.0e3 * z
+}
+
+fn info() -> RunInfo {
+    let bed = Bed::new(D, 2500.0).unwrap();
+    let intruder = Intruder::new(2.0, 1.0).unwrap();
+    RunInfo {
+        bed_diameter: D,
+        bed_density: 2500.0,
+        size_ratio: 2.0,
+        density_ratio: 1.0,
+        intruder_id: 7,
+        intruder_mass: intruder.mass(&bed),
+        tether: Some(Tether {
+            stiffness: 100.0,
+            anchor: 0.1,
+        }),
+        gravity_z: 9.81,
+        bins: BinGrid::spanning(0.0, BINS as f64 * D, D).unwrap(),
+        intruder_interval: 1e-3,
+        profile_interval: 0.01,
+        steady_start: 0.5,
+        coefficients: "jing2021".into(),
+    }
+}
+
+/// Two seconds of samples: the intruder an AR(1) walk about `z_0 + 1e-4`, profiles of the
+/// closed-form fields above.
+fn recorder(info: &RunInfo) -> Recorder {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    let tether = info.tether.unwrap();
+    let weight = info.intruder_mass * info.gravity_z;
+    let mut dz = 0.0;
+    let intruder = (0..2000)
+        .map(|t| {
+            dz = 0.9 * dz + 2e-5 * normal.sample(&mut rng);
+            let z = tether.anchor + 1e-4 + dz;
+            IntruderSample {
+                time: t as f64 * info.intruder_interval,
+                z,
+                spring_force: tether.force(z),
+                contact_force: Vec3::new(
+                    0.0,
+                    0.0,
+                    weight - tether.force(z) + 0.05 * normal.sample(&mut rng),
+                ),
+                segregation_force: weight - tether.force(z),
+            }
+        })
+        .collect();
+    let profiles = (0..200)
+        .map(|s| synthetic_profile(s as f64 * info.profile_interval, 0.0, D, BINS, u, p, tau))
+        .collect();
+    let global = (0..20)
+        .map(|s| GlobalSample {
+            time: s as f64 * 0.1,
+            kinetic_energy: 1e-3,
+            contacts: 3000 + s,
+            bottom_wall_pressure: 3000.0,
+            top_wall_height: f64::NAN,
+            top_wall_pressure: f64::NAN,
+        })
+        .collect();
+    Recorder {
+        intruder,
+        profiles,
+        global,
+    }
+}
+
+fn python(script: &Path, args: &[&str]) -> serde_json::Value {
+    let output = Command::new("python3")
+        .arg(script)
+        .args(args)
+        .output()
+        .expect("python3 must be on PATH (pip install vtk pandas pyarrow)");
+    assert!(
+        output.status.success(),
+        "{} failed: {}",
+        script.display(),
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("JSON from the script")
+}
+
+#[test]
+fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::create(dir.path().join("run")).unwrap();
+    let info = info();
+    let recorder = recorder(&info);
+    run.write_run_info(&info).unwrap();
+    recorder.write_raw(&run).unwrap();
+    assert_eq!(run.read_run_info().unwrap(), info);
+    // NaN != NaN: compare the tables' text instead for the global series' NaN columns.
+    let back = Recorder::read_raw(&run).unwrap();
+    assert_eq!(back.intruder, recorder.intruder);
+    assert_eq!(back.profiles, recorder.profiles);
+    assert_eq!(back.global.len(), recorder.global.len());
+    assert!(back
+        .global
+        .iter()
+        .all(|g| g.top_wall_pressure.is_nan() && g.contacts >= 3000));
+
+    let summary = analyze(&run, &AnalysisOptions::default()).unwrap();
+    // The spring estimator over the steady window, computed here from the samples.
+    let window: Vec<_> = recorder
+        .intruder
+        .iter()
+        .filter(|s| s.time >= info.steady_start)
+        .collect();
+    let series: Vec<f64> = window.iter().map(|s| s.segregation_force).collect();
+    let expected = mean_estimate(&series, info.intruder_interval).unwrap();
+    let force = &summary.segregation_force;
+    assert_eq!(force.estimator, "spring");
+    assert_eq!(
+        (force.mean, force.stderr, force.samples),
+        (expected.mean, expected.stderr, window.len())
+    );
+    assert!(summary.estimators.contact.is_some());
+    let z_eq = window.iter().map(|s| s.z).sum::<f64>() / window.len() as f64;
+    assert!((summary.z_eq - z_eq).abs() < 1e-15);
+    // Local values: the closed forms at z_eq (the 5-bin average shifts u by a constant).
+    let local = &summary.local;
+    let close =
+        |a: f64, b: f64, what: &str| assert!((a - b).abs() < 1e-9 * b.abs(), "{what}: {a} vs {b}");
+    close(local.pressure, p(z_eq), "p");
+    close(local.pressure_gradient, PRESSURE_SLOPE, "dp/dz");
+    close(local.shear_rate, 10.0 + CURVATURE * z_eq, "shear rate");
+    close(local.shear_rate_gradient, CURVATURE, "curvature");
+    close(local.shear_stress, tau(z_eq), "tau");
+    close(local.friction, tau(z_eq) / p(z_eq), "mu");
+    let inertial = (10.0 + CURVATURE * z_eq) * D * (2500.0 / p(z_eq)).sqrt();
+    close(local.inertial_number, inertial, "I");
+    // The prediction is the model's for those values.
+    let flow = LocalFlow::new(
+        local.pressure,
+        local.pressure_gradient,
+        local.shear_rate,
+        local.shear_rate_gradient,
+    )
+    .unwrap();
+    let conditions = LocalConditions::new(flow, Bed::new(D, 2500.0).unwrap(), 9.81).unwrap();
+    let model = predict(
+        &Coefficients::jing2021(),
+        &conditions,
+        &Intruder::new(2.0, 1.0).unwrap(),
+    );
+    assert_eq!(summary.prediction.total, model.total);
+    assert_eq!(summary.force_scales.gravity, model.gravity_scale);
+    close(
+        summary.force_scales.kinematic,
+        model.kinematic_scale,
+        "kinematic scale",
+    );
+    assert_eq!(
+        summary.window.snapshots,
+        recorder.profiles.iter().filter(|p| p.time >= 0.5).count()
+    );
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.summary_path()).unwrap()).unwrap();
+    for key in [
+        "segregation_force.mean",
+        "segregation_force.stderr",
+        "segregation_force.effective_samples",
+        "segregation_force.correlation_time",
+        "segregation_force.block_stderr",
+        "local.pressure",
+        "local.pressure_gradient",
+        "local.shear_rate",
+        "local.shear_rate_gradient",
+        "local.inertial_number",
+        "local.friction",
+        "prediction.gravity",
+        "prediction.kinematic",
+        "prediction.total",
+        "window.start",
+        "window.end",
+        "z_eq",
+        "warnings",
+    ] {
+        let value = key.split('.').fold(&json, |v, k| &v[k]);
+        assert!(!value.is_null(), "summary.json lacks {key}");
+    }
+    assert!(json["global"]["top_wall_pressure"].is_null());
+
+    // Wider bins: only whole multiples of the raw width.
+    let twice = AnalysisOptions {
+        bin_width: Some(2.0 * D),
+        ..Default::default()
+    };
+    let coarse = analyze(&run, &twice).unwrap();
+    close(
+        coarse.local.pressure_gradient,
+        PRESSURE_SLOPE,
+        "dp/dz on 2d bins",
+    );
+    assert_eq!(coarse.averaging.bin_width, 2.0 * D);
+    let odd = AnalysisOptions {
+        bin_width: Some(1.5 * D),
+        ..Default::default()
+    };
+    assert!(analyze(&run, &odd)
+        .unwrap_err()
+        .to_string()
+        .contains("multiple"));
+
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_tables.py");
+    let root = run.root().to_str().unwrap();
+    let stems = ["profiles_raw", "intruder", "global", "profiles"];
+    let mut args = vec![root];
+    args.extend(stems);
+    let report = python(&script, &args);
+    for stem in stems {
+        let table = &report[stem];
+        assert_eq!(table["csv_columns"], table["parquet_columns"], "{stem}");
+        assert_eq!(table["csv_units"], table["parquet_units"], "{stem}");
+        assert_eq!(table["rows"][0], table["rows"][1], "{stem}");
+        assert_eq!(
+            table["equal"], true,
+            "{stem}: CSV and Parquet values differ"
+        );
+    }
+    let raw = &report["profiles_raw"];
+    assert_eq!(raw["rows"][0], 200 * BINS);
+    assert_eq!(raw["csv_units"]["z"], "m");
+    assert_eq!(raw["csv_units"]["stress_contact_xz"], "Pa");
+    assert_eq!(raw["csv_units"]["snapshot"], "");
+    assert_eq!(
+        report["profiles"]["csv_units"]["shear_rate_gradient"],
+        "1/(m s)"
+    );
+    assert_eq!(report["intruder"]["csv_units"]["segregation_force"], "N");
+}
