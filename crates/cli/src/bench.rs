@@ -51,15 +51,12 @@ pub fn run(args: BenchArgs) -> Result<()> {
 fn tile(args: &BenchArgs) -> Result<BenchBed> {
     if let Some(path) = &args.tile_cache {
         if path.exists() {
-            let (system, _) = segforce_engine::read_checkpoint(path)?;
-            let mut bed = prepared_tile(0, args.seed)?;
-            bed.system = system;
-            return Ok(bed);
+            return Ok(BenchBed::read_cache(path)?);
         }
     }
     let bed = prepared_tile(args.prepare_steps, args.seed)?;
     if let Some(path) = &args.tile_cache {
-        segforce_engine::write_checkpoint(path, &bed.system, &[])?;
+        bed.write_cache(path)?;
     }
     Ok(bed)
 }
@@ -82,10 +79,19 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
         std::fs::write(dir.join("in.bench"), script)?;
     }
     bed.system.run(args.warmup_steps, &mut bed.forcing)?;
+    let bed_ke = |s: &segforce_engine::System| -> f64 {
+        let p = &s.particles;
+        (0..p.len())
+            .filter(|&i| p.is_free(i))
+            .map(|i| 0.5 * p.mass[i] * p.velocity[i].length_squared())
+            .sum()
+    };
+    let ke_start = bed_ke(&bed.system);
     let builds_before = bed.system.neighbors.builds;
     let start = Instant::now();
     bed.system.run(args.steps, &mut bed.forcing)?;
     let seconds = start.elapsed().as_secs_f64();
+    let ke_end = bed_ke(&bed.system);
     let n = bed.system.particles.len();
     let rate = (n as u64 * args.steps) as f64 / seconds;
     let rebuilds = bed.system.neighbors.builds - builds_before;
@@ -99,6 +105,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             "particle_steps_per_second": rate, "neighbor_rebuilds": rebuilds,
             "contacts_per_particle": contacts, "peak_memory_bytes": peak,
             "box_in_bed_diameters": [l.x / d, l.y / d, l.z / d],
+            "bed_translational_kinetic_energy": [ke_start, ke_end],
         });
         println!("{value}");
     } else {
@@ -115,6 +122,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             args.steps as f64 / rebuilds.max(1) as f64
         );
         println!("contacts per particle: {contacts:.2}");
+        println!("bed translational kinetic energy: {ke_start:.4} J → {ke_end:.4} J");
         match peak {
             Some(bytes) => println!("peak memory: {:.1} MiB", bytes as f64 / (1024.0 * 1024.0)),
             None => println!("peak memory: unknown on this system"),

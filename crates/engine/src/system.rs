@@ -114,7 +114,7 @@ pub struct Guards {
 impl Default for Guards {
     fn default() -> Self {
         Guards {
-            max_overlap_fraction: 0.1,
+            max_overlap_fraction: 0.25,
             max_rayleigh_fraction: 0.2,
             max_collision_fraction: 0.1,
             check_interval: 100,

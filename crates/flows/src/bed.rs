@@ -95,15 +95,21 @@ impl BedBuilder {
         // Clear the walls' roughness (±d/4) by a diameter and a quarter.
         let clearance = 1.25 * self.diameter * (1.0 + self.polydispersity);
         let nearest = self.diameter * (1.0 + self.polydispersity);
-        let cell = nearest * std::f64::consts::SQRT_2;
+        // FCC cells stretched in x and y to fit the periodic box, and as short in z as the
+        // nearest-neighbour distance allows.
+        let cubic = nearest * std::f64::consts::SQRT_2;
         let (nx, ny) = (
-            (self.length / cell).floor().max(1.0) as usize,
-            (self.width / cell).floor().max(1.0) as usize,
+            (self.length / cubic).floor().max(1.0) as usize,
+            (self.width / cubic).floor().max(1.0) as usize,
         );
         let (ax, ay) = (self.length / nx as f64, self.width / ny as f64);
+        let az = (4.0 * nearest * nearest - ax.min(ay).powi(2))
+            .max(0.0)
+            .sqrt()
+            .max(nearest);
         let z_first = z_bottom + clearance;
         let z_last = z_bottom + self.depth - if self.top_wall { clearance } else { 0.0 };
-        let nz = ((z_last - z_first) / cell).floor().max(0.0) as usize;
+        let nz = ((z_last - z_first) / az).floor().max(0.0) as usize;
         let basis = [
             (0.0, 0.0, 0.0),
             (0.5, 0.5, 0.0),
@@ -115,7 +121,7 @@ impl BedBuilder {
             for j in 0..ny {
                 for i in 0..nx {
                     for &(bx, by, bz) in &basis {
-                        let z = z_first + (k as f64 + bz) * cell;
+                        let z = z_first + (k as f64 + bz) * az;
                         if z > z_last {
                             continue;
                         }

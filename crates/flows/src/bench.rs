@@ -5,13 +5,15 @@
 //! its height and moves at u(h), so LIGGGHTS can run the very same problem.
 
 use crate::bed::{BedBuilder, BOTTOM_WALL, TOP_WALL};
-use crate::forcing::{FlowForcing, StabilizingForce};
+use crate::forcing::{FlowForcing, LidDrive, StabilizingForce};
 use crate::profile::VelocityProfile;
+use segforce_engine::{read_checkpoint, write_checkpoint};
 use segforce_engine::{
     ContactModel, Domain, EngineError, Material, NeighborSettings, Particles, RigidBody, System,
     TangentialScheme, Vec3, ZControl,
 };
 use std::fmt::Write as _;
+use std::path::Path;
 
 /// Bed diameter d [m], density ρ [kg/m³] and the flow of the benchmark (SPEC §2, §6).
 pub const DIAMETER: f64 = 0.005;
@@ -22,6 +24,8 @@ pub const GRAVITY: f64 = 9.81;
 pub const STABILIZING_COEFFICIENT: f64 = 0.1;
 /// Tile size in bed diameters.
 pub const TILE: [f64; 3] = [15.0, 10.0, 40.0];
+/// Time over which the shear is ramped up during preparation [s].
+pub const RAMP_TIME: f64 = 0.03;
 /// Verlet skin [m] (0.2 d), the same in both codes.
 pub const SKIN: f64 = 0.001;
 
@@ -44,11 +48,11 @@ fn profile(depth: f64) -> VelocityProfile {
 
 /// Builds and prepares one tile: `prepare_steps` steps with the lid held at P₀.
 pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineError> {
-    let depth = TILE[2] * DIAMETER;
     let builder = BedBuilder {
         length: TILE[0] * DIAMETER,
         width: TILE[1] * DIAMETER,
-        depth,
+        // The FCC start (φ ≈ 0.52) compacts by about an eighth under P₀ and gravity.
+        depth: 1.15 * TILE[2] * DIAMETER,
         diameter: DIAMETER,
         polydispersity: 0.1,
         density: DENSITY,
@@ -56,15 +60,13 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         seed,
     };
     let built = builder.build();
-    let profile = profile(depth);
     let mut bodies = built.bodies;
     let area = builder.length * builder.width;
     bodies[TOP_WALL as usize] = RigidBody {
-        velocity: Vec3::new(profile.top_velocity(), 0.0, 0.0),
-        // A lid of ten bed layers' mass, critically damped enough not to ring.
+        // A lid of about two bed layers' mass, damped so that it falls at 0.3 m/s at most.
         z_control: Some(ZControl {
-            mass: 0.5,
-            damping: 50.0,
+            mass: 0.05,
+            damping: OVERBURDEN_PRESSURE * area / 0.3,
             applied_force: -OVERBURDEN_PRESSURE * area,
         }),
         ..Default::default()
@@ -74,21 +76,14 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         hi: Vec3::new(builder.length, builder.width, built.z_top + 10.0 * DIAMETER),
         periodic: [true, true, false],
     };
-    let mut particles = built.particles;
-    // Start the bed moving with the imposed profile.
-    for i in 0..particles.len() {
-        if particles.is_free(i) {
-            particles.velocity[i].x = profile.velocity(particles.position[i].z - built.z_bottom);
-        }
-    }
     let settings = NeighborSettings {
         skin: SKIN,
-        reference_flow: Some(profile.reference_flow(built.z_bottom)),
+        reference_flow: None,
         spatial_sort: true,
     };
     let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
-    let system = System::new(
-        particles,
+    let mut system = System::new(
+        built.particles,
         bodies,
         domain,
         model,
@@ -96,22 +91,55 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         1e-5,
         settings,
     )?;
-    let forcing = FlowForcing {
-        stabilizing: Some(StabilizingForce {
-            profile,
-            coefficient: STABILIZING_COEFFICIENT,
-            z_bottom: built.z_bottom,
-        }),
-        tethers: Vec::new(),
+    // Compress without shear, the fall slowed by a settling drag: half of the preparation,
+    // the last fifth of it without drag.
+    let mut settling = FlowForcing {
+        settling_drag: Some(0.03),
+        ..Default::default()
     };
+    system.run(2 * prepare_steps / 5, &mut settling)?;
+    system.run(
+        prepare_steps / 2 - 2 * prepare_steps / 5,
+        &mut FlowForcing::default(),
+    )?;
+    // Shear between the wall planes where they now are, so that u(h) is the lid's speed.
+    let depth = built.z_top + system.bodies[TOP_WALL as usize].displacement.z - built.z_bottom;
+    let profile = profile(depth);
+    system.neighbor_settings.reference_flow = Some(profile.reference_flow(built.z_bottom));
+    let forcing = shear_forcing(profile, built.z_bottom, system.time(), RAMP_TIME);
     let mut bed = BenchBed {
         system,
         forcing,
         profile,
         z_bottom: built.z_bottom,
     };
-    bed.system.run(prepare_steps, &mut bed.forcing)?;
+    bed.system
+        .run(prepare_steps - prepare_steps / 2, &mut bed.forcing)?;
     Ok(bed)
+}
+
+/// The benchmark's forcing: stabilizing force to `profile` and the lid at u(h).
+fn shear_forcing(
+    profile: VelocityProfile,
+    z_bottom: f64,
+    shear_start: f64,
+    ramp_time: f64,
+) -> FlowForcing {
+    FlowForcing {
+        stabilizing: Some(StabilizingForce {
+            profile,
+            coefficient: STABILIZING_COEFFICIENT,
+            z_bottom,
+        }),
+        lid: Some(LidDrive {
+            body: TOP_WALL,
+            speed: profile.top_velocity(),
+        }),
+        tethers: Vec::new(),
+        shear_start,
+        ramp_time,
+        settling_drag: None,
+    }
 }
 
 impl BenchBed {
@@ -148,6 +176,8 @@ impl BenchBed {
         let mut bodies = s.bodies.clone();
         bodies[TOP_WALL as usize].z_control = None;
         bodies[TOP_WALL as usize].velocity = Vec3::new(self.profile.top_velocity(), 0.0, 0.0);
+        // The prepared bed is at full shear from its first step.
+        let forcing = shear_forcing(self.profile, self.z_bottom, 0.0, 0.0);
         for b in &mut bodies {
             b.acceleration_z = 0.0;
         }
@@ -171,9 +201,43 @@ impl BenchBed {
         )?;
         Ok(BenchBed {
             system,
-            forcing: self.forcing.clone(),
+            forcing,
             profile: self.profile,
             z_bottom: self.z_bottom,
+        })
+    }
+
+    /// Saves the prepared bed (state, flow depth and bottom plane) as a checkpoint.
+    pub fn write_cache(&self, path: &Path) -> Result<(), EngineError> {
+        let payload = [
+            self.profile.depth().to_le_bytes(),
+            self.z_bottom.to_le_bytes(),
+        ]
+        .concat();
+        write_checkpoint(path, &self.system, &payload)
+    }
+
+    /// Reads a bed saved by [`BenchBed::write_cache`], at full shear.
+    pub fn read_cache(path: &Path) -> Result<BenchBed, EngineError> {
+        let (system, payload) = read_checkpoint(path)?;
+        let value = |k: usize| {
+            payload
+                .get(8 * k..8 * k + 8)
+                .and_then(|b| b.try_into().ok())
+                .map(f64::from_le_bytes)
+        };
+        let (Some(depth), Some(z_bottom)) = (value(0), value(1)) else {
+            return Err(EngineError::Checkpoint {
+                path: path.display().to_string(),
+                reason: "not a benchmark bed".into(),
+            });
+        };
+        let profile = profile(depth);
+        Ok(BenchBed {
+            forcing: shear_forcing(profile, z_bottom, 0.0, 0.0),
+            system,
+            profile,
+            z_bottom,
         })
     }
 
@@ -266,6 +330,9 @@ impl BenchBed {
              variable u_imposed atom ({a})*v_z_flow+({c})*v_z_flow*v_z_flow\n\
              variable f_stab atom {coef}*(v_u_imposed-vx)\n\
              fix stabilize bed addforce v_f_stab 0.0 0.0\n\
+             compute bed_ke bed ke\n\
+             thermo_style custom step c_bed_ke\n\
+             thermo_modify norm no\n\
              thermo 1000\n\
              run {steps}\n",
             y = m.youngs_modulus,

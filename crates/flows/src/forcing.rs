@@ -51,21 +51,61 @@ impl Tether {
     }
 }
 
-/// All the forcing a flow configuration needs.
+/// The top wall driven along x at `speed` [m/s].
+#[derive(Clone, Debug)]
+pub struct LidDrive {
+    pub body: u32,
+    pub speed: f64,
+}
+
+/// All the forcing a flow configuration needs. Shear starts at `shear_start` [s] and its
+/// imposed velocities (profile and lid) ramp up linearly over `ramp_time` [s], so that a
+/// packing at rest is not hit by the full shear in one step.
 #[derive(Clone, Debug, Default)]
 pub struct FlowForcing {
     pub stabilizing: Option<StabilizingForce>,
+    pub lid: Option<LidDrive>,
     pub tethers: Vec<Tether>,
+    pub shear_start: f64,
+    pub ramp_time: f64,
+    /// Settling drag `−m v / τ` on every free particle, with τ [s], while a packing is
+    /// built (keeps the fall slow enough that no impact overlaps deeply); off in flows.
+    pub settling_drag: Option<f64>,
+}
+
+impl FlowForcing {
+    /// Fraction of the full shear imposed at time t.
+    pub fn shear_fraction(&self, t: f64) -> f64 {
+        if t < self.shear_start {
+            0.0
+        } else if self.ramp_time > 0.0 {
+            ((t - self.shear_start) / self.ramp_time).min(1.0)
+        } else {
+            1.0
+        }
+    }
 }
 
 impl Forcing for FlowForcing {
     fn post_force(&mut self, system: &mut System) {
+        let fraction = self.shear_fraction(system.time());
+        if let Some(lid) = &self.lid {
+            system.bodies[lid.body as usize].velocity.x = fraction * lid.speed;
+        }
         if let Some(s) = &self.stabilizing {
             let p = &mut system.particles;
             for i in 0..p.len() {
                 if p.is_free(i) {
-                    let u = s.profile.velocity(p.position[i].z - s.z_bottom);
+                    let u = fraction * s.profile.velocity(p.position[i].z - s.z_bottom);
                     p.force[i].x += s.coefficient * (u - p.velocity[i].x);
+                }
+            }
+        }
+        if let Some(tau) = self.settling_drag {
+            let p = &mut system.particles;
+            for i in 0..p.len() {
+                if p.is_free(i) {
+                    p.force[i] -= p.mass[i] / tau * p.velocity[i];
                 }
             }
         }

@@ -8,5 +8,5 @@ pub mod forcing;
 pub mod profile;
 
 pub use bed::{BedBuilder, Built, BOTTOM_WALL, TOP_WALL};
-pub use forcing::{FlowForcing, StabilizingForce, Tether};
+pub use forcing::{FlowForcing, LidDrive, StabilizingForce, Tether};
 pub use profile::VelocityProfile;
