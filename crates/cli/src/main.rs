@@ -9,6 +9,7 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod analyze;
 mod bench;
 mod plot;
 mod predict;
@@ -26,6 +27,9 @@ enum Command {
     Predict(predict::PredictArgs),
     /// Throughput of the engine on the study's sheared bed (particle-steps per second).
     Bench(bench::BenchArgs),
+    /// Segregation force, its error, the local flow and the model's prediction from a run
+    /// directory's saved tables.
+    Analyze(analyze::AnalyzeArgs),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +37,7 @@ fn main() -> ExitCode {
     let outcome = match cli.command {
         Command::Predict(args) => predict::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Analyze(args) => analyze::run(args),
     };
     match outcome {
         Ok(()) => ExitCode::SUCCESS,

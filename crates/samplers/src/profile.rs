@@ -121,6 +121,9 @@ impl Profile {
     /// narrow bin to its own kinetic stress.
     pub fn coarsen(&self, factor: usize) -> Profile {
         assert!(factor > 0, "coarsening factor must be positive");
+        if factor == 1 {
+            return self.clone();
+        }
         let groups = self.points.len() / factor;
         let mut z = Vec::with_capacity(groups);
         let mut points = Vec::with_capacity(groups);
