@@ -29,10 +29,10 @@ pub use global::{sample_global, GlobalSample, Walls};
 pub use intruder::{sample_intruder, ContactForce, IntruderSample, Tether};
 pub use kernel::{kernel_profile, Kernel};
 pub use profile::{depth_profile, field_names, BinGrid, PointFields, Profile, FIELD_COUNT};
-pub use tensor::{SymmetricTensor, COMPONENTS};
-pub use vtu::{write_vtu, ParticleType, VtuEncoding};
 /// The engine's three-vector, re-exported for users of the samples' types.
 pub use segforce_engine::Vec3;
+pub use tensor::{SymmetricTensor, COMPONENTS};
+pub use vtu::{write_vtu, ParticleType, VtuEncoding};
 
 use std::io::Write;
 use std::path::Path;
