@@ -1,0 +1,151 @@
+//! The scenario file as written: sections and keys, with `Option` where a default exists.
+
+use serde::{Deserialize, Serialize};
+
+/// The only format this version reads.
+pub const FORMAT_VERSION: u32 = 1;
+
+/// The file, section by section. Unknown keys are errors.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawScenario {
+    /// Format version; must be 1.
+    pub version: Option<u32>,
+    /// Seed of the random bed [-].
+    pub seed: Option<u64>,
+    #[serde(default)]
+    pub bed: RawBed,
+    #[serde(default)]
+    pub domain: RawDomain,
+    #[serde(default)]
+    pub flow: RawFlow,
+    #[serde(default)]
+    pub intruder: RawIntruder,
+    #[serde(default)]
+    pub time: RawTime,
+    #[serde(default)]
+    pub sampling: RawSampling,
+    #[serde(default)]
+    pub engine: RawEngine,
+}
+
+/// `[bed]`: the bed particles and their material (paper §2.3).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawBed {
+    /// Mean diameter d [m] (0.005).
+    pub diameter: Option<f64>,
+    /// Density ρ [kg/m³] (2500).
+    pub density: Option<f64>,
+    /// Diameters uniform in [(1 − p) d, (1 + p) d] [-] (0.1).
+    pub polydispersity: Option<f64>,
+    /// Young's modulus Y [Pa] (5e7).
+    pub youngs_modulus: Option<f64>,
+    /// Poisson ratio ν [-] (0.4).
+    pub poisson_ratio: Option<f64>,
+    /// Coefficient of restitution e [-] (0.8).
+    pub restitution: Option<f64>,
+    /// Friction coefficient μ_p [-] (0.5).
+    pub friction: Option<f64>,
+}
+
+/// `[domain]`: box size in bed diameters (SPEC §3).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawDomain {
+    /// L_x / d [-] (30).
+    pub length: Option<f64>,
+    /// L_y / d [-] (20).
+    pub width: Option<f64>,
+    /// Bed depth h / d after settling, wall to wall or base to surface [-] (40).
+    pub depth: Option<f64>,
+}
+
+/// `[flow]`: the configuration and its parameters; which keys apply depends on `type`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawFlow {
+    /// `controlled-velocity` (default), `wall-driven` or `chute`.
+    #[serde(rename = "type")]
+    pub kind: Option<String>,
+    /// Overburden pressure P₀ held by the top wall [Pa] (1000; wall-driven 1500).
+    pub overburden_pressure: Option<f64>,
+    /// γ̇₀ [1/s]: shear rate at mid-depth (controlled velocity) or u₀/h (wall-driven) (30; 20).
+    pub shear_rate: Option<f64>,
+    /// C₀ h / γ̇₀ [-], the normalized shear-rate gradient of eq. (2.1) (0).
+    pub normalized_curvature: Option<f64>,
+    /// Imposed profile: `quadratic` (eq. 2.1, default), `linear`, `power-law`, `exponential`.
+    pub profile: Option<String>,
+    /// Exponent n of the power-law profile u ∝ zⁿ [-].
+    pub exponent: Option<f64>,
+    /// Length λ / d of the exponential profile u ∝ e^{z/λ} − 1 [-].
+    pub length: Option<f64>,
+    /// Stabilizing-force coefficient A [N s/m] (0.1).
+    pub stabilizing_coefficient: Option<f64>,
+    /// Magnitude of gravity g [m/s²] (controlled velocity 0, others 9.81).
+    pub gravity: Option<f64>,
+    /// Tilt θ of gravity from −z in the xz-plane [degrees] (wall-driven 0, chute 24).
+    pub angle: Option<f64>,
+}
+
+/// `[intruder]`: the tethered intruder (paper §2.2).
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawIntruder {
+    /// Size ratio R = d_i / d [-] (2).
+    pub size_ratio: Option<f64>,
+    /// Density ratio R_ρ = ρ_i / ρ [-] (1).
+    pub density_ratio: Option<f64>,
+    /// Spring stiffness k [N/m] (100).
+    pub spring_stiffness: Option<f64>,
+    /// Tether height z₀ / h above the bottom wall plane [-] (0.5; vertical silo 0.25).
+    pub tether_height: Option<f64>,
+}
+
+/// `[time]`: the time step and the durations of the phases [s].
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawTime {
+    /// Δt [s] (1e-5).
+    pub time_step: Option<f64>,
+    /// Settling (and compression) before shear starts [s] (0.3).
+    pub settling: Option<f64>,
+    /// Shear ramp-up at the start of shear [s] (0.05).
+    pub shear_ramp: Option<f64>,
+    /// Transient after shear starts, discarded [s] (1).
+    pub transient: Option<f64>,
+    /// Averaging window [s] (2).
+    pub averaging: Option<f64>,
+}
+
+/// `[sampling]`: what is sampled and how often.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawSampling {
+    /// Between intruder samples [s] (1e-4).
+    pub intruder_interval: Option<f64>,
+    /// Between profile snapshots [s] (0.01: 200 over the paper's 2 s).
+    pub profile_interval: Option<f64>,
+    /// Profile bin width / d [-] (1).
+    pub bin_width: Option<f64>,
+    /// Between particle snapshots (VTK) [s]; 0 writes none (0.5).
+    pub snapshot_interval: Option<f64>,
+    /// Between checkpoints, in wall-clock seconds (60).
+    pub checkpoint_interval: Option<f64>,
+}
+
+/// `[engine]`: numerical options.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawEngine {
+    /// Verlet skin / d [-] (0.2).
+    pub skin: Option<f64>,
+    /// `plain` (LIGGGHTS) or `synchronized` (Vyas et al. 2025); default synchronized for R > 3.
+    pub tangential_scheme: Option<String>,
+    /// Worker threads; default all cores.
+    pub threads: Option<usize>,
+    /// Largest overlap, as a fraction of the smaller radius, before the run stops (0.25).
+    pub max_overlap_fraction: Option<f64>,
+    /// Largest Δt as a fraction of the Rayleigh time (0.2).
+    pub max_rayleigh_fraction: Option<f64>,
+}

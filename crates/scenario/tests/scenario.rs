@@ -1,0 +1,126 @@
+//! Good and bad scenario files: defaults, round trip, and one clear error per mistake.
+
+use segforce_scenario::{parse, Flow, ScenarioError};
+
+#[test]
+fn a_minimal_file_gets_the_papers_defaults_and_round_trips() {
+    let s = parse("version = 1\n").unwrap();
+    assert_eq!(s.bed.diameter, 0.005);
+    assert_eq!(s.bed.youngs_modulus, 5e7);
+    assert_eq!(s.intruder.spring_stiffness, 100.0);
+    assert!(
+        matches!(s.flow, Flow::ControlledVelocity { stabilizing_coefficient, .. } if stabilizing_coefficient == 0.1)
+    );
+    assert_eq!(parse(&s.to_toml()).unwrap(), s);
+    for flow in ["wall-driven", "chute"] {
+        let s = parse(&format!("version = 1\n[flow]\ntype = \"{flow}\"\n")).unwrap();
+        assert_eq!(parse(&s.to_toml()).unwrap(), s, "{flow}");
+    }
+    let silo = parse("version = 1\n[flow]\ntype = \"wall-driven\"\nangle = 90\n").unwrap();
+    assert_eq!(silo.intruder.tether_height, 0.25);
+    assert_eq!(silo.flow.gravity()[2], 0.0);
+}
+
+fn error(text: &str) -> String {
+    match parse(text) {
+        Ok(s) => panic!("accepted: {s:?}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn each_mistake_names_the_field_and_the_reason() {
+    let cases: &[(&str, &[&str])] = &[
+        ("[bed]\ndiameter = 0.005\n", &["version", "missing"]),
+        ("version = 2\n", &["version", "reads version 1"]),
+        (
+            "version = 1\n[bed]\ndensity = \"heavy\"\n",
+            &["line 3", "invalid type"],
+        ),
+        ("version = 1\n[bed]\ncolour = 3\n", &["line 3", "colour"]),
+        (
+            "version = 1\n[flow]\noverburden_pressure = -10\n",
+            &["flow.overburden_pressure", "-10", "positive"],
+        ),
+        (
+            "version = 1\n[intruder]\nsize_ratio = 0\n",
+            &["intruder.size_ratio", "positive"],
+        ),
+        (
+            "version = 1\n[flow]\nshear_rate = 0\n",
+            &["flow.shear_rate", "positive"],
+        ),
+        (
+            "version = 1\n[domain]\nwidth = 5\n",
+            &["domain.width", "too thin"],
+        ),
+        (
+            "version = 1\n[intruder]\nsize_ratio = 8\n[domain]\ndepth = 10\n",
+            &["intruder.tether_height", "does not fit"],
+        ),
+        (
+            "version = 1\n[flow]\ntype = \"chute\"\noverburden_pressure = 1000\n",
+            &["flow.overburden_pressure", "free surface"],
+        ),
+        (
+            "version = 1\n[flow]\ntype = \"wall-driven\"\nstabilizing_coefficient = 0.1\n",
+            &["flow.stabilizing_coefficient", "top wall alone"],
+        ),
+        (
+            "version = 1\n[flow]\nangle = 10\n",
+            &["flow.angle", "g_x = 0"],
+        ),
+        (
+            "version = 1\n[flow]\ntype = \"couette\"\n",
+            &["flow.type", "couette"],
+        ),
+        (
+            "version = 1\n[flow]\nprofile = \"power-law\"\n",
+            &["flow.exponent", "needs"],
+        ),
+        (
+            "version = 1\n[time]\ntime_step = -1e-5\n",
+            &["time.time_step", "positive"],
+        ),
+        (
+            "version = 1\n[sampling]\nprofile_interval = 5\n",
+            &["sampling.profile_interval", "averaging window"],
+        ),
+        (
+            "version = 1\n[engine]\ntangential_scheme = \"fast\"\n",
+            &["engine.tangential_scheme", "fast"],
+        ),
+    ];
+    for (text, words) in cases {
+        let message = error(text);
+        assert!(!message.contains('\n'), "not one line: {message}");
+        for w in *words {
+            assert!(message.contains(w), "{text:?}: `{message}` lacks `{w}`");
+        }
+    }
+}
+
+#[test]
+fn large_intruders_default_to_the_synchronized_scheme() {
+    use segforce_scenario::TangentialScheme;
+    assert_eq!(
+        parse("version = 1\n").unwrap().engine.tangential_scheme,
+        TangentialScheme::Plain
+    );
+    let big = parse("version = 1\n[intruder]\nsize_ratio = 4\n").unwrap();
+    assert_eq!(big.engine.tangential_scheme, TangentialScheme::Synchronized);
+}
+
+#[test]
+fn quick_keeps_the_intruder_fitting() {
+    for r in [0.5, 2.0, 8.0] {
+        let s = parse(&format!("version = 1\n[intruder]\nsize_ratio = {r}\n"))
+            .unwrap()
+            .quick();
+        assert_eq!(
+            parse(&s.to_toml()).map(|_| ()),
+            Ok::<(), ScenarioError>(()),
+            "R = {r}"
+        );
+    }
+}
