@@ -5,7 +5,7 @@
 use crate::contact::{hertz_history, ContactInput, ContactModel};
 use crate::neighbor::{NeighborList, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
 use crate::particles::{Particles, BODY_FREE};
-use crate::system::{Domain, RigidBody};
+use crate::system::{Domain, Forcing, ParticleState, RigidBody};
 use crate::Vec3;
 use rayon::prelude::*;
 
@@ -72,27 +72,6 @@ fn first_of(a: Option<usize>, b: Option<usize>) -> Option<usize> {
         (Some(a), Some(b)) => Some(a.min(b)),
         _ => a.or(b),
     }
-}
-
-/// Second half kick of free particles.
-pub(crate) fn second_half(p: &mut Particles, gravity: Vec3, dt: f64) {
-    let half = 0.5 * dt;
-    let (force, torque, inv_mass, inv_inertia, body) =
-        (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia, &p.body);
-    p.velocity
-        .par_chunks_mut(CHUNK)
-        .zip(p.angular_velocity.par_chunks_mut(CHUNK))
-        .enumerate()
-        .for_each(|(c, (v, w))| {
-            let base = c * CHUNK;
-            for k in 0..v.len() {
-                let i = base + k;
-                if body[i] == BODY_FREE {
-                    v[k] += half * (force[i] * inv_mass[i] + gravity);
-                    w[k] += half * inv_inertia[i] * torque[i];
-                }
-            }
-        });
 }
 
 /// Contact forces and torques on every particle, advancing the tangential history by
@@ -195,14 +174,35 @@ pub(crate) fn contact_forces(
                 overlap_out[k] = worst;
             }
         });
+}
 
+/// Completes every particle's force with the pairs it is the `j` of and with the forcing's
+/// particle force, then gives free particles the second half kick of `half_kick` [s].
+pub(crate) fn gather_and_kick<F: Forcing>(
+    p: &mut Particles,
+    list: &NeighborList,
+    forcing: &F,
+    gravity: Vec3,
+    half_kick: f64,
+) {
     let (pair_force, pair_axis) = (&list.pair_force, &list.pair_torque_axis);
     let (reverse_offsets, reverse_entries) = (&list.reverse_offsets, &list.reverse_entries);
+    let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
+        &p.id,
+        &p.position,
+        &p.radius,
+        &p.mass,
+        &p.inv_mass,
+        &p.inv_inertia,
+        &p.body,
+    );
     p.force
         .par_chunks_mut(CHUNK)
         .zip(p.torque.par_chunks_mut(CHUNK))
+        .zip(p.velocity.par_chunks_mut(CHUNK))
+        .zip(p.angular_velocity.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(c, (force, torque))| {
+        .for_each(|(c, (((force, torque), v), w))| {
             let base = c * CHUNK;
             for k in 0..force.len() {
                 let i = base + k;
@@ -216,6 +216,16 @@ pub(crate) fn contact_forces(
                 }
                 force[k] -= f;
                 torque[k] -= radius[i] * axis;
+                if body[i] == BODY_FREE {
+                    force[k] += forcing.particle_force(ParticleState {
+                        id: id[i],
+                        position: x[i],
+                        velocity: v[k],
+                        mass: mass[i],
+                    });
+                    v[k] += half_kick * (force[k] * inv_mass[i] + gravity);
+                    w[k] += half_kick * inv_inertia[i] * torque[k];
+                }
             }
         });
 }

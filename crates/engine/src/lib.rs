@@ -9,10 +9,11 @@
 //! Order of one step (fixed, like LAMMPS `Verlet::run`):
 //! 1. first half kick and drift (free particles), prescribed motion (walls);
 //! 2. neighbour-list check, rebuild with spatial sort when needed;
-//! 3. contact forces, then wall (rigid body) force sums;
-//! 4. `Forcing::post_force`: the flow's own forces (stabilizing force, tether, ...);
-//! 5. second half kick; lid z-dynamics;
-//! 6. `Forcing::end_of_step`: samplers.
+//! 3. `Forcing::pre_force`: the flow's once-per-step orchestration (wall speeds);
+//! 4. contact forces (each pair once); then, per particle in one parallel pass, the
+//!    gathered contact force plus `Forcing::particle_force` (stabilizing force, tether)
+//!    and the second half kick; then the walls' force sums and the lid's z-dynamics;
+//! 5. `Forcing::end_of_step`: samplers.
 
 mod checkpoint;
 mod contact;
@@ -28,7 +29,9 @@ pub use contact::{ContactModel, Material, PairParameters, TangentialScheme};
 pub use error::EngineError;
 pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
 pub use particles::{Particles, BODY_FREE};
-pub use system::{ContactRecord, Domain, Forcing, Guards, NoForcing, RigidBody, System, ZControl};
+pub use system::{
+    ContactRecord, Domain, Forcing, Guards, NoForcing, ParticleState, RigidBody, System, ZControl,
+};
 pub use timestep::{hertz_collision_time, rayleigh_time, TimeStepReport};
 
 /// Three-vector of `f64` used for every position, velocity and force (SI units).

@@ -283,12 +283,18 @@ pub(crate) fn rebuild(
     let large: Vec<usize> = (0..n)
         .filter(|&i| particles.radius[i] > large_limit)
         .collect();
-    let r_max = particles.radius.iter().copied().fold(0.0, f64::max);
-    let r_second = {
-        let mut r = particles.radius.clone();
-        r.sort_by(|a, b| b.total_cmp(a));
-        r.get(1).copied().unwrap_or(r_max)
-    };
+    // The two largest radii: the largest contact distance any pair can have.
+    let (r_max, r_second) =
+        particles.radius.iter().fold(
+            (0.0f64, 0.0f64),
+            |(a, b), &r| {
+                if r > a {
+                    (r, a)
+                } else {
+                    (a, b.max(r))
+                }
+            },
+        );
     list.max_contact_distance = r_max + r_second;
 
     let n_chunks = n.div_ceil(CHUNK);

@@ -32,6 +32,8 @@ pub struct Particles {
     pub material: Vec<u8>,
     /// Rigid body (wall) index, or [`BODY_FREE`].
     pub body: Vec<u32>,
+    /// Id the next added particle gets.
+    pub next_id: u32,
 }
 
 impl Particles {
@@ -63,7 +65,8 @@ impl Particles {
     }
 
     fn push(&mut self, position: Vec3, radius: f64, mass: f64, material: u8, body: u32) -> u32 {
-        let id = self.id.iter().max().map_or(0, |m| m + 1);
+        let id = self.next_id;
+        self.next_id += 1;
         let free = body == BODY_FREE;
         self.id.push(id);
         self.position.push(position);

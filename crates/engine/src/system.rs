@@ -122,13 +122,29 @@ impl Default for Guards {
     }
 }
 
-/// Hooks called once per step with the whole state (orchestration, not per pair:
-/// the loops inside them are the implementor's own, monomorphic code).
-pub trait Forcing {
-    /// After contact forces, before the second half kick: add the flow's forces to
-    /// `particles.force` (stabilizing force, tether) or set a wall's applied force.
-    fn post_force(&mut self, _system: &mut System) {}
-    /// After the step is complete: sampling.
+/// What [`Forcing::particle_force`] sees of a free particle.
+#[derive(Clone, Copy, Debug)]
+pub struct ParticleState {
+    pub id: u32,
+    pub position: Vec3,
+    pub velocity: Vec3,
+    pub mass: f64,
+}
+
+/// The flow's own forces. `pre_force` runs once per step with the whole state
+/// (orchestration: a wall's speed, a cached value); `particle_force` is evaluated for every
+/// free particle inside the engine's parallel force pass, monomorphized, so a forcing costs
+/// no pass of its own; `end_of_step` samples.
+pub trait Forcing: Sync {
+    /// Before the contact forces of the step.
+    fn pre_force(&mut self, _system: &mut System) {}
+    /// Extra force on a free particle [N] (stabilizing force, tether, drag), added to its
+    /// contact force before the second half kick; it must not depend on contact forces.
+    #[inline(always)]
+    fn particle_force(&self, _particle: ParticleState) -> Vec3 {
+        Vec3::ZERO
+    }
+    /// After the step is complete.
     fn end_of_step(&mut self, _system: &System) {}
 }
 
@@ -283,8 +299,8 @@ impl System {
     /// advancing contact history. Done by the first [`System::step`] when needed.
     pub fn setup<F: Forcing>(&mut self, forcing: &mut F) {
         self.rebuild_neighbors();
-        self.compute_forces(0.0);
-        forcing.post_force(self);
+        forcing.pre_force(self);
+        self.compute_forces(0.0, forcing, 0.0);
     }
 
     fn rebuild_neighbors(&mut self) {
@@ -297,7 +313,9 @@ impl System {
         );
     }
 
-    fn compute_forces(&mut self, history_dt: f64) {
+    /// Contact forces (history advanced by `history_dt`), the forcing's particle forces,
+    /// and the second half kick of `half_kick` [s], then the walls' force sums.
+    fn compute_forces<F: Forcing>(&mut self, history_dt: f64, forcing: &F, half_kick: f64) {
         self.overlap_fraction.resize(self.particles.len(), 0.0);
         integrate::contact_forces(
             &mut self.particles,
@@ -306,6 +324,13 @@ impl System {
             &self.contact,
             history_dt,
             &mut self.overlap_fraction,
+        );
+        integrate::gather_and_kick(
+            &mut self.particles,
+            &self.neighbors,
+            forcing,
+            self.gravity,
+            half_kick,
         );
         for body in &mut self.bodies {
             body.force = Vec3::ZERO;
@@ -355,9 +380,8 @@ impl System {
         {
             self.rebuild_neighbors();
         }
-        self.compute_forces(dt);
-        forcing.post_force(self);
-        integrate::second_half(&mut self.particles, self.gravity, dt);
+        forcing.pre_force(self);
+        self.compute_forces(dt, forcing, 0.5 * dt);
         for body in &mut self.bodies {
             if let Some(zc) = body.z_control {
                 body.acceleration_z =

@@ -139,6 +139,7 @@ fn shear_forcing(
         shear_start,
         ramp_time,
         settling_drag: None,
+        fraction: 0.0,
     }
 }
 

@@ -2,7 +2,7 @@
 //! (engine stage `post_force`).
 
 use crate::profile::VelocityProfile;
-use segforce_engine::{Forcing, System};
+use segforce_engine::{Forcing, ParticleState, System, Vec3};
 
 /// The controlled-velocity stabilizing force `A (u(z_p) − u_p)` along x on every free
 /// particle, the intruder included (SPEC §3).
@@ -24,8 +24,6 @@ pub struct Tether {
     pub stiffness: f64,
     /// z₀ [m].
     pub z0: f64,
-    /// Index of the intruder at the last look (spatial sorting moves it).
-    cached_index: usize,
 }
 
 impl Tether {
@@ -34,20 +32,7 @@ impl Tether {
             intruder,
             stiffness,
             z0,
-            cached_index: 0,
         }
-    }
-
-    /// Current index of the intruder (a linear search only after a reorder).
-    pub fn index(&mut self, system: &System) -> usize {
-        let ids = &system.particles.id;
-        if ids.get(self.cached_index) != Some(&self.intruder) {
-            self.cached_index = system
-                .particles
-                .index_of(self.intruder)
-                .expect("intruder present");
-        }
-        self.cached_index
     }
 }
 
@@ -71,6 +56,8 @@ pub struct FlowForcing {
     /// Settling drag `−m v / τ` on every free particle, with τ [s], while a packing is
     /// built (keeps the fall slow enough that no impact overlaps deeply); off in flows.
     pub settling_drag: Option<f64>,
+    /// The shear fraction of the current step, set by `pre_force`.
+    pub fraction: f64,
 }
 
 impl FlowForcing {
@@ -87,32 +74,28 @@ impl FlowForcing {
 }
 
 impl Forcing for FlowForcing {
-    fn post_force(&mut self, system: &mut System) {
-        let fraction = self.shear_fraction(system.time());
+    fn pre_force(&mut self, system: &mut System) {
+        self.fraction = self.shear_fraction(system.time());
         if let Some(lid) = &self.lid {
-            system.bodies[lid.body as usize].velocity.x = fraction * lid.speed;
+            system.bodies[lid.body as usize].velocity.x = self.fraction * lid.speed;
         }
+    }
+
+    #[inline(always)]
+    fn particle_force(&self, p: ParticleState) -> Vec3 {
+        let mut f = Vec3::ZERO;
         if let Some(s) = &self.stabilizing {
-            let p = &mut system.particles;
-            for i in 0..p.len() {
-                if p.is_free(i) {
-                    let u = fraction * s.profile.velocity(p.position[i].z - s.z_bottom);
-                    p.force[i].x += s.coefficient * (u - p.velocity[i].x);
-                }
-            }
+            let u = self.fraction * s.profile.velocity(p.position.z - s.z_bottom);
+            f.x += s.coefficient * (u - p.velocity.x);
         }
         if let Some(tau) = self.settling_drag {
-            let p = &mut system.particles;
-            for i in 0..p.len() {
-                if p.is_free(i) {
-                    p.force[i] -= p.mass[i] / tau * p.velocity[i];
-                }
+            f -= p.mass / tau * p.velocity;
+        }
+        for t in &self.tethers {
+            if t.intruder == p.id {
+                f.z -= t.stiffness * (p.position.z - t.z0);
             }
         }
-        for t in &mut self.tethers {
-            let i = t.index(system);
-            let z = system.particles.position[i].z;
-            system.particles.force[i].z -= t.stiffness * (z - t.z0);
-        }
+        f
     }
 }
