@@ -59,6 +59,10 @@ pub struct RunInfo {
     /// The model's coefficient set: `jing2021` for the paper's, else the path of a TOML file
     /// (relative to the run directory unless absolute).
     pub coefficients: String,
+    /// The runner's steady-state check, when the averaging window started too early; the
+    /// analysis repeats it among its warnings.
+    #[serde(default)]
+    pub steady_state_warning: Option<String>,
 }
 
 /// A run directory (see the module docs for its files).

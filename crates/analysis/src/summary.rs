@@ -181,7 +181,7 @@ pub struct Summary {
 pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, AnalysisError> {
     let info = run.read_run_info()?;
     let recorder = Recorder::read_raw(run)?;
-    let mut warnings = Vec::new();
+    let mut warnings: Vec<String> = info.steady_state_warning.iter().cloned().collect();
     let (start, end) = options.window.unwrap_or((info.steady_start, f64::INFINITY));
     if end <= start || start.is_nan() || end.is_nan() {
         return Err(AnalysisError::Invalid(format!(

@@ -50,6 +50,7 @@ fn info() -> RunInfo {
         profile_interval: 0.01,
         steady_start: 0.5,
         coefficients: "jing2021".into(),
+        steady_state_warning: None,
     }
 }
 

@@ -90,7 +90,7 @@ fn estimate_line(name: &str, e: &MeanEstimate) -> String {
     )
 }
 
-fn report(s: &Summary, run: &RunDir) -> String {
+pub fn report(s: &Summary, run: &RunDir) -> String {
     let mut out = String::new();
     let w = &s.window;
     out += &format!(

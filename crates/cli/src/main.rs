@@ -13,6 +13,7 @@ mod analyze;
 mod bench;
 mod plot;
 mod predict;
+mod run;
 
 /// Segregation forces in dense granular flows (Jing, Ottino, Lueptow & Umbanhowar, JFM 2021).
 #[derive(Parser)]
@@ -24,6 +25,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Run a scenario (or the built-in default) and measure the segregation force.
+    Run(run::RunArgs),
     Predict(predict::PredictArgs),
     /// Throughput of the engine on the study's sheared bed (particle-steps per second).
     Bench(bench::BenchArgs),
@@ -35,6 +38,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
+        Command::Run(args) => run::run(args),
         Command::Predict(args) => predict::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Analyze(args) => analyze::run(args),

@@ -32,6 +32,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         profile_interval: 1e-2,
         steady_start: 0.1,
         coefficients: "jing2021".into(),
+        steady_state_warning: None,
     })
     .unwrap();
     let intruder = (0..1000)

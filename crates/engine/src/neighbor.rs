@@ -116,6 +116,8 @@ pub struct NeighborList {
     pub builds: u64,
     /// Largest contact distance r_i + r_j of any pair [m].
     pub max_contact_distance: f64,
+    /// Set when the rebuild rule's inputs changed (a new reference flow): rebuild next step.
+    pub stale: bool,
 }
 
 impl NeighborList {
@@ -133,7 +135,7 @@ impl NeighborList {
 
     /// Whether any pair may have come within contact distance since the build.
     pub(crate) fn needs_rebuild(&self, max_fluctuation: f64, settings: &NeighborSettings) -> bool {
-        if self.offsets.is_empty() {
+        if self.offsets.is_empty() || self.stale {
             return true;
         }
         let lipschitz = settings
@@ -453,6 +455,7 @@ pub(crate) fn rebuild(
         None => list.build_flow_velocity.resize(n, 0.0),
     }
     list.age = 0.0;
+    list.stale = false;
     list.builds += 1;
 }
 

@@ -397,6 +397,13 @@ impl System {
         Ok(())
     }
 
+    /// Replaces the reference flow of the neighbour-list rule; the list is rebuilt at the next
+    /// step, since the rule holds for the reference a list was built with.
+    pub fn set_reference_flow(&mut self, flow: Option<crate::ReferenceFlow>) {
+        self.neighbor_settings.reference_flow = flow;
+        self.neighbors.stale = true;
+    }
+
     /// Contacts of the last force evaluation, each pair once, with the force on i from j.
     /// Always available: the force loop stores every pair's force anyway (half list).
     pub fn recorded_contacts(&self) -> impl Iterator<Item = ContactRecord> + '_ {

@@ -6,6 +6,7 @@ pub mod bed;
 pub mod bench;
 pub mod forcing;
 pub mod profile;
+pub mod run;
 
 pub use bed::{BedBuilder, Built, BOTTOM_WALL, TOP_WALL};
 pub use forcing::{FlowForcing, LidDrive, StabilizingForce, Tether};

@@ -1,0 +1,147 @@
+//! `segforce run [SCENARIO.toml] -o RUN_DIR` and `segforce run --resume RUN_DIR`.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use segforce_analysis::RunDir;
+use segforce_flows::run::{self as runner, Outcome, Progress, RunControl};
+use segforce_scenario::Scenario;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The built-in default scenario (R = 2 controlled-velocity flow, reduced domain).
+const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/default.toml");
+
+#[derive(Args)]
+pub struct RunArgs {
+    /// Scenario file (TOML, `version = 1`); without it, the built-in default runs.
+    scenario: Option<PathBuf>,
+    /// Run directory to create [default: runs/<scenario name>].
+    #[arg(short, long, value_name = "RUN_DIR")]
+    output: Option<PathBuf>,
+    /// Continue the run in RUN_DIR from its last checkpoint.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["scenario", "output", "quick"])]
+    resume: Option<PathBuf>,
+    /// Smoke run: a small domain and short phases (the scenario otherwise unchanged).
+    #[arg(long)]
+    quick: bool,
+    /// Worker threads [default: the scenario's, else all cores].
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write a checkpoint and stop once this step is reached (cluster time limits, tests).
+    #[arg(long, value_name = "STEP")]
+    stop_at_step: Option<u64>,
+}
+
+pub fn run(args: RunArgs) -> Result<()> {
+    let (scenario, run_dir, mut system, mut state) = match &args.resume {
+        Some(dir) => {
+            let (scenario, run, system, state) =
+                runner::resume(dir).with_context(|| format!("resuming {}", dir.display()))?;
+            eprintln!(
+                "resuming {} at t = {:.4} s (step {})",
+                dir.display(),
+                system.time(),
+                system.step
+            );
+            (scenario, run, system, state)
+        }
+        None => {
+            let (text, name) = match &args.scenario {
+                Some(path) => (
+                    std::fs::read_to_string(path)
+                        .with_context(|| format!("reading {}", path.display()))?,
+                    path.file_stem()
+                        .map_or("run".into(), |s| s.to_string_lossy().into_owned()),
+                ),
+                None => (DEFAULT_SCENARIO.to_string(), "default".to_string()),
+            };
+            let mut scenario: Scenario = segforce_scenario::parse(&text).with_context(|| {
+                args.scenario
+                    .as_ref()
+                    .map_or("the built-in scenario".into(), |p| p.display().to_string())
+            })?;
+            if args.quick {
+                scenario = scenario.quick();
+            }
+            let dir = args
+                .output
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("runs").join(name));
+            let (run, system, state) = runner::start(&scenario, &dir)?;
+            eprintln!(
+                "{} flow, R = {}: {} particles, {:.2} s simulated in {}",
+                scenario.flow.name(),
+                scenario.intruder.size_ratio,
+                system.particles.len(),
+                state.end_step as f64 * scenario.time.time_step,
+                dir.display()
+            );
+            (scenario, run, system, state)
+        }
+    };
+    let threads = args
+        .threads
+        .or(scenario.engine.threads)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        bail!("--threads must be at least 1");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = interrupt.clone();
+        // A second Ctrl-C while the checkpoint is written is ignored: losing it is worse.
+        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
+            .context("installing the Ctrl-C handler")?;
+    }
+    let bar = ProgressBar::new(state.end_step);
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg} ETA {eta}")
+            .expect("valid template"),
+    );
+    bar.set_position(system.step);
+    let (start_step, started) = (system.step, Instant::now());
+    let mut progress = |p: Progress| {
+        let rate = (p.step - start_step) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+        bar.set_position(p.step);
+        bar.set_message(format!(
+            "{} t = {:.3} s, {:.0} steps/s",
+            p.phase, p.time, rate
+        ));
+    };
+    let outcome = pool.install(|| {
+        runner::run(
+            &scenario,
+            &run_dir,
+            &mut system,
+            &mut state,
+            RunControl {
+                interrupt: &interrupt,
+                stop_at_step: args.stop_at_step,
+                progress: &mut progress,
+            },
+        )
+    });
+    bar.finish_and_clear();
+    match outcome? {
+        Outcome::Stopped { step } => {
+            eprintln!(
+                "stopped at step {step}; checkpoint in {}. Continue with: segforce run --resume {}",
+                runner::checkpoint_path(run_dir.root()).display(),
+                run_dir.root().display()
+            );
+        }
+        Outcome::Finished(summary) => print_result(&summary, &run_dir),
+    }
+    Ok(())
+}
+
+fn print_result(summary: &segforce_analysis::Summary, run: &RunDir) {
+    print!("{}", crate::analyze::report(summary, run));
+}
