@@ -39,6 +39,8 @@ const DRAG_FRACTION: f64 = 0.7;
 const SETTLING_DRAG_TIME: f64 = 0.03;
 /// The lid falls at most this fast under P₀ while the bed settles [m/s] (sets its damping).
 const LID_SPEED_LIMIT: f64 = 0.3;
+/// The lid's damping is this much smaller once shear starts.
+const SHEARED_DAMPING_REDUCTION: f64 = 3.0;
 /// The bed is filled this much deeper than `h`: the loose start compacts under load.
 const FILL_FACTOR: f64 = 1.15;
 
@@ -90,6 +92,10 @@ pub struct RunState {
     pub snapshot_every: u64,
     pub snapshots_written: u64,
     pub bins: BinGrid,
+    /// Sums of the walls' normal forces (bottom, top) [N] and their count since the last
+    /// global sample: wall pressures are reported as means over the sampling interval.
+    pub wall_force_sums: [f64; 2],
+    pub wall_force_count: u64,
     /// The steady-state check made when averaging started.
     pub steady_state: Option<SteadyState>,
     pub recorder: Recorder,
@@ -333,6 +339,8 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         snapshot_every: steps(scenario.sampling.snapshot_interval, dt),
         snapshots_written: 0,
         bins,
+        wall_force_sums: [0.0; 2],
+        wall_force_count: 0,
         steady_state: None,
         recorder: Recorder::default(),
     };
@@ -362,6 +370,15 @@ fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut System) {
     };
     state.anchor = state.z_bottom + scenario.intruder.tether_height * state.depth;
     system.gravity = gravity(scenario, true);
+    if let Some(zc) = system
+        .bodies
+        .get_mut(TOP_WALL as usize)
+        .and_then(|b| b.z_control.as_mut())
+    {
+        // The settling damping would let the lid hold P₀ + c ż while the bed dilates under
+        // shear; from now on it only keeps the lid from ringing.
+        zc.damping /= SHEARED_DAMPING_REDUCTION;
+    }
     if let Some((profile, _)) = imposed_profile(scenario, state.depth) {
         system.set_reference_flow(Some(profile.reference_flow(state.z_bottom)));
     }
@@ -406,6 +423,11 @@ fn sample(
         bottom: BOTTOM_WALL as usize,
         top: scenario.flow.has_top_wall().then_some(TOP_WALL as usize),
     };
+    state.wall_force_sums[0] += system.bodies[BOTTOM_WALL as usize].force.z;
+    if let Some(top) = system.bodies.get(TOP_WALL as usize) {
+        state.wall_force_sums[1] += top.force.z;
+    }
+    state.wall_force_count += 1;
     if since.is_multiple_of(state.intruder_every) {
         let tether = sampled_tether(scenario, state);
         let s = sample_intruder(
@@ -417,7 +439,18 @@ fn sample(
         state.recorder.intruder.push(s);
     }
     if since.is_multiple_of(state.profile_every) {
-        state.recorder.global.push(sample_global(system, &walls)?);
+        let mut global = sample_global(system, &walls)?;
+        // The instantaneous wall forces fluctuate by tens of per cent from step to step:
+        // report their mean over the interval instead.
+        let l = system.domain.hi - system.domain.lo;
+        let (area, n) = (l.x * l.y, state.wall_force_count as f64);
+        global.bottom_wall_pressure = -state.wall_force_sums[0] / n / area;
+        if scenario.flow.has_top_wall() {
+            global.top_wall_pressure = state.wall_force_sums[1] / n / area;
+        }
+        state.wall_force_sums = [0.0; 2];
+        state.wall_force_count = 0;
+        state.recorder.global.push(global);
         let profile = depth_profile(system, &state.bins)?;
         if imposed_profile(scenario, state.depth).is_none() {
             follow_measured_flow(&profile, system);

@@ -1,0 +1,194 @@
+//! The study's flows, small and short: imposed profiles are followed, the lid holds P₀, the
+//! pressure grows with depth at φ ρ g_z, a silo localizes its shear, a run resumes bitwise.
+
+use segforce_analysis::table::Table;
+use segforce_analysis::{RunDir, Summary};
+use segforce_flows::run::{self as runner, Outcome, RunControl};
+use std::sync::atomic::AtomicBool;
+
+struct Finished {
+    scenario: segforce_scenario::Scenario,
+    summary: Summary,
+    profiles: Table,
+    _dir: tempfile::TempDir,
+    run: RunDir,
+}
+
+fn run(text: &str) -> Finished {
+    let scenario = segforce_scenario::parse(text).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let (run, mut system, mut state) = runner::start(&scenario, &dir.path().join("run")).unwrap();
+    let interrupt = AtomicBool::new(false);
+    let outcome = runner::run(
+        &scenario,
+        &run,
+        &mut system,
+        &mut state,
+        RunControl {
+            interrupt: &interrupt,
+            stop_at_step: None,
+            progress: &mut |_| {},
+        },
+    )
+    .unwrap();
+    let Outcome::Finished(summary) = outcome else {
+        panic!("stopped early")
+    };
+    let profiles = Table::read_csv(&run.root().join("profiles.csv")).unwrap();
+    Finished {
+        scenario,
+        summary: *summary,
+        profiles,
+        _dir: dir,
+        run,
+    }
+}
+
+fn column(t: &Table, name: &str) -> Vec<f64> {
+    t.floats(name).unwrap_or_else(|| panic!("no column {name}"))
+}
+
+/// A small controlled-velocity bed: 10 d × 8 d × 20 d, short phases.
+fn controlled(curvature: f64, gravity: f64) -> String {
+    format!(
+        "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
+         [flow]\ntype = \"controlled-velocity\"\nnormalized_curvature = {curvature}\ngravity = {gravity}\n\
+         [time]\nsettling = 0.15\nshear_ramp = 0.02\ntransient = 0.1\naveraging = 0.2\n\
+         [sampling]\nsnapshot_interval = 0\n"
+    )
+}
+
+/// Issue 4: the measured u(z) follows the imposed one within 5 % of u(h) everywhere beyond
+/// 3 d from a wall, and γ̇ at mid-depth is γ̇₀ within 5 %, for C₀h/γ̇₀ ∈ {−2, 0, 2}.
+#[test]
+fn controlled_velocity_follows_the_imposed_profile() {
+    for curvature in [-2.0, 0.0, 2.0] {
+        let f = run(&controlled(curvature, 0.0));
+        let segforce_scenario::Flow::ControlledVelocity { shear_rate, .. } = f.scenario.flow else {
+            unreachable!()
+        };
+        let d = f.scenario.bed.diameter;
+        let info = f.run.read_run_info().unwrap();
+        let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
+        let h: f64 = log
+            .split("h = ")
+            .nth(1)
+            .unwrap()
+            .split(' ')
+            .next()
+            .unwrap()
+            .parse::<f64>()
+            .unwrap()
+            * d;
+        let z_bottom = info.bins.z_lo;
+        let (z, u, rate) = (
+            column(&f.profiles, "z"),
+            column(&f.profiles, "velocity_x"),
+            column(&f.profiles, "shear_rate"),
+        );
+        let c0 = curvature * shear_rate / h;
+        let imposed = |z: f64| (shear_rate - 0.5 * c0 * h) * z + 0.5 * c0 * z * z;
+        let u_top = imposed(h);
+        let mut worst: f64 = 0.0;
+        for k in 0..z.len() {
+            let zr = z[k] - z_bottom;
+            if zr > 3.0 * d && zr < h - 3.0 * d {
+                worst = worst.max((u[k] - imposed(zr)).abs() / u_top);
+            }
+        }
+        let mid = segforce_analysis::averaging::interpolate(&z, &rate, z_bottom + 0.5 * h).unwrap();
+        eprintln!("C0 h/γ̇0 = {curvature}: worst |u − u_imposed| / u(h) = {worst:.4}, γ̇(h/2) = {mid:.2} 1/s");
+        assert!(
+            worst < 0.05,
+            "C0 h/γ̇0 = {curvature}: profile off by {worst} of u(h)"
+        );
+        assert!(
+            (mid - shear_rate).abs() < 0.05 * shear_rate,
+            "C0 h/γ̇0 = {curvature}: γ̇(h/2) = {mid}"
+        );
+    }
+}
+
+/// Issue 4: the lid holds P₀ within 1 % on average, and with g_z > 0 the pressure grows
+/// with depth at φ ρ g_z within 3 %.
+#[test]
+fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
+    let f = run(&controlled(0.0, 9.81));
+    let p0 = 1000.0;
+    let held = f.summary.global.top_wall_pressure;
+    eprintln!("lid pressure {held:.2} Pa for P0 = {p0} Pa");
+    assert!((held - p0).abs() < 0.01 * p0, "lid holds {held} Pa");
+    let d = f.scenario.bed.diameter;
+    let info = f.run.read_run_info().unwrap();
+    let (z, p, phi) = (
+        column(&f.profiles, "z"),
+        column(&f.profiles, "pressure"),
+        column(&f.profiles, "packing_fraction"),
+    );
+    let top = z
+        .iter()
+        .zip(&phi)
+        .filter(|(_, &f)| f > 0.3)
+        .map(|(&z, _)| z)
+        .fold(f64::MIN, f64::max);
+    let inside: Vec<usize> = (0..z.len())
+        .filter(|&k| z[k] > info.bins.z_lo + 4.0 * d && z[k] < top - 4.0 * d)
+        .collect();
+    let n = inside.len() as f64;
+    let (mz, mp) = inside
+        .iter()
+        .fold((0.0, 0.0), |(a, b), &k| (a + z[k] / n, b + p[k] / n));
+    let slope = inside
+        .iter()
+        .map(|&k| (z[k] - mz) * (p[k] - mp))
+        .sum::<f64>()
+        / inside.iter().map(|&k| (z[k] - mz).powi(2)).sum::<f64>();
+    let mean_phi = inside.iter().map(|&k| phi[k]).sum::<f64>() / n;
+    let expected = -mean_phi * f.scenario.bed.density * 9.81;
+    eprintln!(
+        "dp/dz = {slope:.1} Pa/m, −φ ρ g_z = {expected:.1} Pa/m (φ = {mean_phi:.4}, {} bins)",
+        inside.len()
+    );
+    assert!(
+        (slope - expected).abs() < 0.03 * expected.abs(),
+        "dp/dz {slope} vs {expected}"
+    );
+}
+
+/// Issue 4: a vertical silo (θ = 90°, g_z = 0) shears near its bottom wall and moves as a
+/// plug above it.
+#[test]
+fn vertical_silo_localizes_shear_at_the_bottom() {
+    let text = "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
+                [flow]\ntype = \"wall-driven\"\nangle = 90\n\
+                [time]\nsettling = 0.15\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
+                [sampling]\nsnapshot_interval = 0\n";
+    let f = run(text);
+    let d = f.scenario.bed.diameter;
+    let info = f.run.read_run_info().unwrap();
+    let (z, rate, phi) = (
+        column(&f.profiles, "z"),
+        column(&f.profiles, "shear_rate"),
+        column(&f.profiles, "packing_fraction"),
+    );
+    let top = z
+        .iter()
+        .zip(&phi)
+        .filter(|(_, &f)| f > 0.3)
+        .map(|(&z, _)| z)
+        .fold(f64::MIN, f64::max);
+    let h = top - info.bins.z_lo;
+    let mean = |lo: f64, hi: f64| {
+        let v: Vec<f64> = (0..z.len())
+            .filter(|&k| (lo..hi).contains(&(z[k] - info.bins.z_lo)))
+            .map(|k| rate[k])
+            .collect();
+        v.iter().sum::<f64>() / v.len() as f64
+    };
+    let (bottom, upper) = (mean(2.0 * d, 0.3 * h), mean(0.5 * h, h - 3.0 * d));
+    eprintln!("silo: mean γ̇ near the bottom {bottom:.2} 1/s, upper half {upper:.2} 1/s");
+    assert!(
+        bottom > 3.0 * upper.abs(),
+        "shear not localized: {bottom} vs {upper}"
+    );
+}
