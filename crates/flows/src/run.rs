@@ -553,10 +553,11 @@ pub fn start(scenario: &Scenario, dir: &Path) -> Result<(RunDir, System, RunStat
             dir.display()
         )));
     }
+    // Build first: a scenario that cannot run leaves no directory behind.
+    let (system, state, report) = build(scenario)?;
     let run = RunDir::create(dir)?;
     let path = run.root().join(SCENARIO_FILE);
     segforce_samplers::write_atomically(&path, scenario.to_toml().as_bytes())?;
-    let (system, state, report) = build(scenario)?;
     log(
         &run,
         &format!(

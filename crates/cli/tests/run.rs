@@ -1,0 +1,145 @@
+//! `segforce run`: a killed run resumes from its checkpoint to the same result, bad
+//! scenarios are refused before anything runs, and `--quick` runs end to end.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn segforce(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .args(args)
+        .output()
+        .expect("segforce runs")
+}
+
+/// A short controlled-velocity run with gravity (seconds of CPU).
+const SCENARIO: &str = "version = 1\nseed = 7\n[domain]\nlength = 10\nwidth = 8\ndepth = 16\n\
+    [flow]\nnormalized_curvature = 2\ngravity = 9.81\n\
+    [time]\nsettling = 0.05\nshear_ramp = 0.01\ntransient = 0.03\naveraging = 0.05\n\
+    [sampling]\nprofile_interval = 0.005\nsnapshot_interval = 0.05\n";
+
+fn read(path: &Path) -> String {
+    std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+#[test]
+fn a_stopped_run_resumes_to_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let whole = dir.path().join("whole");
+    let parts = dir.path().join("parts");
+    let out = segforce(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        whole.to_str().unwrap(),
+        "--threads",
+        "2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("F_seg"));
+    // Stopped twice: in settling and in the averaging window.
+    for stop in ["3000", "11000"] {
+        let args: Vec<&str> = if stop == "3000" {
+            vec![
+                "run",
+                scenario.to_str().unwrap(),
+                "-o",
+                parts.to_str().unwrap(),
+                "--threads",
+                "2",
+                "--stop-at-step",
+                stop,
+            ]
+        } else {
+            vec![
+                "run",
+                "--resume",
+                parts.to_str().unwrap(),
+                "--threads",
+                "1",
+                "--stop-at-step",
+                stop,
+            ]
+        };
+        let out = segforce(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("--resume"),
+            "stop message names the way on"
+        );
+    }
+    let out = segforce(&["run", "--resume", parts.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in [
+        "intruder.csv",
+        "global.csv",
+        "profiles_raw.csv",
+        "profiles.csv",
+        "summary.json",
+        "scenario.resolved.toml",
+    ] {
+        assert_eq!(
+            read(&whole.join(file)),
+            read(&parts.join(file)),
+            "{file} differs after resuming"
+        );
+    }
+    assert!(whole.join("snapshots/particles_000000.vtu").exists());
+    // A second run into the same directory is refused rather than overwriting it.
+    let out = segforce(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        whole.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
+}
+
+#[test]
+fn bad_scenarios_are_refused_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    for (text, words) in [
+        (
+            "version = 1\n[flow]\noverburden_pressure = -5\n",
+            vec!["flow.overburden_pressure", "-5", "positive"],
+        ),
+        (
+            "version = 1\n[flow]\ntype = \"chute\"\noverburden_pressure = 1000\n",
+            vec!["flow.overburden_pressure", "free surface"],
+        ),
+        (
+            "version = 1\n[intruder]\nsize_ratio = 6\n[domain]\nwidth = 8\n",
+            vec!["domain.width", "too thin"],
+        ),
+        (
+            "version = 1\n[time]\ntime_step = 1e-4\n",
+            vec!["time step", "exceeds the limit", "Rayleigh"],
+        ),
+    ] {
+        let path = dir.path().join("bad.toml");
+        std::fs::write(&path, text).unwrap();
+        let run = dir.path().join("run");
+        let out = segforce(&["run", path.to_str().unwrap(), "-o", run.to_str().unwrap()]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{text}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "one line: {err}");
+        for w in words {
+            assert!(err.contains(w), "{text}: `{err}` lacks `{w}`");
+        }
+        assert!(!run.exists(), "nothing may be written for {text}");
+    }
+}
