@@ -68,7 +68,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     // Keep the tiled bed as square as the 3:2 tile allows.
     let tiles_y = (1..=tiles)
         .rev()
-        .find(|&ty| tiles % ty == 0 && ty * ty <= tiles)
+        .find(|&ty| tiles.is_multiple_of(ty) && ty * ty <= tiles)
         .unwrap_or(1);
     let tiles_x = tiles / tiles_y;
     let mut bed = tile.tiled(tiles_x, tiles_y)?;

@@ -217,12 +217,16 @@ pub(crate) fn gather_and_kick<F: Forcing>(
                 force[k] -= f;
                 torque[k] -= radius[i] * axis;
                 if body[i] == BODY_FREE {
-                    force[k] += forcing.particle_force(ParticleState {
+                    let state = ParticleState {
                         id: id[i],
                         position: x[i],
                         velocity: v[k],
+                        angular_velocity: w[k],
+                        radius: radius[i],
                         mass: mass[i],
-                    });
+                    };
+                    force[k] += forcing.particle_force(state);
+                    torque[k] += forcing.particle_torque(state);
                     v[k] += half_kick * (force[k] * inv_mass[i] + gravity);
                     w[k] += half_kick * inv_inertia[i] * torque[k];
                 }

@@ -128,6 +128,8 @@ pub struct ParticleState {
     pub id: u32,
     pub position: Vec3,
     pub velocity: Vec3,
+    pub angular_velocity: Vec3,
+    pub radius: f64,
     pub mass: f64,
 }
 
@@ -142,6 +144,11 @@ pub trait Forcing: Sync {
     /// contact force before the second half kick; it must not depend on contact forces.
     #[inline(always)]
     fn particle_force(&self, _particle: ParticleState) -> Vec3 {
+        Vec3::ZERO
+    }
+    /// Extra torque on a free particle [N m], likewise.
+    #[inline(always)]
+    fn particle_torque(&self, _particle: ParticleState) -> Vec3 {
         Vec3::ZERO
     }
     /// After the step is complete.

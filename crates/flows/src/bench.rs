@@ -269,9 +269,8 @@ impl BenchBed {
         writeln!(data, "Atoms\n").unwrap();
         let mut wrapped = p.position.clone();
         s.domain.wrap_all(&mut wrapped);
-        for i in 0..p.len() {
+        for (i, x) in wrapped.iter().enumerate() {
             let density = p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
-            let x = wrapped[i];
             writeln!(
                 data,
                 "{} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",

@@ -401,7 +401,7 @@ fn follow_measured_flow(profile: &segforce_samplers::Profile, system: &mut Syste
 }
 
 fn sampled_tether(scenario: &Scenario, state: &RunState) -> Option<SampledTether> {
-    (!state.anchor.is_nan() && scenario.intruder.spring_stiffness > 0.0).then(|| SampledTether {
+    (!state.anchor.is_nan() && scenario.intruder.spring_stiffness > 0.0).then_some(SampledTether {
         stiffness: scenario.intruder.spring_stiffness,
         anchor: state.anchor,
     })

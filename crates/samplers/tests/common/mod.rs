@@ -61,15 +61,11 @@ pub fn impose_velocity(system: &mut System, u: impl Fn(f64) -> f64) {
 pub struct Drag(pub f64);
 
 impl Forcing for Drag {
-    fn post_force(&mut self, s: &mut System) {
-        let p = &mut s.particles;
-        for i in 0..p.len() {
-            if p.is_free(i) {
-                let inertia = 0.4 * p.mass[i] * p.radius[i] * p.radius[i];
-                p.force[i] -= self.0 * p.mass[i] * p.velocity[i];
-                p.torque[i] -= self.0 * inertia * p.angular_velocity[i];
-            }
-        }
+    fn particle_force(&self, p: ParticleState) -> Vec3 {
+        -self.0 * p.mass * p.velocity
+    }
+    fn particle_torque(&self, p: ParticleState) -> Vec3 {
+        -self.0 * 0.4 * p.mass * p.radius * p.radius * p.angular_velocity
     }
 }
 
