@@ -16,6 +16,7 @@ use segforce_engine::{
     read_checkpoint, write_checkpoint, ContactModel, Domain, EngineError, Material,
     NeighborSettings, ReferenceFlow, RigidBody, System, TimeStepReport, Vec3, ZControl,
 };
+use segforce_model::rheology::MuIRheology;
 use segforce_samplers::{
     depth_profile, sample_global, sample_intruder, write_vtu, BinGrid, ContactForce,
     Tether as SampledTether, VtuEncoding, Walls,
@@ -381,6 +382,31 @@ fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut System) {
     }
     if let Some((profile, _)) = imposed_profile(scenario, state.depth) {
         system.set_reference_flow(Some(profile.reference_flow(state.z_bottom)));
+    }
+    if let Flow::Chute { gravity, angle } = scenario.flow {
+        launch_chute(system, state, scenario.bed.diameter, gravity, angle);
+    }
+}
+
+/// Sets a chute bed moving with the steady Bagnold profile of the reference μ(I) rheology
+/// at its angle, `u(z) = (2/3)(I_θ/d) sqrt(φ g cos θ) [h^{3/2} − (h − z)^{3/2}]` with
+/// μ(I_θ) = tan θ: a bed settled at rest is denser than a flowing one and, below its
+/// starting angle, would not start to flow by itself. Beyond the rheology's range it is
+/// left at rest.
+fn launch_chute(system: &mut System, state: &RunState, d: f64, gravity: f64, angle: f64) {
+    let theta = angle.to_radians();
+    let Ok(inertial_number) = MuIRheology::default().inertial_number_at(theta.tan()) else {
+        return;
+    };
+    // φ of a flowing bed; the profile only needs to be close, the flow then finds its own.
+    let scale = 2.0 / 3.0 * inertial_number / d * (0.6 * gravity * theta.cos()).sqrt();
+    let h = state.depth;
+    let p = &mut system.particles;
+    for i in 0..p.len() {
+        if p.is_free(i) {
+            let below_surface = (h - (p.position[i].z - state.z_bottom)).clamp(0.0, h);
+            p.velocity[i].x = scale * (h.powf(1.5) - below_surface.powf(1.5));
+        }
     }
 }
 

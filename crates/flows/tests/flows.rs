@@ -192,3 +192,84 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
         "shear not localized: {bottom} vs {upper}"
     );
 }
+
+/// Issue 4 and CHECKS.md (Silbert et al. 2001): a chute at θ = 24° reaches a steady
+/// Bagnold-like flow — neither arresting nor accelerating, μ = τ/p = tan θ through the
+/// bulk (the momentum balance of a steady uniform layer), a packing fraction constant with
+/// depth, and a shear rate that falls towards the surface like sqrt(h − z).
+#[test]
+fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
+    let text = "version = 1\n[domain]\nlength = 12\nwidth = 8\ndepth = 20\n\
+                [flow]\ntype = \"chute\"\nangle = 24\n\
+                [time]\nsettling = 0.15\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
+                [sampling]\nsnapshot_interval = 0\n";
+    let f = run(text);
+    let d = f.scenario.bed.diameter;
+    let info = f.run.read_run_info().unwrap();
+    let global = Table::read_csv(&f.run.root().join("global.csv")).unwrap();
+    let (t, ke) = (column(&global, "time"), column(&global, "kinetic_energy"));
+    let window: Vec<f64> = t
+        .iter()
+        .zip(&ke)
+        .filter(|(&t, _)| t >= info.steady_start)
+        .map(|(_, &k)| k)
+        .collect();
+    let tenth = window.len() / 10;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (early, late) = (
+        mean(&window[..tenth]),
+        mean(&window[window.len() - tenth..]),
+    );
+    eprintln!("chute kinetic energy over the window: {early:.4} J → {late:.4} J");
+    assert!(late > 0.5 * early, "the flow arrests: {early} → {late} J");
+    assert!(
+        (late - early).abs() < 0.15 * early,
+        "the flow is not steady: {early} → {late} J"
+    );
+
+    let (z, phi, mu, rate) = (
+        column(&f.profiles, "z"),
+        column(&f.profiles, "packing_fraction"),
+        column(&f.profiles, "friction"),
+        column(&f.profiles, "shear_rate"),
+    );
+    let surface = z
+        .iter()
+        .zip(&phi)
+        .filter(|(_, &f)| f > 0.3)
+        .map(|(&z, _)| z)
+        .fold(f64::MIN, f64::max);
+    let bulk: Vec<usize> = (0..z.len())
+        .filter(|&k| z[k] > info.bins.z_lo + 3.0 * d && z[k] < surface - 3.0 * d)
+        .collect();
+    let tan = 24f64.to_radians().tan();
+    for &k in &bulk {
+        assert!(
+            (mu[k] - tan).abs() < 0.05 * tan,
+            "μ = {} at z = {} (tan θ = {tan})",
+            mu[k],
+            z[k]
+        );
+    }
+    let mean_phi = bulk.iter().map(|&k| phi[k]).sum::<f64>() / bulk.len() as f64;
+    for &k in &bulk {
+        assert!(
+            (phi[k] - mean_phi).abs() < 0.03 * mean_phi,
+            "φ = {} at z = {} (mean {mean_phi})",
+            phi[k],
+            z[k]
+        );
+    }
+    let (low, high) = (bulk[bulk.len() / 4], bulk[3 * bulk.len() / 4]);
+    let bagnold = ((surface - z[low]) / (surface - z[high])).sqrt();
+    eprintln!(
+        "chute: φ = {mean_phi:.3}, γ̇ {:.2} → {:.2} 1/s (ratio {:.2}, Bagnold {bagnold:.2})",
+        rate[low],
+        rate[high],
+        rate[low] / rate[high]
+    );
+    assert!(
+        (rate[low] / rate[high] - bagnold).abs() < 0.3 * bagnold,
+        "shear-rate profile not Bagnold-like"
+    );
+}
