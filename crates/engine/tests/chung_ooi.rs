@@ -142,29 +142,15 @@ fn normal_restitution(
     speed: f64,
     limit_normal_force: bool,
 ) -> f64 {
-    let r_star = radius * PLANE_RADIUS_FACTOR / (1.0 + PLANE_RADIUS_FACTOR);
-    let duration = hertz(
-        sphere_mass(radius, rho),
-        r_star,
-        sphere.youngs_modulus / (1.0 - sphere.poisson_ratio.powi(2)),
-        speed,
-    )
-    .duration;
-    let dt = duration / 400.0;
-    let mut s = sphere_on_plane(
+    let rebound = oblique_impact(
         sphere,
-        rigid(sphere.friction, sphere.restitution),
         radius,
         rho,
-        Vec3::new(0.0, 0.0, radius + 1e-7),
-        dt,
+        Vec3::new(0.0, 0.0, -speed),
         Vec3::ZERO,
+        limit_normal_force,
     );
-    s.contact.limit_normal_force = limit_normal_force;
-    s.particles.velocity[0] = Vec3::new(0.0, 0.0, -speed);
-    run_until_separated(&mut s, &mut NoForcing, 1_000_000);
-    let i = s.particles.index_of(0).unwrap();
-    s.particles.velocity[i].z / speed
+    rebound.velocity.z / speed
 }
 
 /// Test 3: damped normal impact: the rebound restitution is the requested e, at any speed.

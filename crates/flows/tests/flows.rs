@@ -44,6 +44,15 @@ fn run(text: &str) -> Finished {
     }
 }
 
+/// Height of the highest bin that is still a packing (φ > 0.3) [m].
+fn top_of_bed(z: &[f64], phi: &[f64]) -> f64 {
+    z.iter()
+        .zip(phi)
+        .filter(|(_, &f)| f > 0.3)
+        .map(|(&z, _)| z)
+        .fold(f64::MIN, f64::max)
+}
+
 fn column(t: &Table, name: &str) -> Vec<f64> {
     t.floats(name).unwrap_or_else(|| panic!("no column {name}"))
 }
@@ -125,12 +134,7 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
         column(&f.profiles, "pressure"),
         column(&f.profiles, "packing_fraction"),
     );
-    let top = z
-        .iter()
-        .zip(&phi)
-        .filter(|(_, &f)| f > 0.3)
-        .map(|(&z, _)| z)
-        .fold(f64::MIN, f64::max);
+    let top = top_of_bed(&z, &phi);
     let inside: Vec<usize> = (0..z.len())
         .filter(|&k| z[k] > info.bins.z_lo + 4.0 * d && z[k] < top - 4.0 * d)
         .collect();
@@ -171,12 +175,7 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
         column(&f.profiles, "shear_rate"),
         column(&f.profiles, "packing_fraction"),
     );
-    let top = z
-        .iter()
-        .zip(&phi)
-        .filter(|(_, &f)| f > 0.3)
-        .map(|(&z, _)| z)
-        .fold(f64::MIN, f64::max);
+    let top = top_of_bed(&z, &phi);
     let h = top - info.bins.z_lo;
     let mean = |lo: f64, hi: f64| {
         let v: Vec<f64> = (0..z.len())
@@ -233,12 +232,7 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
         column(&f.profiles, "friction"),
         column(&f.profiles, "shear_rate"),
     );
-    let surface = z
-        .iter()
-        .zip(&phi)
-        .filter(|(_, &f)| f > 0.3)
-        .map(|(&z, _)| z)
-        .fold(f64::MIN, f64::max);
+    let surface = top_of_bed(&z, &phi);
     let bulk: Vec<usize> = (0..z.len())
         .filter(|&k| z[k] > info.bins.z_lo + 3.0 * d && z[k] < surface - 3.0 * d)
         .collect();
