@@ -40,8 +40,6 @@ const DRAG_FRACTION: f64 = 0.7;
 const SETTLING_DRAG_TIME: f64 = 0.03;
 /// The lid falls at most this fast under P₀ while the bed settles [m/s] (sets its damping).
 const LID_SPEED_LIMIT: f64 = 0.3;
-/// The lid's damping is this much smaller once shear starts.
-const SHEARED_DAMPING_REDUCTION: f64 = 3.0;
 /// The bed is filled this much deeper than `h`: the loose start compacts under load.
 const FILL_FACTOR: f64 = 1.15;
 
@@ -260,13 +258,13 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         Vec3::new(lx, ly, 0.0),
     );
     let mut bodies = built.bodies;
-    if let Some(p0) = scenario.flow.overburden_pressure() {
+    if let (Some(p0), Some(lid)) = (scenario.flow.overburden_pressure(), scenario.lid) {
         let area = lx * ly;
-        // Two bed layers' worth of mass; damped so that it never falls faster than
-        // LID_SPEED_LIMIT under P₀. Neither changes the mean pressure it holds.
+        // While settling, damped so that it never falls faster than LID_SPEED_LIMIT under
+        // P₀; the scenario's damping takes over when shear starts.
         bodies[TOP_WALL as usize] = RigidBody {
             z_control: Some(ZControl {
-                mass: 2.0 * d * area * 0.6 * scenario.bed.density,
+                mass: lid.mass * area,
                 damping: p0 * area / LID_SPEED_LIMIT,
                 applied_force: -p0 * area,
             }),
@@ -371,14 +369,16 @@ fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut System) {
     };
     state.anchor = state.z_bottom + scenario.intruder.tether_height * state.depth;
     system.gravity = gravity(scenario, true);
-    if let Some(zc) = system
-        .bodies
-        .get_mut(TOP_WALL as usize)
-        .and_then(|b| b.z_control.as_mut())
-    {
-        // The settling damping would let the lid hold P₀ + c ż while the bed dilates under
-        // shear; from now on it only keeps the lid from ringing.
-        zc.damping /= SHEARED_DAMPING_REDUCTION;
+    let l = system.domain.hi - system.domain.lo;
+    if let (Some(zc), Some(lid)) = (
+        system
+            .bodies
+            .get_mut(TOP_WALL as usize)
+            .and_then(|b| b.z_control.as_mut()),
+        scenario.lid,
+    ) {
+        // The strong settling damping would hold P₀ + c ż while the bed dilates under shear.
+        zc.damping = lid.damping * l.x * l.y;
     }
     if let Some((profile, _)) = imposed_profile(scenario, state.depth) {
         system.set_reference_flow(Some(profile.reference_flow(state.z_bottom)));

@@ -118,8 +118,9 @@ fn controlled_velocity_follows_the_imposed_profile() {
     }
 }
 
-/// Issue 4: the lid holds P₀ within 1 % on average, and with g_z > 0 the pressure grows
-/// with depth at φ ρ g_z within 3 %.
+/// Issue 4: the lid holds P₀ within 1 % on average, whatever its mass and damping (which
+/// leave the segregation force unchanged within its error), and with g_z > 0 the pressure
+/// grows with depth at φ ρ g_z within 3 %.
 #[test]
 fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let f = run(&controlled(0.0, 9.81));
@@ -127,6 +128,33 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let held = f.summary.global.top_wall_pressure;
     eprintln!("lid pressure {held:.2} Pa for P0 = {p0} Pa");
     assert!((held - p0).abs() < 0.01 * p0, "lid holds {held} Pa");
+    let lid = f.scenario.lid.unwrap();
+    let other = run(&format!(
+        "{}[lid]\nmass = {}\ndamping = {}\n",
+        controlled(0.0, 9.81),
+        0.5 * lid.mass,
+        2.0 * lid.damping
+    ));
+    let held_other = other.summary.global.top_wall_pressure;
+    let (a, b) = (
+        &f.summary.segregation_force,
+        &other.summary.segregation_force,
+    );
+    let sigma = (a.stderr.powi(2) + b.stderr.powi(2)).sqrt();
+    eprintln!(
+        "lid ×½ mass, ×2 damping: pressure {held_other:.2} Pa; F_seg {:.4e} ± {:.1e} N vs {:.4e} ± {:.1e} N",
+        b.mean, b.stderr, a.mean, a.stderr
+    );
+    assert!(
+        (held_other - p0).abs() < 0.01 * p0,
+        "lighter lid holds {held_other} Pa"
+    );
+    assert!(
+        (a.mean - b.mean).abs() < 3.0 * sigma,
+        "F_seg depends on the lid: {} vs {} (σ {sigma})",
+        a.mean,
+        b.mean
+    );
     let d = f.scenario.bed.diameter;
     let info = f.run.read_run_info().unwrap();
     let (z, p, phi) = (

@@ -12,8 +12,8 @@ mod resolve;
 
 pub use raw::{RawScenario, FORMAT_VERSION};
 pub use resolve::{
-    BedMaterial, Durations, EngineOptions, Flow, IntruderSpec, ProfileShape, Sampling, Scenario,
-    TangentialScheme,
+    BedMaterial, Durations, EngineOptions, Flow, IntruderSpec, LidSpec, ProfileShape, Sampling,
+    Scenario, TangentialScheme,
 };
 
 use thiserror::Error;

@@ -20,6 +20,8 @@ pub struct RawScenario {
     #[serde(default)]
     pub flow: RawFlow,
     #[serde(default)]
+    pub lid: RawLid,
+    #[serde(default)]
     pub intruder: RawIntruder,
     #[serde(default)]
     pub time: RawTime,
@@ -86,6 +88,18 @@ pub struct RawFlow {
     pub gravity: Option<f64>,
     /// Tilt θ of gravity from −z in the xz-plane [degrees] (wall-driven 0, chute 24).
     pub angle: Option<f64>,
+}
+
+/// `[lid]`: the top wall's z-dynamics, `M z̈ = F_bed − P₀ A − c ż` (confined flows only).
+/// Neither changes the mean pressure the lid holds; they set how it follows the bed.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RawLid {
+    /// M / A [kg/m²] (two bed layers: 2 d × 0.6 ρ).
+    pub mass: Option<f64>,
+    /// c / A once the shear has started [Pa s/m] (P₀ / 0.9 m/s). While the bed settles the
+    /// damping is P₀ / 0.3 m/s, so that the lid never falls faster than 0.3 m/s.
+    pub damping: Option<f64>,
 }
 
 /// `[intruder]`: the tethered intruder (paper §2.2).

@@ -111,6 +111,15 @@ impl Flow {
     }
 }
 
+/// The lid's z-dynamics per unit area (confined flows).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LidSpec {
+    /// M / A [kg/m²].
+    pub mass: f64,
+    /// c / A once sheared [Pa s/m].
+    pub damping: f64,
+}
+
 /// The intruder and its tether.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct IntruderSpec {
@@ -176,6 +185,8 @@ pub struct Scenario {
     /// L_x, L_y, h in bed diameters.
     pub domain: [f64; 3],
     pub flow: Flow,
+    /// None for a free surface.
+    pub lid: Option<LidSpec>,
     pub intruder: IntruderSpec,
     pub time: Durations,
     pub sampling: Sampling,
@@ -271,6 +282,23 @@ impl RawScenario {
             friction: non_negative("bed.friction", b.friction.unwrap_or(0.5))?,
         };
         let flow = self.flow.resolve()?;
+        let lid = match flow.overburden_pressure() {
+            Some(p0) => Some(LidSpec {
+                mass: positive(
+                    "lid.mass",
+                    self.lid
+                        .mass
+                        .unwrap_or(2.0 * bed.diameter * 0.6 * bed.density),
+                )?,
+                damping: positive("lid.damping", self.lid.damping.unwrap_or(p0 / 0.9))?,
+            }),
+            None => {
+                let why = "a chute flow has a free surface: there is no lid";
+                not_for("lid.mass", self.lid.mass, why)?;
+                not_for("lid.damping", self.lid.damping, why)?;
+                None
+            }
+        };
         let i = &self.intruder;
         let silo = matches!(flow, Flow::WallDriven { angle, .. } if angle == 90.0);
         let intruder = IntruderSpec {
@@ -429,6 +457,7 @@ impl RawScenario {
             bed,
             domain,
             flow,
+            lid,
             intruder,
             time,
             sampling,
@@ -673,6 +702,10 @@ impl Scenario {
                 depth: Some(self.domain[2]),
             },
             flow,
+            lid: RawLid {
+                mass: self.lid.map(|l| l.mass),
+                damping: self.lid.map(|l| l.damping),
+            },
             intruder: RawIntruder {
                 size_ratio: Some(self.intruder.size_ratio),
                 density_ratio: Some(self.intruder.density_ratio),
