@@ -279,6 +279,65 @@ fn test4_oblique_impact_matches_closed_form_and_published_curves() {
     }
 }
 
+/// Test 5: oblique impact at v_n = 5 m/s with the tangential speed varied, elastic (e = 1,
+/// so no damping of either kind): the normalised recoil V'st/(μ V'cn) and spin R ω'/(μ Vcn)
+/// against the gross-sliding closed forms x − 7 and 5 and the published curves for x > 7,
+/// where the contact slides throughout. Below that it sticks for part of the impact, and
+/// there the LIGGGHTS law
+/// (F_t = −k_t(δ) ξ, the whole spring rescaled as δ changes) returns less of the stored
+/// tangential energy than the incremental Mindlin–Deresiewicz models behind the curves: the
+/// contact point does not reverse (recoil +0.48 at x = 0.5 against −0.39 published). That
+/// regime is reported, not asserted.
+#[test]
+fn test5_elastic_oblique_impact_matches_published_curves() {
+    let (radius, mu, v_n) = (1e-5, 0.3, 5.0);
+    let recoil_curves = chung_ooi_curves("test5-normalised-recoil-vs-normalised-incident.csv");
+    let spin_curves =
+        chung_ooi_curves("test5-normalised-angular-velocity-vs-normalised-incident.csv");
+    for (name, block, e_mod, nu, rho) in [
+        ("steel", 0, 208e9, 0.30, 7850.0),
+        ("polyethylene", 1, 1e9, 0.40, 1400.0),
+    ] {
+        let sphere = material(e_mod, nu, 1.0, mu);
+        let mut worst: f64 = 0.0;
+        for x in [0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0] {
+            let r = oblique_impact(
+                sphere,
+                radius,
+                rho,
+                Vec3::new(x * mu * v_n, 0.0, -v_n),
+                Vec3::ZERO,
+                false,
+            );
+            let recoil = contact_point_velocity(&r, radius) / (mu * r.velocity.z);
+            let spin = radius * r.spin.y / (mu * v_n);
+            if x > 7.0 {
+                assert!(
+                    (recoil - (x - 7.0)).abs() < 0.02 * x,
+                    "{name} x = {x}: recoil {recoil} vs {}",
+                    x - 7.0
+                );
+                assert!(
+                    (spin - 5.0).abs() < 0.02 * 5.0,
+                    "{name} x = {x}: spin {spin} vs 5"
+                );
+            }
+            let ref_recoil = interpolate(&recoil_curves[block].1, x);
+            let ref_spin = -interpolate(&spin_curves[block].1, x);
+            let err = ((recoil - ref_recoil).abs() / ref_recoil.abs().max(1.0))
+                .max((spin - ref_spin).abs() / ref_spin.abs().max(1.0));
+            if x > 7.0 {
+                assert!(err < 0.10, "{name} x = {x}: recoil {recoil} (published {ref_recoil}), spin {spin} (published {ref_spin})");
+            } else {
+                worst = worst.max(err);
+            }
+        }
+        eprintln!(
+            "test 5 {name}: partial sticking (x < 7) up to {worst:.2} from the published curves"
+        );
+    }
+}
+
 /// Test 6: spinning sphere on a plane, v_n = 0.2 m/s, no centre tangential velocity.
 ///
 /// Run with the normal force limited at zero (LIGGGHTS `limitForce on`): with e = 0.5 the
