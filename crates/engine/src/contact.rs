@@ -142,18 +142,20 @@ pub(crate) struct ContactInput {
     pub omega_j: Vec3,
 }
 
-/// Force on i, and n × F_t: the torque on i is −r_i n × F_t, on j −r_j n × F_t.
+/// Force on i, and the torques on i and on j, `−c_i n × F_t` and `−c_j n × F_t` with the
+/// lever arms c = r − δ/2 from each centre to the contact point.
 pub(crate) struct ContactOutput {
     pub force: Vec3,
-    pub torque_axis: Vec3,
+    pub torque_i: Vec3,
+    pub torque_j: Vec3,
 }
 
 /// Normal unit vector, or its half-step counterpart, and the tangential relative velocity
 /// of i's surface to j's at the contact point for the normal `n`.
 #[inline(always)]
-fn tangential_velocity(input: &ContactInput, n: Vec3) -> Vec3 {
+fn tangential_velocity(input: &ContactInput, lever_i: f64, lever_j: f64, n: Vec3) -> Vec3 {
     let v_n = input.v_rel.dot(n) * n;
-    let spin = (input.radius_i * input.omega_i + input.radius_j * input.omega_j).cross(n);
+    let spin = (lever_i * input.omega_i + lever_j * input.omega_j).cross(n);
     input.v_rel - v_n - spin
 }
 
@@ -203,14 +205,19 @@ pub(crate) fn hertz_history(
         f_n
     };
 
-    let v_t = tangential_velocity(input, n);
+    // The contact point sits in the middle of the overlap (as in LIGGGHTS).
+    let (lever_i, lever_j) = (
+        input.radius_i - 0.5 * overlap,
+        input.radius_j - 0.5 * overlap,
+    );
+    let v_t = tangential_velocity(input, lever_i, lever_j, n);
     *xi = match scheme {
         // LIGGGHTS projects ξ onto the new tangent plane (its length shrinks by O(Δn²)).
         TangentialScheme::Plain => *xi - xi.dot(n) * n + dt * v_t,
         TangentialScheme::Synchronized => {
             let r_half = input.r - (0.5 * dt) * input.v_rel;
             let n_half = r_half * (1.0 / r_half.length());
-            let v_t_half = tangential_velocity(input, n_half);
+            let v_t_half = tangential_velocity(input, lever_i, lever_j, n_half);
             rotate_into_plane(rotate_into_plane(*xi, n_half) + dt * v_t_half, n)
         }
     };
@@ -227,7 +234,8 @@ pub(crate) fn hertz_history(
     };
     ContactOutput {
         force: f_n * n + f_t,
-        torque_axis: n.cross(f_t),
+        torque_i: -lever_i * n.cross(f_t),
+        torque_j: -lever_j * n.cross(f_t),
     }
 }
 

@@ -100,7 +100,7 @@ pub(crate) fn contact_forces(
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
     let force_all = SharedMut::new(&mut list.pair_force);
-    let axis_all = SharedMut::new(&mut list.pair_torque_axis);
+    let torque_j_all = SharedMut::new(&mut list.pair_torque_j);
     let scheme = model.scheme;
     p.force
         .par_chunks_mut(CHUNK)
@@ -113,19 +113,19 @@ pub(crate) fn contact_forces(
             let entry_base = offsets[base] as usize;
             let range = entry_base..offsets[end] as usize;
             // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-            let (entries, history, pair_force, pair_axis) = unsafe {
+            let (entries, history, pair_force, pair_torque_j) = unsafe {
                 (
                     entries_all.slice(range.clone()),
                     history_all.slice(range.clone()),
                     force_all.slice(range.clone()),
-                    axis_all.slice(range),
+                    torque_j_all.slice(range),
                 )
             };
             for k in 0..force.len() {
                 let i = base + k;
                 let (xi, ri) = (x[i], radius[i]);
                 let mut f = Vec3::ZERO;
-                let mut axis = Vec3::ZERO;
+                let mut own_torque = Vec3::ZERO;
                 let mut worst: f64 = 0.0;
                 for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base {
                     let entry = entries[e];
@@ -139,7 +139,7 @@ pub(crate) fn contact_forces(
                             entries[e] = entry & INDEX_MASK;
                             history[e] = Vec3::ZERO;
                             pair_force[e] = Vec3::ZERO;
-                            pair_axis[e] = Vec3::ZERO;
+                            pair_torque_j[e] = Vec3::ZERO;
                         }
                         continue;
                     }
@@ -164,13 +164,13 @@ pub(crate) fn contact_forces(
                         &mut history[e],
                     );
                     pair_force[e] = out.force;
-                    pair_axis[e] = out.torque_axis;
+                    pair_torque_j[e] = out.torque_j;
                     f += out.force;
-                    axis += out.torque_axis;
+                    own_torque += out.torque_i;
                     worst = worst.max((contact - dist) / ri.min(rj));
                 }
                 force[k] = f;
-                torque[k] = -ri * axis;
+                torque[k] = own_torque;
                 overlap_out[k] = worst;
             }
         });
@@ -185,7 +185,7 @@ pub(crate) fn gather_and_kick<F: Forcing>(
     gravity: Vec3,
     half_kick: f64,
 ) {
-    let (pair_force, pair_axis) = (&list.pair_force, &list.pair_torque_axis);
+    let (pair_force, pair_torque_j) = (&list.pair_force, &list.pair_torque_j);
     let (reverse_offsets, reverse_entries) = (&list.reverse_offsets, &list.reverse_entries);
     let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
         &p.id,
@@ -207,15 +207,15 @@ pub(crate) fn gather_and_kick<F: Forcing>(
             for k in 0..force.len() {
                 let i = base + k;
                 let mut f = Vec3::ZERO;
-                let mut axis = Vec3::ZERO;
+                let mut t = Vec3::ZERO;
                 for &e in
                     &reverse_entries[reverse_offsets[i] as usize..reverse_offsets[i + 1] as usize]
                 {
                     f += pair_force[e as usize];
-                    axis += pair_axis[e as usize];
+                    t += pair_torque_j[e as usize];
                 }
                 force[k] -= f;
-                torque[k] -= radius[i] * axis;
+                torque[k] += t;
                 if body[i] == BODY_FREE {
                     let state = ParticleState {
                         id: id[i],

@@ -104,8 +104,8 @@ pub struct NeighborList {
     pub reverse_entries: Vec<u32>,
     /// Force on i from j of each touching entry at the last evaluation [N].
     pub pair_force: Vec<Vec3>,
-    /// n × F_t of each touching entry (the torque on each side is −r n × F_t) [N].
-    pub pair_torque_axis: Vec<Vec3>,
+    /// Torque on j of each touching entry at the last evaluation [N m].
+    pub pair_torque_j: Vec<Vec3>,
     /// Positions at the last build.
     pub build_position: Vec<Vec3>,
     /// Reference-flow velocity at each particle's build height [m/s].
@@ -443,8 +443,8 @@ pub(crate) fn rebuild(
     }
     list.pair_force.clear();
     list.pair_force.resize(list.entries.len(), Vec3::ZERO);
-    list.pair_torque_axis.clear();
-    list.pair_torque_axis.resize(list.entries.len(), Vec3::ZERO);
+    list.pair_torque_j.clear();
+    list.pair_torque_j.resize(list.entries.len(), Vec3::ZERO);
 
     list.build_position.clone_from(&particles.position);
     list.build_flow_velocity.clear();
