@@ -57,8 +57,8 @@ fn liggghts(v_t: f64, dir: &std::path::Path) -> (f64, f64) {
     let text = std::fs::read_to_string(&log).unwrap();
     let last = text
         .lines()
-        .filter(|l| l.split_whitespace().next() == Some(&STEPS.to_string()))
-        .last()
+        .rev()
+        .find(|l| l.split_whitespace().next() == Some(&STEPS.to_string()))
         .expect("final thermo line");
     let v: Vec<f64> = last
         .split_whitespace()
