@@ -179,7 +179,7 @@ fn imposed_profile(scenario: &Scenario, depth: f64) -> Option<(VelocityProfile, 
 }
 
 /// The forcing of the run at its current phase: a function of scenario and state only.
-fn forcing(scenario: &Scenario, state: &RunState, system: &System) -> FlowForcing {
+pub fn forcing(scenario: &Scenario, state: &RunState, system: &System) -> FlowForcing {
     let shear_start = state.shear_start_step as f64 * scenario.time.time_step;
     let sheared = system.step >= state.shear_start_step;
     let drag_until = (DRAG_FRACTION * state.shear_start_step as f64) as u64;
