@@ -12,6 +12,41 @@ fn sphere_mass(radius: f64, density: f64) -> f64 {
     density * 4.0 / 3.0 * PI * radius.powi(3)
 }
 
+/// Two identical spheres `gap` apart on the x axis, approaching at ±`speed` with spins ±`spin`
+/// (sphere id 0 at −x, id 1 at +x).
+fn head_on_pair(
+    m: Material,
+    radius: f64,
+    rho: f64,
+    gap: f64,
+    speed: f64,
+    spin: Vec3,
+    dt: f64,
+) -> System {
+    let mut p = Particles::default();
+    p.add_sphere(Vec3::new(-radius - gap, 0.0, 0.0), radius, rho, 0);
+    p.add_sphere(Vec3::new(radius + gap, 0.0, 0.0), radius, rho, 0);
+    p.velocity[0] = Vec3::new(speed, 0.0, 0.0);
+    p.velocity[1] = Vec3::new(-speed, 0.0, 0.0);
+    p.angular_velocity[0] = spin;
+    p.angular_velocity[1] = -spin;
+    let settings = NeighborSettings {
+        skin: 0.2 * radius,
+        ..Default::default()
+    };
+    let model = ContactModel::new(vec![m], TangentialScheme::Plain);
+    System::new(
+        p,
+        vec![],
+        open_box(20.0 * radius),
+        model,
+        Vec3::ZERO,
+        dt,
+        settings,
+    )
+    .unwrap()
+}
+
 /// Test 1: two identical spheres head-on at ±10 m/s, elastic.
 #[test]
 fn test1_elastic_sphere_sphere_impact_matches_hertz() {
@@ -27,26 +62,7 @@ fn test1_elastic_sphere_sphere_impact_matches_hertz() {
         let m_star = 0.5 * sphere_mass(radius, rho);
         let expected = hertz(m_star, 0.5 * radius, y_star, 20.0);
         let dt = expected.duration / 400.0;
-        let mut p = Particles::default();
-        p.add_sphere(Vec3::new(-radius - 1e-4, 0.0, 0.0), radius, rho, 0);
-        p.add_sphere(Vec3::new(radius + 1e-4, 0.0, 0.0), radius, rho, 0);
-        p.velocity[0] = Vec3::new(10.0, 0.0, 0.0);
-        p.velocity[1] = Vec3::new(-10.0, 0.0, 0.0);
-        let settings = NeighborSettings {
-            skin: 0.2 * radius,
-            ..Default::default()
-        };
-        let model = ContactModel::new(vec![m], TangentialScheme::Plain);
-        let mut s = System::new(
-            p,
-            vec![],
-            open_box(20.0 * radius),
-            model,
-            Vec3::ZERO,
-            dt,
-            settings,
-        )
-        .unwrap();
+        let mut s = head_on_pair(m, radius, rho, 1e-4, 10.0, Vec3::ZERO, dt);
         let mut probe = ImpactProbe::default();
         run_until_separated(&mut s, &mut probe, 100_000);
         let duration = probe.contact_steps as f64 * dt;
@@ -440,28 +456,8 @@ fn test7_opposite_spins_do_not_slip() {
                 e_mod / (2.0 * (1.0 - nu * nu)),
                 0.4,
             );
-            let mut p = Particles::default();
-            p.add_sphere(Vec3::new(-radius - 1e-6, 0.0, 0.0), radius, rho, 0);
-            p.add_sphere(Vec3::new(radius + 1e-6, 0.0, 0.0), radius, rho, 0);
-            p.velocity[0] = Vec3::new(0.2, 0.0, 0.0);
-            p.velocity[1] = Vec3::new(-0.2, 0.0, 0.0);
-            p.angular_velocity[0] = Vec3::new(0.0, w0, 0.0);
-            p.angular_velocity[1] = Vec3::new(0.0, -w0, 0.0);
-            let settings = NeighborSettings {
-                skin: 0.1 * radius,
-                ..Default::default()
-            };
-            let model = ContactModel::new(vec![m], TangentialScheme::Plain);
-            let mut s = System::new(
-                p,
-                vec![],
-                open_box(10.0 * radius),
-                model,
-                Vec3::ZERO,
-                expected.duration / 400.0,
-                settings,
-            )
-            .unwrap();
+            let spin = Vec3::new(0.0, w0, 0.0);
+            let mut s = head_on_pair(m, radius, rho, 1e-6, 0.2, spin, expected.duration / 400.0);
             run_until_separated(&mut s, &mut NoForcing, 100_000);
             let a = s.particles.index_of(0).unwrap();
             assert!(
