@@ -18,7 +18,8 @@ const DEFAULT_SCENARIO: &str = include_str!("../../../scenarios/default.toml");
 pub struct RunArgs {
     /// Scenario file (TOML, `version = 1`); without it, the built-in default runs.
     scenario: Option<PathBuf>,
-    /// Run directory to create [default: runs/<scenario name>].
+    /// Run directory to create [default: runs/<scenario name>, or runs/<scenario name>-N
+    /// when that already holds a run].
     #[arg(short, long, value_name = "RUN_DIR")]
     output: Option<PathBuf>,
     /// Continue the run in RUN_DIR from its last checkpoint.
@@ -69,7 +70,7 @@ pub fn run(args: RunArgs) -> Result<()> {
             let dir = args
                 .output
                 .clone()
-                .unwrap_or_else(|| PathBuf::from("runs").join(name));
+                .unwrap_or_else(|| fresh_run_dir(&PathBuf::from("runs").join(name)));
             let (run, system, state) = runner::start(&scenario, &dir)?;
             eprintln!(
                 "{} flow, R = {}: {} particles, {:.2} s simulated in {}",
@@ -140,6 +141,21 @@ pub fn run(args: RunArgs) -> Result<()> {
         Outcome::Finished(summary) => print_result(&summary, &run_dir),
     }
     Ok(())
+}
+
+/// `base`, or `base-2`, `base-3`, ... : the first that holds no run yet (without -o, a
+/// second `segforce run` must not fail on the first one's directory).
+fn fresh_run_dir(base: &std::path::Path) -> PathBuf {
+    (1..)
+        .map(|k| {
+            if k == 1 {
+                base.to_path_buf()
+            } else {
+                PathBuf::from(format!("{}-{k}", base.display()))
+            }
+        })
+        .find(|d| !runner::checkpoint_path(d).exists())
+        .expect("a free name")
 }
 
 fn print_result(summary: &segforce_analysis::Summary, run: &RunDir) {
