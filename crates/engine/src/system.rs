@@ -53,11 +53,6 @@ impl Domain {
     pub fn outside(&self, x: Vec3) -> bool {
         (0..3).any(|d| !self.periodic[d] && (x[d] < self.lo[d] || x[d] > self.hi[d]))
     }
-
-    pub fn volume(&self) -> f64 {
-        let l = self.hi - self.lo;
-        l.x * l.y * l.z
-    }
 }
 
 #[inline(always)]
@@ -517,15 +512,6 @@ impl System {
             }
         }
         energy
-    }
-
-    /// Gravitational potential energy of the free particles relative to the origin [J].
-    pub fn potential_energy(&self) -> f64 {
-        let p = &self.particles;
-        (0..p.len())
-            .filter(|&i| p.is_free(i))
-            .map(|i| -p.mass[i] * self.gravity.dot(p.position[i]))
-            .sum()
     }
 
     /// Total linear momentum of the free particles [kg m/s].

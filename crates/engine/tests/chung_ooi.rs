@@ -12,6 +12,29 @@ fn sphere_mass(radius: f64, density: f64) -> f64 {
     density * 4.0 / 3.0 * PI * radius.powi(3)
 }
 
+/// Peak overlap and force within 0.2 % of Hertz, contact duration within 0.5 % (the
+/// duration is counted in whole steps of `dt`).
+fn assert_matches_hertz(name: &str, probe: &ImpactProbe, expected: &Hertz, dt: f64) {
+    let duration = probe.contact_steps as f64 * dt;
+    assert!(
+        relative_error(probe.max_overlap, expected.max_overlap) < 2e-3,
+        "{name} overlap {} vs {}",
+        probe.max_overlap,
+        expected.max_overlap
+    );
+    assert!(
+        relative_error(probe.max_force, expected.max_force) < 2e-3,
+        "{name} force {} vs {}",
+        probe.max_force,
+        expected.max_force
+    );
+    assert!(
+        relative_error(duration, expected.duration) < 5e-3,
+        "{name} duration {duration} vs {}",
+        expected.duration
+    );
+}
+
 /// Two identical spheres `gap` apart on the x axis, approaching at ±`speed` with spins ±`spin`
 /// (sphere id 0 at −x, id 1 at +x).
 fn head_on_pair(
@@ -65,24 +88,7 @@ fn test1_elastic_sphere_sphere_impact_matches_hertz() {
         let mut s = head_on_pair(m, radius, rho, 1e-4, 10.0, Vec3::ZERO, dt);
         let mut probe = ImpactProbe::default();
         run_until_separated(&mut s, &mut probe, 100_000);
-        let duration = probe.contact_steps as f64 * dt;
-        assert!(
-            relative_error(probe.max_overlap, expected.max_overlap) < 2e-3,
-            "{name} overlap {} vs {}",
-            probe.max_overlap,
-            expected.max_overlap
-        );
-        assert!(
-            relative_error(probe.max_force, expected.max_force) < 2e-3,
-            "{name} force {} vs {}",
-            probe.max_force,
-            expected.max_force
-        );
-        assert!(
-            relative_error(duration, expected.duration) < 5e-3,
-            "{name} duration {duration} vs {}",
-            expected.duration
-        );
+        assert_matches_hertz(name, &probe, &expected, dt);
         if name == "limestone" {
             assert!(
                 relative_error(probe.max_force, published_limestone_force) < 5e-3,
@@ -125,21 +131,7 @@ fn test2_elastic_sphere_plane_impact_matches_hertz() {
         s.particles.velocity[0] = Vec3::new(0.0, 0.0, -0.2);
         let mut probe = ImpactProbe::default();
         run_until_separated(&mut s, &mut probe, 100_000);
-        let duration = probe.contact_steps as f64 * dt;
-        assert!(
-            relative_error(probe.max_overlap, expected.max_overlap) < 2e-3,
-            "{name} overlap"
-        );
-        assert!(
-            relative_error(probe.max_force, expected.max_force) < 2e-3,
-            "{name} force {} vs {}",
-            probe.max_force,
-            expected.max_force
-        );
-        assert!(
-            relative_error(duration, expected.duration) < 5e-3,
-            "{name} duration"
-        );
+        assert_matches_hertz(name, &probe, &expected, dt);
         if name == "Mg alloy" {
             assert!(
                 relative_error(probe.max_force, published_mg_force) < 5e-3,

@@ -181,8 +181,7 @@ fn imposed_profile(scenario: &Scenario, depth: f64) -> Option<(VelocityProfile, 
 /// The forcing of the run at its current phase: a function of scenario and state only.
 pub fn forcing(scenario: &Scenario, state: &RunState, system: &System) -> FlowForcing {
     let shear_start = state.shear_start_step as f64 * scenario.time.time_step;
-    let sheared = system.step >= state.shear_start_step;
-    let drag_until = (DRAG_FRACTION * state.shear_start_step as f64) as u64;
+    let (sheared, drag) = phase(state, system.step);
     let tethers = if state.anchor.is_nan() || scenario.intruder.spring_stiffness == 0.0 {
         Vec::new()
     } else {
@@ -217,9 +216,16 @@ pub fn forcing(scenario: &Scenario, state: &RunState, system: &System) -> FlowFo
         tethers,
         shear_start,
         ramp_time: scenario.time.shear_ramp,
-        settling_drag: (system.step < drag_until).then_some(SETTLING_DRAG_TIME),
+        settling_drag: drag.then_some(SETTLING_DRAG_TIME),
         fraction: 0.0,
     }
+}
+
+/// What the forcing depends on at `step`: whether the shear has started, whether the
+/// settling drag is still on. The forcing changes only when this does.
+fn phase(state: &RunState, step: u64) -> (bool, bool) {
+    let drag_until = (DRAG_FRACTION * state.shear_start_step as f64) as u64;
+    (step >= state.shear_start_step, step < drag_until)
 }
 
 /// Gravity for the phase: along −z only while settling, the full tilted vector once sheared.
@@ -637,6 +643,9 @@ pub fn run(
 ) -> Result<Outcome, RunError> {
     let mut last_checkpoint = Instant::now();
     let started_at = system.step;
+    // Built again only when the phase changes, not every step.
+    let mut flow = forcing(scenario, state, system);
+    let mut flow_phase = phase(state, system.step);
     while system.step < state.end_step {
         if system.step == state.shear_start_step && state.depth.is_nan() {
             start_shear(scenario, state, system);
@@ -659,7 +668,10 @@ pub fn run(
             ))?;
             state.steady_state = Some(s);
         }
-        let mut flow = forcing(scenario, state, system);
+        if phase(state, system.step) != flow_phase {
+            flow = forcing(scenario, state, system);
+            flow_phase = phase(state, system.step);
+        }
         if let Err(e) = system.step(&mut flow) {
             log(run, &format!("stopped: {e}; the last checkpoint is kept"))?;
             state.recorder.write_raw(run)?;

@@ -467,6 +467,20 @@ impl RawScenario {
 }
 
 impl RawFlow {
+    /// Refuses the keys of a controlled-velocity flow in a flow that `driven` otherwise.
+    fn no_imposed_profile(&self, driven: &str) -> Result<(), ScenarioError> {
+        let why = format!("{driven}; the stabilizing force and imposed profile belong to controlled-velocity flows");
+        not_for(
+            "flow.stabilizing_coefficient",
+            self.stabilizing_coefficient,
+            &why,
+        )?;
+        not_for("flow.profile", self.profile.as_deref(), &why)?;
+        not_for("flow.normalized_curvature", self.normalized_curvature, &why)?;
+        not_for("flow.exponent", self.exponent, &why)?;
+        not_for("flow.length", self.length, &why)
+    }
+
     fn resolve(&self) -> Result<Flow, ScenarioError> {
         let kind = self.kind.as_deref().unwrap_or("controlled-velocity");
         let confined =
@@ -567,16 +581,7 @@ impl RawFlow {
                 })
             }
             "wall-driven" => {
-                let why = "a wall-driven flow is driven by its top wall alone; the stabilizing force and imposed profile belong to controlled-velocity flows";
-                not_for(
-                    "flow.stabilizing_coefficient",
-                    self.stabilizing_coefficient,
-                    why,
-                )?;
-                not_for("flow.profile", self.profile.as_deref(), why)?;
-                not_for("flow.normalized_curvature", self.normalized_curvature, why)?;
-                not_for("flow.exponent", self.exponent, why)?;
-                not_for("flow.length", self.length, why)?;
+                self.no_imposed_profile("a wall-driven flow is driven by its top wall alone")?;
                 let (overburden_pressure, shear_rate) = confined(1500.0, 20.0)?;
                 Ok(Flow::WallDriven {
                     overburden_pressure,
@@ -595,16 +600,7 @@ impl RawFlow {
                 let why = "a chute flow has a free surface: there is no top wall to hold a pressure or to drive the flow";
                 not_for("flow.overburden_pressure", self.overburden_pressure, why)?;
                 not_for("flow.shear_rate", self.shear_rate, why)?;
-                let stab = "a chute flow is driven by gravity alone; the stabilizing force and imposed profile belong to controlled-velocity flows";
-                not_for(
-                    "flow.stabilizing_coefficient",
-                    self.stabilizing_coefficient,
-                    stab,
-                )?;
-                not_for("flow.profile", self.profile.as_deref(), stab)?;
-                not_for("flow.normalized_curvature", self.normalized_curvature, stab)?;
-                not_for("flow.exponent", self.exponent, stab)?;
-                not_for("flow.length", self.length, stab)?;
+                self.no_imposed_profile("a chute flow is driven by gravity alone")?;
                 let g = positive("flow.gravity", self.gravity.unwrap_or(9.81))?;
                 Ok(Flow::Chute {
                     gravity: g,
