@@ -121,14 +121,18 @@ fn controlled_velocity_follows_the_imposed_profile() {
 
 /// Issue 4: the lid holds P₀ within 1 % on average, whatever its mass and damping (which
 /// leave the segregation force unchanged within its error), and with g_z > 0 the pressure
-/// grows linearly with depth at about φ ρ g_z. The issue asks for 3 %; in this 10 d × 8 d ×
-/// 20 d box the binned (Silbert) pressure's slope came out 0.1 %, 3.9 % and 6.8 % steeper
-/// than φ ρ g_z in three realizations, while the walls' pressures balance the bed's weight,
-/// so the check here is 10 % and the gap is reported in the note on the flows issue.
+/// grows linearly with depth at φ ρ g_z within 3 %. The tethered intruder is a point force
+/// on the bed: the pressure steps by its spring force over the box's area across it, so the
+/// line fitted has one slope and a step at the intruder (the step is checked against the
+/// spring). The profile is sampled every 1 ms (400 snapshots); at 10 ms (40) the slope in
+/// this small box came out up to 6 % off.
 #[test]
 fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
+    let gravity = 9.81;
     // The pressure profile needs the bed's dilation after shear start to have settled.
-    let f = run(&controlled(0.0, 9.81, 0.3, 0.4));
+    let scenario = controlled(0.0, gravity, 0.3, 0.4)
+        .replace("[sampling]\n", "[sampling]\nprofile_interval = 0.001\n");
+    let f = run(&scenario);
     let p0 = 1000.0;
     let held = f.summary.global.top_wall_pressure;
     eprintln!("lid pressure {held:.2} Pa for P0 = {p0} Pa");
@@ -136,7 +140,7 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let lid = f.scenario.lid.unwrap();
     let other = run(&format!(
         "{}[lid]\nmass = {}\ndamping = {}\n",
-        controlled(0.0, 9.81, 0.3, 0.4),
+        controlled(0.0, gravity, 0.3, 0.4),
         0.5 * lid.mass,
         2.0 * lid.damping
     ));
@@ -160,36 +164,91 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
         a.mean,
         b.mean
     );
+    // The raw bins averaged over the window, p = σ_zz (contact + kinetic).
     let d = f.scenario.bed.diameter;
     let info = f.run.read_run_info().unwrap();
-    let (z, p, phi) = (
-        column(&f.profiles, "z"),
-        column(&f.profiles, "pressure"),
-        column(&f.profiles, "packing_fraction"),
-    );
-    let top = top_of_bed(&z, &phi);
-    let inside: Vec<usize> = (0..z.len())
-        .filter(|&k| z[k] > info.bins.z_lo + 4.0 * d && z[k] < top - 4.0 * d)
+    let raw = Table::read_csv(&f.run.root().join("profiles_raw.csv")).unwrap();
+    let (time, z_raw) = (column(&raw, "time"), column(&raw, "z"));
+    let fields = [
+        column(&raw, "stress_contact_zz"),
+        column(&raw, "stress_kinetic_zz"),
+        column(&raw, "packing_fraction"),
+    ];
+    let bins = info.bins.count;
+    let mut mean = vec![[0.0; 3]; bins];
+    let mut count = vec![0.0; bins];
+    for row in (0..raw.rows()).filter(|&r| time[r] >= f.summary.window.start - 1e-12) {
+        let k = info.bins.bin_of(z_raw[row]).unwrap();
+        for (m, field) in mean[k].iter_mut().zip(&fields) {
+            *m += field[row];
+        }
+        count[k] += 1.0;
+    }
+    let z: Vec<f64> = (0..bins).map(|k| info.bins.centre(k)).collect();
+    let p: Vec<f64> = (0..bins)
+        .map(|k| (mean[k][0] + mean[k][1]) / count[k])
         .collect();
-    let n = inside.len() as f64;
-    let (mz, mp) = inside
+    let phi: Vec<f64> = (0..bins).map(|k| mean[k][2] / count[k]).collect();
+    let (top, z_eq) = (top_of_bed(&z, &phi), f.summary.z_eq);
+    // Two bed diameters from the bottom wall and the lid, and clear of the intruder.
+    let fitted: Vec<usize> = (0..bins)
+        .filter(|&k| z[k] > info.bins.z_lo + 2.0 * d && z[k] < top - 2.0 * d)
+        .filter(|&k| (z[k] - z_eq).abs() > 1.5 * d)
+        .collect();
+    assert!(fitted.len() >= 8, "{} bins to fit", fitted.len());
+    // Least squares p = a + s z + c [z < z_eq].
+    let rows: Vec<[f64; 3]> = fitted
         .iter()
-        .fold((0.0, 0.0), |(a, b), &k| (a + z[k] / n, b + p[k] / n));
-    let slope = inside
-        .iter()
-        .map(|&k| (z[k] - mz) * (p[k] - mp))
-        .sum::<f64>()
-        / inside.iter().map(|&k| (z[k] - mz).powi(2)).sum::<f64>();
-    let mean_phi = inside.iter().map(|&k| phi[k]).sum::<f64>() / n;
-    let expected = -mean_phi * f.scenario.bed.density * 9.81;
+        .map(|&k| [1.0, z[k], f64::from(u8::from(z[k] < z_eq))])
+        .collect();
+    let values: Vec<f64> = fitted.iter().map(|&k| p[k]).collect();
+    let [_, slope, step] = least_squares(&rows, &values);
+    let mean_phi = fitted.iter().map(|&k| phi[k]).sum::<f64>() / fitted.len() as f64;
+    let expected = -mean_phi * f.scenario.bed.density * gravity;
+    // The box's xy-area [m²] (its sides are given in bed diameters).
+    let area = f.scenario.domain[0] * d * f.scenario.domain[1] * d;
+    let spring = (a.mean - a.weight) / area;
     eprintln!(
-        "dp/dz = {slope:.1} Pa/m, −φ ρ g_z = {expected:.1} Pa/m (φ = {mean_phi:.4}, {} bins)",
-        inside.len()
+        "dp/dz = {slope:.1} Pa/m, −φ ρ g_z = {expected:.1} Pa/m (φ = {mean_phi:.4}, {} bins); \
+         step at the intruder {step:.1} Pa, its spring over the area {spring:.1} Pa",
+        fitted.len()
     );
     assert!(
-        (slope - expected).abs() < 0.10 * expected.abs(),
+        (slope - expected).abs() < 0.03 * expected.abs(),
         "dp/dz {slope} vs {expected}"
     );
+    assert!(
+        (step - spring).abs() < 6.0,
+        "step {step} Pa at the intruder, spring {spring} Pa"
+    );
+}
+
+/// The least-squares coefficients of `rows · c ≈ values` for three unknowns (normal
+/// equations, solved by Cramer's rule).
+fn least_squares(rows: &[[f64; 3]], values: &[f64]) -> [f64; 3] {
+    let mut m = [[0.0; 3]; 3];
+    let mut v = [0.0; 3];
+    for (row, y) in rows.iter().zip(values) {
+        for i in 0..3 {
+            v[i] += row[i] * y;
+            for j in 0..3 {
+                m[i][j] += row[i] * row[j];
+            }
+        }
+    }
+    let det = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let full = det(&m);
+    std::array::from_fn(|c| {
+        let mut replaced = m;
+        for (r, row) in replaced.iter_mut().enumerate() {
+            row[c] = v[r];
+        }
+        det(&replaced) / full
+    })
 }
 
 /// Issue 4: a vertical silo (θ = 90°, g_z = 0) shears near its bottom wall and moves as a

@@ -11,10 +11,9 @@
 //! - contact stress `Σ_pairs sym(r_ij ⊗ f_ij) ∫_0^1 ψ(z − z_j − s (z_i − z_j)) ds / A`:
 //!   each contact's stress spread along its branch with the line integral of the kernel,
 //!   which in z alone is exact in closed form, `[Ψ(z − z_j) − Ψ(z − z_i)] / (z_i − z_j)` with
-//!   `Ψ` the kernel's cumulative integral (no midpoint approximation). A contact of a free
-//!   particle with a wall particle spreads `sym(b ⊗ f)` along the branch `b` from the contact
-//!   point to the free particle's centre only (Weinhart et al. 2012, wall contacts), so that
-//!   no stress is put inside the wall.
+//!   `Ψ` the kernel's cumulative integral (no midpoint approximation). A contact with a wall
+//!   particle spreads along the branch from the contact point to the free particle's centre
+//!   only (Weinhart et al. 2012), so that no stress is put inside the wall.
 //!
 //! Only free particles count, as in the binned profiles.
 
@@ -26,7 +25,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::profile::{per_mass, PointFields, Profile};
 use crate::tensor::SymmetricTensor;
-use crate::{recorded_contacts, sphere_volume, xy_area, SamplerError};
+use crate::{branch_stress, recorded_contacts, sphere_volume, xy_area, SamplerError};
 
 /// Distance, in standard deviations, beyond which a Gaussian kernel is taken as zero
 /// (`ψ(8w)/ψ(0) = e^{−32} ≈ 1e-14`).
@@ -190,29 +189,8 @@ pub fn kernel_profile(
             sums[g].contact += weight * tensor;
         }
     };
-    for c in &contacts {
-        let (zi, zj) = (p.position[c.i].z, p.position[c.j].z);
-        match (p.is_free(c.i), p.is_free(c.j)) {
-            (true, true) => spread(zj, zi, SymmetricTensor::symmetric_outer(c.branch, c.force)),
-            (free_i, free_j) if free_i != free_j => {
-                // The free particle `a`, its force, and the unit normal from the wall to it.
-                let distance = c.branch.length();
-                let (a, wall, force, normal) = if free_i {
-                    (c.i, c.j, c.force, c.branch / distance)
-                } else {
-                    (c.j, c.i, -c.force, -c.branch / distance)
-                };
-                let overlap = p.radius[a] + p.radius[wall] - distance;
-                let branch = (p.radius[a] - 0.5 * overlap) * normal;
-                let za = p.position[a].z;
-                spread(
-                    za - branch.z,
-                    za,
-                    SymmetricTensor::symmetric_outer(branch, force),
-                );
-            }
-            _ => {}
-        }
+    for b in contacts.iter().filter_map(|c| branch_stress(system, c)) {
+        spread(b.from, b.to, b.tensor);
     }
     let area = xy_area(system);
     let points = sums

@@ -50,6 +50,47 @@ fn recorded_contacts(system: &System) -> Result<Vec<ContactRecord>, SamplerError
     Ok(contacts)
 }
 
+/// The stress a contact carries along its branch: `sym(b ⊗ f)` spread uniformly from height
+/// `from` to height `to` [m], as the Irving–Kirkwood line integral has it. A contact of two
+/// free particles spans the centres, `b = r_ij = x_i − x_j`, `f` the force on i, from `z_j`
+/// to `z_i`; a contact of a free particle with a wall particle spans only the branch `b` from
+/// the contact point to the free particle's centre (Weinhart et al. 2012), so that no stress
+/// is put inside the wall; a contact of two wall particles carries none.
+struct BranchStress {
+    from: f64,
+    to: f64,
+    tensor: SymmetricTensor,
+}
+
+fn branch_stress(system: &System, c: &ContactRecord) -> Option<BranchStress> {
+    let p = &system.particles;
+    match (p.is_free(c.i), p.is_free(c.j)) {
+        (true, true) => Some(BranchStress {
+            from: p.position[c.j].z,
+            to: p.position[c.i].z,
+            tensor: SymmetricTensor::symmetric_outer(c.branch, c.force),
+        }),
+        (false, false) => None,
+        (free_i, _) => {
+            // The free particle `a`, its force, and the unit normal from the wall to it.
+            let distance = c.branch.length();
+            let (a, wall, force, normal) = if free_i {
+                (c.i, c.j, c.force, c.branch / distance)
+            } else {
+                (c.j, c.i, -c.force, -c.branch / distance)
+            };
+            let overlap = p.radius[a] + p.radius[wall] - distance;
+            let branch = (p.radius[a] - 0.5 * overlap) * normal;
+            let za = p.position[a].z;
+            Some(BranchStress {
+                from: za - branch.z,
+                to: za,
+                tensor: SymmetricTensor::symmetric_outer(branch, force),
+            })
+        }
+    }
+}
+
 /// `L_x L_y` [m²], the area a depth profile spans.
 fn xy_area(system: &System) -> f64 {
     let l = system.domain.hi - system.domain.lo;

@@ -3,18 +3,21 @@
 //! Binned profiles follow the paper (§2.3) and Silbert et al. (2001): bins of width `Δz`
 //! spanning the xy-plane of the box, each particle counted in the bin of its centre, the
 //! intruder included. Only free particles count: a wall (frozen) particle adds no mass,
-//! volume, momentum or kinetic stress, and of a contact between a free and a wall particle
-//! only the free particle's half of `r_ij ⊗ f_ij` counts, so the contact stress in the bins
-//! touching a wall misses up to half of the wall contacts (the wall's own force gives the
-//! pressure there). Per bin of volume `V = L_x L_y Δz`:
+//! volume, momentum or kinetic stress. Per bin of volume `V = L_x L_y Δz`:
 //!
 //! - packing fraction `φ = Σ_i (π d_i³/6) / V` (the volume of the particles whose centres
 //!   lie in the bin, the paper's convention, so a sphere cut by a bin face counts whole);
 //! - mean velocity `u = Σ m_i v_i / Σ m_i` (mass-weighted);
 //! - stress, compressive-positive (SPEC §0),
-//!   `σ = (1/V) [Σ_i m_i v'_i ⊗ v'_i + Σ_contacts ½ r_ij ⊗ f_ij]`, with `v' = v − u` relative
-//!   to the bin's mean velocity, `r_ij = x_i − x_j` and `f_ij` the force on i from j; each
-//!   particle of a pair adds its half to its own bin. Kinetic and contact parts are kept apart.
+//!   `σ = (1/V) [Σ_i m_i v'_i ⊗ v'_i + Σ_contacts w_k sym(r_ij ⊗ f_ij)]`, with `v' = v − u`
+//!   relative to the bin's mean velocity, `r_ij = x_i − x_j`, `f_ij` the force on i from j,
+//!   and `w_k` the fraction of the branch from `z_j` to `z_i` that lies in the bin (the
+//!   Irving–Kirkwood line integral with a top-hat kernel; a wall contact spans the branch
+//!   from its contact point to the free particle, as in [`crate::kernel_profile`]). So the
+//!   contact stress of a bin is exactly the bin average of the force per area across the
+//!   horizontal planes through it, and its gradient balances the weight (`∂p/∂z = −φ ρ g`)
+//!   without the layering near walls showing up as a stress that splitting a contact
+//!   between the two particles' bins would give. Kinetic and contact parts are kept apart.
 //!
 //! With `v'` taken about the bin mean, the mean shear across a bin (`γ̇ Δz`) counts as
 //! fluctuation in the kinetic part; in dense flows that part is a few per cent of the
@@ -24,7 +27,7 @@ use segforce_engine::{System, Vec3};
 use serde::{Deserialize, Serialize};
 
 use crate::tensor::{SymmetricTensor, COMPONENTS};
-use crate::{recorded_contacts, sphere_volume, xy_area, SamplerError};
+use crate::{branch_stress, recorded_contacts, sphere_volume, xy_area, SamplerError};
 
 /// Fields at one height of a depth profile (SI units).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -267,10 +270,24 @@ pub fn depth_profile(system: &System, grid: &BinGrid) -> Result<Profile, Sampler
         }
     }
     let mut contact = vec![SymmetricTensor::default(); n];
-    for c in &contacts {
-        let half = 0.5 * SymmetricTensor::symmetric_outer(c.branch, c.force);
-        for k in [bin[c.i], bin[c.j]].into_iter().flatten() {
-            contact[k] += half;
+    for b in contacts.iter().filter_map(|c| branch_stress(system, c)) {
+        let (lo, hi) = (b.from.min(b.to), b.from.max(b.to));
+        let length = hi - lo;
+        if length <= 1e-9 * grid.width {
+            if let Some(k) = grid.bin_of(lo) {
+                contact[k] += b.tensor;
+            }
+            continue;
+        }
+        // The bins the branch crosses, each with the length of branch inside it.
+        let first = ((lo - grid.z_lo) / grid.width).floor().max(0.0) as usize;
+        let last = (((hi - grid.z_lo) / grid.width).floor() as usize).min(n.saturating_sub(1));
+        for (k, bin_stress) in contact.iter_mut().enumerate().take(last + 1).skip(first) {
+            let bin_lo = grid.z_lo + k as f64 * grid.width;
+            let inside = hi.min(bin_lo + grid.width) - lo.max(bin_lo);
+            if inside > 0.0 {
+                *bin_stress += (inside / length) * b.tensor;
+            }
         }
     }
     let points = (0..n)

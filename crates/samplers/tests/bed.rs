@@ -58,22 +58,11 @@ fn bed_is_at_rest_and_the_wall_carries_its_weight() {
     assert!(global.kinetic_energy < 1e-4 * free_weight(s) * D);
 }
 
-/// Three-bin moving average (a bin's own value where it lacks a neighbour).
-fn smooth(v: &[f64]) -> Vec<f64> {
-    (0..v.len())
-        .map(|k| match (k.checked_sub(1), v.get(k + 1)) {
-            (Some(lo), Some(hi)) => (v[lo] + v[k] + hi) / 3.0,
-            _ => v[k],
-        })
-        .collect()
-}
-
 /// p(z) of 1d bins against the weight of the particles above, and its slope against
-/// `φ ρ g`, away from the wall and the free surface. Each bin's contact stress is that of
-/// the particles centred in it, so near a wall, where the bed is layered, p(z) of single
-/// bins follows the local φ (±10 % here); both sides are compared after the same three-bin
-/// average, as the paper smooths its profiles before use, within 8 % per bin (the largest
-/// residual seen over beds settled with small changes of the contact law was 5.2 %).
+/// `φ ρ g`, away from the wall and the free surface. With each contact's stress spread along
+/// its branch, a bin's p is the bin average of the force per area across its horizontal
+/// planes, which at rest is the weight above: within 1 % in every bin, unsmoothed, layering
+/// at the wall or not (0.1 % seen).
 #[test]
 fn pressure_rises_with_depth_as_the_weight_above() {
     let s = bed();
@@ -97,15 +86,14 @@ fn pressure_rises_with_depth_as_the_weight_above() {
                 / area(s)
         })
         .collect();
-    let (pressure, weight_above) = (smooth(&pressure), smooth(&weight_above));
-    // Bins from two diameters above the wall to three below the surface.
+    // Bins from the first wholly above the wall's particles to one below the surface.
     let interior: Vec<usize> = (0..grid.count)
-        .filter(|&k| grid.centre(k) > 2.5 * D && grid.centre(k) < top - 3.0 * D)
+        .filter(|&k| grid.centre(k) > 1.5 * D && grid.centre(k) < top - D)
         .collect();
     assert!(interior.len() >= 8, "{} interior bins", interior.len());
     for &k in &interior {
         assert!(
-            (pressure[k] - weight_above[k]).abs() < 0.08 * weight_above[k],
+            (pressure[k] - weight_above[k]).abs() < 0.01 * weight_above[k],
             "bin at z = {:.4} m: p = {:.1} Pa, weight above {:.1} Pa",
             grid.centre(k),
             pressure[k],
@@ -130,11 +118,12 @@ fn pressure_rises_with_depth_as_the_weight_above() {
         / n;
     let hydrostatic = -phi * RHO * G;
     eprintln!("dp/dz = {slope:.1} Pa/m, -phi rho g = {hydrostatic:.1} Pa/m (phi = {phi:.4})");
-    assert!((slope - hydrostatic).abs() < 0.05 * hydrostatic.abs());
+    assert!((slope - hydrostatic).abs() < 0.03 * hydrostatic.abs());
 }
 
-/// Σ_bins σ V = Σ_free pairs sym(r ⊗ f) + ½ Σ_free–wall pairs sym(r ⊗ f) + Σ m v' ⊗ v',
-/// with v' about each bin's mean velocity; coarsening reproduces wider bins exactly.
+/// Σ_bins σ V = the contacts' total (wall contacts from the contact point to the free
+/// particle's centre) + Σ m v' ⊗ v', with v' about each bin's mean velocity; coarsening
+/// reproduces wider bins exactly.
 #[test]
 fn bin_stresses_add_up_to_the_system_total_and_coarsen_exactly() {
     let mut s = bed().clone();
@@ -160,15 +149,7 @@ fn bin_stresses_add_up_to_the_system_total_and_coarsen_exactly() {
         binned += volume * point.stress();
     }
     let p = &s.particles;
-    let mut total = SymmetricTensor::default();
-    for c in s.recorded_contacts() {
-        let share = match (p.is_free(c.i), p.is_free(c.j)) {
-            (true, true) => 1.0,
-            (false, false) => 0.0,
-            _ => 0.5,
-        };
-        total += share * SymmetricTensor::symmetric_outer(c.branch, c.force);
-    }
+    let mut total = contact_total(&s);
     let mut mass = vec![0.0; grid.count];
     let mut momentum = vec![Vec3::ZERO; grid.count];
     for i in (0..p.len()).filter(|&i| p.is_free(i)) {
@@ -212,24 +193,10 @@ fn bin_stresses_add_up_to_the_system_total_and_coarsen_exactly() {
     }
 }
 
-/// ∫ ρ dz A is the free mass and ∫ σ_contact dz A the contacts' total, with wall contacts
-/// counted from the contact point to the free particle's centre.
-#[test]
-fn kernel_fields_integrate_to_the_system_totals() {
-    let s = bed();
-    let kernel = Kernel::Lucy { cutoff: 1.5 * D };
-    let h = kernel.reach() / 60.0;
-    let n = (s.domain.hi.z / h) as usize + 120;
-    let heights: Vec<f64> = (0..n).map(|k| -kernel.reach() + k as f64 * h).collect();
-    let profile = kernel_profile(s, &kernel, &heights).unwrap();
-    let a = area(s);
+/// Σ sym(b ⊗ f) over the contacts: between free particles `b = r_ij`, between a free and a
+/// wall particle `b` from the contact point to the free particle's centre.
+fn contact_total(s: &System) -> SymmetricTensor {
     let p = &s.particles;
-    let mass: f64 = (0..p.len())
-        .filter(|&i| p.is_free(i))
-        .map(|i| p.mass[i])
-        .sum();
-    let integrated_mass: f64 = profile.points.iter().map(|q| q.mass_density * h * a).sum();
-    assert!((integrated_mass - mass).abs() < 1e-6 * mass);
     let mut total = SymmetricTensor::default();
     for c in s.recorded_contacts() {
         total += match (p.is_free(c.i), p.is_free(c.j)) {
@@ -249,6 +216,28 @@ fn kernel_fields_integrate_to_the_system_totals() {
             (false, false) => SymmetricTensor::default(),
         };
     }
+    total
+}
+
+/// ∫ ρ dz A is the free mass and ∫ σ_contact dz A the contacts' total, with wall contacts
+/// counted from the contact point to the free particle's centre.
+#[test]
+fn kernel_fields_integrate_to_the_system_totals() {
+    let s = bed();
+    let kernel = Kernel::Lucy { cutoff: 1.5 * D };
+    let h = kernel.reach() / 60.0;
+    let n = (s.domain.hi.z / h) as usize + 120;
+    let heights: Vec<f64> = (0..n).map(|k| -kernel.reach() + k as f64 * h).collect();
+    let profile = kernel_profile(s, &kernel, &heights).unwrap();
+    let a = area(s);
+    let p = &s.particles;
+    let mass: f64 = (0..p.len())
+        .filter(|&i| p.is_free(i))
+        .map(|i| p.mass[i])
+        .sum();
+    let integrated_mass: f64 = profile.points.iter().map(|q| q.mass_density * h * a).sum();
+    assert!((integrated_mass - mass).abs() < 1e-6 * mass);
+    let total = contact_total(s);
     let mut integrated = SymmetricTensor::default();
     for q in &profile.points {
         integrated += (h * a) * q.stress_contact;

@@ -138,7 +138,9 @@ pub struct RawTime {
 pub struct RawSampling {
     /// Between intruder samples [s] (1e-4).
     pub intruder_interval: Option<f64>,
-    /// Between profile snapshots [s] (0.01: 200 over the paper's 2 s).
+    /// Between profile snapshots [s] (0.002: 1000 over the paper's 2 s; the stress of a
+    /// bin decorrelates within a few collisions, so fewer snapshots leave the pressure
+    /// gradient noisy, by several per cent in a 10 d × 8 d box at 0.01).
     pub profile_interval: Option<f64>,
     /// Profile bin width / d [-] (1).
     pub bin_width: Option<f64>,

@@ -371,7 +371,7 @@ impl RawScenario {
             )?,
             profile_interval: positive(
                 "sampling.profile_interval",
-                s.profile_interval.unwrap_or(0.01),
+                s.profile_interval.unwrap_or(0.002),
             )?,
             bin_width: positive("sampling.bin_width", s.bin_width.unwrap_or(1.0))?,
             snapshot_interval: non_negative(
