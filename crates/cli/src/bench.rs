@@ -51,7 +51,14 @@ pub fn run(args: BenchArgs) -> Result<()> {
 fn tile(args: &BenchArgs) -> Result<BenchBed> {
     if let Some(path) = &args.tile_cache {
         if path.exists() {
-            return Ok(BenchBed::read_cache(path)?);
+            // A cache from another checkpoint version is prepared again, not an error.
+            match BenchBed::read_cache(path) {
+                Ok(bed) => return Ok(bed),
+                Err(e) => eprintln!(
+                    "tile cache {} not usable ({e}): preparing the tile again",
+                    path.display()
+                ),
+            }
         }
     }
     let bed = prepared_tile(args.prepare_steps, args.seed)?;

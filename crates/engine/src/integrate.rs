@@ -3,7 +3,7 @@
 //! depend on the number of threads.
 
 use crate::contact::{hertz_history, ContactInput, ContactModel};
-use crate::neighbor::{NeighborList, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
+use crate::neighbor::{NeighborList, PairVector, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
 use crate::particles::{Particles, BODY_FREE};
 use crate::system::{Domain, Forcing, ParticleState, RigidBody};
 use crate::Vec3;
@@ -138,12 +138,14 @@ pub(crate) fn contact_forces(
                         if entry & TOUCHING != 0 {
                             entries[e] = entry & INDEX_MASK;
                             history[e] = Vec3::ZERO;
-                            pair_force[e] = Vec3::ZERO;
-                            pair_torque_j[e] = Vec3::ZERO;
+                            pair_force[e] = PairVector::ZERO;
+                            pair_torque_j[e] = PairVector::ZERO;
                         }
                         continue;
                     }
-                    entries[e] = entry | TOUCHING;
+                    if entry & TOUCHING == 0 {
+                        entries[e] = entry | TOUCHING;
+                    }
                     let dist = d2.sqrt();
                     let input = ContactInput {
                         r,
@@ -163,9 +165,10 @@ pub(crate) fn contact_forces(
                         history_dt,
                         &mut history[e],
                     );
-                    pair_force[e] = out.force;
-                    pair_torque_j[e] = out.torque_j;
-                    f += out.force;
+                    let force = PairVector::round(out.force);
+                    pair_force[e] = force;
+                    pair_torque_j[e] = PairVector::round(out.torque_j);
+                    f += force.get();
                     own_torque += out.torque_i;
                     worst = worst.max((contact - dist) / ri.min(rj));
                 }
@@ -211,8 +214,8 @@ pub(crate) fn gather_and_kick<F: Forcing>(
                 for &e in
                     &reverse_entries[reverse_offsets[i] as usize..reverse_offsets[i + 1] as usize]
                 {
-                    f += pair_force[e as usize];
-                    t += pair_torque_j[e as usize];
+                    f += pair_force[e as usize].get();
+                    t += pair_torque_j[e as usize].get();
                 }
                 force[k] -= f;
                 torque[k] += t;

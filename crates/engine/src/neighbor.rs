@@ -90,6 +90,29 @@ impl Default for NeighborSettings {
     }
 }
 
+/// A force or torque of one pair as stored between the contact pass and the gather.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct PairVector(pub [f32; 3]);
+
+impl PairVector {
+    pub const ZERO: PairVector = PairVector([0.0; 3]);
+
+    /// Rounded to single precision.
+    #[inline(always)]
+    pub fn round(v: Vec3) -> Self {
+        PairVector([v.x as f32, v.y as f32, v.z as f32])
+    }
+
+    #[inline(always)]
+    pub fn get(self) -> Vec3 {
+        Vec3::new(
+            f64::from(self.0[0]),
+            f64::from(self.0[1]),
+            f64::from(self.0[2]),
+        )
+    }
+}
+
 /// Half neighbour list in CSR form, with one tangential displacement per entry.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct NeighborList {
@@ -102,10 +125,12 @@ pub struct NeighborList {
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
     pub reverse_offsets: Vec<u32>,
     pub reverse_entries: Vec<u32>,
-    /// Force on i from j of each touching entry at the last evaluation [N].
-    pub pair_force: Vec<Vec3>,
-    /// Torque on j of each touching entry at the last evaluation [N m].
-    pub pair_torque_j: Vec<Vec3>,
+    /// Force on i from j of each touching entry at the last evaluation [N], in single
+    /// precision: i takes the same rounded force, so momentum is still conserved to rounding,
+    /// and the gather that gives it to j reads half the bytes.
+    pub pair_force: Vec<PairVector>,
+    /// Torque on j of each touching entry at the last evaluation [N m], single precision.
+    pub pair_torque_j: Vec<PairVector>,
     /// Positions at the last build.
     pub build_position: Vec<Vec3>,
     /// Reference-flow velocity at each particle's build height [m/s].
@@ -442,16 +467,19 @@ pub(crate) fn rebuild(
         }
     }
     list.pair_force.clear();
-    list.pair_force.resize(list.entries.len(), Vec3::ZERO);
+    list.pair_force.resize(list.entries.len(), PairVector::ZERO);
     list.pair_torque_j.clear();
-    list.pair_torque_j.resize(list.entries.len(), Vec3::ZERO);
+    list.pair_torque_j
+        .resize(list.entries.len(), PairVector::ZERO);
 
     list.build_position.clone_from(&particles.position);
     list.build_flow_velocity.clear();
     match &settings.reference_flow {
-        Some(flow) => list
-            .build_flow_velocity
-            .extend(particles.position.iter().map(|x| flow.velocity(x.z))),
+        Some(flow) => particles
+            .position
+            .par_iter()
+            .map(|x| flow.velocity(x.z))
+            .collect_into_vec(&mut list.build_flow_velocity),
         None => list.build_flow_velocity.resize(n, 0.0),
     }
     list.age = 0.0;

@@ -1,4 +1,5 @@
 use crate::Vec3;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// Marks a particle that is free (integrated), not part of a rigid wall.
@@ -113,9 +114,12 @@ impl Particles {
         scratch_vec: &mut Vec<Vec3>,
         scratch_f: &mut Vec<f64>,
     ) {
-        fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
+        fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
             tmp.clear();
-            tmp.extend(order.iter().map(|&o| v[o as usize]));
+            order
+                .par_iter()
+                .map(|&o| v[o as usize])
+                .collect_into_vec(tmp);
             std::mem::swap(v, tmp);
         }
         apply(&mut self.position, order, scratch_vec);

@@ -424,7 +424,7 @@ impl System {
                     branch: self
                         .domain
                         .minimum_image(self.particles.position[i] - self.particles.position[j]),
-                    force: list.pair_force[k],
+                    force: list.pair_force[k].get(),
                 })
             })
         })
