@@ -18,8 +18,9 @@ pub struct BenchArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
-    /// Steps that prepare the tile (lid at P₀) before timing; not timed.
-    #[arg(long, default_value_t = 20_000)]
+    /// Steps that prepare the tile (pour and compaction under the lid at P₀, then shear)
+    /// before timing; not timed. The pour of the 40 d tile needs about 40 % of 100,000.
+    #[arg(long, default_value_t = 100_000)]
     prepare_steps: u64,
     /// Untimed steps on the final bed before the timed ones.
     #[arg(long, default_value_t = 200)]
@@ -51,7 +52,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
 fn tile(args: &BenchArgs) -> Result<BenchBed> {
     if let Some(path) = &args.tile_cache {
         if path.exists() {
-            // A cache from another checkpoint version is prepared again, not an error.
+            // A cache from another checkpoint version or preparation is prepared again.
             match BenchBed::read_cache(path) {
                 Ok(bed) => return Ok(bed),
                 Err(e) => eprintln!(

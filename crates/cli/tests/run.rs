@@ -14,7 +14,7 @@ fn segforce(args: &[&str]) -> Output {
 /// A short controlled-velocity run with gravity (seconds of CPU).
 const SCENARIO: &str = "version = 1\nseed = 7\n[domain]\nlength = 10\nwidth = 8\ndepth = 16\n\
     [flow]\nnormalized_curvature = 2\ngravity = 9.81\n\
-    [time]\nsettling = 0.05\nshear_ramp = 0.01\ntransient = 0.03\naveraging = 0.05\n\
+    [time]\nsettling = 0.25\nshear_ramp = 0.01\ntransient = 0.03\naveraging = 0.05\n\
     [sampling]\nprofile_interval = 0.005\nsnapshot_interval = 0.05\n";
 
 fn read(path: &Path) -> String {
@@ -43,7 +43,7 @@ fn a_stopped_run_resumes_to_the_same_result() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("F_seg"));
     // Stopped twice: in settling and in the averaging window.
-    for stop in ["3000", "11000"] {
+    for stop in ["3000", "30000"] {
         let args: Vec<&str> = if stop == "3000" {
             vec![
                 "run",

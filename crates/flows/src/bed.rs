@@ -1,4 +1,5 @@
-//! Building a bed: rough walls of frozen particles and a polydisperse packing between them.
+//! Building a bed: rough walls of frozen particles and a random polydisperse packing
+//! between them.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -9,6 +10,23 @@ pub const BOTTOM_WALL: u32 = 0;
 /// Body index of the top wall, when there is one.
 pub const TOP_WALL: u32 = 1;
 
+/// Time constant τ of the drag that slows the pour while a bed settles [s]: falls stay
+/// below g τ ≈ 0.6 m/s, an impact speed the time step is checked for.
+pub const SETTLING_DRAG_TIME: f64 = 0.06;
+/// A lid falls at most this fast under P₀ while the bed settles [m/s] (sets its damping).
+pub const LID_SPEED_LIMIT: f64 = 0.6;
+/// Least gravity of the pour along −z [m/s²]: where the flow has less (a vertical silo, a
+/// weak or no gravity), the loose packing still falls into place at g τ instead of waiting
+/// for the lid to push it all; the shear then starts under the flow's own gravity.
+pub const POUR_GRAVITY: f64 = 9.81;
+
+/// Packing fraction φ of a dense sheared bed: sets how many spheres fill the depth h.
+pub const SETTLED_PACKING: f64 = 0.58;
+/// Packing fraction of the random insertion. Random sequential addition of spheres jams
+/// near 0.38 but slows down well before: at 0.33 the study's full-size bed ran out of
+/// places (20,000 failed tries in a row) at 96 % of its spheres.
+pub const INSERTION_PACKING: f64 = 0.30;
+
 /// A bed between rough walls, periodic in x and y, with lengths in metres.
 #[derive(Clone, Debug)]
 pub struct BedBuilder {
@@ -16,7 +34,9 @@ pub struct BedBuilder {
     pub length: f64,
     /// L_y [m].
     pub width: f64,
-    /// Distance between the wall planes h (or the bed height without a top wall) [m].
+    /// Depth h the bed has once settled at φ ≈ [`SETTLED_PACKING`]: wall plane to wall
+    /// plane, or base plane to surface [m]. The loose random packing starts about
+    /// φ_settled / φ_insertion times as deep.
     pub depth: f64,
     /// Mean bed diameter d [m].
     pub diameter: f64,
@@ -81,10 +101,23 @@ impl BedBuilder {
         }
     }
 
-    /// Builds the walls and fills the gap with spheres on an FCC lattice whose nearest
-    /// neighbours are `1 + p` diameters apart (so no two spheres overlap), in random order
-    /// of diameters; the packing starts at φ ≈ 0.74/(1+p)³ and reaches its flowing density
-    /// under the overburden or gravity. Returns the particles and the wall bodies.
+    /// How many spheres fill `depth` of the box at φ = [`SETTLED_PACKING`]: the mean
+    /// volume of a diameter uniform in [(1 − p) d, (1 + p) d] is (π/6) d³ (1 + p²), and
+    /// the rough walls take about half a diameter each from the depth.
+    fn sphere_count(&self) -> usize {
+        let d = self.diameter;
+        let walls = if self.top_wall { d } else { 0.5 * d };
+        let mean_volume =
+            std::f64::consts::PI / 6.0 * d.powi(3) * (1.0 + self.polydispersity.powi(2));
+        let volume = self.length * self.width * (self.depth - walls).max(0.0);
+        (SETTLED_PACKING * volume / mean_volume).round() as usize
+    }
+
+    /// Builds the walls and fills the gap by random sequential addition: each sphere, its
+    /// diameter drawn first, goes to the first random place where it overlaps nothing,
+    /// in a column as deep as [`INSERTION_PACKING`] needs (deepened by a tenth whenever
+    /// places run out). The loose packing reaches its flowing density under the
+    /// overburden or gravity. Returns the particles and the wall bodies.
     pub fn build(&self) -> Built {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut particles = Particles::default();
@@ -94,59 +127,139 @@ impl BedBuilder {
 
         // Clear the walls' roughness (±d/4) by a diameter and a quarter.
         let clearance = 1.25 * self.diameter * (1.0 + self.polydispersity);
-        let nearest = self.diameter * (1.0 + self.polydispersity);
-        // FCC cells stretched in x and y to fit the periodic box, and as short in z as the
-        // nearest-neighbour distance allows.
-        let cubic = nearest * std::f64::consts::SQRT_2;
-        let (nx, ny) = (
-            (self.length / cubic).floor().max(1.0) as usize,
-            (self.width / cubic).floor().max(1.0) as usize,
+        let count = self.sphere_count();
+        let mean_volume = std::f64::consts::PI / 6.0
+            * self.diameter.powi(3)
+            * (1.0 + self.polydispersity.powi(2));
+        let column = count as f64 * mean_volume / (INSERTION_PACKING * self.length * self.width);
+        let mut fill = RandomFill::new(
+            self.length,
+            self.width,
+            z_bottom + clearance,
+            column,
+            self.diameter * (1.0 + self.polydispersity),
         );
-        let (ax, ay) = (self.length / nx as f64, self.width / ny as f64);
-        let az = (4.0 * nearest * nearest - ax.min(ay).powi(2))
-            .max(0.0)
-            .sqrt()
-            .max(nearest);
-        let z_first = z_bottom + clearance;
-        let z_last = z_bottom + self.depth - if self.top_wall { clearance } else { 0.0 };
-        let nz = ((z_last - z_first) / az).floor().max(0.0) as usize;
-        let basis = [
-            (0.0, 0.0, 0.0),
-            (0.5, 0.5, 0.0),
-            (0.5, 0.0, 0.5),
-            (0.0, 0.5, 0.5),
-        ];
-        let mut top: f64 = z_first;
-        for k in 0..=nz {
-            for j in 0..ny {
-                for i in 0..nx {
-                    for &(bx, by, bz) in &basis {
-                        let z = z_first + (k as f64 + bz) * az;
-                        if z > z_last {
-                            continue;
-                        }
-                        let x =
-                            Vec3::new((i as f64 + bx + 0.25) * ax, (j as f64 + by + 0.25) * ay, z);
-                        let d = self.diameter_sample(&mut rng);
-                        particles.add_sphere(x, 0.5 * d, self.density, 0);
-                        top = top.max(z);
-                    }
-                }
-            }
+        for _ in 0..count {
+            let diameter = self.diameter_sample(&mut rng);
+            let at = fill.place(0.5 * diameter, &mut rng);
+            particles.add_sphere(at, 0.5 * diameter, self.density, 0);
         }
         let z_top = if self.top_wall {
-            let z = z_bottom + self.depth;
+            let z = fill.z_hi + clearance;
             self.rough_wall(&mut particles, z, TOP_WALL, &mut rng);
             bodies.push(RigidBody::default());
             z
         } else {
-            top
+            fill.highest
         };
         Built {
             particles,
             bodies,
             z_bottom,
             z_top,
+        }
+    }
+}
+
+/// Random sequential addition in a box periodic in x and y, its centres in
+/// [`z_lo`, `z_hi`], with a cell grid (cells at least a largest diameter wide) to find
+/// the spheres a new one could touch.
+struct RandomFill {
+    length: f64,
+    width: f64,
+    z_lo: f64,
+    z_hi: f64,
+    cell: [f64; 3],
+    cells: [usize; 2],
+    /// Centre and radius of the spheres of each cell, layer after layer in z.
+    grid: Vec<Vec<(Vec3, f64)>>,
+    /// Largest centre height placed so far [m].
+    highest: f64,
+}
+
+impl RandomFill {
+    fn new(length: f64, width: f64, z_lo: f64, height: f64, largest_diameter: f64) -> Self {
+        let nx = ((length / largest_diameter).floor() as usize).max(1);
+        let ny = ((width / largest_diameter).floor() as usize).max(1);
+        RandomFill {
+            length,
+            width,
+            z_lo,
+            z_hi: z_lo + height.max(largest_diameter),
+            cell: [length / nx as f64, width / ny as f64, largest_diameter],
+            cells: [nx, ny],
+            grid: Vec::new(),
+            highest: z_lo,
+        }
+    }
+
+    fn cell_of(&self, at: Vec3) -> [usize; 3] {
+        let [nx, ny] = self.cells;
+        [
+            ((at.x / self.cell[0]) as usize).min(nx - 1),
+            ((at.y / self.cell[1]) as usize).min(ny - 1),
+            ((at.z - self.z_lo) / self.cell[2]) as usize,
+        ]
+    }
+
+    /// Whether a sphere of radius `radius` at `at` overlaps none placed.
+    fn clear(&self, at: Vec3, radius: f64) -> bool {
+        let [nx, ny] = self.cells;
+        let [ci, cj, ck] = self.cell_of(at);
+        // Neighbouring cells, each once even when the box is fewer than three cells wide.
+        let around = |c: usize, n: usize| -> ([usize; 3], usize) {
+            if n < 3 {
+                ([0, 1, 2], n)
+            } else {
+                ([(c + n - 1) % n, c, (c + 1) % n], 3)
+            }
+        };
+        let ((js, nj), (is, ni)) = (around(cj, ny), around(ci, nx));
+        let layers = ck.saturating_sub(1)..=ck + 1;
+        for k in layers {
+            for &j in &js[..nj] {
+                for &i in &is[..ni] {
+                    let Some(cell) = self.grid.get((k * ny + j) * nx + i) else {
+                        continue;
+                    };
+                    for &(other, r) in cell {
+                        let mut d = at - other;
+                        d.x -= self.length * (d.x / self.length).round();
+                        d.y -= self.width * (d.y / self.width).round();
+                        if d.length_squared() < (radius + r) * (radius + r) {
+                            return false;
+                        }
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Places a sphere of radius `radius` at the first random free place; when this many
+    /// tries in a row fail, the column is deepened by a tenth.
+    fn place(&mut self, radius: f64, rng: &mut ChaCha8Rng) -> Vec3 {
+        const PATIENCE: usize = 20_000;
+        loop {
+            for _ in 0..PATIENCE {
+                let at = Vec3::new(
+                    rng.random_range(0.0..self.length),
+                    rng.random_range(0.0..self.width),
+                    rng.random_range(self.z_lo..self.z_hi),
+                );
+                if self.clear(at, radius) {
+                    let [i, j, k] = self.cell_of(at);
+                    let [nx, ny] = self.cells;
+                    let index = (k * ny + j) * nx + i;
+                    if self.grid.len() <= index {
+                        self.grid.resize((k + 1) * nx * ny, Vec::new());
+                    }
+                    self.grid[index].push((at, radius));
+                    self.highest = self.highest.max(at.z);
+                    return at;
+                }
+            }
+            self.z_hi += 0.1 * (self.z_hi - self.z_lo);
         }
     }
 }

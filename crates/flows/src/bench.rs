@@ -4,7 +4,7 @@
 //! periodically in x and y to reach the requested size. During the timed part the lid keeps
 //! its height and moves at u(h), so LIGGGHTS can run the very same problem.
 
-use crate::bed::{BedBuilder, BOTTOM_WALL, TOP_WALL};
+use crate::bed::{BedBuilder, BOTTOM_WALL, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
 use crate::forcing::{FlowForcing, LidDrive, StabilizingForce};
 use crate::profile::VelocityProfile;
 use segforce_engine::{read_checkpoint, write_checkpoint};
@@ -26,6 +26,9 @@ pub const STABILIZING_COEFFICIENT: f64 = 0.1;
 pub const TILE: [f64; 3] = [15.0, 10.0, 40.0];
 /// Time over which the shear is ramped up during preparation [s].
 pub const RAMP_TIME: f64 = 0.03;
+/// Version of the tile's preparation, kept in its cache: a tile prepared another way (2: the
+/// random insertion) is prepared again, not reused.
+const TILE_RECIPE: f64 = 2.0;
 /// Verlet skin [m] (0.2 d), the same in both codes.
 pub const SKIN: f64 = 0.001;
 
@@ -51,8 +54,7 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
     let builder = BedBuilder {
         length: TILE[0] * DIAMETER,
         width: TILE[1] * DIAMETER,
-        // The FCC start (φ ≈ 0.52) compacts by about an eighth under P₀ and gravity.
-        depth: 1.15 * TILE[2] * DIAMETER,
+        depth: TILE[2] * DIAMETER,
         diameter: DIAMETER,
         polydispersity: 0.1,
         density: DENSITY,
@@ -63,10 +65,10 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
     let mut bodies = built.bodies;
     let area = builder.length * builder.width;
     bodies[TOP_WALL as usize] = RigidBody {
-        // A lid of about two bed layers' mass, damped so that it falls at 0.3 m/s at most.
+        // A lid of about two bed layers' mass, damped as a run's while the bed settles.
         z_control: Some(ZControl {
             mass: 0.05,
-            damping: OVERBURDEN_PRESSURE * area / 0.3,
+            damping: OVERBURDEN_PRESSURE * area / LID_SPEED_LIMIT,
             applied_force: -OVERBURDEN_PRESSURE * area,
         }),
         ..Default::default()
@@ -94,7 +96,7 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
     // Compress without shear, the fall slowed by a settling drag: half of the preparation,
     // the last fifth of it without drag.
     let mut settling = FlowForcing {
-        settling_drag: Some(0.03),
+        settling_drag: Some(SETTLING_DRAG_TIME),
         ..Default::default()
     };
     system.run(2 * prepare_steps / 5, &mut settling)?;
@@ -213,6 +215,7 @@ impl BenchBed {
         let payload = [
             self.profile.depth().to_le_bytes(),
             self.z_bottom.to_le_bytes(),
+            TILE_RECIPE.to_le_bytes(),
         ]
         .concat();
         write_checkpoint(path, &self.system, &payload)
@@ -227,12 +230,18 @@ impl BenchBed {
                 .and_then(|b| b.try_into().ok())
                 .map(f64::from_le_bytes)
         };
-        let (Some(depth), Some(z_bottom)) = (value(0), value(1)) else {
+        let (Some(depth), Some(z_bottom), Some(recipe)) = (value(0), value(1), value(2)) else {
             return Err(EngineError::Checkpoint {
                 path: path.display().to_string(),
                 reason: "not a benchmark bed".into(),
             });
         };
+        if recipe != TILE_RECIPE {
+            return Err(EngineError::Checkpoint {
+                path: path.display().to_string(),
+                reason: format!("a tile of preparation {recipe}, not {TILE_RECIPE}"),
+            });
+        }
         let profile = profile(depth);
         Ok(BenchBed {
             forcing: shear_forcing(profile, z_bottom, 0.0, 0.0),

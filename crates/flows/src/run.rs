@@ -8,7 +8,9 @@
 //! [`RunState`], a plain value stored in each checkpoint beside the engine's, so a resumed
 //! run continues bitwise.
 
-use crate::bed::{BedBuilder, BOTTOM_WALL, TOP_WALL};
+use crate::bed::{
+    BedBuilder, BOTTOM_WALL, LID_SPEED_LIMIT, POUR_GRAVITY, SETTLING_DRAG_TIME, TOP_WALL,
+};
 use crate::forcing::{FlowForcing, LidDrive, StabilizingForce, Tether};
 use crate::profile::VelocityProfile;
 use segforce_analysis::{analyze, AnalysisOptions, Recorder, RunDir, RunInfo, Summary};
@@ -36,12 +38,13 @@ pub const LOG_FILE: &str = "log.txt";
 
 /// Fraction of the settling time with the settling drag on.
 const DRAG_FRACTION: f64 = 0.7;
-/// Time constant of the settling drag [s]: falls stay below g τ ≈ 0.3 m/s.
-const SETTLING_DRAG_TIME: f64 = 0.03;
-/// The lid falls at most this fast under P₀ while the bed settles [m/s] (sets its damping).
-const LID_SPEED_LIMIT: f64 = 0.3;
-/// The bed is filled this much deeper than `h`: the loose start compacts under load.
-const FILL_FACTOR: f64 = 1.15;
+/// The pour, at its terminal speed, must take at most this fraction of the drag phase: the
+/// rest is for the packing to compact. (The quick default bed reached the same depth with
+/// settling times from 0.2 s to 0.4 s; this asks for 0.26 s.)
+const POUR_FRACTION: f64 = 0.8;
+/// The depth profile's bins reach this many h above the bottom wall: a sheared bed dilates
+/// by a few per cent.
+const PROFILE_SPAN: f64 = 1.2;
 
 #[derive(Debug, Error)]
 pub enum RunError {
@@ -228,13 +231,14 @@ fn phase(state: &RunState, step: u64) -> (bool, bool) {
     (step >= state.shear_start_step, step < drag_until)
 }
 
-/// Gravity for the phase: along −z only while settling, the full tilted vector once sheared.
+/// Gravity for the phase: the full tilted vector once sheared; while settling along −z only,
+/// the flow's g_z or [`POUR_GRAVITY`], whichever is stronger.
 fn gravity(scenario: &Scenario, sheared: bool) -> Vec3 {
     let [gx, gy, gz] = scenario.flow.gravity();
     if sheared {
         Vec3::new(gx, gy, gz)
     } else {
-        Vec3::new(0.0, 0.0, gz)
+        Vec3::new(0.0, 0.0, gz.min(-POUR_GRAVITY))
     }
 }
 
@@ -245,7 +249,7 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     let builder = BedBuilder {
         length: lx,
         width: ly,
-        depth: FILL_FACTOR * h,
+        depth: h,
         diameter: d,
         polydispersity: scenario.bed.polydispersity,
         density: scenario.bed.density,
@@ -253,6 +257,7 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         seed: scenario.seed,
     };
     let mut built = builder.build();
+    check_settling(scenario, built.z_top - built.z_bottom - h)?;
     let r = scenario.intruder.size_ratio;
     let z_intruder =
         built.z_bottom + scenario.intruder.tether_height * (built.z_top - built.z_bottom);
@@ -320,14 +325,20 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         Flow::WallDriven { shear_rate, .. } => shear_rate,
         Flow::Chute { .. } => (gmag / d).sqrt(),
     } * d;
-    let report = system.check_time_step(shear_speed.max((2.0 * gmag * d).sqrt()).max(0.05))?;
+    let pour_speed = -gravity(scenario, false).z * SETTLING_DRAG_TIME;
+    let report = system.check_time_step(
+        shear_speed
+            .max((2.0 * gmag * d).sqrt())
+            .max(pour_speed)
+            .max(LID_SPEED_LIMIT),
+    )?;
 
     let dt = scenario.time.time_step;
     let shear_start_step = steps(scenario.time.settling, dt);
     let averaging_start_step = shear_start_step + steps(scenario.time.transient, dt);
     let bins = BinGrid::spanning(
         built.z_bottom,
-        built.z_top.max(built.z_bottom + FILL_FACTOR * h),
+        built.z_bottom + PROFILE_SPAN * h,
         scenario.sampling.bin_width * d,
     )?;
     let state = RunState {
@@ -350,6 +361,38 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         recorder: Recorder::default(),
     };
     Ok((system, state, report))
+}
+
+/// Refuses a settling time too short for the loose random packing, `fall` deeper than the
+/// bed it settles to [m], to fall into place at the pour's terminal speed g τ (or the lid's
+/// speed limit, where that is slower) within [`POUR_FRACTION`] of the drag phase.
+fn check_settling(scenario: &Scenario, fall: f64) -> Result<(), RunError> {
+    let pour_speed = -gravity(scenario, false).z * SETTLING_DRAG_TIME;
+    let speed = if scenario.flow.has_top_wall() {
+        pour_speed.min(LID_SPEED_LIMIT)
+    } else {
+        pour_speed
+    };
+    let needed = fall.max(0.0) / speed / (POUR_FRACTION * DRAG_FRACTION);
+    if scenario.time.settling < needed {
+        return Err(RunError::Invalid(format!(
+            "time.settling = {} s is too short: the randomly inserted bed starts {:.1} d deeper \
+             than h and falls at {speed:.2} m/s at most, which needs at least {needed:.2} s",
+            scenario.time.settling,
+            fall / scenario.bed.diameter
+        )));
+    }
+    Ok(())
+}
+
+/// Kinetic energy of the free particles per particle, in units of the energy m g d of a
+/// mean particle falling one diameter under the pour's gravity [-].
+fn settled_kinetic_energy(scenario: &Scenario, system: &System) -> f64 {
+    let b = scenario.bed;
+    let p = &system.particles;
+    let free = (0..p.len()).filter(|&i| p.is_free(i)).count().max(1);
+    let mass = b.density * std::f64::consts::PI / 6.0 * b.diameter.powi(3);
+    system.kinetic_energy() / free as f64 / (mass * -gravity(scenario, false).z * b.diameter)
 }
 
 /// Height of the top of a free-surface bed: the mean height of the highest 5 % of the
@@ -648,11 +691,13 @@ pub fn run(
     let mut flow_phase = phase(state, system.step);
     while system.step < state.end_step {
         if system.step == state.shear_start_step && state.depth.is_nan() {
+            let settled = settled_kinetic_energy(scenario, system);
             start_shear(scenario, state, system);
             log(
                 run,
                 &format!(
-                    "t = {:.4} s: shear starts, h = {:.2} d, z₀ = {:.2} d above the bottom wall",
+                    "t = {:.4} s: shear starts, h = {:.2} d, z₀ = {:.2} d above the bottom wall; \
+                     the settled bed's kinetic energy is {settled:.1e} m g d per particle",
                     system.time(),
                     state.depth / scenario.bed.diameter,
                     (state.anchor - state.z_bottom) / scenario.bed.diameter

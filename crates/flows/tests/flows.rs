@@ -63,7 +63,7 @@ fn controlled(curvature: f64, gravity: f64, transient: f64, averaging: f64) -> S
     format!(
         "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
          [flow]\ntype = \"controlled-velocity\"\nnormalized_curvature = {curvature}\ngravity = {gravity}\n\
-         [time]\nsettling = 0.15\nshear_ramp = 0.02\ntransient = {transient}\naveraging = {averaging}\n\
+         [time]\nsettling = 0.3\nshear_ramp = 0.02\ntransient = {transient}\naveraging = {averaging}\n\
          [sampling]\nsnapshot_interval = 0\n"
     )
 }
@@ -122,9 +122,10 @@ fn controlled_velocity_follows_the_imposed_profile() {
 /// Issue 4: the lid holds P₀ within 1 % on average, whatever its mass and damping (which
 /// leave the segregation force unchanged within its error), and with g_z > 0 the pressure
 /// grows linearly with depth at φ ρ g_z within 3 %. The tethered intruder is a point force
-/// on the bed: the pressure steps by its spring force over the box's area across it, so the
-/// line fitted has one slope and a step at the intruder (the step is checked against the
-/// spring). The profile is sampled every 1 ms (400 snapshots); at 10 ms (40) the slope in
+/// on the bed: the pressure steps by its spring force over the box's area across it. The
+/// slope is fitted to p with that step (known from the intruder's record) taken off; a fit
+/// of slope and step together gives the step, checked against the spring within three
+/// standard errors (fitted with the step free, the slope of one run came out 4 % off). The profile is sampled every 1 ms (400 snapshots); at 10 ms (40) the slope in
 /// this small box came out up to 6 % off.
 #[test]
 fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
@@ -196,59 +197,86 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
         .filter(|&k| (z[k] - z_eq).abs() > 1.5 * d)
         .collect();
     assert!(fitted.len() >= 8, "{} bins to fit", fitted.len());
-    // Least squares p = a + s z + c [z < z_eq].
-    let rows: Vec<[f64; 3]> = fitted
-        .iter()
-        .map(|&k| [1.0, z[k], f64::from(u8::from(z[k] < z_eq))])
-        .collect();
-    let values: Vec<f64> = fitted.iter().map(|&k| p[k]).collect();
-    let [_, slope, step] = least_squares(&rows, &values);
-    let mean_phi = fitted.iter().map(|&k| phi[k]).sum::<f64>() / fitted.len() as f64;
-    let expected = -mean_phi * f.scenario.bed.density * gravity;
     // The box's xy-area [m²] (its sides are given in bed diameters).
     let area = f.scenario.domain[0] * d * f.scenario.domain[1] * d;
+    // The tether's mean force on the bed over the window, from the intruder's own record.
     let spring = (a.mean - a.weight) / area;
+    let below = |k: usize| f64::from(u8::from(z[k] < z_eq));
+    // The slope: least squares p − spring [z < z_eq] = a + s z.
+    let rows: Vec<[f64; 2]> = fitted.iter().map(|&k| [1.0, z[k]]).collect();
+    let values: Vec<f64> = fitted.iter().map(|&k| p[k] - spring * below(k)).collect();
+    let ([_, slope], _) = least_squares(&rows, &values);
+    // The step, fitted with its own slope: p = a + s z + c [z < z_eq].
+    let rows: Vec<[f64; 3]> = fitted.iter().map(|&k| [1.0, z[k], below(k)]).collect();
+    let values: Vec<f64> = fitted.iter().map(|&k| p[k]).collect();
+    let ([_, _, step], [_, _, step_error]) = least_squares(&rows, &values);
+    let mean_phi = fitted.iter().map(|&k| phi[k]).sum::<f64>() / fitted.len() as f64;
+    let expected = -mean_phi * f.scenario.bed.density * gravity;
     eprintln!(
         "dp/dz = {slope:.1} Pa/m, −φ ρ g_z = {expected:.1} Pa/m (φ = {mean_phi:.4}, {} bins); \
-         step at the intruder {step:.1} Pa, its spring over the area {spring:.1} Pa",
+         step at the intruder {step:.1} ± {step_error:.1} Pa, its spring over the area {spring:.1} Pa",
         fitted.len()
     );
     assert!(
         (slope - expected).abs() < 0.03 * expected.abs(),
         "dp/dz {slope} vs {expected}"
     );
+    // The spring force is averaged over the same window as the bins: the fit's own scatter
+    // is what separates the two.
     assert!(
-        (step - spring).abs() < 6.0,
-        "step {step} Pa at the intruder, spring {spring} Pa"
+        (step - spring).abs() < 3.0 * step_error,
+        "step {step} ± {step_error} Pa at the intruder, spring {spring} Pa"
     );
 }
 
-/// The least-squares coefficients of `rows · c ≈ values` for three unknowns (normal
-/// equations, solved by Cramer's rule).
-fn least_squares(rows: &[[f64; 3]], values: &[f64]) -> [f64; 3] {
-    let mut m = [[0.0; 3]; 3];
-    let mut v = [0.0; 3];
+/// Least squares of `values` on `rows` (N unknowns): the coefficients and their standard
+/// errors, from the residuals' variance and (XᵀX)⁻¹ (Gauss–Jordan on the normal equations).
+fn least_squares<const N: usize>(rows: &[[f64; N]], values: &[f64]) -> ([f64; N], [f64; N]) {
+    let mut m = [[0.0; N]; N];
+    let mut inverse = [[0.0; N]; N];
+    let mut v = [0.0; N];
     for (row, y) in rows.iter().zip(values) {
-        for i in 0..3 {
+        for i in 0..N {
             v[i] += row[i] * y;
-            for j in 0..3 {
+            for j in 0..N {
                 m[i][j] += row[i] * row[j];
             }
         }
     }
-    let det = |m: &[[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let full = det(&m);
-    std::array::from_fn(|c| {
-        let mut replaced = m;
-        for (r, row) in replaced.iter_mut().enumerate() {
-            row[c] = v[r];
+    for (i, row) in inverse.iter_mut().enumerate() {
+        row[i] = 1.0;
+    }
+    for c in 0..N {
+        let pivot = (c..N)
+            .max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))
+            .unwrap();
+        m.swap(c, pivot);
+        inverse.swap(c, pivot);
+        let scale = m[c][c];
+        for j in 0..N {
+            m[c][j] /= scale;
+            inverse[c][j] /= scale;
         }
-        det(&replaced) / full
-    })
+        for r in (0..N).filter(|&r| r != c) {
+            let factor = m[r][c];
+            for j in 0..N {
+                m[r][j] -= factor * m[c][j];
+                inverse[r][j] -= factor * inverse[c][j];
+            }
+        }
+    }
+    let coefficients: [f64; N] =
+        std::array::from_fn(|i| (0..N).map(|j| inverse[i][j] * v[j]).sum());
+    let residuals: f64 = rows
+        .iter()
+        .zip(values)
+        .map(|(row, y)| (y - (0..N).map(|j| row[j] * coefficients[j]).sum::<f64>()).powi(2))
+        .sum();
+    let variance = residuals / (rows.len() - N) as f64;
+    (
+        coefficients,
+        std::array::from_fn(|i| (variance * inverse[i][i]).sqrt()),
+    )
 }
 
 /// Issue 4: a vertical silo (θ = 90°, g_z = 0) shears near its bottom wall and moves as a
@@ -257,7 +285,7 @@ fn least_squares(rows: &[[f64; 3]], values: &[f64]) -> [f64; 3] {
 fn vertical_silo_localizes_shear_at_the_bottom() {
     let text = "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
                 [flow]\ntype = \"wall-driven\"\nangle = 90\n\
-                [time]\nsettling = 0.15\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
+                [time]\nsettling = 0.3\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
                 [sampling]\nsnapshot_interval = 0\n";
     let f = run(text);
     let d = f.scenario.bed.diameter;
@@ -292,7 +320,7 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
 fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
     let text = "version = 1\n[domain]\nlength = 12\nwidth = 8\ndepth = 20\n\
                 [flow]\ntype = \"chute\"\nangle = 24\n\
-                [time]\nsettling = 0.15\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
+                [time]\nsettling = 0.3\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
                 [sampling]\nsnapshot_interval = 0\n";
     let f = run(text);
     let d = f.scenario.bed.diameter;

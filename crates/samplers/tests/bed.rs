@@ -61,8 +61,9 @@ fn bed_is_at_rest_and_the_wall_carries_its_weight() {
 /// p(z) of 1d bins against the weight of the particles above, and its slope against
 /// `φ ρ g`, away from the wall and the free surface. With each contact's stress spread along
 /// its branch, a bin's p is the bin average of the force per area across its horizontal
-/// planes, which at rest is the weight above: within 1 % in every bin, unsmoothed, layering
-/// at the wall or not (0.1 % seen).
+/// planes: the weight above plus what the particles above still accelerate (Σ m a_z, from
+/// their forces), within 0.1 % in every bin, unsmoothed, layering at the wall or not. The
+/// settled bed still rings: that inertia reached 1.1 % of the weight near the surface.
 #[test]
 fn pressure_rises_with_depth_as_the_weight_above() {
     let s = bed();
@@ -86,17 +87,48 @@ fn pressure_rises_with_depth_as_the_weight_above() {
                 / area(s)
         })
         .collect();
+    // What the particles above still accelerate, Σ m a_z = Σ (F_contact,z − m g), weighed in
+    // the same way [Pa]: at rest zero, in a bed still ringing the difference between the
+    // pressure and the weight above.
+    let inertia: Vec<f64> = (0..grid.count)
+        .map(|k| {
+            let lo = grid.z_lo + k as f64 * grid.width;
+            (0..p.len())
+                .filter(|&i| p.is_free(i))
+                .map(|i| {
+                    (p.force[i].z - p.mass[i] * G)
+                        * ((p.position[i].z - lo) / grid.width).clamp(0.0, 1.0)
+                })
+                .sum::<f64>()
+                / area(s)
+        })
+        .collect();
     // Bins from the first wholly above the wall's particles to one below the surface.
     let interior: Vec<usize> = (0..grid.count)
         .filter(|&k| grid.centre(k) > 1.5 * D && grid.centre(k) < top - D)
         .collect();
     assert!(interior.len() >= 8, "{} interior bins", interior.len());
     for &k in &interior {
-        assert!(
-            (pressure[k] - weight_above[k]).abs() < 0.01 * weight_above[k],
-            "bin at z = {:.4} m: p = {:.1} Pa, weight above {:.1} Pa",
+        eprintln!(
+            "bin at z = {:.4} m: p = {:.2} Pa, weight above {:.2} Pa, inertia above {:+.2} Pa",
             grid.centre(k),
             pressure[k],
+            weight_above[k],
+            inertia[k]
+        );
+        let expected = weight_above[k] + inertia[k];
+        assert!(
+            (pressure[k] - expected).abs() < 1e-3 * weight_above[k],
+            "bin at z = {:.4} m: p = {:.2} Pa, weight and inertia above {expected:.2} Pa",
+            grid.centre(k),
+            pressure[k],
+        );
+        // Nearly at rest: what is left of the settling is a small part of the weight.
+        assert!(
+            inertia[k].abs() < 0.02 * weight_above[k],
+            "bin at z = {:.4} m: inertia {:.2} Pa against a weight of {:.2} Pa",
+            grid.centre(k),
+            inertia[k],
             weight_above[k]
         );
     }

@@ -122,7 +122,8 @@ pub struct RawIntruder {
 pub struct RawTime {
     /// Δt [s] (1e-5).
     pub time_step: Option<f64>,
-    /// Settling (and compression) before shear starts [s] (0.3).
+    /// Settling (and compression) before shear starts [s] (0.7): the randomly inserted bed
+    /// falls into place; a run refuses a time too short for its depth.
     pub settling: Option<f64>,
     /// Shear ramp-up at the start of shear [s] (0.05).
     pub shear_ramp: Option<f64>,

@@ -358,7 +358,7 @@ impl RawScenario {
         let t = &self.time;
         let time = Durations {
             time_step: positive("time.time_step", t.time_step.unwrap_or(1e-5))?,
-            settling: non_negative("time.settling", t.settling.unwrap_or(0.3))?,
+            settling: non_negative("time.settling", t.settling.unwrap_or(0.7))?,
             shear_ramp: non_negative("time.shear_ramp", t.shear_ramp.unwrap_or(0.05))?,
             transient: non_negative("time.transient", t.transient.unwrap_or(1.0))?,
             averaging: positive("time.averaging", t.averaging.unwrap_or(2.0))?,
@@ -753,7 +753,7 @@ impl Scenario {
             (r + 6.0).max(8.0).min(self.domain[1]),
             (2.0 * r + 12.0).max(20.0).min(self.domain[2]),
         ];
-        s.time.settling = self.time.settling.min(0.15);
+        s.time.settling = self.time.settling.min(0.4);
         s.time.shear_ramp = self.time.shear_ramp.min(0.02);
         s.time.transient = self.time.transient.min(0.1);
         s.time.averaging = self.time.averaging.min(0.2);
