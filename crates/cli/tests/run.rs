@@ -129,6 +129,10 @@ fn bad_scenarios_are_refused_before_anything_runs() {
             "version = 1\n[time]\ntime_step = 1e-4\n",
             vec!["time step", "exceeds the limit", "Rayleigh"],
         ),
+        (
+            "version = 1\n[time]\nsettling = 0.1\n",
+            vec!["time.settling = 0.1 s", "too short", "needs at least"],
+        ),
     ] {
         let path = dir.path().join("bad.toml");
         std::fs::write(&path, text).unwrap();
