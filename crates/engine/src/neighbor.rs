@@ -311,17 +311,7 @@ pub(crate) fn rebuild(
         .filter(|&i| particles.radius[i] > large_limit)
         .collect();
     // The two largest radii: the largest contact distance any pair can have.
-    let (r_max, r_second) =
-        particles.radius.iter().fold(
-            (0.0f64, 0.0f64),
-            |(a, b), &r| {
-                if r > a {
-                    (r, a)
-                } else {
-                    (a, b.max(r))
-                }
-            },
-        );
+    let (r_max, r_second) = particles.two_largest_radii();
     list.max_contact_distance = r_max + r_second;
 
     let n_chunks = n.div_ceil(CHUNK);

@@ -47,6 +47,21 @@ impl Particles {
     }
 
     /// Adds a free sphere of density `density` [kg/m³]; returns its id.
+    /// The largest and the second largest radius [m]: their sum is the largest contact
+    /// distance any pair can have.
+    pub fn two_largest_radii(&self) -> (f64, f64) {
+        self.radius.iter().fold(
+            (0.0, 0.0),
+            |(a, b), &r| {
+                if r > a {
+                    (r, a)
+                } else {
+                    (a, b.max(r))
+                }
+            },
+        )
+    }
+
     pub fn add_sphere(&mut self, position: Vec3, radius: f64, density: f64, material: u8) -> u32 {
         let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         self.push(position, radius, mass, material, BODY_FREE)

@@ -278,14 +278,15 @@ impl System {
             }
         }
         let l = self.domain.hi - self.domain.lo;
-        let r_max = p.radius.iter().copied().fold(0.0, f64::max);
+        // The largest cut-off any pair can have: the two largest radii and the skin (one
+        // large intruder does not meet its own image).
+        let (r_max, r_second) = p.two_largest_radii();
+        let cut_off = r_max + r_second + self.neighbor_settings.skin;
         for d in 0..3 {
-            if self.domain.periodic[d] && l[d] <= 2.0 * (2.0 * r_max + self.neighbor_settings.skin)
-            {
+            if self.domain.periodic[d] && l[d] <= 2.0 * cut_off {
                 return Err(EngineError::Invalid(format!(
-                    "periodic box length {:.4e} m along axis {d} must exceed twice the largest neighbour cut-off {:.4e} m",
+                    "periodic box length {:.4e} m along axis {d} must exceed twice the largest neighbour cut-off {cut_off:.4e} m",
                     l[d],
-                    2.0 * r_max + self.neighbor_settings.skin
                 )));
             }
         }

@@ -387,3 +387,57 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
         "shear-rate profile not Bagnold-like"
     );
 }
+
+/// Issue 4: the random insertion fills h with about φ ≈ 0.58 worth of spheres, none
+/// overlapping, and the quick version of every flow with intruders up to R = 10 builds (its
+/// box, still R + 4 bed diameters wide, holds the intruder's neighbour cut-off, and its
+/// settling time covers the pour).
+#[test]
+fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
+    for flow in ["controlled-velocity", "wall-driven", "chute"] {
+        for size_ratio in [0.5, 2.0, 6.0, 10.0] {
+            // A small intruder's Rayleigh time asks for a shorter step.
+            let time_step = if size_ratio < 1.0 { 4e-6 } else { 1e-5 };
+            let text = format!(
+                "version = 1\n[flow]\ntype = \"{flow}\"\n[intruder]\nsize_ratio = {size_ratio}\n\
+                 [time]\ntime_step = {time_step}\n"
+            );
+            let scenario = segforce_scenario::parse(&text).unwrap().quick();
+            let (system, state, _) = runner::build(&scenario)
+                .unwrap_or_else(|e| panic!("{flow}, R = {size_ratio}: {e}"));
+            let p = &system.particles;
+            let d = scenario.bed.diameter;
+            let [lx, ly, h] = scenario.domain.map(|v| v * d);
+            let free: Vec<usize> = (0..p.len()).filter(|&i| p.is_free(i)).collect();
+            let volume: f64 = free
+                .iter()
+                .filter(|&&i| p.id[i] != state.intruder_id)
+                .map(|&i| 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3))
+                .sum();
+            // The bed's free spheres (the intruder took the place of a few) as the packing
+            // fraction they would have over h less the walls' half diameters.
+            let walls = if flow == "chute" { 0.5 * d } else { d };
+            let phi = volume / (lx * ly * (h - walls));
+            assert!(
+                (0.55..0.62).contains(&phi),
+                "{flow}, R = {size_ratio}: φ over h {phi}"
+            );
+            // No two spheres overlap (brute force, periodic in x and y).
+            for (a, &i) in free.iter().enumerate() {
+                for &j in &free[a + 1..] {
+                    let mut r = p.position[i] - p.position[j];
+                    r.x -= lx * (r.x / lx).round();
+                    r.y -= ly * (r.y / ly).round();
+                    assert!(
+                        r.length() >= p.radius[i] + p.radius[j] - 1e-12,
+                        "{flow}, R = {size_ratio}: spheres {i} and {j} overlap"
+                    );
+                }
+            }
+            assert!(
+                state.z_top_built > state.z_bottom + h,
+                "a loose start deeper than h"
+            );
+        }
+    }
+}
