@@ -102,9 +102,15 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
         s.averaging.bin_width, s.averaging.raw_bin_width, s.averaging.smoothing
     );
     let f = &s.segregation_force;
+    // Without gravity along z (a vertical silo) there is no weight to compare with.
+    let ratio = if f.ratio.is_finite() {
+        format!("ratio {:.3}", f.ratio)
+    } else {
+        "no ratio without g_z".to_string()
+    };
     out += &format!(
-        "F_seg         {:+.4e} ± {:.2e} N ({} estimator; weight m_i g_z = {:.4e} N, ratio {:.3})\n",
-        f.mean, f.stderr, f.estimator, f.weight, f.ratio
+        "F_seg         {:+.4e} ± {:.2e} N ({} estimator; weight m_i g_z = {:.4e} N, {ratio})\n",
+        f.mean, f.stderr, f.estimator, f.weight
     );
     if let Some(e) = &s.estimators.spring {
         out += &estimate_line("spring", e);
