@@ -98,7 +98,7 @@ pub struct RawLid {
     /// M / A [kg/m²] (two bed layers: 2 d × 0.6 ρ).
     pub mass: Option<f64>,
     /// c / A once the shear has started [Pa s/m] (P₀ / 0.9 m/s). While the bed settles the
-    /// damping is P₀ / 0.3 m/s, so that the lid never falls faster than 0.3 m/s.
+    /// damping is P₀ / 0.6 m/s, so that the lid never falls faster than 0.6 m/s.
     pub damping: Option<f64>,
 }
 
