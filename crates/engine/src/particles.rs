@@ -46,7 +46,6 @@ impl Particles {
         self.id.is_empty()
     }
 
-    /// Adds a free sphere of density `density` [kg/m³]; returns its id.
     /// The largest and the second largest radius [m]: their sum is the largest contact
     /// distance any pair can have.
     pub fn two_largest_radii(&self) -> (f64, f64) {
@@ -62,6 +61,7 @@ impl Particles {
         )
     }
 
+    /// Adds a free sphere of density `density` [kg/m³]; returns its id.
     pub fn add_sphere(&mut self, position: Vec3, radius: f64, density: f64, material: u8) -> u32 {
         let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
         self.push(position, radius, mass, material, BODY_FREE)

@@ -11,7 +11,7 @@ pub const BOTTOM_WALL: u32 = 0;
 pub const TOP_WALL: u32 = 1;
 
 /// Time constant τ of the drag that slows the pour while a bed settles [s]: falls stay
-/// below g τ ≈ 0.6 m/s, an impact speed the time step is checked for.
+/// below g τ (0.59 m/s at 9.81 m/s²), an impact speed the time step is checked for.
 pub const SETTLING_DRAG_TIME: f64 = 0.06;
 /// A lid falls at most this fast under P₀ while the bed settles [m/s] (sets its damping).
 pub const LID_SPEED_LIMIT: f64 = 0.6;
@@ -69,8 +69,9 @@ impl BedBuilder {
     }
 
     /// A rough wall: frozen bed-sized particles placed at random in the plane by random
-    /// sequential addition until no more fit (centres at least the smallest diameter apart), which leaves no
-    /// hole a bed particle could pass; heights jittered by ±d/4 about the plane.
+    /// sequential addition until no more fit (centres at least the smallest diameter
+    /// apart), which leaves no hole a bed particle could pass; heights jittered by ±d/4
+    /// about the plane.
     fn rough_wall(&self, particles: &mut Particles, z: f64, body: u32, rng: &mut ChaCha8Rng) {
         let (lx, ly, d) = (self.length, self.width, self.diameter);
         // No bed sphere passes between two wall spheres closer than the smallest diameter.

@@ -39,8 +39,9 @@ pub const LOG_FILE: &str = "log.txt";
 /// Fraction of the settling time with the settling drag on.
 const DRAG_FRACTION: f64 = 0.7;
 /// The pour, at its terminal speed, must take at most this fraction of the drag phase: the
-/// rest is for the packing to compact. (The quick default bed reached the same depth with
-/// settling times from 0.2 s to 0.4 s; this asks for 0.26 s.)
+/// rest is for the packing to compact. (The quick default bed inserted at φ = 0.35, 17.4 d
+/// deeper than h, reached the same depth with settling times from 0.2 s to 0.4 s, and not
+/// with 0.15 s; this asks for 0.26 s there. At φ = 0.30 it starts 19.5 d deeper: 0.30 s.)
 const POUR_FRACTION: f64 = 0.8;
 /// The depth profile's bins reach this many h above the bottom wall: a sheared bed dilates
 /// by a few per cent.
@@ -703,6 +704,16 @@ pub fn run(
                     (state.anchor - state.z_bottom) / scenario.bed.diameter
                 ),
             )?;
+            let span = PROFILE_SPAN * scenario.domain[2];
+            if state.depth > span * scenario.bed.diameter {
+                log(
+                    run,
+                    &format!(
+                        "WARNING: the bed is deeper than the profile's bins ({span:.1} d): \
+                         it has not settled; lengthen time.settling"
+                    ),
+                )?;
+            }
         }
         if system.step == state.averaging_start_step && state.steady_state.is_none() {
             let s = steady_state(scenario, state);

@@ -63,7 +63,7 @@ fn controlled(curvature: f64, gravity: f64, transient: f64, averaging: f64) -> S
     format!(
         "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
          [flow]\ntype = \"controlled-velocity\"\nnormalized_curvature = {curvature}\ngravity = {gravity}\n\
-         [time]\nsettling = 0.3\nshear_ramp = 0.02\ntransient = {transient}\naveraging = {averaging}\n\
+         [time]\nsettling = 0.35\nshear_ramp = 0.02\ntransient = {transient}\naveraging = {averaging}\n\
          [sampling]\nsnapshot_interval = 0\n"
     )
 }
@@ -125,8 +125,10 @@ fn controlled_velocity_follows_the_imposed_profile() {
 /// on the bed: the pressure steps by its spring force over the box's area across it. The
 /// slope is fitted to p with that step (known from the intruder's record) taken off; a fit
 /// of slope and step together gives the step, checked against the spring within three
-/// standard errors (fitted with the step free, the slope of one run came out 4 % off). The profile is sampled every 1 ms (400 snapshots); at 10 ms (40) the slope in
-/// this small box came out up to 6 % off.
+/// standard errors, which must stay below 20 Pa (fitted with the step free, the slope of one
+/// run came out 4 % off). In this small box the spring's step is a few pascals, so the step
+/// check is weak. The profile is sampled every 1 ms (400 snapshots); at 10 ms (40) the slope
+/// came out up to 6 % off.
 #[test]
 fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let gravity = 9.81;
@@ -224,6 +226,10 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     // The spring force is averaged over the same window as the bins: the fit's own scatter
     // is what separates the two.
     assert!(
+        step_error < 20.0,
+        "the step's fit is noise: ± {step_error} Pa"
+    );
+    assert!(
         (step - spring).abs() < 3.0 * step_error,
         "step {step} ± {step_error} Pa at the intruder, spring {spring} Pa"
     );
@@ -285,7 +291,7 @@ fn least_squares<const N: usize>(rows: &[[f64; N]], values: &[f64]) -> ([f64; N]
 fn vertical_silo_localizes_shear_at_the_bottom() {
     let text = "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
                 [flow]\ntype = \"wall-driven\"\nangle = 90\n\
-                [time]\nsettling = 0.3\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
+                [time]\nsettling = 0.35\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
                 [sampling]\nsnapshot_interval = 0\n";
     let f = run(text);
     let d = f.scenario.bed.diameter;
@@ -320,7 +326,7 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
 fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
     let text = "version = 1\n[domain]\nlength = 12\nwidth = 8\ndepth = 20\n\
                 [flow]\ntype = \"chute\"\nangle = 24\n\
-                [time]\nsettling = 0.3\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
+                [time]\nsettling = 0.35\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
                 [sampling]\nsnapshot_interval = 0\n";
     let f = run(text);
     let d = f.scenario.bed.diameter;
@@ -390,8 +396,8 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
 
 /// Issue 4: the random insertion fills h with about φ ≈ 0.58 worth of spheres, none
 /// overlapping, and the quick version of every flow with intruders up to R = 10 builds (its
-/// box, still R + 4 bed diameters wide, holds the intruder's neighbour cut-off, and its
-/// settling time covers the pour).
+/// box, R + 6 bed diameters wide, holds the intruder's neighbour cut-off, and its settling
+/// time covers the pour).
 #[test]
 fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
     for flow in ["controlled-velocity", "wall-driven", "chute"] {

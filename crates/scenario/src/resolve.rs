@@ -753,9 +753,11 @@ impl Scenario {
             (r + 6.0).max(8.0).min(self.domain[1]),
             (2.0 * r + 12.0).max(20.0).min(self.domain[2]),
         ];
-        // The pour of a randomly inserted bed takes about 0.013 s per bed diameter of depth
-        // (for g ≈ 9.81 m/s²); this leaves half as much again.
-        s.time.settling = self.time.settling.min(0.02 * s.domain[2]);
+        // The pour of a randomly inserted bed grows a little faster than in proportion to its
+        // depth (it starts about 0.93 h − 2 d deeper than h): in proportion, with a quarter
+        // to spare, a settling time that covers the full bed's pour covers the quick one's.
+        let depth_ratio = s.domain[2] / self.domain[2];
+        s.time.settling = self.time.settling * (1.25 * depth_ratio).min(1.0);
         s.time.shear_ramp = self.time.shear_ramp.min(0.02);
         s.time.transient = self.time.transient.min(0.1);
         s.time.averaging = self.time.averaging.min(0.2);
