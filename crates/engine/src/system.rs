@@ -431,6 +431,27 @@ impl System {
         })
     }
 
+    /// Net contact force on the particle at index `i` at the last force evaluation [N]: the
+    /// forces of its own list entries less those of the entries that name it (untouched
+    /// entries hold zero), the gather's sum for one particle. `None` before the first.
+    pub fn contact_force_on(&self, i: usize) -> Option<Vec3> {
+        let list = &self.neighbors;
+        let n = self.particles.len();
+        if list.offsets.len() != n + 1 || list.reverse_offsets.len() != n + 1 {
+            return None;
+        }
+        let own: Vec3 = list.pair_force[list.offsets[i] as usize..list.offsets[i + 1] as usize]
+            .iter()
+            .map(|f| f.get())
+            .sum();
+        let named: Vec3 = list.reverse_entries
+            [list.reverse_offsets[i] as usize..list.reverse_offsets[i + 1] as usize]
+            .iter()
+            .map(|&e| list.pair_force[e as usize].get())
+            .sum();
+        Some(own - named)
+    }
+
     /// Runs `steps` steps.
     pub fn run<F: Forcing>(&mut self, steps: u64, forcing: &mut F) -> Result<(), EngineError> {
         for _ in 0..steps {

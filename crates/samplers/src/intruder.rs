@@ -4,7 +4,7 @@
 use segforce_engine::{System, Vec3};
 use serde::{Deserialize, Serialize};
 
-use crate::{recorded_contacts, SamplerError};
+use crate::SamplerError;
 
 /// The virtual spring that holds the intruder near `z_0`, acting in z only (paper §2.2).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -26,7 +26,7 @@ impl Tether {
 /// Where the net contact force on the intruder comes from.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum ContactForce {
-    /// The sum of the recorded contacts (`System::recorded_contacts`) on the intruder:
+    /// The sum of the recorded pair forces on the intruder (`System::contact_force_on`):
     /// exact, whatever forces the flow added.
     Recorded,
     /// `particles.force` of the intruder less the forces the runner itself added to it in
@@ -65,18 +65,13 @@ pub fn sample_intruder(
     let i = p.index_of(id).ok_or(SamplerError::UnknownParticle(id))?;
     let z = p.position[i].z;
     let contact_force = match contact {
-        ContactForce::Recorded => recorded_contacts(system)?
-            .iter()
-            .map(|c| {
-                if c.i == i {
-                    c.force
-                } else if c.j == i {
-                    -c.force
-                } else {
-                    Vec3::ZERO
-                }
-            })
-            .sum(),
+        ContactForce::Recorded => {
+            system
+                .contact_force_on(i)
+                .ok_or_else(|| SamplerError::ContactsNotRecorded {
+                    touching: system.neighbors.contact_count(),
+                })?
+        }
         ContactForce::NetLessApplied(applied) => p.force[i] - applied,
     };
     let weight = p.mass[i] * -system.gravity.z;
