@@ -141,8 +141,9 @@ pub struct NeighborList {
     pub builds: u64,
     /// Largest contact distance r_i + r_j of any pair [m].
     pub max_contact_distance: f64,
-    /// Set when the rebuild rule's inputs changed (a new reference flow): rebuild next step.
-    pub stale: bool,
+    /// Lipschitz constant L of the reference flow the list was built with [1/s] (0 without):
+    /// the rule holds for that flow, whatever reference is set for the next build.
+    pub build_lipschitz: f64,
 }
 
 impl NeighborList {
@@ -160,14 +161,11 @@ impl NeighborList {
 
     /// Whether any pair may have come within contact distance since the build.
     pub(crate) fn needs_rebuild(&self, max_fluctuation: f64, settings: &NeighborSettings) -> bool {
-        if self.offsets.is_empty() || self.stale {
+        if self.offsets.is_empty() {
             return true;
         }
-        let lipschitz = settings
-            .reference_flow
-            .as_ref()
-            .map_or(0.0, ReferenceFlow::lipschitz);
-        2.0 * max_fluctuation + lipschitz * self.age * (self.max_contact_distance + settings.skin)
+        2.0 * max_fluctuation
+            + self.build_lipschitz * self.age * (self.max_contact_distance + settings.skin)
             >= settings.skin
     }
 }
@@ -473,7 +471,10 @@ pub(crate) fn rebuild(
         None => list.build_flow_velocity.resize(n, 0.0),
     }
     list.age = 0.0;
-    list.stale = false;
+    list.build_lipschitz = settings
+        .reference_flow
+        .as_ref()
+        .map_or(0.0, ReferenceFlow::lipschitz);
     list.builds += 1;
 }
 

@@ -400,11 +400,11 @@ impl System {
         Ok(())
     }
 
-    /// Replaces the reference flow of the neighbour-list rule; the list is rebuilt at the next
-    /// step, since the rule holds for the reference a list was built with.
+    /// Replaces the reference flow of the neighbour-list rule from the next build on: the
+    /// current list keeps the flow it was built with (its velocities and Lipschitz constant),
+    /// for which its rule holds, so no rebuild is forced.
     pub fn set_reference_flow(&mut self, flow: Option<crate::ReferenceFlow>) {
         self.neighbor_settings.reference_flow = flow;
-        self.neighbors.stale = true;
     }
 
     /// Contacts of the last force evaluation, each pair once, with the force on i from j.

@@ -152,8 +152,8 @@ proptest! {
 }
 
 /// A sheared bed between walls, with the list rebuilt by the reference-flow rule: at every
-/// step every touching pair must be in the list, and the rule must rebuild far less often
-/// than the textbook half-skin rule would.
+/// step every touching pair must be in the list, also across a change of the reference
+/// half-way, and the rule must rebuild far less often than the textbook half-skin rule would.
 #[test]
 fn reference_flow_rule_never_misses_a_contact() {
     let shear_rate = 30.0;
@@ -178,7 +178,14 @@ fn reference_flow_rule_never_misses_a_contact() {
     s.neighbor_settings.reference_flow =
         Some(ReferenceFlow::sample(0.0, top_z, 50, |z| shear_rate * z));
     let mut max_speed: f64 = 0.0;
-    for _ in 0..3_000 {
+    for step in 0..3_000 {
+        if step == 1_500 {
+            // A new reference (here a poorer one) applies from the next build on; the list
+            // in use keeps the rule of the flow it was built with.
+            s.set_reference_flow(Some(ReferenceFlow::sample(0.0, top_z, 50, |z| {
+                0.5 * shear_rate * z
+            })));
+        }
         s.step(&mut NoForcing).unwrap();
         max_speed = max_speed.max(
             s.particles
