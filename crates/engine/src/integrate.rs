@@ -22,7 +22,6 @@ pub(crate) fn first_half(
     p: &mut Particles,
     bodies: &[RigidBody],
     list: &NeighborList,
-    relative_to_flow: bool,
     gravity: Vec3,
     dt: f64,
 ) -> Drift {
@@ -49,10 +48,9 @@ pub(crate) fn first_half(
                     v[k] = bodies[body[i] as usize].velocity;
                 }
                 x[k] += dt * v[k];
+                // Relative to the flow the list was built with (zero without one).
                 let mut moved = x[k] - list.build_position[i];
-                if relative_to_flow {
-                    moved.x -= list.build_flow_velocity[i] * age;
-                }
+                moved.x -= list.build_flow_velocity[i] * age;
                 max2 = max2.max(moved.length_squared());
                 if bad.is_none() && !(x[k].is_finite() && v[k].is_finite() && w[k].is_finite()) {
                     bad = Some(i);

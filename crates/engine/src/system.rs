@@ -363,7 +363,6 @@ impl System {
             &mut self.particles,
             &self.bodies,
             &self.neighbors,
-            self.neighbor_settings.reference_flow.is_some(),
             self.gravity,
             dt,
         );

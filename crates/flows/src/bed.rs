@@ -102,16 +102,18 @@ impl BedBuilder {
         }
     }
 
-    /// How many spheres fill `depth` of the box at φ = [`SETTLED_PACKING`]: the mean
-    /// volume of a diameter uniform in [(1 − p) d, (1 + p) d] is (π/6) d³ (1 + p²), and
-    /// the rough walls take about half a diameter each from the depth.
+    /// How many spheres fill `depth` of the box at φ = [`SETTLED_PACKING`]; the rough walls
+    /// take about half a diameter each from the depth.
     fn sphere_count(&self) -> usize {
         let d = self.diameter;
         let walls = if self.top_wall { d } else { 0.5 * d };
-        let mean_volume =
-            std::f64::consts::PI / 6.0 * d.powi(3) * (1.0 + self.polydispersity.powi(2));
         let volume = self.length * self.width * (self.depth - walls).max(0.0);
-        (SETTLED_PACKING * volume / mean_volume).round() as usize
+        (SETTLED_PACKING * volume / self.mean_volume()).round() as usize
+    }
+
+    /// Mean volume of a bed sphere, (π/6) d³ (1 + p²) [m³].
+    fn mean_volume(&self) -> f64 {
+        std::f64::consts::PI / 6.0 * self.diameter.powi(3) * (1.0 + self.polydispersity.powi(2))
     }
 
     /// Builds the walls and fills the gap by random sequential addition: each sphere, its
@@ -129,10 +131,8 @@ impl BedBuilder {
         // Clear the walls' roughness (±d/4) by a diameter and a quarter.
         let clearance = 1.25 * self.diameter * (1.0 + self.polydispersity);
         let count = self.sphere_count();
-        let mean_volume = std::f64::consts::PI / 6.0
-            * self.diameter.powi(3)
-            * (1.0 + self.polydispersity.powi(2));
-        let column = count as f64 * mean_volume / (INSERTION_PACKING * self.length * self.width);
+        let column =
+            count as f64 * self.mean_volume() / (INSERTION_PACKING * self.length * self.width);
         let mut fill = RandomFill::new(
             self.length,
             self.width,

@@ -326,11 +326,10 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         Flow::WallDriven { shear_rate, .. } => shear_rate,
         Flow::Chute { .. } => (gmag / d).sqrt(),
     } * d;
-    let pour_speed = -gravity(scenario, false).z * SETTLING_DRAG_TIME;
     let report = system.check_time_step(
         shear_speed
             .max((2.0 * gmag * d).sqrt())
-            .max(pour_speed)
+            .max(pour_speed(scenario))
             .max(LID_SPEED_LIMIT),
     )?;
 
@@ -364,15 +363,19 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     Ok((system, state, report))
 }
 
+/// Terminal speed g τ of the pour under the settling drag [m/s].
+fn pour_speed(scenario: &Scenario) -> f64 {
+    -gravity(scenario, false).z * SETTLING_DRAG_TIME
+}
+
 /// Refuses a settling time too short for the loose random packing, `fall` deeper than the
 /// bed it settles to [m], to fall into place at the pour's terminal speed g τ (or the lid's
 /// speed limit, where that is slower) within [`POUR_FRACTION`] of the drag phase.
 fn check_settling(scenario: &Scenario, fall: f64) -> Result<(), RunError> {
-    let pour_speed = -gravity(scenario, false).z * SETTLING_DRAG_TIME;
     let speed = if scenario.flow.has_top_wall() {
-        pour_speed.min(LID_SPEED_LIMIT)
+        pour_speed(scenario).min(LID_SPEED_LIMIT)
     } else {
-        pour_speed
+        pour_speed(scenario)
     };
     let needed = fall.max(0.0) / speed / (POUR_FRACTION * DRAG_FRACTION);
     if scenario.time.settling < needed {

@@ -75,34 +75,24 @@ fn pressure_rises_with_depth_as_the_weight_above() {
         .map(|i| p.position[i].z)
         .fold(0.0, f64::max);
     let pressure: Vec<f64> = profile.points.iter().map(|q| q.stress().zz()).collect();
-    // The bin average of W_above(z)/A: each particle weighs in for the part of the bin
-    // that lies below its centre.
-    let weight_above: Vec<f64> = (0..grid.count)
-        .map(|k| {
-            let lo = grid.z_lo + k as f64 * grid.width;
-            (0..p.len())
-                .filter(|&i| p.is_free(i))
-                .map(|i| p.mass[i] * G * ((p.position[i].z - lo) / grid.width).clamp(0.0, 1.0))
-                .sum::<f64>()
-                / area(s)
-        })
-        .collect();
-    // What the particles above still accelerate, Σ m a_z = Σ (F_contact,z − m g), weighed in
-    // the same way [Pa]: at rest zero, in a bed still ringing the difference between the
-    // pressure and the weight above.
-    let inertia: Vec<f64> = (0..grid.count)
-        .map(|k| {
-            let lo = grid.z_lo + k as f64 * grid.width;
-            (0..p.len())
-                .filter(|&i| p.is_free(i))
-                .map(|i| {
-                    (p.force[i].z - p.mass[i] * G)
-                        * ((p.position[i].z - lo) / grid.width).clamp(0.0, 1.0)
-                })
-                .sum::<f64>()
-                / area(s)
-        })
-        .collect();
+    // The bin average over the free particles above of a per-particle force [Pa]: each
+    // particle weighs in for the part of the bin that lies below its centre.
+    let above = |value: &dyn Fn(usize) -> f64| -> Vec<f64> {
+        (0..grid.count)
+            .map(|k| {
+                let lo = grid.z_lo + k as f64 * grid.width;
+                (0..p.len())
+                    .filter(|&i| p.is_free(i))
+                    .map(|i| value(i) * ((p.position[i].z - lo) / grid.width).clamp(0.0, 1.0))
+                    .sum::<f64>()
+                    / area(s)
+            })
+            .collect()
+    };
+    let weight_above = above(&|i| p.mass[i] * G);
+    // What the particles above still accelerate, Σ m a_z = Σ (F_contact,z − m g): at rest
+    // zero, in a bed still ringing the difference between the pressure and the weight above.
+    let inertia = above(&|i| p.force[i].z - p.mass[i] * G);
     // Bins from the first wholly above the wall's particles to one below the surface.
     let interior: Vec<usize> = (0..grid.count)
         .filter(|&k| grid.centre(k) > 1.5 * D && grid.centre(k) < top - D)
