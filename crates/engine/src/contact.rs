@@ -4,8 +4,10 @@
 //! gives forces that are exact negatives in floating point (only negation, commutative
 //! sums and products), so the result does not depend on which side the list stores.
 
+#[cfg(test)]
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
+use wide::{f64x4, CmpGt};
 
 /// A particle or wall material.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
@@ -127,115 +129,207 @@ impl ContactModel {
     }
 }
 
-/// Geometry and kinematics of one contact seen from particle i.
+/// Lanes of the contact kernel: one SIMD vector of contacts evaluated side by side.
+pub(crate) type Lane = f64x4;
+/// Contacts per [`Lane`].
+pub(crate) const LANES: usize = 4;
+
+/// A three-vector per lane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LaneVec {
+    pub x: Lane,
+    pub y: Lane,
+    pub z: Lane,
+}
+
+impl LaneVec {
+    #[inline(always)]
+    fn dot(self, o: LaneVec) -> Lane {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    #[inline(always)]
+    fn cross(self, o: LaneVec) -> LaneVec {
+        LaneVec {
+            x: self.y * o.z - o.y * self.z,
+            y: self.z * o.x - o.z * self.x,
+            z: self.x * o.y - o.x * self.y,
+        }
+    }
+
+    #[inline(always)]
+    fn length_squared(self) -> Lane {
+        self.dot(self)
+    }
+
+    #[inline(always)]
+    fn scale(self, s: Lane) -> LaneVec {
+        LaneVec {
+            x: s * self.x,
+            y: s * self.y,
+            z: s * self.z,
+        }
+    }
+
+    #[inline(always)]
+    fn select(mask: Lane, t: LaneVec, f: LaneVec) -> LaneVec {
+        LaneVec {
+            x: mask.blend(t.x, f.x),
+            y: mask.blend(t.y, f.y),
+            z: mask.blend(t.z, f.z),
+        }
+    }
+
+    /// Lane `l` as a plain vector.
+    #[cfg(test)]
+    pub fn get(&self, l: usize) -> Vec3 {
+        Vec3::new(
+            self.x.as_array_ref()[l],
+            self.y.as_array_ref()[l],
+            self.z.as_array_ref()[l],
+        )
+    }
+}
+
+impl std::ops::Add for LaneVec {
+    type Output = LaneVec;
+    #[inline(always)]
+    fn add(self, o: LaneVec) -> LaneVec {
+        LaneVec {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+
+impl std::ops::Sub for LaneVec {
+    type Output = LaneVec;
+    #[inline(always)]
+    fn sub(self, o: LaneVec) -> LaneVec {
+        LaneVec {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+
+/// Geometry and kinematics of [`LANES`] contacts, each seen from its particle i.
+#[derive(Clone, Copy, Debug)]
 pub(crate) struct ContactInput {
     /// x_i - x_j (minimum image) [m].
-    pub r: Vec3,
-    pub dist: f64,
-    pub radius_i: f64,
-    pub radius_j: f64,
+    pub r: LaneVec,
+    pub dist: Lane,
+    pub radius_i: Lane,
+    pub radius_j: Lane,
     /// 1/m_i + 1/m_j [1/kg].
-    pub inv_mass_sum: f64,
+    pub inv_mass_sum: Lane,
     /// v_i - v_j [m/s] (half-step velocities).
-    pub v_rel: Vec3,
-    pub omega_i: Vec3,
-    pub omega_j: Vec3,
+    pub v_rel: LaneVec,
+    pub omega_i: LaneVec,
+    pub omega_j: LaneVec,
+    /// The pair's [`PairParameters`], lane by lane.
+    pub y_star: Lane,
+    pub g_star: Lane,
+    pub damping_factor: Lane,
+    pub tangential_ratio: Lane,
+    pub friction: Lane,
 }
 
 /// Force on i, and the torques on i and on j, `−c_i n × F_t` and `−c_j n × F_t` with the
-/// lever arms c = r − δ/2 from each centre to the contact point.
+/// lever arms c = r − δ/2 from each centre to the contact point; and the overlap
+/// δ / min(r_i, r_j), for the guards.
 pub(crate) struct ContactOutput {
-    pub force: Vec3,
-    pub torque_i: Vec3,
-    pub torque_j: Vec3,
+    pub force: LaneVec,
+    pub torque_i: LaneVec,
+    pub torque_j: LaneVec,
+    pub overlap_fraction: Lane,
 }
 
 /// Normal unit vector, or its half-step counterpart, and the tangential relative velocity
 /// of i's surface to j's at the contact point for the normal `n`.
 #[inline(always)]
-fn tangential_velocity(input: &ContactInput, lever_i: f64, lever_j: f64, n: Vec3) -> Vec3 {
-    let v_n = input.v_rel.dot(n) * n;
-    let spin = (lever_i * input.omega_i + lever_j * input.omega_j).cross(n);
+fn tangential_velocity(input: &ContactInput, lever_i: Lane, lever_j: Lane, n: LaneVec) -> LaneVec {
+    let v_n = n.scale(input.v_rel.dot(n));
+    let spin = (input.omega_i.scale(lever_i) + input.omega_j.scale(lever_j)).cross(n);
     input.v_rel - v_n - spin
 }
 
-/// Rotates ξ into the plane normal to `n`, keeping its length.
+/// Rotates ξ into the plane normal to `n`, keeping its length (ξ = 0 stays 0).
 #[inline(always)]
-fn rotate_into_plane(xi: Vec3, n: Vec3) -> Vec3 {
+fn rotate_into_plane(xi: LaneVec, n: LaneVec) -> LaneVec {
     let len2 = xi.length_squared();
-    if len2 == 0.0 {
-        return xi;
-    }
-    let projected = xi - xi.dot(n) * n;
+    let projected = xi - n.scale(xi.dot(n));
     let p2 = projected.length_squared();
-    if p2 == 0.0 {
-        return projected;
-    }
-    projected * (len2 / p2).sqrt()
+    let scale = p2.cmp_gt(Lane::ZERO).blend((len2 / p2).sqrt(), Lane::ONE);
+    projected.scale(scale)
 }
 
-/// Evaluates one contact, advancing the tangential displacement `xi` in place.
+/// Evaluates [`LANES`] contacts at once, advancing their tangential displacements `xi` in
+/// place. Branch-free: both sides of every choice are computed and one is kept per lane, so
+/// the lanes are independent and each gives what a contact evaluated alone gives.
 #[inline(always)]
 pub(crate) fn hertz_history(
     input: &ContactInput,
-    pair: &PairParameters,
     scheme: TangentialScheme,
     limit_normal_force: bool,
     dt: f64,
-    xi: &mut Vec3,
+    xi: &mut LaneVec,
 ) -> ContactOutput {
-    let inv_dist = 1.0 / input.dist;
-    let n = input.r * inv_dist;
+    let half = Lane::HALF;
+    let inv_dist = Lane::ONE / input.dist;
+    let n = input.r.scale(inv_dist);
     let overlap = (input.radius_i + input.radius_j) - input.dist;
     let r_star = input.radius_i * input.radius_j / (input.radius_i + input.radius_j);
-    let m_star = 1.0 / input.inv_mass_sum;
+    let m_star = Lane::ONE / input.inv_mass_sum;
     let sqrt_rd = (r_star * overlap).sqrt();
     // S_n = 2 Y* sqrt(R* δ), k_n = 4/3 Y* sqrt(R* δ), k_t = S_t = 8 G* sqrt(R* δ).
-    let s_n = 2.0 * pair.y_star * sqrt_rd;
-    let k_n = (4.0 / 3.0) * pair.y_star * sqrt_rd;
-    let k_t = 8.0 * pair.g_star * sqrt_rd;
-    let gamma_n = pair.damping_factor * (s_n * m_star).sqrt();
-    let gamma_t = gamma_n * pair.tangential_ratio;
+    let s_n = Lane::splat(2.0) * input.y_star * sqrt_rd;
+    let k_n = Lane::splat(4.0 / 3.0) * input.y_star * sqrt_rd;
+    let k_t = Lane::splat(8.0) * input.g_star * sqrt_rd;
+    let gamma_n = input.damping_factor * (s_n * m_star).sqrt();
+    let gamma_t = gamma_n * input.tangential_ratio;
 
     let v_n = input.v_rel.dot(n);
     let f_n = k_n * overlap - gamma_n * v_n;
     let f_n = if limit_normal_force {
-        f_n.max(0.0)
+        f_n.max(Lane::ZERO)
     } else {
         f_n
     };
 
     // The contact point sits in the middle of the overlap (as in LIGGGHTS).
     let (lever_i, lever_j) = (
-        input.radius_i - 0.5 * overlap,
-        input.radius_j - 0.5 * overlap,
+        input.radius_i - half * overlap,
+        input.radius_j - half * overlap,
     );
     let v_t = tangential_velocity(input, lever_i, lever_j, n);
+    let dt = Lane::splat(dt);
     *xi = match scheme {
         // LIGGGHTS projects ξ onto the new tangent plane (its length shrinks by O(Δn²)).
-        TangentialScheme::Plain => *xi - xi.dot(n) * n + dt * v_t,
+        TangentialScheme::Plain => *xi - n.scale(xi.dot(n)) + v_t.scale(dt),
         TangentialScheme::Synchronized => {
-            let r_half = input.r - (0.5 * dt) * input.v_rel;
-            let n_half = r_half * (1.0 / r_half.length());
+            let r_half = input.r - input.v_rel.scale(half * dt);
+            let n_half = r_half.scale(Lane::ONE / r_half.length_squared().sqrt());
             let v_t_half = tangential_velocity(input, lever_i, lever_j, n_half);
-            rotate_into_plane(rotate_into_plane(*xi, n_half) + dt * v_t_half, n)
+            rotate_into_plane(rotate_into_plane(*xi, n_half) + v_t_half.scale(dt), n)
         }
     };
-    let spring = -k_t * *xi;
-    let limit = pair.friction * f_n.abs();
+    let spring = xi.scale(-k_t);
+    let limit = input.friction * f_n.abs();
     let spring2 = spring.length_squared();
-    let f_t = if spring2 > limit * limit {
-        // Sliding: ξ truncated to the Coulomb limit, no tangential damping.
-        let scale = limit / spring2.sqrt();
-        *xi *= scale;
-        spring * scale
-    } else {
-        spring - gamma_t * v_t
-    };
+    // Sliding: ξ truncated to the Coulomb limit, no tangential damping.
+    let sliding = spring2.cmp_gt(limit * limit);
+    let scale = limit / spring2.sqrt();
+    *xi = LaneVec::select(sliding, xi.scale(scale), *xi);
+    let f_t = LaneVec::select(sliding, spring.scale(scale), spring - v_t.scale(gamma_t));
+    let n_cross_f_t = n.cross(f_t);
     ContactOutput {
-        force: f_n * n + f_t,
-        torque_i: -lever_i * n.cross(f_t),
-        torque_j: -lever_j * n.cross(f_t),
+        force: n.scale(f_n) + f_t,
+        torque_i: n_cross_f_t.scale(-lever_i),
+        torque_j: n_cross_f_t.scale(-lever_j),
+        overlap_fraction: overlap / input.radius_i.min(input.radius_j),
     }
 }
 
@@ -243,37 +337,81 @@ pub(crate) fn hertz_history(
 mod tests {
     use super::*;
 
-    fn input(r: Vec3, v_rel: Vec3, oi: Vec3, oj: Vec3) -> ContactInput {
-        ContactInput {
-            r,
-            dist: r.length(),
-            radius_i: 0.0025,
-            radius_j: 0.0027,
-            inv_mass_sum: 1.0 / 1.6e-4 + 1.0 / 2.1e-4,
-            v_rel,
-            omega_i: oi,
-            omega_j: oj,
+    fn lanes(v: [f64; LANES]) -> Lane {
+        Lane::new(v)
+    }
+
+    fn lane_vec(v: [Vec3; LANES]) -> LaneVec {
+        LaneVec {
+            x: lanes(v.map(|v| v.x)),
+            y: lanes(v.map(|v| v.y)),
+            z: lanes(v.map(|v| v.z)),
         }
     }
 
-    /// Which side of a pair the list stores must not matter: (i,j) and (j,i) give exact negatives.
+    /// Lane 0 holds a pair seen as (i, j), lane 1 the same pair seen as (j, i), lanes 2 and 3
+    /// other contacts (one sliding, one not touching the others' values).
+    fn input(r: Vec3, v: Vec3, oi: Vec3, oj: Vec3) -> ContactInput {
+        let pair = PairParameters::mix(&Material::STUDY, &Material::STUDY, 0.8, 0.5);
+        let (ri, rj) = (0.0025, 0.0027);
+        let r_other = Vec3::new(0.0, 0.0, 0.0051);
+        let rs = [r, -r, r_other, -r_other];
+        let inv_mass_sum = 1.0 / 1.6e-4 + 1.0 / 2.1e-4;
+        ContactInput {
+            r: lane_vec(rs),
+            dist: lanes(rs.map(|r| r.length())),
+            radius_i: lanes([ri, rj, ri, ri]),
+            radius_j: lanes([rj, ri, rj, rj]),
+            inv_mass_sum: lanes([inv_mass_sum; LANES]),
+            v_rel: lane_vec([v, -v, Vec3::new(3.0, 0.0, -0.1), Vec3::ZERO]),
+            omega_i: lane_vec([oi, oj, Vec3::ZERO, oi]),
+            omega_j: lane_vec([oj, oi, Vec3::ZERO, oj]),
+            y_star: lanes([pair.y_star; LANES]),
+            g_star: lanes([pair.g_star; LANES]),
+            damping_factor: lanes([pair.damping_factor; LANES]),
+            tangential_ratio: lanes([pair.tangential_ratio; LANES]),
+            friction: lanes([pair.friction; LANES]),
+        }
+    }
+
+    /// Which side of a pair the list stores must not matter: (i,j) and (j,i) give exact
+    /// negatives, whatever the other lanes hold.
     #[test]
     fn pair_forces_are_exact_negatives() {
-        let pair = PairParameters::mix(&Material::STUDY, &Material::STUDY, 0.8, 0.5);
         let r = Vec3::new(0.00311, -0.0021, 0.0031);
         let v = Vec3::new(0.13, -0.07, 0.021);
         let (oi, oj) = (Vec3::new(3.0, -1.0, 7.0), Vec3::new(-2.0, 5.5, 0.3));
         for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
-            let mut xi_ij = Vec3::new(1e-6, 2e-6, -1e-6);
-            let mut xi_ji = -xi_ij;
+            let xi0 = Vec3::new(1e-6, 2e-6, -1e-6);
+            let mut xi = lane_vec([xi0, -xi0, Vec3::ZERO, Vec3::ZERO]);
             for _ in 0..50 {
-                let a = hertz_history(&input(r, v, oi, oj), &pair, scheme, false, 1e-5, &mut xi_ij);
-                let mut b_in = input(-r, -v, oj, oi);
-                std::mem::swap(&mut b_in.radius_i, &mut b_in.radius_j);
-                let b = hertz_history(&b_in, &pair, scheme, false, 1e-5, &mut xi_ji);
-                assert_eq!(a.force, -b.force);
-                assert_eq!(xi_ij, -xi_ji);
+                let out = hertz_history(&input(r, v, oi, oj), scheme, false, 1e-5, &mut xi);
+                assert_eq!(out.force.get(0), -out.force.get(1));
+                assert_eq!(out.torque_i.get(0), out.torque_j.get(1));
+                assert_eq!(xi.get(0), -xi.get(1));
+                assert!(out.force.get(0).length() > 0.0);
             }
+        }
+    }
+
+    /// A lane's result does not depend on what the other lanes hold.
+    #[test]
+    fn lanes_are_independent() {
+        let r = Vec3::new(0.00311, -0.0021, 0.0031);
+        let v = Vec3::new(0.13, -0.07, 0.021);
+        let (oi, oj) = (Vec3::new(3.0, -1.0, 7.0), Vec3::new(-2.0, 5.5, 0.3));
+        let xi0 = Vec3::new(1e-6, 2e-6, -1e-6);
+        let a_in = input(r, v, oi, oj);
+        let mut b_in = a_in;
+        b_in.r.z = lanes([r.z, -r.z, 1e300, f64::NAN]);
+        b_in.dist = lanes([r.length(), r.length(), 0.0, f64::NAN]);
+        let mut xa = lane_vec([xi0, -xi0, Vec3::ZERO, Vec3::ZERO]);
+        let mut xb = xa;
+        let a = hertz_history(&a_in, TangentialScheme::Plain, true, 1e-5, &mut xa);
+        let b = hertz_history(&b_in, TangentialScheme::Plain, true, 1e-5, &mut xb);
+        for l in 0..2 {
+            assert_eq!(a.force.get(l), b.force.get(l));
+            assert_eq!(xa.get(l), xb.get(l));
         }
     }
 }

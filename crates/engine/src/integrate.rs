@@ -2,8 +2,8 @@
 //! into fixed chunks of particles, each written by one worker, so the result does not
 //! depend on the number of threads.
 
-use crate::contact::{hertz_history, ContactInput, ContactModel};
-use crate::neighbor::{NeighborList, PairVector, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
+use crate::contact::{hertz_history, ContactInput, ContactModel, Lane, LaneVec, LANES};
+use crate::neighbor::{NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
 use crate::particles::{Particles, BODY_FREE};
 use crate::system::{Domain, Forcing, ParticleState, RigidBody};
 use crate::Vec3;
@@ -37,25 +37,44 @@ pub(crate) fn first_half(
         .enumerate()
         .map(|(c, ((x, v), w))| {
             let base = c * CHUNK;
+            let len = x.len();
+            let range = base..base + len;
+            let (force, torque, inv_mass, inv_inertia, body) = (
+                &force[range.clone()],
+                &torque[range.clone()],
+                &inv_mass[range.clone()],
+                &inv_inertia[range.clone()],
+                &body[range.clone()],
+            );
+            let (build_position, build_flow_velocity) = (
+                &list.build_position[range.clone()],
+                &list.build_flow_velocity[range],
+            );
             let mut max2: f64 = 0.0;
-            let mut bad = None;
-            for k in 0..x.len() {
-                let i = base + k;
-                if body[i] == BODY_FREE {
-                    v[k] += half * (force[i] * inv_mass[i] + gravity);
-                    w[k] += half * inv_inertia[i] * torque[i];
+            // Non-finite as soon as any component of the state is (looked into only then).
+            let mut probe = 0.0;
+            for k in 0..len {
+                if body[k] == BODY_FREE {
+                    v[k] += half * (force[k] * inv_mass[k] + gravity);
+                    w[k] += half * inv_inertia[k] * torque[k];
                 } else {
-                    v[k] = bodies[body[i] as usize].velocity;
+                    v[k] = bodies[body[k] as usize].velocity;
                 }
                 x[k] += dt * v[k];
                 // Relative to the flow the list was built with (zero without one).
-                let mut moved = x[k] - list.build_position[i];
-                moved.x -= list.build_flow_velocity[i] * age;
-                max2 = max2.max(moved.length_squared());
-                if bad.is_none() && !(x[k].is_finite() && v[k].is_finite() && w[k].is_finite()) {
-                    bad = Some(i);
-                }
+                let mut moved = x[k] - build_position[k];
+                moved.x -= build_flow_velocity[k] * age;
+                let moved2 = moved.length_squared();
+                max2 = if moved2 > max2 { moved2 } else { max2 };
+                probe += (x[k] + v[k] + w[k]).element_sum();
             }
+            let bad = if probe.is_finite() {
+                None
+            } else {
+                (0..len)
+                    .find(|&k| !(x[k].is_finite() && v[k].is_finite() && w[k].is_finite()))
+                    .map(|k| base + k)
+            };
             (max2, bad)
         })
         .reduce(|| (0.0, None), |a, b| (a.0.max(b.0), first_of(a.1, b.1)));
@@ -72,12 +91,146 @@ fn first_of(a: Option<usize>, b: Option<usize>) -> Option<usize> {
     }
 }
 
+/// Groups of [`LANES`] contacts collected before they are evaluated.
+const GROUPS: usize = 8;
+const BATCH: usize = GROUPS * LANES;
+
+/// The inputs of up to [`BATCH`] touching contacts, field by field in groups of [`LANES`],
+/// and where each result goes: the list entry and the owner's index within the chunk.
+struct ContactBatch {
+    len: usize,
+    entry: [u32; BATCH],
+    owner: [u32; BATCH],
+    /// r, v_rel, ω_i, ω_j, ξ: x, y, z each.
+    vectors: [[[[f64; LANES]; GROUPS]; 3]; 5],
+    /// dist, r_i, r_j, 1/m_i + 1/m_j, Y*, G*, damping factor, tangential ratio, μ.
+    scalars: [[[f64; LANES]; GROUPS]; 9],
+}
+
+impl ContactBatch {
+    fn new() -> Self {
+        ContactBatch {
+            len: 0,
+            entry: [0; BATCH],
+            owner: [0; BATCH],
+            vectors: [[[[0.0; LANES]; GROUPS]; 3]; 5],
+            // Unused lanes of a last, partial group compute harmless finite values.
+            scalars: [[[1.0; LANES]; GROUPS]; 9],
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, entry: usize, owner: usize, vectors: [Vec3; 5], scalars: [f64; 9]) {
+        let l = self.len;
+        let (g, lane) = (l / LANES, l % LANES);
+        self.entry[l] = entry as u32;
+        self.owner[l] = owner as u32;
+        for (field, v) in self.vectors.iter_mut().zip(vectors) {
+            field[0][g][lane] = v.x;
+            field[1][g][lane] = v.y;
+            field[2][g][lane] = v.z;
+        }
+        for (field, s) in self.scalars.iter_mut().zip(scalars) {
+            field[g][lane] = s;
+        }
+        self.len += 1;
+    }
+
+    #[inline(always)]
+    fn lane(&self, field: usize, g: usize) -> Lane {
+        Lane::new(self.scalars[field][g])
+    }
+
+    #[inline(always)]
+    fn lane_vec(&self, field: usize, g: usize) -> LaneVec {
+        let v = &self.vectors[field];
+        LaneVec {
+            x: Lane::new(v[0][g]),
+            y: Lane::new(v[1][g]),
+            z: Lane::new(v[2][g]),
+        }
+    }
+}
+
+/// Where the results of a chunk's contacts go: its list entries and its particles.
+struct ChunkOutput<'a> {
+    history: &'a mut [Vec3],
+    pair_load: &'a mut [PairLoad],
+    force: &'a mut [Vec3],
+    torque: &'a mut [Vec3],
+    overlap: &'a mut [f64],
+}
+
+/// The three components of a lane vector as plain arrays.
+#[inline(always)]
+fn components(v: LaneVec) -> [[f64; LANES]; 3] {
+    [v.x.to_array(), v.y.to_array(), v.z.to_array()]
+}
+
+/// Evaluates the batch's contacts and writes their results, in the order they were pushed.
+#[inline(always)]
+fn evaluate(
+    batch: &mut ContactBatch,
+    model: &ContactModel,
+    history_dt: f64,
+    out: &mut ChunkOutput,
+) {
+    for g in 0..batch.len.div_ceil(LANES) {
+        let input = ContactInput {
+            r: batch.lane_vec(0, g),
+            v_rel: batch.lane_vec(1, g),
+            omega_i: batch.lane_vec(2, g),
+            omega_j: batch.lane_vec(3, g),
+            dist: batch.lane(0, g),
+            radius_i: batch.lane(1, g),
+            radius_j: batch.lane(2, g),
+            inv_mass_sum: batch.lane(3, g),
+            y_star: batch.lane(4, g),
+            g_star: batch.lane(5, g),
+            damping_factor: batch.lane(6, g),
+            tangential_ratio: batch.lane(7, g),
+            friction: batch.lane(8, g),
+        };
+        let mut xi = batch.lane_vec(4, g);
+        let result = hertz_history(
+            &input,
+            model.scheme,
+            model.limit_normal_force,
+            history_dt,
+            &mut xi,
+        );
+        let (f, t_i, t_j, xi) = (
+            components(result.force),
+            components(result.torque_i),
+            components(result.torque_j),
+            components(xi),
+        );
+        let overlap = result.overlap_fraction.to_array();
+        for l in 0..LANES.min(batch.len - g * LANES) {
+            let b = g * LANES + l;
+            let (e, k) = (batch.entry[b] as usize, batch.owner[b] as usize);
+            let load = PairLoad {
+                force: [f[0][l] as f32, f[1][l] as f32, f[2][l] as f32],
+                torque_j: [t_j[0][l] as f32, t_j[1][l] as f32, t_j[2][l] as f32],
+            };
+            out.history[e] = Vec3::new(xi[0][l], xi[1][l], xi[2][l]);
+            out.pair_load[e] = load;
+            out.force[k] += load.force();
+            out.torque[k] += Vec3::new(t_i[0][l], t_i[1][l], t_i[2][l]);
+            out.overlap[k] = out.overlap[k].max(overlap[l]);
+        }
+    }
+    batch.len = 0;
+}
+
 /// Contact forces and torques on every particle, advancing the tangential history by
 /// `history_dt` (zero at set-up). Each pair is evaluated once, from the half list: the
 /// owner `i` adds it to its own force at once and leaves it in the list's pair buffers;
 /// then every particle adds the pairs it is the `j` of, in a fixed order. Entries not in
 /// contact keep zeros in the buffers, so that gathering needs no test. Also records each
 /// particle's largest overlap fraction δ / min(r_i, r_j) over its own pairs, for the guards.
+/// Touching pairs are collected in batches and evaluated [`LANES`] at a time; each
+/// particle still sums its pairs in list order.
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,
@@ -86,94 +239,94 @@ pub(crate) fn contact_forces(
     history_dt: f64,
     overlap_fraction: &mut [f64],
 ) {
+    // All of length n, so that one bounds check on j covers every array.
+    let n = p.len();
     let (x, v, w, radius, inv_mass, material) = (
-        &p.position,
-        &p.velocity,
-        &p.angular_velocity,
-        &p.radius,
-        &p.inv_mass,
-        &p.material,
+        &p.position[..n],
+        &p.velocity[..n],
+        &p.angular_velocity[..n],
+        &p.radius[..n],
+        &p.inv_mass[..n],
+        &p.material[..n],
     );
-    let offsets = &list.offsets;
+    let shifts = domain.image_shifts();
+    let (offsets, image) = (&list.offsets, &list.image);
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
-    let force_all = SharedMut::new(&mut list.pair_force);
-    let torque_j_all = SharedMut::new(&mut list.pair_torque_j);
-    let scheme = model.scheme;
+    let load_all = SharedMut::new(&mut list.pair_load);
     p.force
         .par_chunks_mut(CHUNK)
         .zip(p.torque.par_chunks_mut(CHUNK))
         .zip(overlap_fraction.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(c, ((force, torque), overlap_out))| {
+        .for_each(|(c, ((force, torque), overlap))| {
             let base = c * CHUNK;
             let end = base + force.len();
             let entry_base = offsets[base] as usize;
             let range = entry_base..offsets[end] as usize;
             // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-            let (entries, history, pair_force, pair_torque_j) = unsafe {
+            let (entries, history, pair_load) = unsafe {
                 (
                     entries_all.slice(range.clone()),
                     history_all.slice(range.clone()),
-                    force_all.slice(range.clone()),
-                    torque_j_all.slice(range),
+                    load_all.slice(range),
                 )
             };
-            for k in 0..force.len() {
+            force.fill(Vec3::ZERO);
+            torque.fill(Vec3::ZERO);
+            overlap.fill(0.0);
+            let mut out = ChunkOutput {
+                history,
+                pair_load,
+                force,
+                torque,
+                overlap,
+            };
+            let mut batch = ContactBatch::new();
+            for k in 0..out.force.len() {
                 let i = base + k;
                 let (xi, ri) = (x[i], radius[i]);
-                let mut f = Vec3::ZERO;
-                let mut own_torque = Vec3::ZERO;
-                let mut worst: f64 = 0.0;
                 for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base {
                     let entry = entries[e];
                     let j = (entry & INDEX_MASK) as usize;
-                    let r = domain.minimum_image(xi - x[j]);
+                    let r = (xi - x[j]) + shifts[image[entry_base + e] as usize];
                     let rj = radius[j];
                     let contact = ri + rj;
                     let d2 = r.length_squared();
                     if d2 >= contact * contact {
                         if entry & TOUCHING != 0 {
                             entries[e] = entry & INDEX_MASK;
-                            history[e] = Vec3::ZERO;
-                            pair_force[e] = PairVector::ZERO;
-                            pair_torque_j[e] = PairVector::ZERO;
+                            out.history[e] = Vec3::ZERO;
+                            out.pair_load[e] = PairLoad::ZERO;
                         }
                         continue;
                     }
                     if entry & TOUCHING == 0 {
                         entries[e] = entry | TOUCHING;
                     }
-                    let dist = d2.sqrt();
-                    let input = ContactInput {
-                        r,
-                        dist,
-                        radius_i: ri,
-                        radius_j: rj,
-                        inv_mass_sum: inv_mass[i] + inv_mass[j],
-                        v_rel: v[i] - v[j],
-                        omega_i: w[i],
-                        omega_j: w[j],
-                    };
-                    let out = hertz_history(
-                        &input,
-                        model.pair(material[i], material[j]),
-                        scheme,
-                        model.limit_normal_force,
-                        history_dt,
-                        &mut history[e],
+                    let pair = model.pair(material[i], material[j]);
+                    batch.push(
+                        e,
+                        k,
+                        [r, v[i] - v[j], w[i], w[j], out.history[e]],
+                        [
+                            d2.sqrt(),
+                            ri,
+                            rj,
+                            inv_mass[i] + inv_mass[j],
+                            pair.y_star,
+                            pair.g_star,
+                            pair.damping_factor,
+                            pair.tangential_ratio,
+                            pair.friction,
+                        ],
                     );
-                    let force = PairVector::round(out.force);
-                    pair_force[e] = force;
-                    pair_torque_j[e] = PairVector::round(out.torque_j);
-                    f += force.get();
-                    own_torque += out.torque_i;
-                    worst = worst.max((contact - dist) / ri.min(rj));
+                    if batch.len == BATCH {
+                        evaluate(&mut batch, model, history_dt, &mut out);
+                    }
                 }
-                force[k] = f;
-                torque[k] = own_torque;
-                overlap_out[k] = worst;
             }
+            evaluate(&mut batch, model, history_dt, &mut out);
         });
 }
 
@@ -186,7 +339,7 @@ pub(crate) fn gather_and_kick<F: Forcing>(
     gravity: Vec3,
     half_kick: f64,
 ) {
-    let (pair_force, pair_torque_j) = (&list.pair_force, &list.pair_torque_j);
+    let pair_load = &list.pair_load;
     let (reverse_offsets, reverse_entries) = (&list.reverse_offsets, &list.reverse_entries);
     let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
         &p.id,
@@ -205,31 +358,43 @@ pub(crate) fn gather_and_kick<F: Forcing>(
         .enumerate()
         .for_each(|(c, (((force, torque), v), w))| {
             let base = c * CHUNK;
-            for k in 0..force.len() {
-                let i = base + k;
+            let len = force.len();
+            let range = base..base + len;
+            let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
+                &id[range.clone()],
+                &x[range.clone()],
+                &radius[range.clone()],
+                &mass[range.clone()],
+                &inv_mass[range.clone()],
+                &inv_inertia[range.clone()],
+                &body[range.clone()],
+            );
+            let reverse_offsets = &reverse_offsets[base..base + len + 1];
+            for k in 0..len {
                 let mut f = Vec3::ZERO;
                 let mut t = Vec3::ZERO;
                 for &e in
-                    &reverse_entries[reverse_offsets[i] as usize..reverse_offsets[i + 1] as usize]
+                    &reverse_entries[reverse_offsets[k] as usize..reverse_offsets[k + 1] as usize]
                 {
-                    f += pair_force[e as usize].get();
-                    t += pair_torque_j[e as usize].get();
+                    let load = &pair_load[e as usize];
+                    f += load.force();
+                    t += load.torque_j();
                 }
                 force[k] -= f;
                 torque[k] += t;
-                if body[i] == BODY_FREE {
+                if body[k] == BODY_FREE {
                     let state = ParticleState {
-                        id: id[i],
-                        position: x[i],
+                        id: id[k],
+                        position: x[k],
                         velocity: v[k],
                         angular_velocity: w[k],
-                        radius: radius[i],
-                        mass: mass[i],
+                        radius: radius[k],
+                        mass: mass[k],
                     };
                     force[k] += forcing.particle_force(state);
                     torque[k] += forcing.particle_torque(state);
-                    v[k] += half_kick * (force[k] * inv_mass[i] + gravity);
-                    w[k] += half_kick * inv_inertia[i] * torque[k];
+                    v[k] += half_kick * (force[k] * inv_mass[k] + gravity);
+                    w[k] += half_kick * inv_inertia[k] * torque[k];
                 }
             }
         });

@@ -90,27 +90,36 @@ impl Default for NeighborSettings {
     }
 }
 
-/// A force or torque of one pair as stored between the contact pass and the gather.
+/// What one pair leaves for the gather: the force on i from j [N] and the torque on j
+/// [N m], in single precision. i takes the same rounded force, so momentum is still
+/// conserved to rounding, and the gather that gives them to j reads half the bytes, from one
+/// place.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
-pub struct PairVector(pub [f32; 3]);
+pub struct PairLoad {
+    pub force: [f32; 3],
+    pub torque_j: [f32; 3],
+}
 
-impl PairVector {
-    pub const ZERO: PairVector = PairVector([0.0; 3]);
+impl PairLoad {
+    pub const ZERO: PairLoad = PairLoad {
+        force: [0.0; 3],
+        torque_j: [0.0; 3],
+    };
 
-    /// Rounded to single precision.
     #[inline(always)]
-    pub fn round(v: Vec3) -> Self {
-        PairVector([v.x as f32, v.y as f32, v.z as f32])
+    pub fn force(&self) -> Vec3 {
+        widen(self.force)
     }
 
     #[inline(always)]
-    pub fn get(self) -> Vec3 {
-        Vec3::new(
-            f64::from(self.0[0]),
-            f64::from(self.0[1]),
-            f64::from(self.0[2]),
-        )
+    pub fn torque_j(&self) -> Vec3 {
+        widen(self.torque_j)
     }
+}
+
+#[inline(always)]
+fn widen(v: [f32; 3]) -> Vec3 {
+    Vec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
 }
 
 /// Half neighbour list in CSR form, with one tangential displacement per entry.
@@ -120,17 +129,15 @@ pub struct NeighborList {
     pub offsets: Vec<u32>,
     /// Neighbour index j > i, with [`TOUCHING`] set while in contact.
     pub entries: Vec<u32>,
+    /// Periodic image of each entry's j, fixed at the build ([`Domain::image_code`]).
+    pub image: Vec<u8>,
     /// Tangential displacement ξ [m] of each entry, seen from i; zero while not touching.
     pub history: Vec<Vec3>,
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
     pub reverse_offsets: Vec<u32>,
     pub reverse_entries: Vec<u32>,
-    /// Force on i from j of each touching entry at the last evaluation [N], in single
-    /// precision: i takes the same rounded force, so momentum is still conserved to rounding,
-    /// and the gather that gives it to j reads half the bytes.
-    pub pair_force: Vec<PairVector>,
-    /// Torque on j of each touching entry at the last evaluation [N m], single precision.
-    pub pair_torque_j: Vec<PairVector>,
+    /// Force and torque of each touching entry at the last evaluation; zero otherwise.
+    pub pair_load: Vec<PairLoad>,
     /// Positions at the last build.
     pub build_position: Vec<Vec3>,
     /// Reference-flow velocity at each particle's build height [m/s].
@@ -182,6 +189,7 @@ pub(crate) struct RebuildScratch {
     tmp_vec: Vec<Vec3>,
     tmp_f: Vec<f64>,
     chunk_entries: Vec<Vec<u32>>,
+    chunk_images: Vec<Vec<u8>>,
     chunk_counts: Vec<Vec<u32>>,
 }
 
@@ -314,6 +322,7 @@ pub(crate) fn rebuild(
 
     let n_chunks = n.div_ceil(CHUNK);
     scratch.chunk_entries.resize_with(n_chunks, Vec::new);
+    scratch.chunk_images.resize_with(n_chunks, Vec::new);
     scratch.chunk_counts.resize_with(n_chunks, Vec::new);
     let cell_start = &scratch.cell_start;
     let p = &*particles;
@@ -323,10 +332,12 @@ pub(crate) fn rebuild(
     scratch
         .chunk_entries
         .par_iter_mut()
+        .zip(scratch.chunk_images.par_iter_mut())
         .zip(scratch.chunk_counts.par_iter_mut())
         .enumerate()
-        .for_each(|(chunk, (entries, counts))| {
+        .for_each(|(chunk, ((entries, images), counts))| {
             entries.clear();
+            images.clear();
             counts.clear();
             let mut around: [Vec<usize>; 3] = Default::default();
             let start = chunk * CHUNK;
@@ -336,14 +347,16 @@ pub(crate) fn rebuild(
                 let xi = p.position[i];
                 let ri = p.radius[i];
                 let frozen_i = !p.is_free(i);
-                let consider = |j: usize, entries: &mut Vec<u32>| {
+                let consider = |j: usize, entries: &mut Vec<u32>, images: &mut Vec<u8>| {
                     if j <= i || (frozen_i && !p.is_free(j)) {
                         return;
                     }
                     let cut = ri + p.radius[j] + skin;
-                    let r = domain.minimum_image(xi - p.position[j]);
+                    let raw = xi - p.position[j];
+                    let r = domain.minimum_image(raw);
                     if r.length_squared() < cut * cut {
                         entries.push(j as u32);
+                        images.push(domain.image_code(raw));
                     }
                 };
                 let reach = if is_large(i) {
@@ -362,14 +375,14 @@ pub(crate) fn rebuild(
                             for s in cell_start[cell] as usize..cell_start[cell + 1] as usize {
                                 let j = slot_particle(s);
                                 if !is_large(j) {
-                                    consider(j, entries);
+                                    consider(j, entries, images);
                                 }
                             }
                         }
                     }
                 }
                 for &j in &large {
-                    consider(j, entries);
+                    consider(j, entries, images);
                 }
                 counts.push((entries.len() - before) as u32);
             }
@@ -379,12 +392,19 @@ pub(crate) fn rebuild(
     list.offsets.reserve(n + 1);
     list.offsets.push(0);
     list.entries.clear();
-    for (entries, counts) in scratch.chunk_entries.iter().zip(&scratch.chunk_counts) {
+    list.image.clear();
+    for ((entries, images), counts) in scratch
+        .chunk_entries
+        .iter()
+        .zip(&scratch.chunk_images)
+        .zip(&scratch.chunk_counts)
+    {
         for &c in counts {
             let last = *list.offsets.last().unwrap();
             list.offsets.push(last + c);
         }
         list.entries.extend_from_slice(entries);
+        list.image.extend_from_slice(images);
     }
     list.history.clear();
     list.history.resize(list.entries.len(), Vec3::ZERO);
@@ -454,11 +474,8 @@ pub(crate) fn rebuild(
             fill[j] += 1;
         }
     }
-    list.pair_force.clear();
-    list.pair_force.resize(list.entries.len(), PairVector::ZERO);
-    list.pair_torque_j.clear();
-    list.pair_torque_j
-        .resize(list.entries.len(), PairVector::ZERO);
+    list.pair_load.clear();
+    list.pair_load.resize(list.entries.len(), PairLoad::ZERO);
 
     list.build_position.clone_from(&particles.position);
     list.build_flow_velocity.clear();

@@ -1,7 +1,7 @@
 use crate::contact::ContactModel;
 use crate::error::EngineError;
 use crate::integrate;
-use crate::neighbor::{self, NeighborList, NeighborSettings, RebuildScratch};
+use crate::neighbor::{self, NeighborList, NeighborSettings, PairLoad, RebuildScratch};
 use crate::particles::{Particles, BODY_FREE};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
@@ -33,6 +33,39 @@ impl Domain {
             r.z = fold(r.z, l.z);
         }
         r
+    }
+
+    /// Which periodic image [`Domain::minimum_image`] takes for the raw separation `r`, as
+    /// an index into [`Domain::image_shifts`] (0: none). Between rebuilds positions are not
+    /// wrapped, so a listed pair keeps the image it had at the build.
+    pub fn image_code(&self, r: Vec3) -> u8 {
+        let l = self.hi - self.lo;
+        let mut code = 0;
+        for (d, weight) in [1, 3, 9].into_iter().enumerate() {
+            if self.periodic[d] {
+                let half = 0.5 * l[d];
+                if r[d] < -half {
+                    code += weight;
+                } else if r[d] > half {
+                    code += 2 * weight;
+                }
+            }
+        }
+        code
+    }
+
+    /// The shift added to a raw separation for each [`Domain::image_code`]: `r + shift`
+    /// equals [`Domain::minimum_image`] bitwise (`x − L` and `x + (−L)` round alike).
+    pub fn image_shifts(&self) -> [Vec3; 27] {
+        let l = self.hi - self.lo;
+        let along = |d: usize, c: usize| [0.0, l[d], -l[d]][c];
+        std::array::from_fn(|code| {
+            Vec3::new(
+                along(0, code % 3),
+                along(1, code / 3 % 3),
+                along(2, code / 9),
+            )
+        })
     }
 
     /// Wraps periodic coordinates into `[lo, hi)`.
@@ -424,7 +457,7 @@ impl System {
                     branch: self
                         .domain
                         .minimum_image(self.particles.position[i] - self.particles.position[j]),
-                    force: list.pair_force[k].get(),
+                    force: list.pair_load[k].force(),
                 })
             })
         })
@@ -439,14 +472,14 @@ impl System {
         if list.offsets.len() != n + 1 || list.reverse_offsets.len() != n + 1 {
             return None;
         }
-        let own: Vec3 = list.pair_force[list.offsets[i] as usize..list.offsets[i + 1] as usize]
+        let own: Vec3 = list.pair_load[list.offsets[i] as usize..list.offsets[i + 1] as usize]
             .iter()
-            .map(|f| f.get())
+            .map(PairLoad::force)
             .sum();
         let named: Vec3 = list.reverse_entries
             [list.reverse_offsets[i] as usize..list.reverse_offsets[i + 1] as usize]
             .iter()
-            .map(|&e| list.pair_force[e as usize].get())
+            .map(|&e| list.pair_load[e as usize].force())
             .sum();
         Some(own - named)
     }
