@@ -125,7 +125,20 @@ impl ContactModel {
 
     #[inline(always)]
     pub fn pair(&self, a: u8, b: u8) -> &PairParameters {
-        &self.pairs[a as usize * self.materials.len() + b as usize]
+        &self.pairs[self.pair_index(a, b)]
+    }
+
+    /// Index of the pair (a, b) in [`ContactModel::pairs`].
+    #[inline(always)]
+    pub fn pair_index(&self, a: u8, b: u8) -> usize {
+        a as usize * self.materials.len() + b as usize
+    }
+
+    /// The parameters every pair shares, if all pairs are alike (one material, or walls
+    /// of the bed's own material).
+    pub fn uniform_pair(&self) -> Option<&PairParameters> {
+        let first = self.pairs.first()?;
+        self.pairs.iter().all(|p| p == first).then_some(first)
     }
 }
 

@@ -2,7 +2,9 @@
 //! into fixed chunks of particles, each written by one worker, so the result does not
 //! depend on the number of threads.
 
-use crate::contact::{hertz_history, ContactInput, ContactModel, Lane, LaneVec, LANES};
+use crate::contact::{
+    hertz_history, ContactInput, ContactModel, Lane, LaneVec, PairParameters, LANES,
+};
 use crate::neighbor::{NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
 use crate::particles::{Particles, BODY_FREE};
 use crate::system::{Domain, Forcing, ParticleState, RigidBody};
@@ -101,10 +103,12 @@ struct ContactBatch {
     len: usize,
     entry: [u32; BATCH],
     owner: [u32; BATCH],
+    /// Index of the pair's [`PairParameters`] in [`ContactModel::pairs`].
+    pair: [u32; BATCH],
     /// r, v_rel, ω_i, ω_j, ξ: x, y, z each.
     vectors: [[[[f64; LANES]; GROUPS]; 3]; 5],
-    /// dist, r_i, r_j, 1/m_i + 1/m_j, Y*, G*, damping factor, tangential ratio, μ.
-    scalars: [[[f64; LANES]; GROUPS]; 9],
+    /// dist, r_i, r_j, 1/m_i + 1/m_j.
+    scalars: [[[f64; LANES]; GROUPS]; 4],
 }
 
 impl ContactBatch {
@@ -113,18 +117,27 @@ impl ContactBatch {
             len: 0,
             entry: [0; BATCH],
             owner: [0; BATCH],
+            pair: [0; BATCH],
             vectors: [[[[0.0; LANES]; GROUPS]; 3]; 5],
             // Unused lanes of a last, partial group compute harmless finite values.
-            scalars: [[[1.0; LANES]; GROUPS]; 9],
+            scalars: [[[1.0; LANES]; GROUPS]; 4],
         }
     }
 
     #[inline(always)]
-    fn push(&mut self, entry: usize, owner: usize, vectors: [Vec3; 5], scalars: [f64; 9]) {
+    fn push(
+        &mut self,
+        entry: usize,
+        owner: usize,
+        pair: usize,
+        vectors: [Vec3; 5],
+        scalars: [f64; 4],
+    ) {
         let l = self.len;
         let (g, lane) = (l / LANES, l % LANES);
         self.entry[l] = entry as u32;
         self.owner[l] = owner as u32;
+        self.pair[l] = pair as u32;
         for (field, v) in self.vectors.iter_mut().zip(vectors) {
             field[0][g][lane] = v.x;
             field[1][g][lane] = v.y;
@@ -172,10 +185,19 @@ fn components(v: LaneVec) -> [[f64; LANES]; 3] {
 fn evaluate(
     batch: &mut ContactBatch,
     model: &ContactModel,
+    uniform: Option<&PairParameters>,
     history_dt: f64,
     out: &mut ChunkOutput,
 ) {
     for g in 0..batch.len.div_ceil(LANES) {
+        // One material pair (the common case) needs no lookup per lane.
+        let pair_lane = |field: fn(&PairParameters) -> f64| match uniform {
+            Some(p) => Lane::splat(field(p)),
+            None => Lane::new(std::array::from_fn(|l| {
+                let b = (g * LANES + l).min(batch.len - 1);
+                field(&model.pairs[batch.pair[b] as usize])
+            })),
+        };
         let input = ContactInput {
             r: batch.lane_vec(0, g),
             v_rel: batch.lane_vec(1, g),
@@ -185,11 +207,11 @@ fn evaluate(
             radius_i: batch.lane(1, g),
             radius_j: batch.lane(2, g),
             inv_mass_sum: batch.lane(3, g),
-            y_star: batch.lane(4, g),
-            g_star: batch.lane(5, g),
-            damping_factor: batch.lane(6, g),
-            tangential_ratio: batch.lane(7, g),
-            friction: batch.lane(8, g),
+            y_star: pair_lane(|p| p.y_star),
+            g_star: pair_lane(|p| p.g_star),
+            damping_factor: pair_lane(|p| p.damping_factor),
+            tangential_ratio: pair_lane(|p| p.tangential_ratio),
+            friction: pair_lane(|p| p.friction),
         };
         let mut xi = batch.lane_vec(4, g);
         let result = hertz_history(
@@ -250,6 +272,7 @@ pub(crate) fn contact_forces(
         &p.material[..n],
     );
     let shifts = domain.image_shifts();
+    let uniform = model.uniform_pair();
     let (offsets, image) = (&list.offsets, &list.image);
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
@@ -259,75 +282,69 @@ pub(crate) fn contact_forces(
         .zip(p.torque.par_chunks_mut(CHUNK))
         .zip(overlap_fraction.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each(|(c, ((force, torque), overlap))| {
-            let base = c * CHUNK;
-            let end = base + force.len();
-            let entry_base = offsets[base] as usize;
-            let range = entry_base..offsets[end] as usize;
-            // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-            let (entries, history, pair_load) = unsafe {
-                (
-                    entries_all.slice(range.clone()),
-                    history_all.slice(range.clone()),
-                    load_all.slice(range),
-                )
-            };
-            force.fill(Vec3::ZERO);
-            torque.fill(Vec3::ZERO);
-            overlap.fill(0.0);
-            let mut out = ChunkOutput {
-                history,
-                pair_load,
-                force,
-                torque,
-                overlap,
-            };
-            let mut batch = ContactBatch::new();
-            for k in 0..out.force.len() {
-                let i = base + k;
-                let (xi, ri) = (x[i], radius[i]);
-                for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base {
-                    let entry = entries[e];
-                    let j = (entry & INDEX_MASK) as usize;
-                    let r = (xi - x[j]) + shifts[image[entry_base + e] as usize];
-                    let rj = radius[j];
-                    let contact = ri + rj;
-                    let d2 = r.length_squared();
-                    if d2 >= contact * contact {
-                        if entry & TOUCHING != 0 {
-                            entries[e] = entry & INDEX_MASK;
-                            out.history[e] = Vec3::ZERO;
-                            out.pair_load[e] = PairLoad::ZERO;
+        .for_each_init(
+            ContactBatch::new,
+            |batch, (c, ((force, torque), overlap))| {
+                let base = c * CHUNK;
+                let end = base + force.len();
+                let entry_base = offsets[base] as usize;
+                let range = entry_base..offsets[end] as usize;
+                // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
+                let (entries, history, pair_load) = unsafe {
+                    (
+                        entries_all.slice(range.clone()),
+                        history_all.slice(range.clone()),
+                        load_all.slice(range),
+                    )
+                };
+                let mut out = ChunkOutput {
+                    history,
+                    pair_load,
+                    force,
+                    torque,
+                    overlap,
+                };
+                for k in 0..out.force.len() {
+                    // Pairs evaluated later only add to particles already started.
+                    out.force[k] = Vec3::ZERO;
+                    out.torque[k] = Vec3::ZERO;
+                    out.overlap[k] = 0.0;
+                    let i = base + k;
+                    let (xi, ri) = (x[i], radius[i]);
+                    for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base
+                    {
+                        let entry = entries[e];
+                        let j = (entry & INDEX_MASK) as usize;
+                        let r = (xi - x[j]) + shifts[image[entry_base + e] as usize];
+                        let rj = radius[j];
+                        let contact = ri + rj;
+                        let d2 = r.length_squared();
+                        if d2 >= contact * contact {
+                            if entry & TOUCHING != 0 {
+                                entries[e] = entry & INDEX_MASK;
+                                out.history[e] = Vec3::ZERO;
+                                out.pair_load[e] = PairLoad::ZERO;
+                            }
+                            continue;
                         }
-                        continue;
-                    }
-                    if entry & TOUCHING == 0 {
-                        entries[e] = entry | TOUCHING;
-                    }
-                    let pair = model.pair(material[i], material[j]);
-                    batch.push(
-                        e,
-                        k,
-                        [r, v[i] - v[j], w[i], w[j], out.history[e]],
-                        [
-                            d2.sqrt(),
-                            ri,
-                            rj,
-                            inv_mass[i] + inv_mass[j],
-                            pair.y_star,
-                            pair.g_star,
-                            pair.damping_factor,
-                            pair.tangential_ratio,
-                            pair.friction,
-                        ],
-                    );
-                    if batch.len == BATCH {
-                        evaluate(&mut batch, model, history_dt, &mut out);
+                        if entry & TOUCHING == 0 {
+                            entries[e] = entry | TOUCHING;
+                        }
+                        batch.push(
+                            e,
+                            k,
+                            model.pair_index(material[i], material[j]),
+                            [r, v[i] - v[j], w[i], w[j], out.history[e]],
+                            [d2.sqrt(), ri, rj, inv_mass[i] + inv_mass[j]],
+                        );
+                        if batch.len == BATCH {
+                            evaluate(batch, model, uniform, history_dt, &mut out);
+                        }
                     }
                 }
-            }
-            evaluate(&mut batch, model, history_dt, &mut out);
-        });
+                evaluate(batch, model, uniform, history_dt, &mut out);
+            },
+        );
 }
 
 /// Completes every particle's force with the pairs it is the `j` of and with the forcing's
@@ -398,4 +415,107 @@ pub(crate) fn gather_and_kick<F: Forcing>(
                 }
             }
         });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::{Material, TangentialScheme};
+    use crate::neighbor::{rebuild, NeighborSettings, RebuildScratch};
+    use rand::{Rng, SeedableRng};
+
+    /// Batched evaluation gives every contact exactly what it gets evaluated alone with its
+    /// own pair's parameters, also when one group of lanes mixes pairs of materials.
+    #[test]
+    fn batched_contacts_equal_contacts_evaluated_alone() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let r = 0.0025;
+        let mut p = Particles::default();
+        for ix in 0..8 {
+            for iy in 0..8 {
+                for iz in 0..4 {
+                    let jitter = Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+                    let x = Vec3::new(ix as f64, iy as f64, iz as f64 + 0.5) * 1.9 * r
+                        + 0.2 * r * jitter;
+                    let material = rng.random_range(0..3u8);
+                    p.add_sphere(x, r * rng.random_range(0.9..1.1), 2500.0, material);
+                }
+            }
+        }
+        for i in 0..p.len() {
+            p.velocity[i] = Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5;
+            p.angular_velocity[i] = 100.0 * (Vec3::new(rng.random(), rng.random(), 0.3) - 0.5);
+        }
+        let domain = Domain {
+            lo: Vec3::ZERO,
+            hi: Vec3::new(8.0, 8.0, 5.0) * 1.9 * r,
+            periodic: [true, true, false],
+        };
+        let materials = (0..3)
+            .map(|k| Material {
+                youngs_modulus: 5e7 * (1.0 + k as f64),
+                friction: 0.2 + 0.2 * k as f64,
+                ..Material::STUDY
+            })
+            .collect();
+        let model = ContactModel::new(materials, TangentialScheme::Plain);
+        assert!(model.uniform_pair().is_none());
+        let mut list = NeighborList::default();
+        rebuild(
+            &mut p,
+            &mut list,
+            &domain,
+            &NeighborSettings::default(),
+            &mut RebuildScratch::default(),
+        );
+        for xi in &mut list.history {
+            *xi = 1e-6 * (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5);
+        }
+        let history_before = list.history.clone();
+        let mut overlap = vec![0.0; p.len()];
+        let dt = 1e-5;
+        contact_forces(&mut p, &mut list, &domain, &model, dt, &mut overlap);
+
+        let splat = |v: Vec3| LaneVec {
+            x: Lane::splat(v.x),
+            y: Lane::splat(v.y),
+            z: Lane::splat(v.z),
+        };
+        let mut contacts = 0;
+        for i in 0..p.len() {
+            for e in list.offsets[i] as usize..list.offsets[i + 1] as usize {
+                let (j, touching) = list.entry(e);
+                if !touching {
+                    assert_eq!(list.pair_load[e], PairLoad::ZERO);
+                    continue;
+                }
+                contacts += 1;
+                let pair = model.pair(p.material[i], p.material[j]);
+                let rij = domain.minimum_image(p.position[i] - p.position[j]);
+                let input = ContactInput {
+                    r: splat(rij),
+                    dist: Lane::splat(rij.length()),
+                    radius_i: Lane::splat(p.radius[i]),
+                    radius_j: Lane::splat(p.radius[j]),
+                    inv_mass_sum: Lane::splat(p.inv_mass[i] + p.inv_mass[j]),
+                    v_rel: splat(p.velocity[i] - p.velocity[j]),
+                    omega_i: splat(p.angular_velocity[i]),
+                    omega_j: splat(p.angular_velocity[j]),
+                    y_star: Lane::splat(pair.y_star),
+                    g_star: Lane::splat(pair.g_star),
+                    damping_factor: Lane::splat(pair.damping_factor),
+                    tangential_ratio: Lane::splat(pair.tangential_ratio),
+                    friction: Lane::splat(pair.friction),
+                };
+                let mut xi = splat(history_before[e]);
+                let alone = hertz_history(&input, model.scheme, false, dt, &mut xi);
+                let force = alone.force.get(0);
+                let f32s = |v: Vec3| [v.x as f32, v.y as f32, v.z as f32];
+                assert_eq!(list.pair_load[e].force, f32s(force), "entry {e}");
+                assert_eq!(list.pair_load[e].torque_j, f32s(alone.torque_j.get(0)));
+                assert_eq!(list.history[e], xi.get(0));
+            }
+        }
+        assert!(contacts > 100, "only {contacts} contacts");
+    }
 }

@@ -138,6 +138,8 @@ pub struct NeighborList {
     pub reverse_entries: Vec<u32>,
     /// Force and torque of each touching entry at the last evaluation; zero otherwise.
     pub pair_load: Vec<PairLoad>,
+    /// Indices of the wall (frozen) particles, increasing, as sorted at the last build.
+    pub wall_particles: Vec<u32>,
     /// Positions at the last build.
     pub build_position: Vec<Vec3>,
     /// Reference-flow velocity at each particle's build height [m/s].
@@ -372,7 +374,10 @@ pub(crate) fn rebuild(
                     for &cy in &around[1] {
                         for &cx in &around[0] {
                             let cell = grid.index([cx, cy, cz]);
-                            for s in cell_start[cell] as usize..cell_start[cell + 1] as usize {
+                            // Sorted, slot s holds particle s: slots up to i hold no j > i.
+                            let first = cell_start[cell] as usize;
+                            let first = if sorted { first.max(i + 1) } else { first };
+                            for s in first..cell_start[cell + 1] as usize {
                                 let j = slot_particle(s);
                                 if !is_large(j) {
                                     consider(j, entries, images);
@@ -492,6 +497,9 @@ pub(crate) fn rebuild(
         .reference_flow
         .as_ref()
         .map_or(0.0, ReferenceFlow::lipschitz);
+    list.wall_particles.clear();
+    list.wall_particles
+        .extend((0..n as u32).filter(|&i| !particles.is_free(i as usize)));
     list.builds += 1;
 }
 

@@ -372,10 +372,9 @@ impl System {
             body.force = Vec3::ZERO;
         }
         let p = &self.particles;
-        for i in 0..p.len() {
-            if p.body[i] != BODY_FREE {
-                self.bodies[p.body[i] as usize].force += p.force[i];
-            }
+        for &i in &self.neighbors.wall_particles {
+            let i = i as usize;
+            self.bodies[p.body[i] as usize].force += p.force[i];
         }
     }
 
