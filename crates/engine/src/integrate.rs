@@ -483,7 +483,12 @@ mod tests {
         };
         let mut contacts = 0;
         for i in 0..p.len() {
-            for e in list.offsets[i] as usize..list.offsets[i + 1] as usize {
+            for (e, &xi_before) in history_before
+                .iter()
+                .enumerate()
+                .take(list.offsets[i + 1] as usize)
+                .skip(list.offsets[i] as usize)
+            {
                 let (j, touching) = list.entry(e);
                 if !touching {
                     assert_eq!(list.pair_load[e], PairLoad::ZERO);
@@ -507,7 +512,7 @@ mod tests {
                     tangential_ratio: Lane::splat(pair.tangential_ratio),
                     friction: Lane::splat(pair.friction),
                 };
-                let mut xi = splat(history_before[e]);
+                let mut xi = splat(xi_before);
                 let alone = hertz_history(&input, model.scheme, false, dt, &mut xi);
                 let force = alone.force.get(0);
                 let f32s = |v: Vec3| [v.x as f32, v.y as f32, v.z as f32];
