@@ -23,6 +23,7 @@ mod neighbor;
 mod particles;
 mod system;
 mod timestep;
+mod workers;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT_VERSION};
 pub use contact::{ContactModel, Material, PairParameters, TangentialScheme};
@@ -33,6 +34,7 @@ pub use system::{
     ContactRecord, Domain, Forcing, Guards, NoForcing, ParticleState, RigidBody, System, ZControl,
 };
 pub use timestep::{hertz_collision_time, rayleigh_time, TimeStepReport};
+pub use workers::SpinningWorkers;
 
 /// Three-vector of `f64` used for every position, velocity and force (SI units).
 pub use glam::DVec3 as Vec3;

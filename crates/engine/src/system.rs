@@ -485,6 +485,7 @@ impl System {
 
     /// Runs `steps` steps.
     pub fn run<F: Forcing>(&mut self, steps: u64, forcing: &mut F) -> Result<(), EngineError> {
+        let _spinning = crate::SpinningWorkers::start();
         for _ in 0..steps {
             self.step(forcing)?;
         }

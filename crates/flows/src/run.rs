@@ -693,6 +693,7 @@ pub fn run(
     // Built again only when the phase changes, not every step.
     let mut flow = forcing(scenario, state, system);
     let mut flow_phase = phase(state, system.step);
+    let _spinning = segforce_engine::SpinningWorkers::start();
     while system.step < state.end_step {
         if system.step == state.shear_start_step && state.depth.is_nan() {
             let settled = settled_kinetic_energy(scenario, system);
