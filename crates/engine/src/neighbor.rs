@@ -330,6 +330,7 @@ pub(crate) fn rebuild(
     let p = &*particles;
     let skin = settings.skin;
     let is_large = |i: usize| p.radius[i] > large_limit;
+    let shifts = domain.image_shifts();
 
     scratch
         .chunk_entries
@@ -354,11 +355,13 @@ pub(crate) fn rebuild(
                         return;
                     }
                     let cut = ri + p.radius[j] + skin;
+                    // The image and separation the force loop will use.
                     let raw = xi - p.position[j];
-                    let r = domain.minimum_image(raw);
+                    let image = domain.image_code(raw);
+                    let r = raw + shifts[image as usize];
                     if r.length_squared() < cut * cut {
                         entries.push(j as u32);
-                        images.push(domain.image_code(raw));
+                        images.push(image);
                     }
                 };
                 let reach = if is_large(i) {

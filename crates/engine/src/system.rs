@@ -21,23 +21,15 @@ impl Domain {
     /// Minimum-image separation. Valid while the true separation is below half the box
     /// and positions are at most one box length outside it (they are wrapped at rebuilds).
     #[inline(always)]
-    pub fn minimum_image(&self, mut r: Vec3) -> Vec3 {
-        let l = self.hi - self.lo;
-        if self.periodic[0] {
-            r.x = fold(r.x, l.x);
-        }
-        if self.periodic[1] {
-            r.y = fold(r.y, l.y);
-        }
-        if self.periodic[2] {
-            r.z = fold(r.z, l.z);
-        }
-        r
+    pub fn minimum_image(&self, r: Vec3) -> Vec3 {
+        r + self.image_shift(self.image_code(r))
     }
 
-    /// Which periodic image [`Domain::minimum_image`] takes for the raw separation `r`, as
-    /// an index into [`Domain::image_shifts`] (0: none). Between rebuilds positions are not
-    /// wrapped, so a listed pair keeps the image it had at the build.
+    /// Which periodic image the minimum image of the raw separation `r` is, as an index into
+    /// [`Domain::image_shifts`] (0: none): per periodic axis, none within half a box, +L
+    /// below −L/2, −L above L/2. Between rebuilds positions are not wrapped, so a listed pair
+    /// keeps the image it had at the build.
+    #[inline(always)]
     pub fn image_code(&self, r: Vec3) -> u8 {
         let l = self.hi - self.lo;
         let mut code = 0;
@@ -54,18 +46,21 @@ impl Domain {
         code
     }
 
-    /// The shift added to a raw separation for each [`Domain::image_code`]: `r + shift`
-    /// equals [`Domain::minimum_image`] bitwise (`x − L` and `x + (−L)` round alike).
-    pub fn image_shifts(&self) -> [Vec3; 27] {
+    /// The shift added to a raw separation of [`Domain::image_code`] `code`.
+    #[inline(always)]
+    fn image_shift(&self, code: u8) -> Vec3 {
         let l = self.hi - self.lo;
-        let along = |d: usize, c: usize| [0.0, l[d], -l[d]][c];
-        std::array::from_fn(|code| {
-            Vec3::new(
-                along(0, code % 3),
-                along(1, code / 3 % 3),
-                along(2, code / 9),
-            )
-        })
+        let along = |d: usize, c: u8| [0.0, l[d], -l[d]][c as usize];
+        Vec3::new(
+            along(0, code % 3),
+            along(1, code / 3 % 3),
+            along(2, code / 9),
+        )
+    }
+
+    /// [`Domain::image_shift`] of every code, for loops over many pairs.
+    pub fn image_shifts(&self) -> [Vec3; 27] {
+        std::array::from_fn(|code| self.image_shift(code as u8))
     }
 
     /// Wraps periodic coordinates into `[lo, hi)`.
@@ -85,18 +80,6 @@ impl Domain {
     /// Whether a position lies outside a bounded (non-periodic) direction.
     pub fn outside(&self, x: Vec3) -> bool {
         (0..3).any(|d| !self.periodic[d] && (x[d] < self.lo[d] || x[d] > self.hi[d]))
-    }
-}
-
-#[inline(always)]
-fn fold(x: f64, l: f64) -> f64 {
-    let half = 0.5 * l;
-    if x > half {
-        x - l
-    } else if x < -half {
-        x + l
-    } else {
-        x
     }
 }
 
@@ -447,19 +430,26 @@ impl System {
         } else {
             0
         };
+        let shifts = self.domain.image_shifts();
         (0..n).flat_map(move |i| {
             (list.offsets[i] as usize..list.offsets[i + 1] as usize).filter_map(move |k| {
                 let (j, touching) = list.entry(k);
                 touching.then(|| ContactRecord {
                     i,
                     j,
-                    branch: self
-                        .domain
-                        .minimum_image(self.particles.position[i] - self.particles.position[j]),
+                    branch: self.entry_branch(&shifts, i, k),
                     force: list.pair_load[k].force(),
                 })
             })
         })
+    }
+
+    /// Branch vector x_i − x_j of list entry `k` of particle `i`, with the periodic image the
+    /// force loop uses (`shifts` from [`Domain::image_shifts`]).
+    fn entry_branch(&self, shifts: &[Vec3; 27], i: usize, k: usize) -> Vec3 {
+        let (j, _) = self.neighbors.entry(k);
+        let x = &self.particles.position;
+        (x[i] - x[j]) + shifts[self.neighbors.image[k] as usize]
     }
 
     /// Net contact force on the particle at index `i` at the last force evaluation [N]: the
@@ -549,14 +539,12 @@ impl System {
     /// Elastic energy stored in the normal Hertz springs, Σ_pairs 8/15 Y* sqrt(R*) δ^{5/2} [J].
     pub fn normal_elastic_energy(&self) -> f64 {
         let p = &self.particles;
+        let shifts = self.domain.image_shifts();
         let mut energy = 0.0;
         for i in 0..p.len() {
             for k in self.neighbors.offsets[i] as usize..self.neighbors.offsets[i + 1] as usize {
                 let (j, _) = self.neighbors.entry(k);
-                let r = self
-                    .domain
-                    .minimum_image(p.position[i] - p.position[j])
-                    .length();
+                let r = self.entry_branch(&shifts, i, k).length();
                 let overlap = p.radius[i] + p.radius[j] - r;
                 if overlap > 0.0 {
                     let pair = self.contact.pair(p.material[i], p.material[j]);
