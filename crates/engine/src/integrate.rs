@@ -105,10 +105,11 @@ struct ContactBatch {
     owner: [u32; BATCH],
     /// Index of the pair's [`PairParameters`] in [`ContactModel::pairs`].
     pair: [u32; BATCH],
-    /// r, v_rel, ω_i, ω_j, ξ: x, y, z each.
-    vectors: [[[[f64; LANES]; GROUPS]; 3]; 5],
+    /// r, v_rel, ω_i, ω_j, ξ: x, y, z each. Contact `l` is at `[l]` (group l / LANES,
+    /// lane l % LANES), one store with a constant offset per value.
+    vectors: [[[f64; BATCH]; 3]; 5],
     /// dist, r_i, r_j, 1/m_i + 1/m_j.
-    scalars: [[[f64; LANES]; GROUPS]; 4],
+    scalars: [[f64; BATCH]; 4],
 }
 
 impl ContactBatch {
@@ -118,9 +119,9 @@ impl ContactBatch {
             entry: [0; BATCH],
             owner: [0; BATCH],
             pair: [0; BATCH],
-            vectors: [[[[0.0; LANES]; GROUPS]; 3]; 5],
+            vectors: [[[0.0; BATCH]; 3]; 5],
             // Unused lanes of a last, partial group compute harmless finite values.
-            scalars: [[[1.0; LANES]; GROUPS]; 4],
+            scalars: [[1.0; BATCH]; 4],
         }
     }
 
@@ -134,35 +135,42 @@ impl ContactBatch {
         scalars: [f64; 4],
     ) {
         let l = self.len;
-        let (g, lane) = (l / LANES, l % LANES);
         self.entry[l] = entry as u32;
         self.owner[l] = owner as u32;
         self.pair[l] = pair as u32;
         for (field, v) in self.vectors.iter_mut().zip(vectors) {
-            field[0][g][lane] = v.x;
-            field[1][g][lane] = v.y;
-            field[2][g][lane] = v.z;
+            field[0][l] = v.x;
+            field[1][l] = v.y;
+            field[2][l] = v.z;
         }
         for (field, s) in self.scalars.iter_mut().zip(scalars) {
-            field[g][lane] = s;
+            field[l] = s;
         }
         self.len += 1;
     }
 
     #[inline(always)]
     fn lane(&self, field: usize, g: usize) -> Lane {
-        Lane::new(self.scalars[field][g])
+        Lane::new(group(&self.scalars[field], g))
     }
 
     #[inline(always)]
     fn lane_vec(&self, field: usize, g: usize) -> LaneVec {
         let v = &self.vectors[field];
         LaneVec {
-            x: Lane::new(v[0][g]),
-            y: Lane::new(v[1][g]),
-            z: Lane::new(v[2][g]),
+            x: Lane::new(group(&v[0], g)),
+            y: Lane::new(group(&v[1], g)),
+            z: Lane::new(group(&v[2], g)),
         }
     }
+}
+
+/// The [`LANES`] values of group `g`.
+#[inline(always)]
+fn group(values: &[f64; BATCH], g: usize) -> [f64; LANES] {
+    values[g * LANES..(g + 1) * LANES]
+        .try_into()
+        .expect("a group is LANES values")
 }
 
 /// Where the results of a chunk's contacts go: its list entries and its particles.
@@ -273,7 +281,7 @@ pub(crate) fn contact_forces(
     );
     let shifts = domain.image_shifts();
     let uniform = model.uniform_pair();
-    let (offsets, image) = (&list.offsets, &list.image);
+    let (offsets, image, entry_owner) = (&list.offsets, &list.image, &list.entry_owner);
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
     let load_all = SharedMut::new(&mut list.pair_load);
@@ -294,7 +302,7 @@ pub(crate) fn contact_forces(
                     (
                         entries_all.slice(range.clone()),
                         history_all.slice(range.clone()),
-                        load_all.slice(range),
+                        load_all.slice(range.clone()),
                     )
                 };
                 let mut out = ChunkOutput {
@@ -304,42 +312,40 @@ pub(crate) fn contact_forces(
                     torque,
                     overlap,
                 };
-                for k in 0..out.force.len() {
-                    // Pairs evaluated later only add to particles already started.
-                    out.force[k] = Vec3::ZERO;
-                    out.torque[k] = Vec3::ZERO;
-                    out.overlap[k] = 0.0;
-                    let i = base + k;
-                    let (xi, ri) = (x[i], radius[i]);
-                    for e in offsets[i] as usize - entry_base..offsets[i + 1] as usize - entry_base
-                    {
-                        let entry = entries[e];
-                        let j = (entry & INDEX_MASK) as usize;
-                        let r = (xi - x[j]) + shifts[image[entry_base + e] as usize];
-                        let rj = radius[j];
-                        let contact = ri + rj;
-                        let d2 = r.length_squared();
-                        if d2 >= contact * contact {
-                            if entry & TOUCHING != 0 {
-                                entries[e] = entry & INDEX_MASK;
-                                out.history[e] = Vec3::ZERO;
-                                out.pair_load[e] = PairLoad::ZERO;
-                            }
-                            continue;
+                // One loop over the chunk's entries, not one per particle: a loop exit per
+                // particle (a variable trip count) is a branch mispredicted about as often.
+                out.force.fill(Vec3::ZERO);
+                out.torque.fill(Vec3::ZERO);
+                out.overlap.fill(0.0);
+                let owners = &entry_owner[range.clone()];
+                let images = &image[range];
+                for e in 0..entries.len() {
+                    let entry = entries[e];
+                    let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
+                    let r = (x[i] - x[j]) + shifts[images[e] as usize];
+                    let (ri, rj) = (radius[i], radius[j]);
+                    let contact = ri + rj;
+                    let d2 = r.length_squared();
+                    if d2 >= contact * contact {
+                        if entry & TOUCHING != 0 {
+                            entries[e] = entry & INDEX_MASK;
+                            out.history[e] = Vec3::ZERO;
+                            out.pair_load[e] = PairLoad::ZERO;
                         }
-                        if entry & TOUCHING == 0 {
-                            entries[e] = entry | TOUCHING;
-                        }
-                        batch.push(
-                            e,
-                            k,
-                            model.pair_index(material[i], material[j]),
-                            [r, v[i] - v[j], w[i], w[j], out.history[e]],
-                            [d2.sqrt(), ri, rj, inv_mass[i] + inv_mass[j]],
-                        );
-                        if batch.len == BATCH {
-                            evaluate(batch, model, uniform, history_dt, &mut out);
-                        }
+                        continue;
+                    }
+                    if entry & TOUCHING == 0 {
+                        entries[e] = entry | TOUCHING;
+                    }
+                    batch.push(
+                        e,
+                        i - base,
+                        model.pair_index(material[i], material[j]),
+                        [r, v[i] - v[j], w[i], w[j], out.history[e]],
+                        [d2.sqrt(), ri, rj, inv_mass[i] + inv_mass[j]],
+                    );
+                    if batch.len == BATCH {
+                        evaluate(batch, model, uniform, history_dt, &mut out);
                     }
                 }
                 evaluate(batch, model, uniform, history_dt, &mut out);

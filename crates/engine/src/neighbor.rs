@@ -131,6 +131,10 @@ pub struct NeighborList {
     pub entries: Vec<u32>,
     /// Periodic image of each entry's j, fixed at the build ([`Domain::image_code`]).
     pub image: Vec<u8>,
+    /// Owner i of each entry as its place in its chunk, i mod [`CHUNK`], so that the force
+    /// loop can run over a chunk's entries in one loop (no loop exit to mispredict for
+    /// every particle).
+    pub entry_owner: Vec<u8>,
     /// Tangential displacement ξ [m] of each entry, seen from i; zero while not touching.
     pub history: Vec<Vec3>,
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
@@ -197,6 +201,7 @@ pub(crate) struct RebuildScratch {
 
 /// Particles per parallel chunk: large enough to amortize scheduling, small enough to balance.
 pub(crate) const CHUNK: usize = 256;
+const _: () = assert!(CHUNK <= 256, "entry_owner holds a place in a chunk in one byte");
 
 struct Grid {
     lo: Vec3,
@@ -413,6 +418,12 @@ pub(crate) fn rebuild(
         }
         list.entries.extend_from_slice(entries);
         list.image.extend_from_slice(images);
+    }
+    list.entry_owner.clear();
+    list.entry_owner.resize(list.entries.len(), 0);
+    for i in 0..n {
+        list.entry_owner[list.offsets[i] as usize..list.offsets[i + 1] as usize]
+            .fill((i % CHUNK) as u8);
     }
     list.history.clear();
     list.history.resize(list.entries.len(), Vec3::ZERO);
