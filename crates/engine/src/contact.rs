@@ -251,13 +251,11 @@ pub(crate) struct ContactInput {
 }
 
 /// Force on i, and the torques on i and on j, `−c_i n × F_t` and `−c_j n × F_t` with the
-/// lever arms c = r − δ/2 from each centre to the contact point; and the overlap
-/// δ / min(r_i, r_j), for the guards.
+/// lever arms c = r − δ/2 from each centre to the contact point.
 pub(crate) struct ContactOutput {
     pub force: LaneVec,
     pub torque_i: LaneVec,
     pub torque_j: LaneVec,
-    pub overlap_fraction: Lane,
 }
 
 /// Normal unit vector, or its half-step counterpart, and the tangential relative velocity
@@ -342,7 +340,6 @@ pub(crate) fn hertz_history(
         force: n.scale(f_n) + f_t,
         torque_i: n_cross_f_t.scale(-lever_i),
         torque_j: n_cross_f_t.scale(-lever_j),
-        overlap_fraction: overlap / input.radius_i.min(input.radius_j),
     }
 }
 

@@ -179,7 +179,6 @@ struct ChunkOutput<'a> {
     pair_load: &'a mut [PairLoad],
     force: &'a mut [Vec3],
     torque: &'a mut [Vec3],
-    overlap: &'a mut [f64],
 }
 
 /// The three components of a lane vector as plain arrays.
@@ -235,7 +234,6 @@ fn evaluate(
             components(result.torque_j),
             components(xi),
         );
-        let overlap = result.overlap_fraction.to_array();
         for l in 0..LANES.min(batch.len - g * LANES) {
             let b = g * LANES + l;
             let (e, k) = (batch.entry[b] as usize, batch.owner[b] as usize);
@@ -247,7 +245,6 @@ fn evaluate(
             out.pair_load[e] = load;
             out.force[k] += load.force();
             out.torque[k] += Vec3::new(t_i[0][l], t_i[1][l], t_i[2][l]);
-            out.overlap[k] = out.overlap[k].max(overlap[l]);
         }
     }
     batch.len = 0;
@@ -257,9 +254,7 @@ fn evaluate(
 /// `history_dt` (zero at set-up). Each pair is evaluated once, from the half list: the
 /// owner `i` adds it to its own force at once and leaves it in the list's pair buffers;
 /// then every particle adds the pairs it is the `j` of, in a fixed order. Entries not in
-/// contact keep zeros in the buffers, so that gathering needs no test. Also records each
-/// particle's largest overlap fraction δ / min(r_i, r_j) over its own pairs, for the guards.
-/// Touching pairs are collected in batches and evaluated [`LANES`] at a time; each
+/// contact keep zeros in the buffers, so that gathering needs no test. Touching pairs are collected in batches and evaluated [`LANES`] at a time; each
 /// particle still sums its pairs in list order.
 pub(crate) fn contact_forces(
     p: &mut Particles,
@@ -267,7 +262,6 @@ pub(crate) fn contact_forces(
     domain: &Domain,
     model: &ContactModel,
     history_dt: f64,
-    overlap_fraction: &mut [f64],
 ) {
     // All of length n, so that one bounds check on j covers every array.
     let n = p.len();
@@ -288,11 +282,10 @@ pub(crate) fn contact_forces(
     p.force
         .par_chunks_mut(CHUNK)
         .zip(p.torque.par_chunks_mut(CHUNK))
-        .zip(overlap_fraction.par_chunks_mut(CHUNK))
         .enumerate()
         .for_each_init(
             ContactBatch::new,
-            |batch, (c, ((force, torque), overlap))| {
+            |batch, (c, (force, torque))| {
                 let base = c * CHUNK;
                 let end = base + force.len();
                 let entry_base = offsets[base] as usize;
@@ -310,13 +303,11 @@ pub(crate) fn contact_forces(
                     pair_load,
                     force,
                     torque,
-                    overlap,
                 };
                 // One loop over the chunk's entries, not one per particle: a loop exit per
                 // particle (a variable trip count) is a branch mispredicted about as often.
                 out.force.fill(Vec3::ZERO);
                 out.torque.fill(Vec3::ZERO);
-                out.overlap.fill(0.0);
                 let owners = &entry_owner[range.clone()];
                 let images = &image[range];
                 for e in 0..entries.len() {
@@ -478,9 +469,8 @@ mod tests {
             *xi = 1e-6 * (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5);
         }
         let history_before = list.history.clone();
-        let mut overlap = vec![0.0; p.len()];
         let dt = 1e-5;
-        contact_forces(&mut p, &mut list, &domain, &model, dt, &mut overlap);
+        contact_forces(&mut p, &mut list, &domain, &model, dt);
 
         let splat = |v: Vec3| LaneVec {
             x: Lane::splat(v.x),

@@ -186,9 +186,6 @@ pub struct System {
     pub neighbor_settings: NeighborSettings,
     pub neighbors: NeighborList,
     pub guards: Guards,
-    /// Largest overlap fraction per particle in the last force evaluation.
-    #[serde(skip)]
-    pub(crate) overlap_fraction: Vec<f64>,
     #[serde(skip)]
     scratch: Scratch,
 }
@@ -247,7 +244,6 @@ impl System {
             neighbor_settings,
             neighbors: NeighborList::default(),
             guards: Guards::default(),
-            overlap_fraction: Vec::new(),
             scratch: Scratch::default(),
         };
         system.validate()?;
@@ -335,14 +331,12 @@ impl System {
     /// Contact forces (history advanced by `history_dt`), the forcing's particle forces,
     /// and the second half kick of `half_kick` [s], then the walls' force sums.
     fn compute_forces<F: Forcing>(&mut self, history_dt: f64, forcing: &F, half_kick: f64) {
-        self.overlap_fraction.resize(self.particles.len(), 0.0);
         integrate::contact_forces(
             &mut self.particles,
             &mut self.neighbors,
             &self.domain,
             &self.contact,
             history_dt,
-            &mut self.overlap_fraction,
         );
         integrate::gather_and_kick(
             &mut self.particles,
@@ -491,6 +485,7 @@ impl System {
             id: p.id[i],
             reason,
         };
+        let shifts = self.domain.image_shifts();
         for i in 0..p.len() {
             let (x, v) = (p.position[i], p.velocity[i]);
             if !x.is_finite() || !v.is_finite() || !p.angular_velocity[i].is_finite() {
@@ -499,7 +494,7 @@ impl System {
                     format!("has a non-finite state (position {x}, velocity {v})"),
                 ));
             }
-            if let Some(&f) = self.overlap_fraction.get(i) {
+            if let Some(f) = self.largest_overlap_fraction(&shifts, i) {
                 if f > self.guards.max_overlap_fraction {
                     return Err(blow_up(
                         i,
@@ -521,6 +516,24 @@ impl System {
             }
         }
         Ok(())
+    }
+
+    /// Largest overlap δ / min(r_i, r_j) of particle `i`'s own list entries at the current
+    /// positions (those of the last force evaluation at the end of a step), computed as the
+    /// force loop computes δ; `None` without a list. Only the guards need it, every
+    /// `check_interval` steps, so the force loop does not keep it.
+    fn largest_overlap_fraction(&self, shifts: &[Vec3; 27], i: usize) -> Option<f64> {
+        let list = &self.neighbors;
+        if list.offsets.len() != self.particles.len() + 1 {
+            return None;
+        }
+        let radius = &self.particles.radius;
+        let entries = list.offsets[i] as usize..list.offsets[i + 1] as usize;
+        Some(entries.fold(0.0, |largest: f64, k| {
+            let (j, _) = list.entry(k);
+            let overlap = (radius[i] + radius[j]) - self.entry_branch(shifts, i, k).length();
+            largest.max(overlap / radius[i].min(radius[j]))
+        }))
     }
 
     /// Translational plus rotational kinetic energy of the free particles [J].
