@@ -283,65 +283,62 @@ pub(crate) fn contact_forces(
         .par_chunks_mut(CHUNK)
         .zip(p.torque.par_chunks_mut(CHUNK))
         .enumerate()
-        .for_each_init(
-            ContactBatch::new,
-            |batch, (c, (force, torque))| {
-                let base = c * CHUNK;
-                let end = base + force.len();
-                let entry_base = offsets[base] as usize;
-                let range = entry_base..offsets[end] as usize;
-                // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-                let (entries, history, pair_load) = unsafe {
-                    (
-                        entries_all.slice(range.clone()),
-                        history_all.slice(range.clone()),
-                        load_all.slice(range.clone()),
-                    )
-                };
-                let mut out = ChunkOutput {
-                    history,
-                    pair_load,
-                    force,
-                    torque,
-                };
-                // One loop over the chunk's entries, not one per particle: a loop exit per
-                // particle (a variable trip count) is a branch mispredicted about as often.
-                out.force.fill(Vec3::ZERO);
-                out.torque.fill(Vec3::ZERO);
-                let owners = &entry_owner[range.clone()];
-                let images = &image[range];
-                for e in 0..entries.len() {
-                    let entry = entries[e];
-                    let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
-                    let r = (x[i] - x[j]) + shifts[images[e] as usize];
-                    let (ri, rj) = (radius[i], radius[j]);
-                    let contact = ri + rj;
-                    let d2 = r.length_squared();
-                    if d2 >= contact * contact {
-                        if entry & TOUCHING != 0 {
-                            entries[e] = entry & INDEX_MASK;
-                            out.history[e] = Vec3::ZERO;
-                            out.pair_load[e] = PairLoad::ZERO;
-                        }
-                        continue;
+        .for_each_init(ContactBatch::new, |batch, (c, (force, torque))| {
+            let base = c * CHUNK;
+            let end = base + force.len();
+            let entry_base = offsets[base] as usize;
+            let range = entry_base..offsets[end] as usize;
+            // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
+            let (entries, history, pair_load) = unsafe {
+                (
+                    entries_all.slice(range.clone()),
+                    history_all.slice(range.clone()),
+                    load_all.slice(range.clone()),
+                )
+            };
+            let mut out = ChunkOutput {
+                history,
+                pair_load,
+                force,
+                torque,
+            };
+            // One loop over the chunk's entries, not one per particle: a loop exit per
+            // particle (a variable trip count) is a branch mispredicted about as often.
+            out.force.fill(Vec3::ZERO);
+            out.torque.fill(Vec3::ZERO);
+            let owners = &entry_owner[range.clone()];
+            let images = &image[range];
+            for e in 0..entries.len() {
+                let entry = entries[e];
+                let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
+                let r = (x[i] - x[j]) + shifts[images[e] as usize];
+                let (ri, rj) = (radius[i], radius[j]);
+                let contact = ri + rj;
+                let d2 = r.length_squared();
+                if d2 >= contact * contact {
+                    if entry & TOUCHING != 0 {
+                        entries[e] = entry & INDEX_MASK;
+                        out.history[e] = Vec3::ZERO;
+                        out.pair_load[e] = PairLoad::ZERO;
                     }
-                    if entry & TOUCHING == 0 {
-                        entries[e] = entry | TOUCHING;
-                    }
-                    batch.push(
-                        e,
-                        i - base,
-                        model.pair_index(material[i], material[j]),
-                        [r, v[i] - v[j], w[i], w[j], out.history[e]],
-                        [d2.sqrt(), ri, rj, inv_mass[i] + inv_mass[j]],
-                    );
-                    if batch.len == BATCH {
-                        evaluate(batch, model, uniform, history_dt, &mut out);
-                    }
+                    continue;
                 }
-                evaluate(batch, model, uniform, history_dt, &mut out);
-            },
-        );
+                if entry & TOUCHING == 0 {
+                    entries[e] = entry | TOUCHING;
+                }
+                batch.push(
+                    e,
+                    i - base,
+                    model.pair_index(material[i], material[j]),
+                    [r, v[i] - v[j], w[i], w[j], out.history[e]],
+                    [d2.sqrt(), ri, rj, inv_mass[i] + inv_mass[j]],
+                );
+                if batch.len == BATCH {
+                    evaluate(batch, model, uniform, history_dt, &mut out);
+                }
+            }
+            evaluate(batch, model, uniform, history_dt, &mut out);
+        });
 }
 
 /// Completes every particle's force with the pairs it is the `j` of and with the forcing's

@@ -201,7 +201,10 @@ pub(crate) struct RebuildScratch {
 
 /// Particles per parallel chunk: large enough to amortize scheduling, small enough to balance.
 pub(crate) const CHUNK: usize = 256;
-const _: () = assert!(CHUNK <= 256, "entry_owner holds a place in a chunk in one byte");
+const _: () = assert!(
+    CHUNK <= 256,
+    "entry_owner holds a place in a chunk in one byte"
+);
 
 struct Grid {
     lo: Vec3,
