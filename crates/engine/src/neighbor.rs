@@ -206,6 +206,19 @@ const _: () = assert!(
     "entry_owner holds a place in a chunk in one byte"
 );
 
+/// Particle i of the neighbour build, and what testing a candidate j against it needs.
+#[derive(Clone, Copy)]
+struct Candidate<'a> {
+    i: usize,
+    xi: Vec3,
+    ri: f64,
+    frozen_i: bool,
+    p: &'a Particles,
+    domain: &'a Domain,
+    shifts: &'a [Vec3; 27],
+    skin: f64,
+}
+
 struct Grid {
     lo: Vec3,
     n: [usize; 3],
@@ -351,6 +364,7 @@ pub(crate) fn rebuild(
             images.clear();
             counts.clear();
             let mut around: [Vec<usize>; 3] = Default::default();
+            let mut x_runs: Vec<(usize, usize)> = Vec::new();
             let start = chunk * CHUNK;
             let end = (start + CHUNK).min(n);
             for i in start..end {
@@ -358,7 +372,15 @@ pub(crate) fn rebuild(
                 let xi = p.position[i];
                 let ri = p.radius[i];
                 let frozen_i = !p.is_free(i);
-                let consider = |j: usize, entries: &mut Vec<u32>, images: &mut Vec<u8>| {
+                // Inlined into both loops below (a call per candidate cost a third of it).
+                #[inline(always)]
+                fn consider(
+                    candidate: Candidate,
+                    j: usize,
+                    entries: &mut Vec<u32>,
+                    images: &mut Vec<u8>,
+                ) {
+                    let Candidate { i, xi, ri, frozen_i, p, domain, shifts, skin } = candidate;
                     if j <= i || (frozen_i && !p.is_free(j)) {
                         return;
                     }
@@ -371,6 +393,16 @@ pub(crate) fn rebuild(
                         entries.push(j as u32);
                         images.push(image);
                     }
+                }
+                let candidate = Candidate {
+                    i,
+                    xi,
+                    ri,
+                    frozen_i,
+                    p,
+                    domain,
+                    shifts: &shifts,
+                    skin,
                 };
                 let reach = if is_large(i) {
                     ((ri + r_small_max + skin) / cell_size).ceil() as usize
@@ -381,24 +413,33 @@ pub(crate) fn rebuild(
                 for d in 0..3 {
                     grid.around(d, c[d], reach, &mut around[d]);
                 }
+                // Cells that follow each other along x are listed one after another: one
+                // range of slots per run of them, not one short loop per cell.
+                x_runs.clear();
+                for &cx in &around[0] {
+                    match x_runs.last_mut() {
+                        Some((start, len)) if *start + *len == cx => *len += 1,
+                        _ => x_runs.push((cx, 1)),
+                    }
+                }
                 for &cz in &around[2] {
                     for &cy in &around[1] {
-                        for &cx in &around[0] {
+                        for &(cx, len) in &x_runs {
                             let cell = grid.index([cx, cy, cz]);
                             // Sorted, slot s holds particle s: slots up to i hold no j > i.
                             let first = cell_start[cell] as usize;
                             let first = if sorted { first.max(i + 1) } else { first };
-                            for s in first..cell_start[cell + 1] as usize {
+                            for s in first..cell_start[cell + len] as usize {
                                 let j = slot_particle(s);
                                 if !is_large(j) {
-                                    consider(j, entries, images);
+                                    consider(candidate, j, entries, images);
                                 }
                             }
                         }
                     }
                 }
                 for &j in &large {
-                    consider(j, entries, images);
+                    consider(candidate, j, entries, images);
                 }
                 counts.push((entries.len() - before) as u32);
             }
