@@ -108,7 +108,7 @@ struct ContactBatch {
     /// r, v_rel, ω_i, ω_j, ξ: x, y, z each. Contact `l` is at `[l]` (group l / LANES,
     /// lane l % LANES), one store with a constant offset per value.
     vectors: [[[f64; BATCH]; 3]; 5],
-    /// dist, r_i, r_j, 1/m_i + 1/m_j.
+    /// |r|², r_i, r_j, 1/m_i + 1/m_j (the root is taken four at a time).
     scalars: [[f64; BATCH]; 4],
 }
 
@@ -210,7 +210,7 @@ fn evaluate(
             v_rel: batch.lane_vec(1, g),
             omega_i: batch.lane_vec(2, g),
             omega_j: batch.lane_vec(3, g),
-            dist: batch.lane(0, g),
+            dist: batch.lane(0, g).sqrt(),
             radius_i: batch.lane(1, g),
             radius_j: batch.lane(2, g),
             inv_mass_sum: batch.lane(3, g),
@@ -329,9 +329,13 @@ pub(crate) fn contact_forces(
                 batch.push(
                     e,
                     i - base,
-                    model.pair_index(material[i], material[j]),
+                    // Not looked up when every pair is alike (evaluate splats it).
+                    match uniform {
+                        Some(_) => 0,
+                        None => model.pair_index(material[i], material[j]),
+                    },
                     [r, v[i] - v[j], w[i], w[j], out.history[e]],
-                    [d2.sqrt(), ri, rj, inv_mass[i] + inv_mass[j]],
+                    [d2, ri, rj, inv_mass[i] + inv_mass[j]],
                 );
                 if batch.len == BATCH {
                     evaluate(batch, model, uniform, history_dt, &mut out);
