@@ -380,7 +380,16 @@ pub(crate) fn rebuild(
                     entries: &mut Vec<u32>,
                     images: &mut Vec<u8>,
                 ) {
-                    let Candidate { i, xi, ri, frozen_i, p, domain, shifts, skin } = candidate;
+                    let Candidate {
+                        i,
+                        xi,
+                        ri,
+                        frozen_i,
+                        p,
+                        domain,
+                        shifts,
+                        skin,
+                    } = candidate;
                     if j <= i || (frozen_i && !p.is_free(j)) {
                         return;
                     }
