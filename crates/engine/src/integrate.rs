@@ -228,22 +228,21 @@ fn evaluate(
             history_dt,
             &mut xi,
         );
-        let (f, t_i, t_j, xi) = (
-            components(result.force),
-            components(result.torque_i),
-            components(result.torque_j),
-            components(xi),
-        );
+        // Rounded to single precision four at a time (one conversion per component, not
+        // one per contact), and i takes the rounded force back, as j will.
+        let narrow = |v: LaneVec| components(v).map(|c| c.map(|x| x as f32));
+        let (f, t_j) = (narrow(result.force), narrow(result.torque_j));
+        let f_rounded = f.map(|c| c.map(f64::from));
+        let (t_i, xi) = (components(result.torque_i), components(xi));
         for l in 0..LANES.min(batch.len - g * LANES) {
             let b = g * LANES + l;
             let (e, k) = (batch.entry[b] as usize, batch.owner[b] as usize);
-            let load = PairLoad {
-                force: [f[0][l] as f32, f[1][l] as f32, f[2][l] as f32],
-                torque_j: [t_j[0][l] as f32, t_j[1][l] as f32, t_j[2][l] as f32],
-            };
             out.history[e] = Vec3::new(xi[0][l], xi[1][l], xi[2][l]);
-            out.pair_load[e] = load;
-            out.force[k] += load.force();
+            out.pair_load[e] = PairLoad {
+                force: [f[0][l], f[1][l], f[2][l]],
+                torque_j: [t_j[0][l], t_j[1][l], t_j[2][l]],
+            };
+            out.force[k] += Vec3::new(f_rounded[0][l], f_rounded[1][l], f_rounded[2][l]);
             out.torque[k] += Vec3::new(t_i[0][l], t_i[1][l], t_i[2][l]);
         }
     }
