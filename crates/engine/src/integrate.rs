@@ -253,8 +253,9 @@ fn evaluate(
 /// `history_dt` (zero at set-up). Each pair is evaluated once, from the half list: the
 /// owner `i` adds it to its own force at once and leaves it in the list's pair buffers;
 /// then every particle adds the pairs it is the `j` of, in a fixed order. Entries not in
-/// contact keep zeros in the buffers, so that gathering needs no test. Touching pairs are collected in batches and evaluated [`LANES`] at a time; each
-/// particle still sums its pairs in list order.
+/// contact keep zeros in the buffers, so that gathering needs no test. Touching pairs are
+/// collected in batches and evaluated [`LANES`] at a time; each particle still sums its pairs
+/// in list order.
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,

@@ -530,10 +530,18 @@ impl System {
         let radius = &self.particles.radius;
         let entries = list.offsets[i] as usize..list.offsets[i + 1] as usize;
         Some(entries.fold(0.0, |largest: f64, k| {
-            let (j, _) = list.entry(k);
-            let overlap = (radius[i] + radius[j]) - self.entry_branch(shifts, i, k).length();
+            let (j, overlap) = self.entry_overlap(shifts, i, k);
             largest.max(overlap / radius[i].min(radius[j]))
         }))
+    }
+
+    /// The j of list entry `k` of particle `i` and the pair's overlap δ = r_i + r_j − |r|
+    /// [m] (negative apart), with the image the force loop uses.
+    fn entry_overlap(&self, shifts: &[Vec3; 27], i: usize, k: usize) -> (usize, f64) {
+        let (j, _) = self.neighbors.entry(k);
+        let radius = &self.particles.radius;
+        let distance = self.entry_branch(shifts, i, k).length();
+        (j, (radius[i] + radius[j]) - distance)
     }
 
     /// Translational plus rotational kinetic energy of the free particles [J].
@@ -556,9 +564,7 @@ impl System {
         let mut energy = 0.0;
         for i in 0..p.len() {
             for k in self.neighbors.offsets[i] as usize..self.neighbors.offsets[i + 1] as usize {
-                let (j, _) = self.neighbors.entry(k);
-                let r = self.entry_branch(&shifts, i, k).length();
-                let overlap = p.radius[i] + p.radius[j] - r;
+                let (j, overlap) = self.entry_overlap(&shifts, i, k);
                 if overlap > 0.0 {
                     let pair = self.contact.pair(p.material[i], p.material[j]);
                     let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
