@@ -158,7 +158,8 @@ fn time_step_guard_reports_and_refuses() {
     );
 }
 
-/// A blown-up state stops the run with a diagnostic naming the particle.
+/// A blown-up state (non-finite, overlapping, escaped) stops the run with a diagnostic naming
+/// the particle.
 #[test]
 fn blow_up_names_the_particle() {
     let mut s = sheared_bed();
@@ -168,6 +169,34 @@ fn blow_up_names_the_particle() {
     let err = s.run(200, &mut NoForcing).unwrap_err().to_string();
     assert!(
         err.contains("particle id 100") && err.contains("non-finite"),
+        "{err}"
+    );
+
+    // Pushed into a neighbour up to 60 % of their contact distance: the overlap guard, which
+    // reads the list when it checks, stops the run at the next check.
+    let mut s = sheared_bed();
+    s.run(10, &mut NoForcing).unwrap();
+    let i = s.particles.index_of(100).unwrap();
+    let list = &s.neighbors;
+    let j = (list.offsets[i] as usize..list.offsets[i + 1] as usize)
+        .map(|k| list.entry(k).0)
+        .find(|&j| s.particles.is_free(j))
+        .expect("particle 100 has a free neighbour");
+    let branch = s
+        .domain
+        .minimum_image(s.particles.position[i] - s.particles.position[j]);
+    let reach = s.particles.radius[i] + s.particles.radius[j];
+    s.particles.position[i] -= branch * (1.0 - 0.6 * reach / branch.length());
+    let ids = [100, s.particles.id[j]];
+    s.guards.check_interval = 1;
+    let err = s.run(1, &mut NoForcing).unwrap_err().to_string();
+    assert!(
+        err.contains("overlaps a neighbour") && err.contains("limit 0.25"),
+        "{err}"
+    );
+    assert!(
+        ids.iter()
+            .any(|id| err.contains(&format!("particle id {id} "))),
         "{err}"
     );
 
