@@ -5,7 +5,9 @@
 use crate::contact::{
     hertz_history, ContactInput, ContactModel, Lane, LaneVec, PairParameters, LANES,
 };
-use crate::neighbor::{NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING};
+use crate::neighbor::{
+    chunks_per_job, NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING,
+};
 use crate::particles::{Particles, BODY_FREE};
 use crate::system::{Domain, Forcing, ParticleState, RigidBody};
 use crate::Vec3;
@@ -37,6 +39,7 @@ pub(crate) fn first_half(
         .zip(p.velocity.par_chunks_mut(CHUNK))
         .zip(p.angular_velocity.par_chunks_mut(CHUNK))
         .enumerate()
+        .with_max_len(chunks_per_job())
         .map(|(c, ((x, v), w))| {
             let base = c * CHUNK;
             let len = x.len();
@@ -283,6 +286,7 @@ pub(crate) fn contact_forces(
         .par_chunks_mut(CHUNK)
         .zip(p.torque.par_chunks_mut(CHUNK))
         .enumerate()
+        .with_max_len(chunks_per_job())
         .for_each_init(ContactBatch::new, |batch, (c, (force, torque))| {
             let base = c * CHUNK;
             let end = base + force.len();
@@ -371,6 +375,7 @@ pub(crate) fn gather_and_kick<F: Forcing>(
         .zip(p.velocity.par_chunks_mut(CHUNK))
         .zip(p.angular_velocity.par_chunks_mut(CHUNK))
         .enumerate()
+        .with_max_len(chunks_per_job())
         .for_each(|(c, (((force, torque), v), w))| {
             let base = c * CHUNK;
             let len = force.len();

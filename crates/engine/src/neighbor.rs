@@ -206,6 +206,18 @@ const _: () = assert!(
     "entry_owner holds a place in a chunk in one byte"
 );
 
+/// Chunks per rayon job of a parallel pass. With several threads every chunk is its own
+/// job, so a thread that the machine slows down mid-pass holds back at most one chunk
+/// (rayon's adaptive split makes jobs of a quarter or an eighth of a pass for two threads);
+/// a single thread takes the pass in one job and pays nothing for splitting.
+pub(crate) fn chunks_per_job() -> usize {
+    if rayon::current_num_threads() > 1 {
+        1
+    } else {
+        usize::MAX
+    }
+}
+
 /// Particle i of the neighbour build, and what testing a candidate j against it needs.
 #[derive(Clone, Copy)]
 struct Candidate<'a> {
@@ -359,6 +371,7 @@ pub(crate) fn rebuild(
         .zip(scratch.chunk_images.par_iter_mut())
         .zip(scratch.chunk_counts.par_iter_mut())
         .enumerate()
+        .with_max_len(chunks_per_job())
         .for_each(|(chunk, ((entries, images), counts))| {
             entries.clear();
             images.clear();
@@ -502,29 +515,32 @@ pub(crate) fn rebuild(
         let offsets = &list.offsets;
         let entries_out = SharedMut::new(&mut list.entries);
         let history_out = SharedMut::new(&mut list.history);
-        (0..n_chunks).into_par_iter().for_each(|chunk| {
-            let end = ((chunk + 1) * CHUNK).min(n);
-            let base = offsets[chunk * CHUNK] as usize;
-            let range = base..offsets[end] as usize;
-            // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
-            let entries = unsafe { entries_out.slice(range.clone()) };
-            let history = unsafe { history_out.slice(range) };
-            for i in chunk * CHUNK..end {
-                let oi = old_index(i);
-                for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
-                    let oj = old_index(entries[k] as usize);
-                    let carried = if oi < oj {
-                        find(oi, oj).map(|ok| old_history[ok])
-                    } else {
-                        find(oj, oi).map(|ok| -old_history[ok])
-                    };
-                    if let Some(xi) = carried {
-                        entries[k] |= TOUCHING;
-                        history[k] = xi;
+        (0..n_chunks)
+            .into_par_iter()
+            .with_max_len(chunks_per_job())
+            .for_each(|chunk| {
+                let end = ((chunk + 1) * CHUNK).min(n);
+                let base = offsets[chunk * CHUNK] as usize;
+                let range = base..offsets[end] as usize;
+                // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
+                let entries = unsafe { entries_out.slice(range.clone()) };
+                let history = unsafe { history_out.slice(range) };
+                for i in chunk * CHUNK..end {
+                    let oi = old_index(i);
+                    for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
+                        let oj = old_index(entries[k] as usize);
+                        let carried = if oi < oj {
+                            find(oi, oj).map(|ok| old_history[ok])
+                        } else {
+                            find(oj, oi).map(|ok| -old_history[ok])
+                        };
+                        if let Some(xi) = carried {
+                            entries[k] |= TOUCHING;
+                            history[k] = xi;
+                        }
                     }
                 }
-            }
-        });
+            });
     }
 
     // Reverse index, in entry order so that gathering is deterministic.

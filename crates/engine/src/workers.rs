@@ -6,6 +6,10 @@
 //! parked about twice a step and used 1.75 of its 2 CPUs. While a [`SpinningWorkers`] guard
 //! lives, the pool's other workers wait for work by polling instead (as MPI ranks and
 //! OpenMP's active wait do); the results do not change, only who computes which chunk.
+//! Each poll that finds nothing yields the CPU to the OS (`sched_yield`): on a machine with
+//! cores to spare it returns at once, but with more threads than free cores (a pool larger
+//! than the machine, or other runs beside this one) a bare spin would keep the thread that
+//! holds the work off its core: three threads on two cores ran 15× slower that way.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -35,7 +39,7 @@ impl SpinningWorkers {
             while !flag.load(Ordering::Acquire) {
                 // Runs one pending job of the pool (a chunk of a pass) if there is one.
                 if let Some(rayon::Yield::Idle) = rayon::yield_now() {
-                    std::hint::spin_loop();
+                    std::thread::yield_now();
                 }
             }
         });
