@@ -2,13 +2,17 @@
 # Runs `segforce bench` and LIGGGHTS 3.8 on the same problem (the study's sheared bed:
 # the same particles, walls, contact law, forcing and skin, written out by segforce) on 1
 # and 2 cores, for about 7,000 and 27,000 particles, and prints particle-steps per second,
-# peak memory and the ratio. Last line: `speedup: X.XX`, segforce over LIGGGHTS on two
-# cores (two threads against two MPI ranks) for the larger bed.
+# peak memory and the ratio. Every case runs once per round, in the same order, and the
+# figures are medians over the rounds: on a shared machine one run of either code can be
+# a third slower than the next, so a single round measures the neighbours as much as the
+# codes. Last line: `speedup: X.XX`, segforce over LIGGGHTS on two cores (two threads
+# against two MPI ranks) for the larger bed, from the medians.
 #
-# Usage: bench/compare-liggghts.sh [STEPS]   (default 2000 timed steps per run)
+# Usage: bench/compare-liggghts.sh [STEPS] [ROUNDS]   (defaults: 2000 timed steps, 3 rounds)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 steps=${1:-2000}
+rounds=${2:-3}
 warmup=200
 work=target/bench-liggghts
 mkdir -p "$work"
@@ -25,37 +29,78 @@ segforce=target/release/segforce
 tile="$work/tile.ckpt"
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
 echo "problem: sheared bed between rough particle walls, Hertz + tangential history, dt = 1e-5 s, skin 1 mm, $steps steps after $warmup"
-printf '%-10s %-8s %-9s %14s %12s %10s\n' code particles cores "steps/s·N" "peak MiB" rebuilds
+echo "rounds: $rounds (each runs every case once; figures below are medians over rounds)"
 
-declare -A rate
-for particles in 7000 27000; do
-  dir="$work/n$particles"
-  mkdir -p "$dir"
-  for threads in 1 2; do
-    out=$(/usr/bin/time -f '%M' -o "$dir/time.segforce.$threads" \
-      "$segforce" bench --json --particles "$particles" --steps "$steps" --warmup-steps "$warmup" \
-      --threads "$threads" --tile-cache "$tile" --export-liggghts "$dir")
-    n=$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particles"])')
-    r=$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["particle_steps_per_second"])')
-    b=$(echo "$out" | python3 -c 'import json,sys; print(json.load(sys.stdin)["neighbor_rebuilds"])')
-    mem=$(awk '{printf "%.1f", $1/1024}' "$dir/time.segforce.$threads")
-    rate[segforce,$particles,$threads]=$r
-    printf '%-10s %-8s %-9s %14.4e %12s %10s\n' segforce "$n" "$threads" "$r" "$mem" "$b"
+runs="$work/runs.txt"
+: >"$runs"
+for round in $(seq 1 "$rounds"); do
+  for particles in 7000 27000; do
+    dir="$work/n$particles"
+    mkdir -p "$dir"
+    for threads in 1 2; do
+      out=$(/usr/bin/time -f '%M' -o "$dir/time.segforce.$threads" \
+        "$segforce" bench --json --particles "$particles" --steps "$steps" --warmup-steps "$warmup" \
+        --threads "$threads" --tile-cache "$tile" --export-liggghts "$dir")
+      echo "$out" | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+kib = int(open(sys.argv[1]).read().split()[-1])
+print("segforce", sys.argv[2], sys.argv[3], d["particles"], d["particle_steps_per_second"], kib, d["neighbor_rebuilds"])
+' "$dir/time.segforce.$threads" "$round" "$threads" >>"$runs"
+    done
+    for ranks in 1 2; do
+      (cd "$dir" && /usr/bin/time -f '%M' -o time.liggghts.$ranks \
+        mpirun --allow-run-as-root --oversubscribe -np "$ranks" liggghts -in in.bench -log log.liggghts.$ranks >/dev/null)
+      loop=$(grep -m1 '^Loop time' "$dir/log.liggghts.$ranks")
+      r=$(echo "$loop" | awk '{t=$4; s=$9; n=$12; printf "%.6e", n*s/t}')
+      n=$(echo "$loop" | awk '{print $12}')
+      builds=$(grep -m1 'Neighbor list builds' "$dir/log.liggghts.$ranks" | awk '{print $NF}')
+      kib=$(tail -1 "$dir/time.liggghts.$ranks")
+      echo "liggghts $round $ranks $n $r $kib $builds" >>"$runs"
+    done
   done
-  for ranks in 1 2; do
-    (cd "$dir" && /usr/bin/time -f '%M' -o time.liggghts.$ranks \
-      mpirun --allow-run-as-root --oversubscribe -np "$ranks" liggghts -in in.bench -log log.liggghts.$ranks >/dev/null)
-    loop=$(grep -m1 '^Loop time' "$dir/log.liggghts.$ranks")
-    r=$(echo "$loop" | awk '{t=$4; s=$9; n=$12; printf "%.6e", n*s/t}')
-    builds=$(grep -m1 'Neighbor list builds' "$dir/log.liggghts.$ranks" | awk '{print $NF}')
-    mem=$(awk '{printf "%.1f", $1/1024}' "$dir/time.liggghts.$ranks")
-    rate[liggghts,$particles,$ranks]=$r
-    n=$(echo "$loop" | awk '{print $12}')
-    printf '%-10s %-8s %-9s %14.4e %12s %10s\n' liggghts "$n" "$ranks" "$r" "${mem} (per rank)" "$builds"
-  done
-  for cores in 1 2; do
-    python3 -c "print('ratio segforce/LIGGGHTS, $particles particles, $cores core(s): %.2f' % (${rate[segforce,$particles,$cores]}/${rate[liggghts,$particles,$cores]}))"
-  done
-  python3 -c "print('segforce parallel efficiency, $particles particles, 2 threads: %.0f %%' % (100*${rate[segforce,$particles,2]}/(2*${rate[segforce,$particles,1]})))"
+  echo "round $round of $rounds done" >&2
 done
-python3 -c "print('speedup: %.2f' % (${rate[segforce,27000,2]}/${rate[liggghts,27000,2]}))"
+
+python3 - "$runs" <<'PY'
+import statistics, sys
+from collections import defaultdict
+
+rate, meta = defaultdict(dict), {}
+for line in open(sys.argv[1]):
+    code, rnd, cores, n, r, kib, builds = line.split()
+    key = (code, int(n), int(cores))
+    rate[key][int(rnd)] = float(r)
+    meta[key] = (float(kib) / 1024, builds)
+
+def median(key):
+    return statistics.median(rate[key].values())
+
+print("%-10s %-8s %-6s %22s %24s %20s %9s" % ("code", "particles", "cores",
+      "steps/s·N (median)", "(each round)", "peak MiB", "rebuilds"))
+for key in sorted(rate, key=lambda k: (k[1], k[0] != "segforce", k[2])):
+    code, n, cores = key
+    each = " ".join("%.2e" % rate[key][r] for r in sorted(rate[key]))
+    mib, builds = meta[key]
+    peak = "%.1f" % mib + (" (per rank)" if code == "liggghts" else "")
+    print("%-10s %-8d %-6d %22.4e %24s %20s %9s" % (code, n, cores, median(key), each, peak, builds))
+
+# Both codes read the same data file, so they count the same particles.
+sizes = sorted({k[1] for k in rate if k[0] == "segforce"})
+def rounds(key):
+    return sorted(rate[key])
+for n, label in zip(sizes, ["7000", "27000"]):
+    for cores in (1, 2):
+        s, l = ("segforce", n, cores), ("liggghts", n, cores)
+        each = ", ".join("%.2f" % (rate[s][r] / rate[l][r]) for r in rounds(s))
+        print("ratio segforce/LIGGGHTS, %s particles, %d core(s): %.2f (rounds: %s)"
+              % (label, cores, median(s) / median(l), each))
+    for code in ("segforce", "liggghts"):
+        one, two = (code, n, 1), (code, n, 2)
+        each = ", ".join("%.0f" % (100 * rate[two][r] / (2 * rate[one][r])) for r in rounds(one))
+        what = "2 threads" if code == "segforce" else "2 ranks"
+        print("%s parallel efficiency, %s particles, %s: %.0f %% (rounds: %s %%)"
+              % (code, label, what, 100 * median(two) / (2 * median(one)), each))
+big = sizes[-1]
+print("speedup: %.2f" % (median(("segforce", big, 2)) / median(("liggghts", big, 2))))
+PY

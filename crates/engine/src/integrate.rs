@@ -288,6 +288,16 @@ pub(crate) fn contact_forces(
         .enumerate()
         .with_max_len(chunks_per_job())
         .for_each_init(ContactBatch::new, |batch, (c, (force, torque))| {
+            // Slices captured by the closure each carry their own length: cut to one `n`
+            // here so that one bounds check on j covers every array in the loop below.
+            let (x, v, w, radius, inv_mass, material) = (
+                &x[..n],
+                &v[..n],
+                &w[..n],
+                &radius[..n],
+                &inv_mass[..n],
+                &material[..n],
+            );
             let base = c * CHUNK;
             let end = base + force.len();
             let entry_base = offsets[base] as usize;
