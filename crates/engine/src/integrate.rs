@@ -257,11 +257,13 @@ fn evaluate(
 /// owner `i` adds it to its own force at once and leaves it in the list's pair buffers;
 /// then every particle adds the pairs it is the `j` of, in a fixed order. Entries not in
 /// contact keep zeros in the buffers, so that gathering needs no test. Touching pairs are
-/// collected in batches and evaluated [`LANES`] at a time; each particle still sums its pairs
-/// in list order.
+/// collected in batches and evaluated [`LANES`] at a time; each particle sums its pairs in
+/// the list's [`NeighborList::visit_order`], which this pass renews (touching pairs first)
+/// through `next_order`, working memory of any content.
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,
+    next_order: &mut Vec<u32>,
     domain: &Domain,
     model: &ContactModel,
     history_dt: f64,
@@ -279,6 +281,9 @@ pub(crate) fn contact_forces(
     let shifts = domain.image_shifts();
     let uniform = model.uniform_pair();
     let (offsets, image, entry_owner) = (&list.offsets, &list.image, &list.entry_owner);
+    let visit_order = &list.visit_order;
+    next_order.resize(visit_order.len(), 0);
+    let next_all = SharedMut::new(next_order);
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
     let load_all = SharedMut::new(&mut list.pair_load);
@@ -303,11 +308,12 @@ pub(crate) fn contact_forces(
             let entry_base = offsets[base] as usize;
             let range = entry_base..offsets[end] as usize;
             // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-            let (entries, history, pair_load) = unsafe {
+            let (entries, history, pair_load, next) = unsafe {
                 (
                     entries_all.slice(range.clone()),
                     history_all.slice(range.clone()),
                     load_all.slice(range.clone()),
+                    next_all.slice(range.clone()),
                 )
             };
             let mut out = ChunkOutput {
@@ -321,8 +327,11 @@ pub(crate) fn contact_forces(
             out.force.fill(Vec3::ZERO);
             out.torque.fill(Vec3::ZERO);
             let owners = &entry_owner[range.clone()];
-            let images = &image[range];
-            for e in 0..entries.len() {
+            let images = &image[range.clone()];
+            // The next order: touching pairs from the front, the others from the back.
+            let (mut front, mut back) = (0, next.len());
+            for &e in &visit_order[range] {
+                let e = e as usize;
                 let entry = entries[e];
                 let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
                 let r = (x[i] - x[j]) + shifts[images[e] as usize];
@@ -335,11 +344,15 @@ pub(crate) fn contact_forces(
                         out.history[e] = Vec3::ZERO;
                         out.pair_load[e] = PairLoad::ZERO;
                     }
+                    back -= 1;
+                    next[back] = e as u32;
                     continue;
                 }
                 if entry & TOUCHING == 0 {
                     entries[e] = entry | TOUCHING;
                 }
+                next[front] = e as u32;
+                front += 1;
                 batch.push(
                     e,
                     i - base,
@@ -357,6 +370,7 @@ pub(crate) fn contact_forces(
             }
             evaluate(batch, model, uniform, history_dt, &mut out);
         });
+    std::mem::swap(&mut list.visit_order, next_order);
 }
 
 /// Completes every particle's force with the pairs it is the `j` of and with the forcing's
@@ -486,7 +500,7 @@ mod tests {
         }
         let history_before = list.history.clone();
         let dt = 1e-5;
-        contact_forces(&mut p, &mut list, &domain, &model, dt);
+        contact_forces(&mut p, &mut list, &mut Vec::new(), &domain, &model, dt);
 
         let splat = |v: Vec3| LaneVec {
             x: Lane::splat(v.x),
@@ -534,5 +548,28 @@ mod tests {
             }
         }
         assert!(contacts > 100, "only {contacts} contacts");
+
+        // The next visit order: per chunk, each entry once, the touching ones first.
+        for chunk in 0..p.len().div_ceil(CHUNK) {
+            let first = list.offsets[chunk * CHUNK] as usize;
+            let end = list.offsets[((chunk + 1) * CHUNK).min(p.len())] as usize;
+            let order = &list.visit_order[first..end];
+            let mut seen: Vec<u32> = order.to_vec();
+            seen.sort_unstable();
+            assert!(
+                seen.iter().copied().eq(0..(end - first) as u32),
+                "chunk {chunk}"
+            );
+            let touching: Vec<bool> = order
+                .iter()
+                .map(|&e| list.entry(first + e as usize).1)
+                .collect();
+            let first_apart = touching.iter().position(|&t| !t).unwrap_or(touching.len());
+            assert!(
+                touching[first_apart..].iter().all(|&t| !t),
+                "chunk {chunk}: {touching:?}"
+            );
+            assert!(first_apart > 0, "chunk {chunk} has no touching pair");
+        }
     }
 }

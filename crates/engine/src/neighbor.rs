@@ -135,6 +135,13 @@ pub struct NeighborList {
     /// loop can run over a chunk's entries in one loop (no loop exit to mispredict for
     /// every particle).
     pub entry_owner: Vec<u8>,
+    /// The order in which the force loop visits each chunk's entries, as places in the
+    /// chunk's range of entries: the pairs touching at the last evaluation first, then the
+    /// others (in list order after a build). Whether an entry touches is then the same
+    /// answer for long runs, a branch the CPU predicts, where in list order it is a coin
+    /// toss (a third of the pairs touch). Part of the state: the order in which a particle
+    /// sums its pairs follows it.
+    pub visit_order: Vec<u32>,
     /// Tangential displacement ξ [m] of each entry, seen from i; zero while not touching.
     pub history: Vec<Vec3>,
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
@@ -490,6 +497,12 @@ pub(crate) fn rebuild(
     for i in 0..n {
         list.entry_owner[list.offsets[i] as usize..list.offsets[i + 1] as usize]
             .fill((i % CHUNK) as u8);
+    }
+    list.visit_order.clear();
+    for chunk in 0..n_chunks {
+        let first = list.offsets[chunk * CHUNK];
+        let end = list.offsets[((chunk + 1) * CHUNK).min(n)];
+        list.visit_order.extend(0..end - first);
     }
     list.history.clear();
     list.history.resize(list.entries.len(), Vec3::ZERO);

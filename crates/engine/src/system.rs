@@ -202,8 +202,9 @@ pub struct ContactRecord {
     pub force: Vec3,
 }
 
+/// Working memory: of the rebuild, and the force loop's next visit order.
 #[derive(Default)]
-struct Scratch(RebuildScratch);
+struct Scratch(RebuildScratch, Vec<u32>);
 
 impl Clone for Scratch {
     fn clone(&self) -> Self {
@@ -334,6 +335,7 @@ impl System {
         integrate::contact_forces(
             &mut self.particles,
             &mut self.neighbors,
+            &mut self.scratch.1,
             &self.domain,
             &self.contact,
             history_dt,
