@@ -383,7 +383,11 @@ pub(crate) fn gather_and_kick<F: Forcing>(
     half_kick: f64,
 ) {
     let pair_load = &list.pair_load;
-    let (reverse_offsets, reverse_entries) = (&list.reverse_offsets, &list.reverse_entries);
+    let (reverse_offsets, reverse_entries, reverse_owner) = (
+        &list.reverse_offsets,
+        &list.reverse_entries,
+        &list.reverse_owner,
+    );
     let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
         &p.id,
         &p.position,
@@ -413,19 +417,18 @@ pub(crate) fn gather_and_kick<F: Forcing>(
                 &inv_inertia[range.clone()],
                 &body[range.clone()],
             );
-            let reverse_offsets = &reverse_offsets[base..base + len + 1];
+            // One loop over the chunk's reverse entries, not one per particle (whose exit,
+            // after a varying number of pairs, was a mispredicted branch per particle).
+            let reverse = reverse_offsets[base] as usize..reverse_offsets[base + len] as usize;
+            for (&e, &k) in reverse_entries[reverse.clone()]
+                .iter()
+                .zip(&reverse_owner[reverse])
+            {
+                let load = &pair_load[e as usize];
+                force[k as usize] -= load.force();
+                torque[k as usize] += load.torque_j();
+            }
             for k in 0..len {
-                let mut f = Vec3::ZERO;
-                let mut t = Vec3::ZERO;
-                for &e in
-                    &reverse_entries[reverse_offsets[k] as usize..reverse_offsets[k + 1] as usize]
-                {
-                    let load = &pair_load[e as usize];
-                    f += load.force();
-                    t += load.torque_j();
-                }
-                force[k] -= f;
-                torque[k] += t;
                 if body[k] == BODY_FREE {
                     let state = ParticleState {
                         id: id[k],

@@ -147,6 +147,9 @@ pub struct NeighborList {
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
     pub reverse_offsets: Vec<u32>,
     pub reverse_entries: Vec<u32>,
+    /// The `j` of each reverse entry as its place in its chunk, as `entry_owner` is for the
+    /// force loop: the gather runs over a chunk's reverse entries in one loop.
+    pub reverse_owner: Vec<u8>,
     /// Force and torque of each touching entry at the last evaluation; zero otherwise.
     pub pair_load: Vec<PairLoad>,
     /// Indices of the wall (frozen) particles, increasing, as sorted at the last build.
@@ -222,6 +225,16 @@ pub(crate) fn chunks_per_job() -> usize {
         1
     } else {
         usize::MAX
+    }
+}
+
+/// For a CSR index (particle i owns `offsets[i]..offsets[i + 1]`), each item's owner as its
+/// place in its chunk, i mod [`CHUNK`].
+fn places_in_chunk(offsets: &[u32], places: &mut Vec<u8>) {
+    places.clear();
+    places.resize(*offsets.last().unwrap_or(&0) as usize, 0);
+    for (i, range) in offsets.windows(2).enumerate() {
+        places[range[0] as usize..range[1] as usize].fill((i % CHUNK) as u8);
     }
 }
 
@@ -492,12 +505,7 @@ pub(crate) fn rebuild(
         list.entries.extend_from_slice(entries);
         list.image.extend_from_slice(images);
     }
-    list.entry_owner.clear();
-    list.entry_owner.resize(list.entries.len(), 0);
-    for i in 0..n {
-        list.entry_owner[list.offsets[i] as usize..list.offsets[i + 1] as usize]
-            .fill((i % CHUNK) as u8);
-    }
+    places_in_chunk(&list.offsets, &mut list.entry_owner);
     list.visit_order.clear();
     for chunk in 0..n_chunks {
         let first = list.offsets[chunk * CHUNK];
@@ -575,6 +583,7 @@ pub(crate) fn rebuild(
             fill[j] += 1;
         }
     }
+    places_in_chunk(&list.reverse_offsets, &mut list.reverse_owner);
     list.pair_load.clear();
     list.pair_load.resize(list.entries.len(), PairLoad::ZERO);
 

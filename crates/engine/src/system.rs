@@ -450,7 +450,8 @@ impl System {
 
     /// Net contact force on the particle at index `i` at the last force evaluation [N]: the
     /// forces of its own list entries less those of the entries that name it (untouched
-    /// entries hold zero), the gather's sum for one particle. `None` before the first.
+    /// entries hold zero): the pairs that the force loop and the gather add up for that
+    /// particle, in list order (theirs may differ in the last bits). `None` before the first.
     pub fn contact_force_on(&self, i: usize) -> Option<Vec3> {
         let list = &self.neighbors;
         let n = self.particles.len();
