@@ -70,8 +70,11 @@ impl BedBuilder {
 
     /// A rough wall: frozen bed-sized particles placed at random in the plane by random
     /// sequential addition until no more fit (centres at least the smallest diameter
-    /// apart), which leaves no hole a bed particle could pass; heights jittered by ±d/4
-    /// about the plane.
+    /// apart), heights jittered by ±d/4 about the plane; then a sphere at every point of the
+    /// plane farther than `hole` from all centres, sqrt((0.95 d_min)² − (d/4)²). The
+    /// addition stops short of jamming and leaves a few holes a small bed sphere could pass
+    /// (one did, in a chute); after the filling, a sphere crossing the plane comes within
+    /// 0.95 d_min of a wall centre, d_min being the smallest r_i + r_j.
     fn rough_wall(&self, particles: &mut Particles, z: f64, body: u32, rng: &mut ChaCha8Rng) {
         let (lx, ly, d) = (self.length, self.width, self.diameter);
         // No bed sphere passes between two wall spheres closer than the smallest diameter.
@@ -93,6 +96,24 @@ impl BedBuilder {
                 failures = 0;
             } else {
                 failures += 1;
+            }
+        }
+        // Probe points a tenth of a diameter apart: every point of the plane is within half
+        // a probe diagonal of one, so probes farther than `hole` less that from every
+        // centre find every point farther than `hole`.
+        let step = 0.1 * d;
+        let hole = ((0.95 * min_gap).powi(2) - (0.25 * d).powi(2)).sqrt();
+        let probe_reach = hole - step / std::f64::consts::SQRT_2;
+        let (nx, ny) = ((lx / step).ceil() as usize, (ly / step).ceil() as usize);
+        for k in 0..nx * ny {
+            let (x, y) = ((k % nx) as f64 * step, (k / nx) as f64 * step);
+            let far = placed.iter().all(|&(px, py)| {
+                let dx = (x - px) - lx * ((x - px) / lx).round();
+                let dy = (y - py) - ly * ((y - py) / ly).round();
+                dx * dx + dy * dy > probe_reach * probe_reach
+            });
+            if far {
+                placed.push((x, y));
             }
         }
         for (x, y) in placed {
@@ -289,5 +310,61 @@ impl Built {
             d.length() >= r + radius[i]
         });
         self.particles.add_sphere(at, r, density, material)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    /// No point of a rough wall's plane is farther from every wall centre than the hole the
+    /// filling allows, checked on a probe grid finer than the filling's and offset from it.
+    #[test]
+    fn rough_walls_leave_no_hole_a_bed_sphere_passes() {
+        let d = 0.005;
+        let builder = BedBuilder {
+            length: 30.0 * d,
+            width: 20.0 * d,
+            depth: 10.0 * d,
+            diameter: d,
+            polydispersity: 0.1,
+            density: 2500.0,
+            top_wall: false,
+            seed: 3,
+        };
+        for seed in 0..4 {
+            let mut particles = Particles::default();
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            builder.rough_wall(&mut particles, 0.0, BOTTOM_WALL, &mut rng);
+            let min_gap = d * (1.0 - builder.polydispersity);
+            let hole = ((0.95 * min_gap).powi(2) - (0.25 * d).powi(2)).sqrt();
+            let (lx, ly) = (builder.length, builder.width);
+            let step = 0.037 * d;
+            let mut widest: f64 = 0.0;
+            for ix in 0..(lx / step) as usize {
+                for iy in 0..(ly / step) as usize {
+                    let (x, y) = ((ix as f64 + 0.5) * step, (iy as f64 + 0.5) * step);
+                    let nearest = particles
+                        .position
+                        .iter()
+                        .map(|c| {
+                            let dx = (x - c.x) - lx * ((x - c.x) / lx).round();
+                            let dy = (y - c.y) - ly * ((y - c.y) / ly).round();
+                            (dx * dx + dy * dy).sqrt()
+                        })
+                        .fold(f64::INFINITY, f64::min);
+                    widest = widest.max(nearest);
+                }
+            }
+            assert!(
+                widest <= hole,
+                "seed {seed}: a point {:.3} d from every wall centre (hole {:.3} d)",
+                widest / d,
+                hole / d
+            );
+            // Through the widest hole, with the wall's ±d/4 in height, no bed pair passes.
+            assert!((widest.powi(2) + (0.25 * d).powi(2)).sqrt() < min_gap);
+        }
     }
 }
