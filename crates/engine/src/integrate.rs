@@ -281,7 +281,9 @@ pub(crate) fn contact_forces(
     let shifts = domain.image_shifts();
     let uniform = model.uniform_pair();
     let (offsets, image, entry_owner) = (&list.offsets, &list.image, &list.entry_owner);
-    let visit_order = &list.visit_order;
+    let (visit_order, build_gap) = (&list.visit_order, &list.build_gap);
+    // A margin for the rounding of the bound itself (1e-12 of the largest contact distance).
+    let reach = list.reach + 1e-12 * list.max_contact_distance;
     next_order.resize(visit_order.len(), 0);
     let next_all = SharedMut::new(next_order);
     let entries_all = SharedMut::new(&mut list.entries);
@@ -328,10 +330,18 @@ pub(crate) fn contact_forces(
             out.torque.fill(Vec3::ZERO);
             let owners = &entry_owner[range.clone()];
             let images = &image[range.clone()];
+            let gaps = &build_gap[range.clone()];
             // The next order: touching pairs from the front, the others from the back.
             let (mut front, mut back) = (0, next.len());
             for &e in &visit_order[range] {
                 let e = e as usize;
+                // Too far apart at the build to touch now, and not touching before (the
+                // reach only grows): nothing to load or to reset.
+                if f64::from(gaps[e]) > reach {
+                    back -= 1;
+                    next[back] = e as u32;
+                    continue;
+                }
                 let entry = entries[e];
                 let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
                 let r = (x[i] - x[j]) + shifts[images[e] as usize];
@@ -454,11 +464,11 @@ mod tests {
     use crate::neighbor::{rebuild, NeighborSettings, RebuildScratch};
     use rand::{Rng, SeedableRng};
 
-    /// Batched evaluation gives every contact exactly what it gets evaluated alone with its
-    /// own pair's parameters, also when one group of lanes mixes pairs of materials.
-    #[test]
-    fn batched_contacts_equal_contacts_evaluated_alone() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+    /// A jittered packing of 256 spheres of three materials with random velocities and
+    /// spins, its listed pairs given random tangential displacements.
+    fn jittered_bed(
+        rng: &mut rand_chacha::ChaCha8Rng,
+    ) -> (Particles, NeighborList, Domain, ContactModel) {
         let r = 0.0025;
         let mut p = Particles::default();
         for ix in 0..8 {
@@ -489,7 +499,6 @@ mod tests {
             })
             .collect();
         let model = ContactModel::new(materials, TangentialScheme::Plain);
-        assert!(model.uniform_pair().is_none());
         let mut list = NeighborList::default();
         rebuild(
             &mut p,
@@ -501,6 +510,16 @@ mod tests {
         for xi in &mut list.history {
             *xi = 1e-6 * (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5);
         }
+        (p, list, domain, model)
+    }
+
+    /// Batched evaluation gives every contact exactly what it gets evaluated alone with its
+    /// own pair's parameters, also when one group of lanes mixes pairs of materials.
+    #[test]
+    fn batched_contacts_equal_contacts_evaluated_alone() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let (mut p, mut list, domain, model) = jittered_bed(&mut rng);
+        assert!(model.uniform_pair().is_none());
         let history_before = list.history.clone();
         let dt = 1e-5;
         contact_forces(&mut p, &mut list, &mut Vec::new(), &domain, &model, dt);
@@ -574,5 +593,52 @@ mod tests {
             );
             assert!(first_apart > 0, "chunk {chunk} has no touching pair");
         }
+    }
+
+    /// Passing by the pairs whose build gap exceeds the reach changes nothing: over steps
+    /// of random moves the force loop gives bitwise what it gives looking at every pair.
+    #[test]
+    fn pairs_beyond_the_reach_are_passed_by_without_effect() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut p, mut list, domain, model) = jittered_bed(&mut rng);
+        let settings = NeighborSettings::default();
+        let (mut every_pair, mut scratch, mut scratch_all) = (list.clone(), Vec::new(), Vec::new());
+        let mut passed_by = 0;
+        for _ in 0..20 {
+            // A random move of each particle, up to a tenth of the skin in all.
+            for x in &mut p.position {
+                *x += 0.01
+                    * settings.skin
+                    * (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5);
+            }
+            let moved = p
+                .position
+                .iter()
+                .zip(&list.build_position)
+                .map(|(x, b)| (*x - *b).length())
+                .fold(0.0, f64::max);
+            assert!(!list.needs_rebuild(moved, &settings));
+            every_pair.reach = f64::INFINITY;
+            passed_by += list
+                .build_gap
+                .iter()
+                .filter(|&&g| f64::from(g) > list.reach)
+                .count();
+            let mut q = p.clone();
+            contact_forces(&mut p, &mut list, &mut scratch, &domain, &model, 1e-5);
+            contact_forces(
+                &mut q,
+                &mut every_pair,
+                &mut scratch_all,
+                &domain,
+                &model,
+                1e-5,
+            );
+            assert_eq!((&p.force, &p.torque), (&q.force, &q.torque));
+            assert_eq!(list.entries, every_pair.entries);
+            assert_eq!(list.history, every_pair.history);
+            assert_eq!(list.pair_load, every_pair.pair_load);
+        }
+        assert!(passed_by > 1000, "only {passed_by} pairs passed by");
     }
 }

@@ -142,6 +142,15 @@ pub struct NeighborList {
     /// toss (a third of the pairs touch). Part of the state: the order in which a particle
     /// sums its pairs follows it.
     pub visit_order: Vec<u32>,
+    /// Gap |r_ij| − (r_i + r_j) [m] of each entry at the build, rounded down: a pair whose gap
+    /// exceeds [`NeighborList::reach`] cannot touch, and the force loop passes it by (in
+    /// the visit order such pairs follow each other, so the test is predicted too).
+    pub build_gap: Vec<f32>,
+    /// How far any pair may have closed in on each other since the build [m], the largest
+    /// bound so far (kept non-decreasing, so a pair that touched is never passed by):
+    /// 2 max|Δx − u t| + L t (d_max + skin), the quantity the rebuild rule compares with the
+    /// skin.
+    pub reach: f64,
     /// Tangential displacement ξ [m] of each entry, seen from i; zero while not touching.
     pub history: Vec<Vec3>,
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
@@ -182,14 +191,20 @@ impl NeighborList {
         self.entries.iter().filter(|&&e| e & TOUCHING != 0).count()
     }
 
-    /// Whether any pair may have come within contact distance since the build.
-    pub(crate) fn needs_rebuild(&self, max_fluctuation: f64, settings: &NeighborSettings) -> bool {
+    /// Whether any pair may have come within contact distance since the build; if not,
+    /// [`NeighborList::reach`] takes the new bound.
+    pub(crate) fn needs_rebuild(
+        &mut self,
+        max_fluctuation: f64,
+        settings: &NeighborSettings,
+    ) -> bool {
         if self.offsets.is_empty() {
             return true;
         }
-        2.0 * max_fluctuation
-            + self.build_lipschitz * self.age * (self.max_contact_distance + settings.skin)
-            >= settings.skin
+        let reach = 2.0 * max_fluctuation
+            + self.build_lipschitz * self.age * (self.max_contact_distance + settings.skin);
+        self.reach = self.reach.max(reach);
+        reach >= settings.skin
     }
 }
 
@@ -225,6 +240,16 @@ pub(crate) fn chunks_per_job() -> usize {
         1
     } else {
         usize::MAX
+    }
+}
+
+/// `gap` [m] in single precision, rounded towards −∞ so that it never exceeds the gap.
+fn gap_below(gap: f64) -> f32 {
+    let g = gap as f32;
+    if f64::from(g) > gap {
+        g.next_down()
+    } else {
+        g
     }
 }
 
@@ -506,18 +531,17 @@ pub(crate) fn rebuild(
         list.image.extend_from_slice(images);
     }
     places_in_chunk(&list.offsets, &mut list.entry_owner);
-    list.visit_order.clear();
-    for chunk in 0..n_chunks {
-        let first = list.offsets[chunk * CHUNK];
-        let end = list.offsets[((chunk + 1) * CHUNK).min(n)];
-        list.visit_order.extend(0..end - first);
-    }
     list.history.clear();
     list.history.resize(list.entries.len(), Vec3::ZERO);
+    list.visit_order.clear();
+    list.visit_order.resize(list.entries.len(), 0);
+    list.build_gap.clear();
+    list.build_gap.resize(list.entries.len(), 0.0);
 
     // Carry ξ over: new entry (i, j) is the old pair (old(i), old(j)), stored under the
-    // smaller old index; seen from the other side, ξ changes sign.
-    if had_list {
+    // smaller old index; seen from the other side, ξ changes sign. Then each entry's gap,
+    // and the first visit order: touching pairs in list order, then the others by gap.
+    {
         let identity = !sorted;
         let old_index = |k: usize| {
             if identity {
@@ -533,9 +557,11 @@ pub(crate) fn rebuild(
             (old_offsets[owner] as usize..old_offsets[owner + 1] as usize)
                 .find(|&ok| old_entries[ok] == (other as u32 | TOUCHING))
         };
-        let offsets = &list.offsets;
+        let (offsets, image) = (&list.offsets, &list.image);
         let entries_out = SharedMut::new(&mut list.entries);
         let history_out = SharedMut::new(&mut list.history);
+        let order_out = SharedMut::new(&mut list.visit_order);
+        let gap_out = SharedMut::new(&mut list.build_gap);
         (0..n_chunks)
             .into_par_iter()
             .with_max_len(chunks_per_job())
@@ -544,12 +570,24 @@ pub(crate) fn rebuild(
                 let base = offsets[chunk * CHUNK] as usize;
                 let range = base..offsets[end] as usize;
                 // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
-                let entries = unsafe { entries_out.slice(range.clone()) };
-                let history = unsafe { history_out.slice(range) };
+                let (entries, history, order, gap) = unsafe {
+                    (
+                        entries_out.slice(range.clone()),
+                        history_out.slice(range.clone()),
+                        order_out.slice(range.clone()),
+                        gap_out.slice(range),
+                    )
+                };
                 for i in chunk * CHUNK..end {
                     let oi = old_index(i);
                     for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
-                        let oj = old_index(entries[k] as usize);
+                        let j = entries[k] as usize;
+                        let r = (p.position[i] - p.position[j]) + shifts[image[base + k] as usize];
+                        gap[k] = gap_below(r.length() - (p.radius[i] + p.radius[j]));
+                        if !had_list {
+                            continue;
+                        }
+                        let oj = old_index(j);
                         let carried = if oi < oj {
                             find(oi, oj).map(|ok| old_history[ok])
                         } else {
@@ -558,11 +596,25 @@ pub(crate) fn rebuild(
                         if let Some(xi) = carried {
                             entries[k] |= TOUCHING;
                             history[k] = xi;
+                            // Touching at the last evaluation: looked at until it opens,
+                            // whatever its gap now, so that its ξ is dropped when it does.
+                            gap[k] = f32::NEG_INFINITY;
                         }
                     }
                 }
+                let touching = |k: usize| entries[k] & TOUCHING != 0;
+                let listed = (0..order.len()).filter(|&k| touching(k));
+                let others = (0..order.len()).filter(|&k| !touching(k));
+                for (o, k) in order.iter_mut().zip(listed.chain(others)) {
+                    *o = k as u32;
+                }
+                let apart = (0..order.len()).filter(|&k| touching(k)).count();
+                order[apart..].sort_unstable_by(|&a, &b| {
+                    gap[a as usize].total_cmp(&gap[b as usize]).then(a.cmp(&b))
+                });
             });
     }
+    list.reach = 0.0;
 
     // Reverse index, in entry order so that gathering is deterministic.
     list.reverse_offsets.clear();
