@@ -149,7 +149,9 @@ pub struct ParticleState {
 /// free particle inside the engine's parallel force pass, monomorphized, so a forcing costs
 /// no pass of its own; `end_of_step` samples.
 pub trait Forcing: Sync {
-    /// Before the contact forces of the step.
+    /// Before the contact forces of the step. It must not move particles: the drift has
+    /// already measured how far they went, which decides both the rebuild and which pairs
+    /// the force loop may pass by.
     fn pre_force(&mut self, _system: &mut System) {}
     /// Extra force on a free particle [N] (stabilizing force, tether, drag), added to its
     /// contact force before the second half kick; it must not depend on contact forces.
