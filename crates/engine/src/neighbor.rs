@@ -11,7 +11,7 @@
 //! where `Δx_i` is the displacement since the build and `c_max` the largest contact distance.
 //! With no reference flow (`s = 0`, `L = 0`) this is the textbook rule.
 
-use crate::particles::Particles;
+use crate::particles::{Particles, PermuteBuffers};
 use crate::system::Domain;
 use crate::Vec3;
 use rayon::prelude::*;
@@ -217,8 +217,9 @@ pub(crate) struct RebuildScratch {
     old_offsets: Vec<u32>,
     old_entries: Vec<u32>,
     old_history: Vec<Vec3>,
-    tmp_vec: Vec<Vec3>,
-    tmp_f: Vec<f64>,
+    permute: PermuteBuffers,
+    /// Running fill positions of a counting sort.
+    fill: Vec<u32>,
     chunk_entries: Vec<Vec<u32>>,
     chunk_images: Vec<Vec<u8>>,
     chunk_counts: Vec<Vec<u32>>,
@@ -371,7 +372,8 @@ pub(crate) fn rebuild(
     scratch.order.clear();
     scratch.order.resize(n, 0);
     {
-        let mut fill = scratch.cell_start.clone();
+        let fill = &mut scratch.fill;
+        fill.clone_from(&scratch.cell_start);
         for (i, &c) in scratch.cell_of.iter().enumerate() {
             scratch.order[fill[c as usize] as usize] = i as u32;
             fill[c as usize] += 1;
@@ -385,7 +387,7 @@ pub(crate) fn rebuild(
     let had_list = scratch.old_offsets.len() == n + 1;
 
     if settings.spatial_sort {
-        particles.permute(&scratch.order, &mut scratch.tmp_vec, &mut scratch.tmp_f);
+        particles.permute(&scratch.order, &mut scratch.permute);
     }
     // Without sorting the particle arrays stay put and `order` is the cell listing.
     let sorted = settings.spatial_sort;
@@ -628,7 +630,8 @@ pub(crate) fn rebuild(
     list.reverse_entries.clear();
     list.reverse_entries.resize(list.entries.len(), 0);
     {
-        let mut fill = list.reverse_offsets.clone();
+        let fill = &mut scratch.fill;
+        fill.clone_from(&list.reverse_offsets);
         for (k, &e) in list.entries.iter().enumerate() {
             let j = (e & INDEX_MASK) as usize;
             list.reverse_entries[fill[j] as usize] = k as u32;

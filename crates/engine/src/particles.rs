@@ -118,17 +118,13 @@ impl Particles {
         let order: Vec<u32> = (0..self.len() as u32)
             .filter(|&i| keep(i as usize))
             .collect();
-        self.permute(&order, &mut Vec::new(), &mut Vec::new());
+        self.permute(&order, &mut PermuteBuffers::default());
     }
 
     /// Reorders every array so that new index `k` holds old particle `order[k]`
-    /// (particles missing from `order` are dropped).
-    pub(crate) fn permute(
-        &mut self,
-        order: &[u32],
-        scratch_vec: &mut Vec<Vec3>,
-        scratch_f: &mut Vec<f64>,
-    ) {
+    /// (particles missing from `order` are dropped). Each array swaps with a buffer of
+    /// `buffers`, so that repeated reorderings reuse the same memory.
+    pub(crate) fn permute(&mut self, order: &[u32], buffers: &mut PermuteBuffers) {
         fn apply<T: Copy + Send + Sync>(v: &mut Vec<T>, order: &[u32], tmp: &mut Vec<T>) {
             tmp.clear();
             order
@@ -137,19 +133,27 @@ impl Particles {
                 .collect_into_vec(tmp);
             std::mem::swap(v, tmp);
         }
-        apply(&mut self.position, order, scratch_vec);
-        apply(&mut self.velocity, order, scratch_vec);
-        apply(&mut self.angular_velocity, order, scratch_vec);
-        apply(&mut self.force, order, scratch_vec);
-        apply(&mut self.torque, order, scratch_vec);
-        apply(&mut self.radius, order, scratch_f);
-        apply(&mut self.mass, order, scratch_f);
-        apply(&mut self.inv_mass, order, scratch_f);
-        apply(&mut self.inv_inertia, order, scratch_f);
-        let mut tmp_u32 = Vec::with_capacity(order.len());
-        apply(&mut self.id, order, &mut tmp_u32);
-        apply(&mut self.body, order, &mut tmp_u32);
-        let mut tmp_u8 = Vec::with_capacity(order.len());
-        apply(&mut self.material, order, &mut tmp_u8);
+        let b = buffers;
+        apply(&mut self.position, order, &mut b.vectors);
+        apply(&mut self.velocity, order, &mut b.vectors);
+        apply(&mut self.angular_velocity, order, &mut b.vectors);
+        apply(&mut self.force, order, &mut b.vectors);
+        apply(&mut self.torque, order, &mut b.vectors);
+        apply(&mut self.radius, order, &mut b.reals);
+        apply(&mut self.mass, order, &mut b.reals);
+        apply(&mut self.inv_mass, order, &mut b.reals);
+        apply(&mut self.inv_inertia, order, &mut b.reals);
+        apply(&mut self.id, order, &mut b.indices);
+        apply(&mut self.body, order, &mut b.indices);
+        apply(&mut self.material, order, &mut b.bytes);
     }
+}
+
+/// Working memory of [`Particles::permute`], one buffer per element type.
+#[derive(Default)]
+pub(crate) struct PermuteBuffers {
+    vectors: Vec<Vec3>,
+    reals: Vec<f64>,
+    indices: Vec<u32>,
+    bytes: Vec<u8>,
 }
