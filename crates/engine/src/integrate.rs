@@ -617,7 +617,7 @@ mod tests {
                 .zip(&list.build_position)
                 .map(|(x, b)| (*x - *b).length())
                 .fold(0.0, f64::max);
-            assert!(!list.needs_rebuild(moved, &settings));
+            assert!(!list.observe_drift(moved, &settings));
             every_pair.reach = f64::INFINITY;
             passed_by += list
                 .build_gap

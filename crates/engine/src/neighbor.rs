@@ -137,7 +137,7 @@ pub struct NeighborList {
     pub entry_owner: Vec<u8>,
     /// The order in which the force loop visits each chunk's entries, as places in the
     /// chunk's range of entries: the pairs touching at the last evaluation first, then the
-    /// others (in list order after a build). Whether an entry touches is then the same
+    /// others (by build gap after a build). Whether an entry touches is then the same
     /// answer for long runs, a branch the CPU predicts, where in list order it is a coin
     /// toss (a third of the pairs touch). Part of the state: the order in which a particle
     /// sums its pairs follows it.
@@ -191,9 +191,10 @@ impl NeighborList {
         self.entries.iter().filter(|&&e| e & TOUCHING != 0).count()
     }
 
-    /// Whether any pair may have come within contact distance since the build; if not,
-    /// [`NeighborList::reach`] takes the new bound.
-    pub(crate) fn needs_rebuild(
+    /// Takes the drift's largest displacement since the build into
+    /// [`NeighborList::reach`], and says whether any pair may have come within contact
+    /// distance since the build (the list must then be rebuilt).
+    pub(crate) fn observe_drift(
         &mut self,
         max_fluctuation: f64,
         settings: &NeighborSettings,

@@ -204,9 +204,13 @@ pub struct ContactRecord {
     pub force: Vec3,
 }
 
-/// Working memory: of the rebuild, and the force loop's next visit order.
+/// Working memory of the rebuild and of the force loop.
 #[derive(Default)]
-struct Scratch(RebuildScratch, Vec<u32>);
+struct Scratch {
+    rebuild: RebuildScratch,
+    /// The force loop's next [`NeighborList::visit_order`].
+    next_visit_order: Vec<u32>,
+}
 
 impl Clone for Scratch {
     fn clone(&self) -> Self {
@@ -327,7 +331,7 @@ impl System {
             &mut self.neighbors,
             &self.domain,
             &self.neighbor_settings,
-            &mut self.scratch.0,
+            &mut self.scratch.rebuild,
         );
     }
 
@@ -337,7 +341,7 @@ impl System {
         integrate::contact_forces(
             &mut self.particles,
             &mut self.neighbors,
-            &mut self.scratch.1,
+            &mut self.scratch.next_visit_order,
             &self.domain,
             &self.contact,
             history_dt,
@@ -391,7 +395,7 @@ impl System {
         }
         if self
             .neighbors
-            .needs_rebuild(drift.max_fluctuation, &self.neighbor_settings)
+            .observe_drift(drift.max_fluctuation, &self.neighbor_settings)
         {
             self.rebuild_neighbors();
         }

@@ -185,8 +185,8 @@ fn blow_up_names_the_particle() {
     let branch = s
         .domain
         .minimum_image(s.particles.position[i] - s.particles.position[j]);
-    let reach = s.particles.radius[i] + s.particles.radius[j];
-    s.particles.position[i] -= branch * (1.0 - 0.6 * reach / branch.length());
+    let contact = s.particles.radius[i] + s.particles.radius[j];
+    s.particles.position[i] -= branch * (1.0 - 0.6 * contact / branch.length());
     let ids = [100, s.particles.id[j]];
     s.guards.check_interval = 1;
     let err = s.run(1, &mut NoForcing).unwrap_err().to_string();
