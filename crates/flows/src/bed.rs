@@ -9,6 +9,8 @@ use segforce_engine::{Particles, RigidBody, Vec3};
 pub const BOTTOM_WALL: u32 = 0;
 /// Body index of the top wall, when there is one.
 pub const TOP_WALL: u32 = 1;
+/// Rough-wall spheres sit up to this many bed diameters above or below the wall's plane.
+const WALL_JITTER: f64 = 0.25;
 
 /// Time constant τ of the drag that slows the pour while a bed settles [s]: falls stay
 /// below g τ (0.59 m/s at 9.81 m/s²), an impact speed the time step is checked for.
@@ -68,56 +70,70 @@ impl BedBuilder {
         }
     }
 
+    /// The smallest diameter d_min = (1 − p) d, also the smallest r_i + r_j of two spheres.
+    fn smallest_diameter(&self) -> f64 {
+        self.diameter * (1.0 - self.polydispersity)
+    }
+
+    /// Largest distance [m] from a point of a rough wall's plane to the nearest wall centre,
+    /// sqrt((0.95 d_min)² − (WALL_JITTER d)²): a sphere crossing the plane then comes within
+    /// 0.95 d_min of a wall centre, whatever the centre's height.
+    fn wall_hole(&self) -> f64 {
+        ((0.95 * self.smallest_diameter()).powi(2) - (WALL_JITTER * self.diameter).powi(2)).sqrt()
+    }
+
+    /// Squared distance [m²] between two points of the periodic x-y plane.
+    fn in_plane_distance2(&self, a: (f64, f64), b: (f64, f64)) -> f64 {
+        let (lx, ly) = (self.length, self.width);
+        let dx = (a.0 - b.0) - lx * ((a.0 - b.0) / lx).round();
+        let dy = (a.1 - b.1) - ly * ((a.1 - b.1) / ly).round();
+        dx * dx + dy * dy
+    }
+
     /// A rough wall: frozen bed-sized particles placed at random in the plane by random
     /// sequential addition until no more fit (centres at least the smallest diameter
-    /// apart), heights jittered by ±d/4 about the plane; then a sphere at every point of the
-    /// plane farther than `hole` from all centres, sqrt((0.95 d_min)² − (d/4)²). The
+    /// apart), heights jittered by ±[`WALL_JITTER`] d about the plane; then a sphere at
+    /// every point of the plane farther than [`BedBuilder::wall_hole`] from all centres. The
     /// addition stops short of jamming and leaves a few holes a small bed sphere could pass
-    /// (one did, in a chute); after the filling, a sphere crossing the plane comes within
-    /// 0.95 d_min of a wall centre, d_min being the smallest r_i + r_j.
+    /// (one did, in a chute).
     fn rough_wall(&self, particles: &mut Particles, z: f64, body: u32, rng: &mut ChaCha8Rng) {
         let (lx, ly, d) = (self.length, self.width, self.diameter);
         // No bed sphere passes between two wall spheres closer than the smallest diameter.
-        let min_gap = d * (1.0 - self.polydispersity);
+        let min_gap = self.smallest_diameter();
         let mut placed: Vec<(f64, f64)> = Vec::new();
         let mut failures = 0;
         // Jamming of random sequential addition is approached slowly; this many failed
         // tries in a row leaves a coverage within a few per cent of it.
         let patience = 200 * ((lx * ly / (d * d)) as usize).max(10);
         while failures < patience {
-            let (x, y) = (rng.random_range(0.0..lx), rng.random_range(0.0..ly));
-            let clear = placed.iter().all(|&(px, py)| {
-                let dx = (x - px) - lx * ((x - px) / lx).round();
-                let dy = (y - py) - ly * ((y - py) / ly).round();
-                dx * dx + dy * dy >= min_gap * min_gap
-            });
+            let at = (rng.random_range(0.0..lx), rng.random_range(0.0..ly));
+            let clear = placed
+                .iter()
+                .all(|&c| self.in_plane_distance2(at, c) >= min_gap * min_gap);
             if clear {
-                placed.push((x, y));
+                placed.push(at);
                 failures = 0;
             } else {
                 failures += 1;
             }
         }
         // Probe points a tenth of a diameter apart: every point of the plane is within half
-        // a probe diagonal of one, so probes farther than `hole` less that from every
-        // centre find every point farther than `hole`.
+        // a probe diagonal of one, so probes farther than the hole less that from every
+        // centre find every point farther than the hole.
         let step = 0.1 * d;
-        let hole = ((0.95 * min_gap).powi(2) - (0.25 * d).powi(2)).sqrt();
-        let probe_reach = hole - step / std::f64::consts::SQRT_2;
+        let probe_reach = self.wall_hole() - step / std::f64::consts::SQRT_2;
         let (nx, ny) = ((lx / step).ceil() as usize, (ly / step).ceil() as usize);
         for k in 0..nx * ny {
-            let (x, y) = ((k % nx) as f64 * step, (k / nx) as f64 * step);
-            let far = placed.iter().all(|&(px, py)| {
-                let dx = (x - px) - lx * ((x - px) / lx).round();
-                let dy = (y - py) - ly * ((y - py) / ly).round();
-                dx * dx + dy * dy > probe_reach * probe_reach
-            });
+            let probe = ((k % nx) as f64 * step, (k / nx) as f64 * step);
+            let far = placed
+                .iter()
+                .all(|&c| self.in_plane_distance2(probe, c) > probe_reach * probe_reach);
             if far {
-                placed.push((x, y));
+                placed.push(probe);
             }
         }
         for (x, y) in placed {
-            let at = Vec3::new(x, y, z + rng.random_range(-0.25..0.25) * d);
+            let at = Vec3::new(x, y, z + rng.random_range(-WALL_JITTER..WALL_JITTER) * d);
             let diameter = self.diameter_sample(rng);
             particles.add_frozen(at, 0.5 * diameter, self.density, 0, body);
         }
@@ -337,22 +353,18 @@ mod tests {
             let mut particles = Particles::default();
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             builder.rough_wall(&mut particles, 0.0, BOTTOM_WALL, &mut rng);
+            // The smallest r_i + r_j, from the diameters' range [(1 − p) d, (1 + p) d].
             let min_gap = d * (1.0 - builder.polydispersity);
-            let hole = ((0.95 * min_gap).powi(2) - (0.25 * d).powi(2)).sqrt();
-            let (lx, ly) = (builder.length, builder.width);
+            let hole = builder.wall_hole();
             let step = 0.037 * d;
             let mut widest: f64 = 0.0;
-            for ix in 0..(lx / step) as usize {
-                for iy in 0..(ly / step) as usize {
-                    let (x, y) = ((ix as f64 + 0.5) * step, (iy as f64 + 0.5) * step);
+            for ix in 0..(builder.length / step) as usize {
+                for iy in 0..(builder.width / step) as usize {
+                    let probe = ((ix as f64 + 0.5) * step, (iy as f64 + 0.5) * step);
                     let nearest = particles
                         .position
                         .iter()
-                        .map(|c| {
-                            let dx = (x - c.x) - lx * ((x - c.x) / lx).round();
-                            let dy = (y - c.y) - ly * ((y - c.y) / ly).round();
-                            (dx * dx + dy * dy).sqrt()
-                        })
+                        .map(|c| builder.in_plane_distance2(probe, (c.x, c.y)).sqrt())
                         .fold(f64::INFINITY, f64::min);
                     widest = widest.max(nearest);
                 }
