@@ -8,7 +8,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SEGFCKPT";
 /// Format version; a checkpoint of another version is refused, not misread.
-pub const CHECKPOINT_VERSION: u32 = 12;
+pub const CHECKPOINT_VERSION: u32 = 13;
 
 fn io_error(path: &Path, source: std::io::Error) -> EngineError {
     EngineError::Io {

@@ -6,12 +6,12 @@ use crate::contact::{
     hertz_history, ContactInput, ContactModel, Lane, LaneVec, PairParameters, LANES,
 };
 use crate::neighbor::{
-    chunks_per_job, NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING,
+    chunk_range, NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING,
 };
 use crate::particles::{Particles, BODY_FREE};
 use crate::system::{Domain, Forcing, ParticleState, RigidBody};
+use crate::workers::{for_each_chunk, over_chunks};
 use crate::Vec3;
-use rayon::prelude::*;
 
 /// What the drift saw: the largest displacement since the neighbour build, measured
 /// relative to the reference flow when there is one (see [`crate::neighbor`]), and the
@@ -31,19 +31,29 @@ pub(crate) fn first_half(
 ) -> Drift {
     let half = 0.5 * dt;
     let age = list.age;
+    let n = p.len();
     let (force, torque, inv_mass, inv_inertia, body) =
         (&p.force, &p.torque, &p.inv_mass, &p.inv_inertia, &p.body);
-    let (max2, first_non_finite) = p
-        .position
-        .par_chunks_mut(CHUNK)
-        .zip(p.velocity.par_chunks_mut(CHUNK))
-        .zip(p.angular_velocity.par_chunks_mut(CHUNK))
-        .enumerate()
-        .with_max_len(chunks_per_job())
-        .map(|(c, ((x, v), w))| {
-            let base = c * CHUNK;
-            let len = x.len();
-            let range = base..base + len;
+    let (position, velocity, angular_velocity) = (
+        SharedMut::new(&mut p.position),
+        SharedMut::new(&mut p.velocity),
+        SharedMut::new(&mut p.angular_velocity),
+    );
+    let (max2, first_non_finite) = over_chunks(
+        n.div_ceil(CHUNK),
+        || (0.0, None),
+        |(max2, first_bad): &mut (f64, Option<usize>), c| {
+            let range = chunk_range(c, n);
+            let base = range.start;
+            let len = range.len();
+            // SAFETY: each chunk is worked on once per pass, and chunks are disjoint.
+            let (x, v, w) = unsafe {
+                (
+                    position.slice(range.clone()),
+                    velocity.slice(range.clone()),
+                    angular_velocity.slice(range.clone()),
+                )
+            };
             let (force, torque, inv_mass, inv_inertia, body) = (
                 &force[range.clone()],
                 &torque[range.clone()],
@@ -55,7 +65,7 @@ pub(crate) fn first_half(
                 &list.build_position[range.clone()],
                 &list.build_flow_velocity[range],
             );
-            let mut max2: f64 = 0.0;
+            let mut chunk_max2: f64 = 0.0;
             // Non-finite as soon as any component of the state is (looked into only then).
             let mut probe = 0.0;
             for k in 0..len {
@@ -70,19 +80,23 @@ pub(crate) fn first_half(
                 let mut moved = x[k] - build_position[k];
                 moved.x -= build_flow_velocity[k] * age;
                 let moved2 = moved.length_squared();
-                max2 = if moved2 > max2 { moved2 } else { max2 };
+                chunk_max2 = if moved2 > chunk_max2 {
+                    moved2
+                } else {
+                    chunk_max2
+                };
                 probe += (x[k] + v[k] + w[k]).element_sum();
             }
-            let bad = if probe.is_finite() {
-                None
-            } else {
-                (0..len)
+            *max2 = max2.max(chunk_max2);
+            if !probe.is_finite() {
+                let bad = (0..len)
                     .find(|&k| !(x[k].is_finite() && v[k].is_finite() && w[k].is_finite()))
-                    .map(|k| base + k)
-            };
-            (max2, bad)
-        })
-        .reduce(|| (0.0, None), |a, b| (a.0.max(b.0), first_of(a.1, b.1)));
+                    .map(|k| base + k);
+                *first_bad = first_of(*first_bad, bad);
+            }
+        },
+        |a, b| (a.0.max(b.0), first_of(a.1, b.1)),
+    );
     Drift {
         max_fluctuation: max2.sqrt(),
         first_non_finite,
@@ -289,12 +303,11 @@ pub(crate) fn contact_forces(
     let entries_all = SharedMut::new(&mut list.entries);
     let history_all = SharedMut::new(&mut list.history);
     let load_all = SharedMut::new(&mut list.pair_load);
-    p.force
-        .par_chunks_mut(CHUNK)
-        .zip(p.torque.par_chunks_mut(CHUNK))
-        .enumerate()
-        .with_max_len(chunks_per_job())
-        .for_each_init(ContactBatch::new, |batch, (c, (force, torque))| {
+    let (force_all, torque_all) = (SharedMut::new(&mut p.force), SharedMut::new(&mut p.torque));
+    over_chunks(
+        n.div_ceil(CHUNK),
+        ContactBatch::new,
+        |batch, c| {
             // Slices captured by the closure each carry their own length: cut to one `n`
             // here so that one bounds check on j covers every array in the loop below.
             let (x, v, w, radius, inv_mass, material) = (
@@ -305,13 +318,16 @@ pub(crate) fn contact_forces(
                 &inv_mass[..n],
                 &material[..n],
             );
-            let base = c * CHUNK;
-            let end = base + force.len();
+            let particles = chunk_range(c, n);
+            let (base, end) = (particles.start, particles.end);
             let entry_base = offsets[base] as usize;
             let range = entry_base..offsets[end] as usize;
-            // SAFETY: each chunk owns the entries of its own particles, a disjoint range.
-            let (entries, history, pair_load, next) = unsafe {
+            // SAFETY: each chunk is worked on once per pass; it owns its particles and the
+            // entries of its particles, disjoint ranges.
+            let (force, torque, entries, history, pair_load, next) = unsafe {
                 (
+                    force_all.slice(particles.clone()),
+                    torque_all.slice(particles),
                     entries_all.slice(range.clone()),
                     history_all.slice(range.clone()),
                     load_all.slice(range.clone()),
@@ -379,7 +395,9 @@ pub(crate) fn contact_forces(
                 }
             }
             evaluate(batch, model, uniform, history_dt, &mut out);
-        });
+        },
+        |batch, _| batch,
+    );
     std::mem::swap(&mut list.visit_order, next_order);
 }
 
@@ -407,54 +425,62 @@ pub(crate) fn gather_and_kick<F: Forcing>(
         &p.inv_inertia,
         &p.body,
     );
-    p.force
-        .par_chunks_mut(CHUNK)
-        .zip(p.torque.par_chunks_mut(CHUNK))
-        .zip(p.velocity.par_chunks_mut(CHUNK))
-        .zip(p.angular_velocity.par_chunks_mut(CHUNK))
-        .enumerate()
-        .with_max_len(chunks_per_job())
-        .for_each(|(c, (((force, torque), v), w))| {
-            let base = c * CHUNK;
-            let len = force.len();
-            let range = base..base + len;
-            let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
-                &id[range.clone()],
-                &x[range.clone()],
-                &radius[range.clone()],
-                &mass[range.clone()],
-                &inv_mass[range.clone()],
-                &inv_inertia[range.clone()],
-                &body[range.clone()],
-            );
-            // One loop over the chunk's reverse entries, not one per particle (whose exit,
-            // after a varying number of pairs, was a mispredicted branch per particle).
-            let reverse = reverse_offsets[base] as usize..reverse_offsets[base + len] as usize;
-            for (&e, &k) in reverse_entries[reverse.clone()]
-                .iter()
-                .zip(&reverse_owner[reverse])
-            {
-                let load = &pair_load[e as usize];
-                force[k as usize] -= load.force();
-                torque[k as usize] += load.torque_j();
+    let n = p.len();
+    let (force_all, torque_all, velocity_all, angular_velocity_all) = (
+        SharedMut::new(&mut p.force),
+        SharedMut::new(&mut p.torque),
+        SharedMut::new(&mut p.velocity),
+        SharedMut::new(&mut p.angular_velocity),
+    );
+    for_each_chunk(n.div_ceil(CHUNK), |c| {
+        let range = chunk_range(c, n);
+        let (base, len) = (range.start, range.len());
+        // SAFETY: each chunk is worked on once per pass, and chunks are disjoint.
+        let (force, torque, v, w) = unsafe {
+            (
+                force_all.slice(range.clone()),
+                torque_all.slice(range.clone()),
+                velocity_all.slice(range.clone()),
+                angular_velocity_all.slice(range.clone()),
+            )
+        };
+        let (id, x, radius, mass, inv_mass, inv_inertia, body) = (
+            &id[range.clone()],
+            &x[range.clone()],
+            &radius[range.clone()],
+            &mass[range.clone()],
+            &inv_mass[range.clone()],
+            &inv_inertia[range.clone()],
+            &body[range.clone()],
+        );
+        // One loop over the chunk's reverse entries, not one per particle (whose exit,
+        // after a varying number of pairs, was a mispredicted branch per particle).
+        let reverse = reverse_offsets[base] as usize..reverse_offsets[base + len] as usize;
+        for (&e, &k) in reverse_entries[reverse.clone()]
+            .iter()
+            .zip(&reverse_owner[reverse])
+        {
+            let load = &pair_load[e as usize];
+            force[k as usize] -= load.force();
+            torque[k as usize] += load.torque_j();
+        }
+        for k in 0..len {
+            if body[k] == BODY_FREE {
+                let state = ParticleState {
+                    id: id[k],
+                    position: x[k],
+                    velocity: v[k],
+                    angular_velocity: w[k],
+                    radius: radius[k],
+                    mass: mass[k],
+                };
+                force[k] += forcing.particle_force(state);
+                torque[k] += forcing.particle_torque(state);
+                v[k] += half_kick * (force[k] * inv_mass[k] + gravity);
+                w[k] += half_kick * inv_inertia[k] * torque[k];
             }
-            for k in 0..len {
-                if body[k] == BODY_FREE {
-                    let state = ParticleState {
-                        id: id[k],
-                        position: x[k],
-                        velocity: v[k],
-                        angular_velocity: w[k],
-                        radius: radius[k],
-                        mass: mass[k],
-                    };
-                    force[k] += forcing.particle_force(state);
-                    torque[k] += forcing.particle_torque(state);
-                    v[k] += half_kick * (force[k] * inv_mass[k] + gravity);
-                    w[k] += half_kick * inv_inertia[k] * torque[k];
-                }
-            }
-        });
+        }
+    });
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@
 
 use crate::particles::{Particles, PermuteBuffers};
 use crate::system::Domain;
+use crate::workers::{for_each_chunk, over_chunks};
 use crate::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -226,23 +227,19 @@ pub(crate) struct RebuildScratch {
     chunk_counts: Vec<Vec<u32>>,
 }
 
-/// Particles per parallel chunk: large enough to amortize scheduling, small enough to balance.
-pub(crate) const CHUNK: usize = 256;
+/// Particles per parallel chunk, the unit of work a thread claims. Small, because a pass
+/// ends when the last claimed chunk does: at 128 a chunk is about 5 µs of the force loop,
+/// and two threads on the 7k bench waited for each other about 3 µs per pass, against
+/// about 5 µs at 256 (a pass there is about 100 µs). The results do not depend on it.
+pub(crate) const CHUNK: usize = 128;
 const _: () = assert!(
     CHUNK <= 256,
     "entry_owner holds a place in a chunk in one byte"
 );
 
-/// Chunks per rayon job of a parallel pass. With several threads every chunk is its own
-/// job, so a thread that the machine slows down mid-pass holds back at most one chunk
-/// (rayon's adaptive split makes jobs of a quarter or an eighth of a pass for two threads);
-/// a single thread takes the pass in one job and pays nothing for splitting.
-pub(crate) fn chunks_per_job() -> usize {
-    if rayon::current_num_threads() > 1 {
-        1
-    } else {
-        usize::MAX
-    }
+/// The particles of chunk `c` of `n`.
+pub(crate) fn chunk_range(c: usize, n: usize) -> std::ops::Range<usize> {
+    c * CHUNK..((c + 1) * CHUNK).min(n)
 }
 
 /// `gap` [m] in single precision, rounded towards −∞ so that it never exceeds the gap.
@@ -413,22 +410,28 @@ pub(crate) fn rebuild(
     let is_large = |i: usize| p.radius[i] > large_limit;
     let shifts = domain.image_shifts();
 
-    scratch
-        .chunk_entries
-        .par_iter_mut()
-        .zip(scratch.chunk_images.par_iter_mut())
-        .zip(scratch.chunk_counts.par_iter_mut())
-        .enumerate()
-        .with_max_len(chunks_per_job())
-        .for_each(|(chunk, ((entries, images), counts))| {
+    let (entries_all, images_all, counts_all) = (
+        SharedMut::new(&mut scratch.chunk_entries),
+        SharedMut::new(&mut scratch.chunk_images),
+        SharedMut::new(&mut scratch.chunk_counts),
+    );
+    over_chunks(
+        n_chunks,
+        // Each thread's cell lists, reused over its chunks.
+        <([Vec<usize>; 3], Vec<(usize, usize)>)>::default,
+        |(around, x_runs), chunk| {
+            // SAFETY: each chunk is worked on once per pass and owns its own lists.
+            let (entries, images, counts) = unsafe {
+                (
+                    entries_all.element(chunk),
+                    images_all.element(chunk),
+                    counts_all.element(chunk),
+                )
+            };
             entries.clear();
             images.clear();
             counts.clear();
-            let mut around: [Vec<usize>; 3] = Default::default();
-            let mut x_runs: Vec<(usize, usize)> = Vec::new();
-            let start = chunk * CHUNK;
-            let end = (start + CHUNK).min(n);
-            for i in start..end {
+            for i in chunk_range(chunk, n) {
                 let before = entries.len();
                 let xi = p.position[i];
                 let ri = p.radius[i];
@@ -494,7 +497,7 @@ pub(crate) fn rebuild(
                 }
                 for &cz in &around[2] {
                     for &cy in &around[1] {
-                        for &(cx, len) in &x_runs {
+                        for &(cx, len) in x_runs.iter() {
                             let cell = grid.index([cx, cy, cz]);
                             // Sorted, slot s holds particle s: slots up to i hold no j > i.
                             let first = cell_start[cell] as usize;
@@ -513,7 +516,9 @@ pub(crate) fn rebuild(
                 }
                 counts.push((entries.len() - before) as u32);
             }
-        });
+        },
+        |lists, _| lists,
+    );
 
     list.offsets.clear();
     list.offsets.reserve(n + 1);
@@ -565,57 +570,54 @@ pub(crate) fn rebuild(
         let history_out = SharedMut::new(&mut list.history);
         let order_out = SharedMut::new(&mut list.visit_order);
         let gap_out = SharedMut::new(&mut list.build_gap);
-        (0..n_chunks)
-            .into_par_iter()
-            .with_max_len(chunks_per_job())
-            .for_each(|chunk| {
-                let end = ((chunk + 1) * CHUNK).min(n);
-                let base = offsets[chunk * CHUNK] as usize;
-                let range = base..offsets[end] as usize;
-                // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
-                let (entries, history, order, gap) = unsafe {
-                    (
-                        entries_out.slice(range.clone()),
-                        history_out.slice(range.clone()),
-                        order_out.slice(range.clone()),
-                        gap_out.slice(range),
-                    )
-                };
-                for i in chunk * CHUNK..end {
-                    let oi = old_index(i);
-                    for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
-                        let j = entries[k] as usize;
-                        let r = (p.position[i] - p.position[j]) + shifts[image[base + k] as usize];
-                        gap[k] = gap_below(r.length() - (p.radius[i] + p.radius[j]));
-                        if !had_list {
-                            continue;
-                        }
-                        let oj = old_index(j);
-                        let carried = if oi < oj {
-                            find(oi, oj).map(|ok| old_history[ok])
-                        } else {
-                            find(oj, oi).map(|ok| -old_history[ok])
-                        };
-                        if let Some(xi) = carried {
-                            entries[k] |= TOUCHING;
-                            history[k] = xi;
-                            // Touching at the last evaluation: looked at until it opens,
-                            // whatever its gap now, so that its ξ is dropped when it does.
-                            gap[k] = f32::NEG_INFINITY;
-                        }
+        for_each_chunk(n_chunks, |chunk| {
+            let end = ((chunk + 1) * CHUNK).min(n);
+            let base = offsets[chunk * CHUNK] as usize;
+            let range = base..offsets[end] as usize;
+            // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
+            let (entries, history, order, gap) = unsafe {
+                (
+                    entries_out.slice(range.clone()),
+                    history_out.slice(range.clone()),
+                    order_out.slice(range.clone()),
+                    gap_out.slice(range),
+                )
+            };
+            for i in chunk * CHUNK..end {
+                let oi = old_index(i);
+                for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
+                    let j = entries[k] as usize;
+                    let r = (p.position[i] - p.position[j]) + shifts[image[base + k] as usize];
+                    gap[k] = gap_below(r.length() - (p.radius[i] + p.radius[j]));
+                    if !had_list {
+                        continue;
+                    }
+                    let oj = old_index(j);
+                    let carried = if oi < oj {
+                        find(oi, oj).map(|ok| old_history[ok])
+                    } else {
+                        find(oj, oi).map(|ok| -old_history[ok])
+                    };
+                    if let Some(xi) = carried {
+                        entries[k] |= TOUCHING;
+                        history[k] = xi;
+                        // Touching at the last evaluation: looked at until it opens,
+                        // whatever its gap now, so that its ξ is dropped when it does.
+                        gap[k] = f32::NEG_INFINITY;
                     }
                 }
-                let touching = |k: usize| entries[k] & TOUCHING != 0;
-                let listed = (0..order.len()).filter(|&k| touching(k));
-                let others = (0..order.len()).filter(|&k| !touching(k));
-                for (o, k) in order.iter_mut().zip(listed.chain(others)) {
-                    *o = k as u32;
-                }
-                let apart = (0..order.len()).filter(|&k| touching(k)).count();
-                order[apart..].sort_unstable_by(|&a, &b| {
-                    gap[a as usize].total_cmp(&gap[b as usize]).then(a.cmp(&b))
-                });
+            }
+            let touching = |k: usize| entries[k] & TOUCHING != 0;
+            let listed = (0..order.len()).filter(|&k| touching(k));
+            let others = (0..order.len()).filter(|&k| !touching(k));
+            for (o, k) in order.iter_mut().zip(listed.chain(others)) {
+                *o = k as u32;
+            }
+            let apart = (0..order.len()).filter(|&k| touching(k)).count();
+            order[apart..].sort_unstable_by(|&a, &b| {
+                gap[a as usize].total_cmp(&gap[b as usize]).then(a.cmp(&b))
             });
+        });
     }
     list.reach = 0.0;
 
@@ -688,5 +690,12 @@ impl<T> SharedMut<T> {
     pub(crate) unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
         assert!(range.start <= range.end && range.end <= self.len);
         std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.end - range.start)
+    }
+
+    /// # Safety
+    /// As for [`SharedMut::slice`] with the range `i..i + 1`.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn element(&self, i: usize) -> &mut T {
+        &mut self.slice(i..i + 1)[0]
     }
 }
