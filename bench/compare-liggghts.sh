@@ -6,7 +6,9 @@
 # figures are medians over the rounds: on a shared machine one run of either code can be
 # a third slower than the next, so a single round measures the neighbours as much as the
 # codes. Last line: `speedup: X.XX`, segforce over LIGGGHTS on two cores (two threads
-# against two MPI ranks) for the larger bed, from the medians.
+# against two MPI ranks) for the larger bed, from the medians. Beside each median, the
+# figure from each case's fastest round: what the machine lets a code do undisturbed (a
+# neighbour on the machine only ever slows a run down).
 #
 # Usage: bench/compare-liggghts.sh [STEPS] [ROUNDS]   (defaults: 2000 timed steps, 3 rounds)
 set -euo pipefail
@@ -76,14 +78,17 @@ for line in open(sys.argv[1]):
 def median(key):
     return statistics.median(rate[key].values())
 
-print("%-10s %-8s %-6s %22s %24s %20s %9s" % ("code", "particles", "cores",
-      "steps/s·N (median)", "(each round)", "peak MiB", "rebuilds"))
+def best(key):
+    return max(rate[key].values())
+
+print("%-10s %-8s %-6s %22s %12s %24s %20s %9s" % ("code", "particles", "cores",
+      "steps/s·N (median)", "(best)", "(each round)", "peak MiB", "rebuilds"))
 for key in sorted(rate, key=lambda k: (k[1], k[0] != "segforce", k[2])):
     code, n, cores = key
     each = " ".join("%.2e" % rate[key][r] for r in sorted(rate[key]))
     mib, builds = meta[key]
     peak = "%.1f" % mib + (" (per rank)" if code == "liggghts" else "")
-    print("%-10s %-8d %-6d %22.4e %24s %20s %9s" % (code, n, cores, median(key), each, peak, builds))
+    print("%-10s %-8d %-6d %22.4e %12.4e %24s %20s %9s" % (code, n, cores, median(key), best(key), each, peak, builds))
 
 # Both codes read the same data file, so they count the same particles.
 sizes = sorted({k[1] for k in rate if k[0] == "segforce"})
@@ -93,14 +98,15 @@ for n, label in zip(sizes, ["7000", "27000"]):
     for cores in (1, 2):
         s, l = ("segforce", n, cores), ("liggghts", n, cores)
         each = ", ".join("%.2f" % (rate[s][r] / rate[l][r]) for r in rounds(s))
-        print("ratio segforce/LIGGGHTS, %s particles, %d core(s): %.2f (rounds: %s)"
-              % (label, cores, median(s) / median(l), each))
+        print("ratio segforce/LIGGGHTS, %s particles, %d core(s): %.2f (rounds: %s; best rounds: %.2f)"
+              % (label, cores, median(s) / median(l), each, best(s) / best(l)))
     for code in ("segforce", "liggghts"):
         one, two = (code, n, 1), (code, n, 2)
         each = ", ".join("%.0f" % (100 * rate[two][r] / (2 * rate[one][r])) for r in rounds(one))
         what = "2 threads" if code == "segforce" else "2 ranks"
-        print("%s parallel efficiency, %s particles, %s: %.0f %% (rounds: %s %%)"
-              % (code, label, what, 100 * median(two) / (2 * median(one)), each))
+        print("%s parallel efficiency, %s particles, %s: %.0f %% (rounds: %s %%; best rounds: %.0f %%)"
+              % (code, label, what, 100 * median(two) / (2 * median(one)), each,
+                 100 * best(two) / (2 * best(one))))
 big = sizes[-1]
 print("speedup: %.2f" % (median(("segforce", big, 2)) / median(("liggghts", big, 2))))
 PY
