@@ -138,7 +138,7 @@ pub struct NeighborList {
     pub entry_owner: Vec<u8>,
     /// The order in which the force loop visits each chunk's entries, as places in the
     /// chunk's range of entries: the pairs touching at the last evaluation first, then the
-    /// others (after a build: by bins of build gap, [`GAP_BINS`] over the skin). Whether an entry touches is then the same
+    /// others (by build gap after a build). Whether an entry touches is then the same
     /// answer for long runs, a branch the CPU predicts, where in list order it is a coin
     /// toss (a third of the pairs touch). Part of the state: the order in which a particle
     /// sums its pairs follows it.
@@ -236,12 +236,6 @@ const _: () = assert!(
     CHUNK <= 256,
     "entry_owner holds a place in a chunk in one byte"
 );
-
-/// Bins of the skin by which the first visit order ranks the pairs not touching. Along
-/// them the force loop's test "beyond the reach?" changes its answer once, but within the
-/// bin where the reach is (the reach grows from zero to about the skin between builds);
-/// a full sort by gap cost 40 % of a rebuild.
-const GAP_BINS: usize = 32;
 
 /// The particles of chunk `c` of `n`.
 pub(crate) fn chunk_range(c: usize, n: usize) -> std::ops::Range<usize> {
@@ -556,7 +550,6 @@ pub(crate) fn rebuild(
     // smaller old index; seen from the other side, ξ changes sign. Then each entry's gap,
     // and the first visit order: touching pairs in list order, then the others by gap.
     {
-        let bins_per_metre = GAP_BINS as f32 / settings.skin as f32;
         let identity = !sorted;
         let old_index = |k: usize| {
             if identity {
@@ -614,28 +607,16 @@ pub(crate) fn rebuild(
                     }
                 }
             }
-            // Touching pairs first, then the others by gap: a stable counting sort on
-            // their bins (entry order within each).
-            let group = |k: usize| {
-                if entries[k] & TOUCHING != 0 {
-                    0
-                } else {
-                    1 + ((gap[k].max(0.0) * bins_per_metre) as usize).min(GAP_BINS - 1)
-                }
-            };
-            let mut next = [0usize; GAP_BINS + 1];
-            for k in 0..order.len() {
-                next[group(k)] += 1;
+            let touching = |k: usize| entries[k] & TOUCHING != 0;
+            let listed = (0..order.len()).filter(|&k| touching(k));
+            let others = (0..order.len()).filter(|&k| !touching(k));
+            for (o, k) in order.iter_mut().zip(listed.chain(others)) {
+                *o = k as u32;
             }
-            let mut first = 0;
-            for slot in &mut next {
-                (*slot, first) = (first, first + *slot);
-            }
-            for k in 0..order.len() {
-                let g = group(k);
-                order[next[g]] = k as u32;
-                next[g] += 1;
-            }
+            let apart = (0..order.len()).filter(|&k| touching(k)).count();
+            order[apart..].sort_unstable_by(|&a, &b| {
+                gap[a as usize].total_cmp(&gap[b as usize]).then(a.cmp(&b))
+            });
         });
     }
     list.reach = 0.0;
