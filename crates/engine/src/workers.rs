@@ -5,60 +5,175 @@
 //! over single chunks of another's block once its own is done. The results do not depend
 //! on who computes which chunk.
 //!
-//! Between passes the threads stay awake. A step has three short parallel passes with a
-//! little serial work between them. An idle rayon worker parks after about 33
-//! `sched_yield`s (~10 µs) and must then be woken by the next pass, which on a virtual
-//! machine costs more than the gap itself: a two-thread run parked about twice a step and
-//! used 1.75 of its 2 CPUs. While a [`SpinningWorkers`] guard lives, the pool's other
-//! workers wait for work by polling instead (as MPI ranks and OpenMP's active wait do).
-//! Each poll that finds nothing yields the CPU to the OS (`sched_yield`): on a machine with
-//! cores to spare it returns at once, but with more threads than free cores (a pool larger
-//! than the machine, or other runs beside this one) a bare spin would keep the thread that
-//! holds the work off its core: three threads on two cores ran 15× slower that way. (A
-//! spin on the `pause` instruction instead, which wakes faster, made the 7k bench on two
-//! threads about 10 % slower on this project's virtual machine.)
+//! A step has three short parallel passes (at 7,000 particles on two threads, about 100 µs
+//! each) with a little serial work between them. While a [`SpinningWorkers`] guard lives,
+//! the pool's other threads form a team with the thread that steps: they poll a word that
+//! it bumps to start a pass, run their share, and check in on a counter that it polls.
+//! Through rayon, whose waiting threads look for work between `sched_yield`s (about a
+//! microsecond each on a virtual machine), the other thread started its share 1.2 µs late
+//! and the pass returned 2.4–3.2 µs after both had finished; in the team, 0.4 µs and
+//! 0.6 µs (instrumented 7k runs on two threads). Between passes the team's workers also
+//! run the pool's own rayon jobs (the rebuild's permutation, a sampler). A rayon worker
+//! left idle parks after about 33 yields and must be woken by the next pass, which costs
+//! more than the gap itself: a two-thread run parked about twice a step and used 1.75 of
+//! its 2 CPUs before workers were kept polling.
+//!
+//! A waiting thread spins on plain loads for a few microseconds, then yields its core to
+//! the OS at each poll: with more threads than free cores (a pool larger than the machine,
+//! or other runs beside this one) a thread that only spins keeps the one holding the work
+//! off its core (three threads on two cores once ran 15× slower that way). The spin does
+//! not use the `pause` instruction: with it, the 7k bench on two threads ran 10–15 %
+//! slower on this project's virtual machine (a hypervisor may take a `pause` loop as a
+//! sign to deschedule the virtual CPU).
+//!
+//! A pass that panics on the stepping thread is re-raised once the workers are done with
+//! it; a panic on a worker aborts the process (rayon's rule for spawned work), where
+//! waiting for its check-in would hang.
 
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
+use std::cell::{RefCell, UnsafeCell};
+use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 
-/// Makes the other workers of the current rayon pool poll for work until dropped. Does
-/// nothing outside a pool's `install` (the caller's thread is then not a worker, and a test
-/// harness may be running other work on the global pool) or with a single thread.
+/// Polls without finding work before a waiting thread starts yielding its core at each
+/// poll (a few microseconds: longer than the serial work between two passes).
+const SPINS_BEFORE_YIELDING: u32 = 2_000;
+
+/// A pass as the workers see it: the stepping thread's closure, called with the caller's
+/// pool index. Valid only while that pass runs (see [`Team::run`]).
+type Pass = *const (dyn Fn(usize) + Sync);
+
+/// What the stepping thread shares with the workers of its team.
+struct Team {
+    /// Bumped by the stepping thread to start a pass.
+    epoch: AtomicU64,
+    /// The pass of the current epoch, written before the epoch is bumped.
+    pass: UnsafeCell<Option<Pass>>,
+    /// Workers that have finished the pass of the current epoch.
+    finished: AtomicUsize,
+    /// The workers besides the stepping thread.
+    workers: usize,
+    /// Set when the guard drops: the workers go back to rayon.
+    done: AtomicBool,
+}
+
+// SAFETY: `pass` is written by the stepping thread only while no worker reads it (before
+// the epoch that publishes it is bumped, and after every worker has checked in).
+unsafe impl Sync for Team {}
+unsafe impl Send for Team {}
+
+thread_local! {
+    /// The team this thread steps with, while its [`SpinningWorkers`] guard lives.
+    static TEAM: RefCell<Option<Arc<Team>>> = const { RefCell::new(None) };
+}
+
+impl Team {
+    /// Runs `pass` on the calling thread and on every worker, each with its pool index,
+    /// and returns once all have finished.
+    fn run(&self, me: usize, pass: &(dyn Fn(usize) + Sync)) {
+        // SAFETY: the lifetime is erased for the workers, who call the pass only between
+        // the epoch bump below and their check-in, which this function waits for before it
+        // returns (or unwinds) and the closure goes out of scope.
+        let erased: Pass = unsafe { std::mem::transmute::<&(dyn Fn(usize) + Sync), Pass>(pass) };
+        unsafe { *self.pass.get() = Some(erased) };
+        self.finished.store(0, Ordering::Relaxed);
+        self.epoch.fetch_add(1, Ordering::Release);
+        let own = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| pass(me)));
+        let mut idle = 0;
+        while self.finished.load(Ordering::Acquire) < self.workers {
+            wait(&mut idle);
+        }
+        unsafe { *self.pass.get() = None };
+        if let Err(panic) = own {
+            std::panic::resume_unwind(panic);
+        }
+    }
+
+    /// A worker's loop: each pass once, rayon jobs in between, until the guard drops.
+    fn serve(&self, me: usize) {
+        // From the team's first epoch: a worker may join after the first pass was posted,
+        // which waits for it (each worker runs every pass once).
+        let mut seen = 0;
+        let mut idle = 0;
+        let mut polls = 0u32;
+        while !self.done.load(Ordering::Acquire) {
+            let epoch = self.epoch.load(Ordering::Acquire);
+            if epoch != seen {
+                seen = epoch;
+                // SAFETY: published before the epoch (Release/Acquire); valid until this
+                // worker checks in.
+                let pass = unsafe { &*(*self.pass.get()).expect("a pass is published") };
+                pass(me);
+                self.finished.fetch_add(1, Ordering::Release);
+                idle = 0;
+                continue;
+            }
+            // Now and then, one pending job of the pool (rayon's own work).
+            polls = polls.wrapping_add(1);
+            if polls.is_multiple_of(64) && rayon::yield_now() == Some(rayon::Yield::Executed) {
+                idle = 0;
+            } else {
+                wait(&mut idle);
+            }
+        }
+    }
+}
+
+/// One poll of a waiting thread: nothing (the caller's next load is the spin), or once it
+/// has waited long, a `sched_yield`.
+fn wait(idle: &mut u32) {
+    if *idle < SPINS_BEFORE_YIELDING {
+        *idle += 1;
+    } else {
+        std::thread::yield_now();
+    }
+}
+
+/// Makes the other workers of the current rayon pool run the engine's passes with the
+/// calling thread, polling between them, until dropped. Does nothing outside a pool's
+/// `install` (the caller's thread is then not a worker, and a test harness may be running
+/// other work on the global pool), with a single thread, or when the calling thread
+/// already has a team (an outer guard).
 pub struct SpinningWorkers {
-    done: Option<Arc<AtomicBool>>,
+    team: Option<Arc<Team>>,
 }
 
 impl SpinningWorkers {
     pub fn start() -> Self {
+        let none = SpinningWorkers { team: None };
         let (Some(me), true) = (
             rayon::current_thread_index(),
             rayon::current_num_threads() > 1,
         ) else {
-            return SpinningWorkers { done: None };
+            return none;
         };
-        let done = Arc::new(AtomicBool::new(false));
-        let flag = Arc::clone(&done);
+        if TEAM.with(|t| t.borrow().is_some()) {
+            return none;
+        }
+        let team = Arc::new(Team {
+            epoch: AtomicU64::new(0),
+            pass: UnsafeCell::new(None),
+            finished: AtomicUsize::new(0),
+            workers: rayon::current_num_threads() - 1,
+            done: AtomicBool::new(false),
+        });
+        let shared = Arc::clone(&team);
         rayon::spawn_broadcast(move |ctx| {
             // The caller's own copy returns at once: it must go on with the steps.
-            if ctx.index() == me {
-                return;
-            }
-            while !flag.load(Ordering::Acquire) {
-                // Runs one pending job of the pool (a chunk of a pass) if there is one.
-                if let Some(rayon::Yield::Idle) = rayon::yield_now() {
-                    std::thread::yield_now();
-                }
+            if ctx.index() != me {
+                shared.serve(ctx.index());
             }
         });
-        SpinningWorkers { done: Some(done) }
+        TEAM.with(|t| *t.borrow_mut() = Some(Arc::clone(&team)));
+        SpinningWorkers { team: Some(team) }
     }
 }
 
 impl Drop for SpinningWorkers {
     fn drop(&mut self) {
-        if let Some(done) = &self.done {
-            done.store(true, Ordering::Release);
+        if let Some(team) = &self.team {
+            team.done.store(true, Ordering::Release);
+            TEAM.with(|t| *t.borrow_mut() = None);
         }
     }
 }
@@ -153,7 +268,8 @@ impl ChunkQueue {
 }
 
 /// Runs `work` once on every chunk index in `0..chunks`, spread over the current rayon
-/// pool's threads as [`ChunkQueue`] says, and returns the threads' states combined:
+/// pool's threads as [`ChunkQueue`] says (by the team of a [`SpinningWorkers`] guard when
+/// the calling thread has one, else by rayon), and returns the threads' states combined:
 /// each thread's starts as `init()` and collects its chunks' results. Which thread runs
 /// which chunk, and the order in which states are combined, depend on timing: `work` must
 /// write only its chunk's own data and `combine` must not care about order.
@@ -179,12 +295,30 @@ pub(crate) fn over_chunks<S: Send>(
         }
         state
     };
-    (0..threads)
-        .into_par_iter()
-        .with_max_len(1)
-        .map(|_| share(rayon::current_thread_index().unwrap_or(0)))
-        .reduce_with(combine)
-        .expect("a pool has a thread")
+    let team = TEAM.with(|t| t.borrow().clone());
+    match (team, rayon::current_thread_index()) {
+        (Some(team), Some(me)) => {
+            let result: Mutex<Option<S>> = Mutex::new(None);
+            team.run(me, &|index| {
+                let state = share(index);
+                let mut result = result.lock().expect("no pass panicked");
+                *result = Some(match result.take() {
+                    Some(other) => combine(other, state),
+                    None => state,
+                });
+            });
+            result
+                .into_inner()
+                .expect("no pass panicked")
+                .expect("the stepping thread ran its share")
+        }
+        _ => (0..threads)
+            .into_par_iter()
+            .with_max_len(1)
+            .map(|_| share(rayon::current_thread_index().unwrap_or(0)))
+            .reduce_with(combine)
+            .expect("a pool has a thread"),
+    }
 }
 
 /// [`over_chunks`] without a state: `work` on every chunk index in `0..chunks`, once.
@@ -207,32 +341,42 @@ mod tests {
         assert_eq!(queue.claim(0), None);
     }
 
-    /// However the threads race, every chunk is worked on exactly once and every thread's
-    /// state reaches the result.
+    /// However the threads race, with a team or through rayon, every chunk is worked on
+    /// exactly once and every thread's state reaches the result; rayon's own jobs still
+    /// run while the team polls.
     #[test]
     fn every_chunk_is_worked_on_once() {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(4)
             .build()
             .unwrap();
-        for chunks in [0, 1, 3, 4, 5, 97, 1000] {
-            let seen: Vec<AtomicU64> = (0..chunks).map(|_| AtomicU64::new(0)).collect();
-            let sum = pool.install(|| {
-                over_chunks(
-                    chunks,
-                    || 0,
-                    |sum, c| {
-                        seen[c].fetch_add(1, Ordering::Relaxed);
-                        *sum += c;
-                    },
-                    |a, b| a + b,
-                )
+        for team in [false, true] {
+            pool.install(|| {
+                let _team = team.then(SpinningWorkers::start);
+                // A second guard adds nothing: the outer guard's team stays.
+                let nested = team.then(SpinningWorkers::start);
+                assert!(nested.is_none_or(|guard| guard.team.is_none()));
+                assert_eq!(TEAM.with(|t| t.borrow().is_some()), team);
+                for chunks in [0, 1, 3, 4, 5, 97, 1000] {
+                    let seen: Vec<AtomicU64> = (0..chunks).map(|_| AtomicU64::new(0)).collect();
+                    let sum = over_chunks(
+                        chunks,
+                        || 0,
+                        |sum, c| {
+                            seen[c].fetch_add(1, Ordering::Relaxed);
+                            *sum += c;
+                        },
+                        |a, b| a + b,
+                    );
+                    assert!(
+                        seen.iter().all(|s| s.load(Ordering::Relaxed) == 1),
+                        "{chunks}"
+                    );
+                    assert_eq!(sum, chunks * chunks.saturating_sub(1) / 2);
+                    let through_rayon: usize = (0..chunks).into_par_iter().sum();
+                    assert_eq!(through_rayon, sum);
+                }
             });
-            assert!(
-                seen.iter().all(|s| s.load(Ordering::Relaxed) == 1),
-                "{chunks}"
-            );
-            assert_eq!(sum, chunks * chunks.saturating_sub(1) / 2);
         }
     }
 }
