@@ -599,8 +599,9 @@ mod tests {
 
         // The next visit order: per chunk, each entry once, the touching ones first.
         for chunk in 0..p.len().div_ceil(CHUNK) {
-            let first = list.offsets[chunk * CHUNK] as usize;
-            let end = list.offsets[((chunk + 1) * CHUNK).min(p.len())] as usize;
+            let particles = chunk_range(chunk, p.len());
+            let first = list.offsets[particles.start] as usize;
+            let end = list.offsets[particles.end] as usize;
             let order = &list.visit_order[first..end];
             let mut seen: Vec<u32> = order.to_vec();
             seen.sort_unstable();

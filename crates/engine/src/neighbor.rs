@@ -571,9 +571,9 @@ pub(crate) fn rebuild(
         let order_out = SharedMut::new(&mut list.visit_order);
         let gap_out = SharedMut::new(&mut list.build_gap);
         for_each_chunk(n_chunks, |chunk| {
-            let end = ((chunk + 1) * CHUNK).min(n);
-            let base = offsets[chunk * CHUNK] as usize;
-            let range = base..offsets[end] as usize;
+            let particles = chunk_range(chunk, n);
+            let base = offsets[particles.start] as usize;
+            let range = base..offsets[particles.end] as usize;
             // SAFETY: chunks own disjoint particle ranges, hence disjoint entry ranges.
             let (entries, history, order, gap) = unsafe {
                 (
@@ -583,7 +583,7 @@ pub(crate) fn rebuild(
                     gap_out.slice(range),
                 )
             };
-            for i in chunk * CHUNK..end {
+            for i in particles {
                 let oi = old_index(i);
                 for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
                     let j = entries[k] as usize;

@@ -198,7 +198,7 @@ fn unpack(word: u64) -> (usize, usize) {
 /// claims its own block's chunks from the front, then, when it has none left, the last
 /// chunk of the fullest other block, one at a time. So each thread works on the same
 /// particles pass after pass, whose data stay in its own cache (handing every chunk to
-/// whichever thread asked first, as rayon does, made the 7k bench about 10 % slower on two
+/// whichever thread asked first, as rayon does, made the 7k bench about 5 % slower on two
 /// threads), and a thread that the machine slows down is relieved one chunk at a time.
 struct ChunkQueue {
     blocks: [Block; MAX_BLOCKS],

@@ -375,8 +375,8 @@ mod tests {
                 widest / d,
                 hole / d
             );
-            // Through the widest hole, with the wall's ±d/4 in height, no bed pair passes.
-            assert!((widest.powi(2) + (0.25 * d).powi(2)).sqrt() < min_gap);
+            // Through the widest hole, with the wall's jitter in height, no bed pair passes.
+            assert!((widest.powi(2) + (WALL_JITTER * d).powi(2)).sqrt() < min_gap);
         }
     }
 }
