@@ -3,7 +3,8 @@
 //! depend on the number of threads.
 
 use crate::contact::{
-    hertz_history, ContactInput, ContactModel, Lane, LaneVec, PairParameters, LANES,
+    contact_force, ContactInput, ContactModel, Hertz, Hooke, Lane, LaneVec, NormalForce,
+    NormalModel, PairParameters, Plain, Synchronized, TangentialForce, TangentialScheme, LANES,
 };
 use crate::neighbor::{
     chunk_range, NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING,
@@ -204,11 +205,13 @@ fn components(v: LaneVec) -> [[f64; LANES]; 3] {
     [v.x.to_array(), v.y.to_array(), v.z.to_array()]
 }
 
-/// Evaluates the batch's contacts and writes their results, in the order they were pushed.
+/// Evaluates the batch's contacts with normal law `N` and tangential scheme `T` and writes
+/// their results, in the order they were pushed.
 #[inline(always)]
-fn evaluate(
+fn evaluate<N: NormalForce, T: TangentialForce>(
     batch: &mut ContactBatch,
     model: &ContactModel,
+    normal: &N,
     uniform: Option<&PairParameters>,
     history_dt: f64,
     out: &mut ChunkOutput,
@@ -231,16 +234,13 @@ fn evaluate(
             radius_i: batch.lane(1, g),
             radius_j: batch.lane(2, g),
             inv_mass_sum: batch.lane(3, g),
-            y_star: pair_lane(|p| p.y_star),
-            g_star: pair_lane(|p| p.g_star),
-            damping_factor: pair_lane(|p| p.damping_factor),
-            tangential_ratio: pair_lane(|p| p.tangential_ratio),
             friction: pair_lane(|p| p.friction),
         };
         let mut xi = batch.lane_vec(4, g);
-        let result = hertz_history(
+        let result = contact_force::<N, T>(
             &input,
-            model.scheme,
+            normal,
+            &N::pair_lanes(pair_lane),
             model.limit_normal_force,
             history_dt,
             &mut xi,
@@ -273,7 +273,8 @@ fn evaluate(
 /// contact keep zeros in the buffers, so that gathering needs no test. Touching pairs are
 /// collected in batches and evaluated [`LANES`] at a time; each particle sums its pairs in
 /// the list's [`NeighborList::visit_order`], which this pass renews (touching pairs first)
-/// through `next_order`, working memory of any content.
+/// through `next_order`, working memory of any content. The model's laws are chosen here,
+/// once per pass: the loop is compiled for each.
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,
@@ -281,6 +282,43 @@ pub(crate) fn contact_forces(
     domain: &Domain,
     model: &ContactModel,
     history_dt: f64,
+) {
+    let args = (p, list, next_order, domain, model, history_dt);
+    match (model.normal, model.scheme) {
+        (NormalModel::Hertz, TangentialScheme::Plain) => contact_forces_with::<_, Plain>(Hertz, args),
+        (NormalModel::Hertz, TangentialScheme::Synchronized) => {
+            contact_forces_with::<_, Synchronized>(Hertz, args)
+        }
+        (
+            NormalModel::Hooke {
+                characteristic_velocity,
+            },
+            scheme,
+        ) => {
+            let law = Hooke {
+                characteristic_velocity,
+            };
+            match scheme {
+                TangentialScheme::Plain => contact_forces_with::<_, Plain>(law, args),
+                TangentialScheme::Synchronized => contact_forces_with::<_, Synchronized>(law, args),
+            }
+        }
+    }
+}
+
+type ForceArgs<'a> = (
+    &'a mut Particles,
+    &'a mut NeighborList,
+    &'a mut Vec<u32>,
+    &'a Domain,
+    &'a ContactModel,
+    f64,
+);
+
+/// [`contact_forces`] with normal law `N` and tangential scheme `T`.
+fn contact_forces_with<N: NormalForce, T: TangentialForce>(
+    normal: N,
+    (p, list, next_order, domain, model, history_dt): ForceArgs,
 ) {
     // All of length n, so that one bounds check on j covers every array.
     let n = p.len();
@@ -391,10 +429,10 @@ pub(crate) fn contact_forces(
                     [d2, ri, rj, inv_mass[i] + inv_mass[j]],
                 );
                 if batch.len == BATCH {
-                    evaluate(batch, model, uniform, history_dt, &mut out);
+                    evaluate::<N, T>(batch, model, &normal, uniform, history_dt, &mut out);
                 }
             }
-            evaluate(batch, model, uniform, history_dt, &mut out);
+            evaluate::<N, T>(batch, model, &normal, uniform, history_dt, &mut out);
         },
         |batch, _| batch,
     );
@@ -486,7 +524,7 @@ pub(crate) fn gather_and_kick<F: Forcing>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::{Material, TangentialScheme};
+    use crate::contact::Material;
     use crate::neighbor::{rebuild, NeighborSettings, RebuildScratch};
     use rand::{Rng, SeedableRng};
 
@@ -543,8 +581,25 @@ mod tests {
     /// own pair's parameters, also when one group of lanes mixes pairs of materials.
     #[test]
     fn batched_contacts_equal_contacts_evaluated_alone() {
+        for normal in [
+            NormalModel::Hertz,
+            NormalModel::Hooke {
+                characteristic_velocity: 0.5,
+            },
+        ] {
+            for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
+                batched_contacts_equal_contacts_evaluated_alone_with(normal, scheme);
+            }
+        }
+    }
+
+    fn batched_contacts_equal_contacts_evaluated_alone_with(
+        normal: NormalModel,
+        scheme: TangentialScheme,
+    ) {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
         let (mut p, mut list, domain, model) = jittered_bed(&mut rng);
+        let model = ContactModel { scheme, ..model }.with_normal(normal);
         assert!(model.uniform_pair().is_none());
         let history_before = list.history.clone();
         let dt = 1e-5;
@@ -580,14 +635,10 @@ mod tests {
                     v_rel: splat(p.velocity[i] - p.velocity[j]),
                     omega_i: splat(p.angular_velocity[i]),
                     omega_j: splat(p.angular_velocity[j]),
-                    y_star: Lane::splat(pair.y_star),
-                    g_star: Lane::splat(pair.g_star),
-                    damping_factor: Lane::splat(pair.damping_factor),
-                    tangential_ratio: Lane::splat(pair.tangential_ratio),
                     friction: Lane::splat(pair.friction),
                 };
                 let mut xi = splat(xi_before);
-                let alone = hertz_history(&input, model.scheme, false, dt, &mut xi);
+                let alone = crate::contact::contact_force_of(&model, pair, &input, dt, &mut xi);
                 let force = alone.force.get(0);
                 let f32s = |v: Vec3| [v.x as f32, v.y as f32, v.z as f32];
                 assert_eq!(list.pair_load[e].force, f32s(force), "entry {e}");

@@ -26,7 +26,7 @@ mod timestep;
 mod workers;
 
 pub use checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT_VERSION};
-pub use contact::{ContactModel, Material, PairParameters, TangentialScheme};
+pub use contact::{ContactModel, Material, NormalModel, PairParameters, TangentialScheme};
 pub use error::EngineError;
 pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
 pub use particles::{Particles, BODY_FREE};

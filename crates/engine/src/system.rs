@@ -566,7 +566,8 @@ impl System {
             .sum()
     }
 
-    /// Elastic energy stored in the normal Hertz springs, Σ_pairs 8/15 Y* sqrt(R*) δ^{5/2} [J].
+    /// Elastic energy stored in the normal springs of the contacts, as the contact model's
+    /// normal law gives it ([`crate::NormalModel::elastic_energy`]) [J].
     pub fn normal_elastic_energy(&self) -> f64 {
         let p = &self.particles;
         let shifts = self.domain.image_shifts();
@@ -577,7 +578,11 @@ impl System {
                 if overlap > 0.0 {
                     let pair = self.contact.pair(p.material[i], p.material[j]);
                     let r_star = p.radius[i] * p.radius[j] / (p.radius[i] + p.radius[j]);
-                    energy += 8.0 / 15.0 * pair.y_star * r_star.sqrt() * overlap.powf(2.5);
+                    let m_star = 1.0 / (p.inv_mass[i] + p.inv_mass[j]);
+                    energy += self
+                        .contact
+                        .normal
+                        .elastic_energy(pair, r_star, m_star, overlap);
                 }
             }
         }

@@ -22,8 +22,11 @@ pub fn rayleigh_time(radius: f64, density: f64, youngs_modulus: f64, poisson_rat
 #[derive(Clone, Debug, Serialize)]
 pub struct TimeStepReport {
     pub dt: f64,
-    /// Hertz collision time of two of the smallest free particles at the characteristic speed [s].
+    /// Collision time of two of the smallest free particles at the characteristic speed,
+    /// under the contact model's normal law [s].
     pub collision_time: f64,
+    /// That law's name.
+    pub law: &'static str,
     /// Rayleigh time of the smallest free particle [s].
     pub rayleigh_time: f64,
     /// Characteristic impact speed used for the collision time [m/s].
@@ -42,8 +45,9 @@ impl std::fmt::Display for TimeStepReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,
-            "dt = {:.3e} s; Hertz collision time {:.3e} s at {} m/s (t_c/dt = {:.1}); Rayleigh time {:.3e} s (dt/T_R = {:.3})",
+            "dt = {:.3e} s; {} collision time {:.3e} s at {} m/s (t_c/dt = {:.1}); Rayleigh time {:.3e} s (dt/T_R = {:.3})",
             self.dt,
+            self.law,
             self.collision_time,
             self.characteristic_speed,
             self.collision_time / self.dt,
@@ -73,12 +77,13 @@ impl System {
             .pair(p.material[smallest], p.material[smallest]);
         let report = TimeStepReport {
             dt: self.dt,
-            collision_time: hertz_collision_time(
-                0.5 * p.mass[smallest],
+            collision_time: self.contact.normal.collision_time(
+                pair,
                 0.5 * r,
-                pair.y_star,
+                0.5 * p.mass[smallest],
                 characteristic_speed,
             ),
+            law: self.contact.normal.name(),
             rayleigh_time: rayleigh_time(
                 r,
                 density,

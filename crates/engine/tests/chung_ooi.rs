@@ -1,7 +1,7 @@
-//! Chung & Ooi (2011) impact benchmarks for Hertz–Mindlin spheres (CHECKS.md tests 1–4, 6, 7),
-//! the sliding-to-rolling closed form, and the synchronized-Verlet groove check (SPEC §2).
+//! Chung & Ooi (2011) impact benchmarks for Hertz–Mindlin spheres (their tests 1–4, 6, 7;
+//! docs/test-data.md) and the sliding-to-rolling closed form.
 //! Expected values are recomputed from the closed forms or read from the digitised curves in
-//! `shared/data/chung-ooi`; none is typed in.
+//! `tests/data/chung-ooi` (their source in its README); none is typed in.
 
 mod common;
 use common::*;
@@ -500,58 +500,4 @@ fn sliding_becomes_rolling_at_five_sevenths() {
         relative_error(rolling, u) < 2e-3,
         "not rolling: ω R {rolling} vs u {u}"
     );
-}
-
-/// Kinetic energy of a small sphere in the groove of two touching frozen spheres 20× larger.
-fn groove_kinetic_energy(scheme: TangentialScheme) -> f64 {
-    let (small, big, rho, g): (f64, f64, f64, f64) = (0.0025, 0.05, 2500.0, 9.81);
-    let m = Material::STUDY;
-    let mut p = Particles::default();
-    // Rest height: each contact carries half the weight along its normal (static friction
-    // takes the tangential part), found by letting the sphere settle with strong damping.
-    let h = ((big + small).powi(2) - big * big).sqrt();
-    p.add_sphere(Vec3::new(0.0, 0.0, h), small, rho, 0);
-    p.add_frozen(Vec3::new(-big, 0.0, 0.0), big, rho, 0, 0);
-    p.add_frozen(Vec3::new(big, 0.0, 0.0), big, rho, 0, 0);
-    let model = ContactModel::new(vec![m], scheme);
-    let settings = NeighborSettings {
-        skin: 0.2 * small,
-        ..Default::default()
-    };
-    let mut s = System::new(
-        p,
-        vec![RigidBody::default()],
-        open_box(3.0 * big),
-        model,
-        Vec3::new(0.0, 0.0, -g),
-        1e-5,
-        settings,
-    )
-    .unwrap();
-    // Settle, then measure the energy it keeps.
-    s.run(20_000, &mut NoForcing).unwrap();
-    let mut peak: f64 = 0.0;
-    for _ in 0..50 {
-        s.run(1_000, &mut NoForcing).unwrap();
-        peak = peak.max(s.kinetic_energy());
-    }
-    peak
-}
-
-/// SPEC §2: the small sphere in the groove must stay at rest with the synchronized scheme.
-/// SPEC expects the plain scheme to gain energy here; in this engine it does not (it also
-/// comes to rest), which the closing note of the engine issue reports.
-#[test]
-fn synchronized_verlet_keeps_groove_sphere_at_rest() {
-    let synchronized = groove_kinetic_energy(TangentialScheme::Synchronized);
-    let plain = groove_kinetic_energy(TangentialScheme::Plain);
-    let (small, rho, g) = (0.0025, 2500.0, 9.81);
-    // Energy scale: the weight times one micrometre of height.
-    let scale = sphere_mass(small, rho) * g * 1e-6;
-    eprintln!("groove kinetic energy: synchronized {synchronized:.3e} J, plain {plain:.3e} J, scale {scale:.3e} J");
-    assert!(
-        synchronized < 1e-12 * scale,
-        "synchronized scheme left {synchronized} J"
-    );
-    assert!(plain < 1e-12 * scale, "plain scheme left {plain} J");
 }

@@ -135,7 +135,7 @@ pub fn relative_error(a: f64, b: f64) -> f64 {
 /// Curves of a Chung & Ooi data file, by block name.
 pub fn chung_ooi_curves(file: &str) -> Vec<(String, Vec<(f64, f64)>)> {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/chung-ooi")
+        .join("tests/data/chung-ooi")
         .join(file);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     let mut curves: Vec<(String, Vec<(f64, f64)>)> = Vec::new();

@@ -1,13 +1,26 @@
-//! The contact law: LIGGGHTS `gran model hertz tangential history` (SPEC §2).
+//! The contact law (docs/contact-law.md): a normal sub-model ([`NormalModel`]: LIGGGHTS
+//! `model hertz`, the study's, or `model hooke`) and a tangential one (LIGGGHTS
+//! `tangential history`, ξ advanced by a [`TangentialScheme`]), each declaring the contact
+//! history it keeps; the force loop is compiled for each combination. Room for more
+//! sub-models (rolling resistance, cohesion) sits beside them: a sub-model adds its force
+//! and torque in [`contact_force`] and declares its history.
 //!
 //! Every expression below is written so that evaluating the pair as (i, j) and as (j, i)
 //! gives forces that are exact negatives in floating point (only negation, commutative
 //! sums and products), so the result does not depend on which side the list stores.
 
+mod normal;
+mod tangential;
+
+pub(crate) use normal::{Hertz, Hooke, NormalForce, NormalInput};
+pub use normal::NormalModel;
+pub(crate) use tangential::{Plain, Synchronized, TangentialForce};
+pub use tangential::TangentialScheme;
+
 #[cfg(test)]
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
-use wide::{f64x4, CmpGt};
+use wide::f64x4;
 
 /// A particle or wall material.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
@@ -32,17 +45,6 @@ impl Material {
     };
 }
 
-/// How the tangential displacement ξ is advanced (SPEC §2, "Known pitfall").
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
-pub enum TangentialScheme {
-    /// LIGGGHTS: full-step normal, half-step velocities; ξ projected onto the tangent plane.
-    #[default]
-    Plain,
-    /// Vyas et al. 2025 (LAMMPS `synchronized_verlet`): ξ advanced in the half-step
-    /// tangent plane, then rotated into the full-step plane.
-    Synchronized,
-}
-
 /// Mixed parameters of one pair of materials, precomputed once.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PairParameters {
@@ -58,6 +60,9 @@ pub struct PairParameters {
     pub friction: f64,
     /// Restitution e [-], kept for reports.
     pub restitution: f64,
+    /// The Hooke law's damping constant 4 / (1 + (π / ln e)²) [-], so that
+    /// γ_n = sqrt(this · m* k_n).
+    pub hooke_damping: f64,
 }
 
 impl PairParameters {
@@ -77,16 +82,18 @@ impl PairParameters {
             tangential_ratio: (4.0 * g_star / y_star).sqrt(),
             friction,
             restitution,
+            hooke_damping: 4.0 / (1.0 + (std::f64::consts::PI / ln_e).powi(2)),
         }
     }
 }
 
-/// Materials and their pairwise parameters, with the tangential scheme.
+/// Materials and their pairwise parameters, with the normal law and the tangential scheme.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct ContactModel {
     pub materials: Vec<Material>,
     /// Row-major `materials.len()²` table.
     pub pairs: Vec<PairParameters>,
+    pub normal: NormalModel,
     pub scheme: TangentialScheme,
     /// LIGGGHTS `limitForce`: clamp the normal force at zero so that damping never pulls
     /// the spheres together at the end of a contact. Off by default, as in LIGGGHTS 3.8.
@@ -109,9 +116,15 @@ impl ContactModel {
         ContactModel {
             materials,
             pairs,
+            normal: NormalModel::Hertz,
             scheme,
             limit_normal_force: false,
         }
+    }
+
+    /// The same model with another normal law.
+    pub fn with_normal(self, normal: NormalModel) -> Self {
+        ContactModel { normal, ..self }
     }
 
     /// Sets restitution and friction of the pair of materials (a, b), both orders.
@@ -242,11 +255,7 @@ pub(crate) struct ContactInput {
     pub v_rel: LaneVec,
     pub omega_i: LaneVec,
     pub omega_j: LaneVec,
-    /// The pair's [`PairParameters`], lane by lane.
-    pub y_star: Lane,
-    pub g_star: Lane,
-    pub damping_factor: Lane,
-    pub tangential_ratio: Lane,
+    /// The pair's friction coefficient μ_p [-].
     pub friction: Lane,
 }
 
@@ -258,88 +267,111 @@ pub(crate) struct ContactOutput {
     pub torque_j: LaneVec,
 }
 
-/// Normal unit vector, or its half-step counterpart, and the tangential relative velocity
-/// of i's surface to j's at the contact point for the normal `n`.
-#[inline(always)]
-fn tangential_velocity(input: &ContactInput, lever_i: Lane, lever_j: Lane, n: LaneVec) -> LaneVec {
-    let v_n = n.scale(input.v_rel.dot(n));
-    let spin = (input.omega_i.scale(lever_i) + input.omega_j.scale(lever_j)).cross(n);
-    input.v_rel - v_n - spin
-}
-
-/// Rotates ξ into the plane normal to `n`, keeping its length (ξ = 0 stays 0).
-#[inline(always)]
-fn rotate_into_plane(xi: LaneVec, n: LaneVec) -> LaneVec {
-    let len2 = xi.length_squared();
-    let projected = xi - n.scale(xi.dot(n));
-    let p2 = projected.length_squared();
-    let scale = p2.cmp_gt(Lane::ZERO).blend((len2 / p2).sqrt(), Lane::ONE);
-    projected.scale(scale)
-}
-
-/// Evaluates [`LANES`] contacts at once, advancing their tangential displacements `xi` in
+/// Evaluates [`LANES`] contacts at once with normal sub-model `N` (its per-pair constants
+/// in `pair`) and tangential scheme `T`, advancing their tangential displacements `xi` in
 /// place. Branch-free: both sides of every choice are computed and one is kept per lane, so
 /// the lanes are independent and each gives what a contact evaluated alone gives.
 #[inline(always)]
-pub(crate) fn hertz_history(
+pub(crate) fn contact_force<N: NormalForce, T: TangentialForce>(
     input: &ContactInput,
-    scheme: TangentialScheme,
+    normal: &N,
+    pair: &N::PairLanes,
     limit_normal_force: bool,
     dt: f64,
     xi: &mut LaneVec,
 ) -> ContactOutput {
+    const {
+        assert!(
+            N::HISTORY + T::HISTORY <= 3,
+            "the list keeps three values of history per contact"
+        )
+    };
     let half = Lane::HALF;
     let inv_dist = Lane::ONE / input.dist;
     let n = input.r.scale(inv_dist);
     let overlap = (input.radius_i + input.radius_j) - input.dist;
-    let r_star = input.radius_i * input.radius_j / (input.radius_i + input.radius_j);
-    let m_star = Lane::ONE / input.inv_mass_sum;
-    let sqrt_rd = (r_star * overlap).sqrt();
-    // S_n = 2 Y* sqrt(R* δ), k_n = 4/3 Y* sqrt(R* δ), k_t = S_t = 8 G* sqrt(R* δ).
-    let s_n = Lane::splat(2.0) * input.y_star * sqrt_rd;
-    let k_n = Lane::splat(4.0 / 3.0) * input.y_star * sqrt_rd;
-    let k_t = Lane::splat(8.0) * input.g_star * sqrt_rd;
-    let gamma_n = input.damping_factor * (s_n * m_star).sqrt();
-    let gamma_t = gamma_n * input.tangential_ratio;
-
-    let v_n = input.v_rel.dot(n);
-    let f_n = k_n * overlap - gamma_n * v_n;
+    let response = normal.respond(
+        pair,
+        &NormalInput {
+            overlap,
+            r_star: input.radius_i * input.radius_j / (input.radius_i + input.radius_j),
+            m_star: Lane::ONE / input.inv_mass_sum,
+            v_n: input.v_rel.dot(n),
+        },
+    );
     let f_n = if limit_normal_force {
-        f_n.max(Lane::ZERO)
+        response.force.max(Lane::ZERO)
     } else {
-        f_n
+        response.force
     };
 
     // The contact point sits in the middle of the overlap (as in LIGGGHTS).
-    let (lever_i, lever_j) = (
+    let levers = (
         input.radius_i - half * overlap,
         input.radius_j - half * overlap,
     );
-    let v_t = tangential_velocity(input, lever_i, lever_j, n);
-    let dt = Lane::splat(dt);
-    *xi = match scheme {
-        // LIGGGHTS projects ξ onto the new tangent plane (its length shrinks by O(Δn²)).
-        TangentialScheme::Plain => *xi - n.scale(xi.dot(n)) + v_t.scale(dt),
-        TangentialScheme::Synchronized => {
-            let r_half = input.r - input.v_rel.scale(half * dt);
-            let n_half = r_half.scale(Lane::ONE / r_half.length_squared().sqrt());
-            let v_t_half = tangential_velocity(input, lever_i, lever_j, n_half);
-            rotate_into_plane(rotate_into_plane(*xi, n_half) + v_t_half.scale(dt), n)
-        }
-    };
-    let spring = xi.scale(-k_t);
-    let limit = input.friction * f_n.abs();
-    let spring2 = spring.length_squared();
-    // Sliding: ξ truncated to the Coulomb limit, no tangential damping.
-    let sliding = spring2.cmp_gt(limit * limit);
-    let scale = limit / spring2.sqrt();
-    *xi = LaneVec::select(sliding, xi.scale(scale), *xi);
-    let f_t = LaneVec::select(sliding, spring.scale(scale), spring - v_t.scale(gamma_t));
+    let v_t = tangential::tangential_velocity(input, levers.0, levers.1, n);
+    let advanced = T::advance(input, levers, n, v_t, Lane::splat(dt), *xi);
+    let (f_t, truncated) = tangential::coulomb_spring(
+        advanced,
+        v_t,
+        response.k_t,
+        response.gamma_t,
+        f_n,
+        input.friction,
+    );
+    *xi = truncated;
     let n_cross_f_t = n.cross(f_t);
     ContactOutput {
         force: n.scale(f_n) + f_t,
-        torque_i: n_cross_f_t.scale(-lever_i),
-        torque_j: n_cross_f_t.scale(-lever_j),
+        torque_i: n_cross_f_t.scale(-levers.0),
+        torque_j: n_cross_f_t.scale(-levers.1),
+    }
+}
+
+/// One lane group evaluated with `model`'s laws, chosen at run time: for tests that
+/// compare the batched loop with contacts evaluated alone.
+#[cfg(test)]
+pub(crate) fn contact_force_of(
+    model: &ContactModel,
+    pair: &PairParameters,
+    input: &ContactInput,
+    dt: f64,
+    xi: &mut LaneVec,
+) -> ContactOutput {
+    let lanes = |field: fn(&PairParameters) -> f64| Lane::splat(field(pair));
+    let limit = model.limit_normal_force;
+    match (model.normal, model.scheme) {
+        (NormalModel::Hertz, TangentialScheme::Plain) => {
+            contact_force::<Hertz, Plain>(input, &Hertz, &Hertz::pair_lanes(lanes), limit, dt, xi)
+        }
+        (NormalModel::Hertz, TangentialScheme::Synchronized) => contact_force::<Hertz, Synchronized>(
+            input,
+            &Hertz,
+            &Hertz::pair_lanes(lanes),
+            limit,
+            dt,
+            xi,
+        ),
+        (
+            NormalModel::Hooke {
+                characteristic_velocity,
+            },
+            scheme,
+        ) => {
+            let law = Hooke {
+                characteristic_velocity,
+            };
+            let pair_lanes = Hooke::pair_lanes(lanes);
+            match scheme {
+                TangentialScheme::Plain => {
+                    contact_force::<Hooke, Plain>(input, &law, &pair_lanes, limit, dt, xi)
+                }
+                TangentialScheme::Synchronized => {
+                    contact_force::<Hooke, Synchronized>(input, &law, &pair_lanes, limit, dt, xi)
+                }
+            }
+        }
     }
 }
 
@@ -361,8 +393,28 @@ mod tests {
 
     /// Lane 0 holds a pair seen as (i, j), lane 1 the same pair seen as (j, i), lanes 2 and 3
     /// other contacts (one sliding, one not touching the others' values).
+    fn pair() -> PairParameters {
+        PairParameters::mix(&Material::STUDY, &Material::STUDY, 0.8, 0.5)
+    }
+
+    /// Every law the force loop is compiled for.
+    fn models() -> Vec<ContactModel> {
+        let mut out = Vec::new();
+        for normal in [
+            NormalModel::Hertz,
+            NormalModel::Hooke {
+                characteristic_velocity: 0.5,
+            },
+        ] {
+            for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
+                out.push(ContactModel::new(vec![Material::STUDY], scheme).with_normal(normal));
+            }
+        }
+        out
+    }
+
     fn input(r: Vec3, v: Vec3, oi: Vec3, oj: Vec3) -> ContactInput {
-        let pair = PairParameters::mix(&Material::STUDY, &Material::STUDY, 0.8, 0.5);
+        let pair = pair();
         let (ri, rj) = (0.0025, 0.0027);
         let r_other = Vec3::new(0.0, 0.0, 0.0051);
         let rs = [r, -r, r_other, -r_other];
@@ -376,10 +428,6 @@ mod tests {
             v_rel: lane_vec([v, -v, Vec3::new(3.0, 0.0, -0.1), Vec3::ZERO]),
             omega_i: lane_vec([oi, oj, Vec3::ZERO, oi]),
             omega_j: lane_vec([oj, oi, Vec3::ZERO, oj]),
-            y_star: lanes([pair.y_star; LANES]),
-            g_star: lanes([pair.g_star; LANES]),
-            damping_factor: lanes([pair.damping_factor; LANES]),
-            tangential_ratio: lanes([pair.tangential_ratio; LANES]),
             friction: lanes([pair.friction; LANES]),
         }
     }
@@ -391,11 +439,11 @@ mod tests {
         let r = Vec3::new(0.00311, -0.0021, 0.0031);
         let v = Vec3::new(0.13, -0.07, 0.021);
         let (oi, oj) = (Vec3::new(3.0, -1.0, 7.0), Vec3::new(-2.0, 5.5, 0.3));
-        for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
+        for model in models() {
             let xi0 = Vec3::new(1e-6, 2e-6, -1e-6);
             let mut xi = lane_vec([xi0, -xi0, Vec3::ZERO, Vec3::ZERO]);
             for _ in 0..50 {
-                let out = hertz_history(&input(r, v, oi, oj), scheme, false, 1e-5, &mut xi);
+                let out = contact_force_of(&model, &pair(), &input(r, v, oi, oj), 1e-5, &mut xi);
                 assert_eq!(out.force.get(0), -out.force.get(1));
                 assert_eq!(out.torque_i.get(0), out.torque_j.get(1));
                 assert_eq!(xi.get(0), -xi.get(1));
@@ -415,13 +463,74 @@ mod tests {
         let mut b_in = a_in;
         b_in.r.z = lanes([r.z, -r.z, 1e300, f64::NAN]);
         b_in.dist = lanes([r.length(), r.length(), 0.0, f64::NAN]);
-        let mut xa = lane_vec([xi0, -xi0, Vec3::ZERO, Vec3::ZERO]);
-        let mut xb = xa;
-        let a = hertz_history(&a_in, TangentialScheme::Plain, true, 1e-5, &mut xa);
-        let b = hertz_history(&b_in, TangentialScheme::Plain, true, 1e-5, &mut xb);
-        for l in 0..2 {
-            assert_eq!(a.force.get(l), b.force.get(l));
-            assert_eq!(xa.get(l), xb.get(l));
+        for mut model in models() {
+            model.limit_normal_force = true;
+            let mut xa = lane_vec([xi0, -xi0, Vec3::ZERO, Vec3::ZERO]);
+            let mut xb = xa;
+            let a = contact_force_of(&model, &pair(), &a_in, 1e-5, &mut xa);
+            let b = contact_force_of(&model, &pair(), &b_in, 1e-5, &mut xb);
+            for l in 0..2 {
+                assert_eq!(a.force.get(l), b.force.get(l));
+                assert_eq!(xa.get(l), xb.get(l));
+            }
+        }
+    }
+    /// A touching pair turning as one rigid body about z at ω (no relative motion at the
+    /// contact, v_t = 0): its tangential displacement must turn with it, keeping its
+    /// length. The synchronized scheme does, to rounding; the plain scheme's projection
+    /// shortens ξ each step, by an amount this test computes from the geometry, so it
+    /// tells the two apart (a sphere resting in a groove does not: both leave it at rest).
+    #[test]
+    fn synchronized_scheme_turns_the_tangential_displacement_with_a_turning_pair() {
+        let (radius, dist, omega, dt, steps): (f64, f64, f64, f64, u64) =
+            (0.0025, 0.00499, 200.0, 1e-5, 5000);
+        let xi_length = 1e-6;
+        let pair = pair();
+        let turned = |theta: f64| Vec3::new(theta.cos(), theta.sin(), 0.0);
+        let spin = Vec3::new(0.0, 0.0, omega);
+        let mass_sum = 2.0 / 1.6e-4;
+        // The plain scheme, step by step: the projection keeps cos(ω dt) of |ξ|, and the
+        // half-step velocity seen with the full-step normal adds ω d (cos(ω dt / 2) − 1) dt
+        // along the tangent.
+        let step_angle = omega * dt;
+        let plain = (0..steps).fold(xi_length, |length, _| {
+            length * step_angle.cos() + omega * dist * ((0.5 * step_angle).cos() - 1.0) * dt
+        }) / xi_length;
+        for (scheme, expected) in [
+            (TangentialScheme::Synchronized, 1.0),
+            (TangentialScheme::Plain, plain),
+        ] {
+            let model = ContactModel::new(vec![Material::STUDY], scheme);
+            let tangent = |theta: f64| Vec3::new(-theta.sin(), theta.cos(), 0.0);
+            let mut xi = lane_vec([xi_length * tangent(0.0); LANES]);
+            for step in 1..=steps {
+                let theta = omega * dt * step as f64;
+                let r = dist * turned(theta);
+                // Velocities at the half step, as the force loop has them.
+                let v_rel = spin.cross(dist * turned(theta - 0.5 * omega * dt));
+                let input = ContactInput {
+                    r: lane_vec([r; LANES]),
+                    dist: Lane::splat(r.length()),
+                    radius_i: Lane::splat(radius),
+                    radius_j: Lane::splat(radius),
+                    inv_mass_sum: Lane::splat(mass_sum),
+                    v_rel: lane_vec([v_rel; LANES]),
+                    omega_i: lane_vec([spin; LANES]),
+                    omega_j: lane_vec([spin; LANES]),
+                    friction: Lane::splat(pair.friction),
+                };
+                contact_force_of(&model, &pair, &input, dt, &mut xi);
+            }
+            let theta = omega * dt * steps as f64;
+            let ratio = xi.get(0).length() / xi_length;
+            let misalignment = xi.get(0).normalize().dot(tangent(theta));
+            eprintln!("{scheme:?}: |ξ| / |ξ₀| = {ratio:.9} (expected {expected:.9}), ξ̂·t̂ = {misalignment:.9}");
+            // The plain scheme loses 3.5 % here: within a thousandth of that.
+            assert!(
+                (ratio - expected).abs() < 3e-5,
+                "{scheme:?}: |ξ| ratio {ratio}, expected {expected}"
+            );
+            assert!(misalignment > 1.0 - 1e-6, "{scheme:?}: ξ left the tangent ({misalignment})");
         }
     }
 }
