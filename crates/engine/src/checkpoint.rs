@@ -1,14 +1,215 @@
-//! Checkpoints: the whole [`System`] (contact history and neighbour list included), so that a
-//! resumed run continues bitwise as if it had never stopped. Written atomically.
+//! Checkpoints: the physical state of a [`System`] and a caller's payload, written
+//! atomically, in a versioned format that does not follow the neighbour list's in-memory
+//! layout (docs/checkpoint.md).
+//!
+//! What is saved: the particles (in the order of the last neighbour build), the walls, the
+//! domain, the contact model, gravity, the time step and step count, the neighbour and guard
+//! settings; and of the neighbour list only what rebuilding it exactly needs: the positions
+//! and reference-flow velocities at its last build, its age, build count and reach, and
+//! every listed pair by the ids of its two particles, with its contact history, its force
+//! at the last evaluation and whether it touched, in the order the force loop visits the
+//! pairs (each particle's pairs in the order it sums them). Reading rebuilds the list from
+//! the build positions and lays those pairs back into it, so that a resumed run continues
+//! bitwise, and a checkpoint written by one build resumes in a later one whose list is laid
+//! out differently.
 
+use crate::contact::ContactModel;
 use crate::error::EngineError;
-use crate::system::System;
+use crate::neighbor::{chunk_range, NeighborSettings, PairLoad, CHUNK, INDEX_MASK, TOUCHING};
+use crate::particles::Particles;
+use crate::system::{Domain, Guards, RigidBody, System};
+use crate::Vec3;
+use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SEGFCKPT";
-/// Format version; a checkpoint of another version is refused, not misread.
-pub const CHECKPOINT_VERSION: u32 = 13;
+/// Format version; a checkpoint of another version is refused, not misread. It changes
+/// with the physical state a [`System`] holds, not with the neighbour list's layout.
+pub const CHECKPOINT_VERSION: u32 = 14;
+
+/// The saved form of a [`System`].
+#[derive(Serialize, Deserialize)]
+struct SavedSystem {
+    /// Every particle's state, in the order of the last neighbour build.
+    particles: Particles,
+    bodies: Vec<RigidBody>,
+    domain: Domain,
+    contact: ContactModel,
+    gravity: Vec3,
+    dt: f64,
+    step: u64,
+    neighbor_settings: NeighborSettings,
+    guards: Guards,
+    /// `None` before the first step has built a list.
+    list: Option<SavedList>,
+}
+
+/// What rebuilding the neighbour list exactly needs.
+#[derive(Serialize, Deserialize)]
+struct SavedList {
+    /// Positions at the last build [m], one per particle.
+    build_position: Vec<Vec3>,
+    /// Reference-flow velocity at each particle's build height [m/s].
+    build_flow_velocity: Vec<f64>,
+    /// Time since the build [s], number of builds, how far any pair may have closed in
+    /// since the build [m], and the reference flow's Lipschitz constant at the build [1/s].
+    age: f64,
+    builds: u64,
+    reach: f64,
+    build_lipschitz: f64,
+    /// Every listed pair, in the order the force loop visits them.
+    pairs: Vec<SavedPair>,
+}
+
+/// One listed pair, by the ids of its particles; `owner` is the one that evaluates it.
+#[derive(Serialize, Deserialize)]
+struct SavedPair {
+    owner: u32,
+    other: u32,
+    /// In contact at the last evaluation.
+    touching: bool,
+    /// In contact when the list was built (looked at whatever its build gap).
+    touching_at_build: bool,
+    /// Contact history seen from the owner (the tangential displacement ξ [m]).
+    history: Vec3,
+    /// Force on the owner [N] and torque on the other [N m] at the last evaluation.
+    load: PairLoad,
+}
+
+impl SavedSystem {
+    fn of(system: &System) -> SavedSystem {
+        let list = &system.neighbors;
+        let n = system.particles.len();
+        let saved_list = (list.offsets.len() == n + 1).then(|| {
+            let id = &system.particles.id;
+            let mut pairs = Vec::with_capacity(list.entries.len());
+            for c in 0..n.div_ceil(CHUNK) {
+                let particles = chunk_range(c, n);
+                let base = list.offsets[particles.start] as usize;
+                let end = list.offsets[particles.end] as usize;
+                for &e in &list.visit_order[base..end] {
+                    let k = base + e as usize;
+                    let owner = particles.start + list.entry_owner[k] as usize;
+                    let entry = list.entries[k];
+                    pairs.push(SavedPair {
+                        owner: id[owner],
+                        other: id[(entry & INDEX_MASK) as usize],
+                        touching: entry & TOUCHING != 0,
+                        touching_at_build: list.build_gap[k] == f32::NEG_INFINITY,
+                        history: list.history[k],
+                        load: list.pair_load[k],
+                    });
+                }
+            }
+            SavedList {
+                build_position: list.build_position.clone(),
+                build_flow_velocity: list.build_flow_velocity.clone(),
+                age: list.age,
+                builds: list.builds,
+                reach: list.reach,
+                build_lipschitz: list.build_lipschitz,
+                pairs,
+            }
+        });
+        SavedSystem {
+            particles: system.particles.clone(),
+            bodies: system.bodies.clone(),
+            domain: system.domain.clone(),
+            contact: system.contact.clone(),
+            gravity: system.gravity,
+            dt: system.dt,
+            step: system.step,
+            neighbor_settings: system.neighbor_settings.clone(),
+            guards: system.guards.clone(),
+            list: saved_list,
+        }
+    }
+
+    /// The system, its neighbour list rebuilt from the build positions with the saved pairs
+    /// laid back in; `Err` with the reason where the pairs do not fit that list.
+    fn restore(self) -> Result<System, String> {
+        let mut particles = self.particles;
+        let current = match &self.list {
+            Some(list) if list.build_position.len() == particles.len() => Some(std::mem::replace(
+                &mut particles.position,
+                list.build_position.clone(),
+            )),
+            Some(_) => return Err("build positions and particles differ in number".into()),
+            None => None,
+        };
+        let ids = particles.id.clone();
+        let mut system = System::new(
+            particles,
+            self.bodies,
+            self.domain,
+            self.contact,
+            self.gravity,
+            self.dt,
+            self.neighbor_settings,
+        )
+        .map_err(|e| e.to_string())?;
+        system.step = self.step;
+        system.guards = self.guards;
+        let (Some(saved), Some(current)) = (self.list, current) else {
+            return Ok(system);
+        };
+        system.rebuild_neighbors();
+        if system.particles.id != ids {
+            return Err("the particles are not in the order of their last neighbour build".into());
+        }
+        let n = system.particles.len();
+        let list = &mut system.neighbors;
+        if saved.pairs.len() != list.entries.len() {
+            return Err(format!(
+                "{} saved pairs, but the list rebuilt from the build positions has {}",
+                saved.pairs.len(),
+                list.entries.len()
+            ));
+        }
+        let mut by_id: Vec<(u32, usize)> = ids.iter().copied().zip(0..).collect();
+        by_id.sort_unstable();
+        let index_of = |id: u32| {
+            by_id
+                .binary_search_by_key(&id, |&(id, _)| id)
+                .map(|k| by_id[k].1)
+                .map_err(|_| format!("a saved pair names particle id {id}, which is not there"))
+        };
+        let mut placed = vec![false; list.entries.len()];
+        let mut filled = vec![0usize; n.div_ceil(CHUNK)];
+        for pair in &saved.pairs {
+            let (i, j) = (index_of(pair.owner)?, index_of(pair.other)?);
+            let k = (list.offsets[i] as usize..list.offsets[i + 1] as usize)
+                .find(|&k| (list.entries[k] & INDEX_MASK) as usize == j && !placed[k])
+                .ok_or_else(|| {
+                    format!(
+                        "the saved pair of ids {} and {} is not in the list rebuilt from the build positions",
+                        pair.owner, pair.other
+                    )
+                })?;
+            placed[k] = true;
+            if pair.touching {
+                list.entries[k] |= TOUCHING;
+            }
+            if pair.touching_at_build {
+                list.build_gap[k] = f32::NEG_INFINITY;
+            }
+            list.history[k] = pair.history;
+            list.pair_load[k] = pair.load;
+            let c = i / CHUNK;
+            let base = list.offsets[chunk_range(c, n).start] as usize;
+            list.visit_order[base + filled[c]] = (k - base) as u32;
+            filled[c] += 1;
+        }
+        list.build_flow_velocity = saved.build_flow_velocity;
+        list.age = saved.age;
+        list.builds = saved.builds;
+        list.reach = saved.reach;
+        list.build_lipschitz = saved.build_lipschitz;
+        system.particles.position = current;
+        Ok(system)
+    }
+}
 
 fn io_error(path: &Path, source: std::io::Error) -> EngineError {
     EngineError::Io {
@@ -21,9 +222,11 @@ fn io_error(path: &Path, source: std::io::Error) -> EngineError {
 /// file and a rename, so a kill never leaves a half-written checkpoint.
 pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<(), EngineError> {
     let tmp = path.with_extension("tmp");
-    let body = bincode::serialize(&(system, payload)).map_err(|e| EngineError::Checkpoint {
-        path: path.display().to_string(),
-        reason: e.to_string(),
+    let body = bincode::serialize(&(SavedSystem::of(system), payload)).map_err(|e| {
+        EngineError::Checkpoint {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        }
     })?;
     let mut file = std::fs::File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
     file.write_all(MAGIC).map_err(|e| io_error(&tmp, e))?;
@@ -53,5 +256,8 @@ pub fn read_checkpoint(path: &Path) -> Result<(System, Vec<u8>), EngineError> {
             "format version {version}, this segforce reads version {CHECKPOINT_VERSION}"
         )));
     }
-    bincode::deserialize(&bytes[12..]).map_err(|e| bad(format!("corrupt: {e}")))
+    let (saved, payload): (SavedSystem, Vec<u8>) =
+        bincode::deserialize(&bytes[12..]).map_err(|e| bad(format!("corrupt: {e}")))?;
+    let system = saved.restore().map_err(|reason| bad(format!("corrupt: {reason}")))?;
+    Ok((system, payload))
 }

@@ -77,8 +77,6 @@ pub struct NeighborSettings {
     pub skin: f64,
     /// Mean flow for the rebuild criterion; `None` gives the textbook half-skin rule.
     pub reference_flow: Option<ReferenceFlow>,
-    /// Reorder particles by cell at every rebuild so that neighbours sit close in memory.
-    pub spatial_sort: bool,
 }
 
 impl Default for NeighborSettings {
@@ -86,7 +84,6 @@ impl Default for NeighborSettings {
         NeighborSettings {
             skin: 1e-3,
             reference_flow: None,
-            spatial_sort: true,
         }
     }
 }
@@ -123,8 +120,9 @@ fn widen(v: [f32; 3]) -> Vec3 {
     Vec3::new(f64::from(v[0]), f64::from(v[1]), f64::from(v[2]))
 }
 
-/// Half neighbour list in CSR form, with one tangential displacement per entry.
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+/// Half neighbour list in CSR form, with one tangential displacement per entry. Its layout
+/// is the engine's own: checkpoints save the pairs it holds, not it (crate::checkpoint).
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct NeighborList {
     /// Entries of particle i are `entries[offsets[i]..offsets[i+1]]`.
     pub offsets: Vec<u32>,
@@ -311,8 +309,10 @@ impl Grid {
     }
 }
 
-/// Rebuilds the list; with spatial sorting the particles are reordered and `order[k]`
-/// (old index of new particle k) is left in the scratch for callers that track indices.
+/// Rebuilds the list, reordering the particles by cell (`order[k]`, the old index of new
+/// particle k, is left in the scratch). The order is a function of the positions only: a
+/// stable sort, so particles already in cell order stay put (what restoring a checkpoint
+/// relies on).
 pub(crate) fn rebuild(
     particles: &mut Particles,
     list: &mut NeighborList,
@@ -384,14 +384,8 @@ pub(crate) fn rebuild(
     std::mem::swap(&mut scratch.old_history, &mut list.history);
     let had_list = scratch.old_offsets.len() == n + 1;
 
-    if settings.spatial_sort {
-        particles.permute(&scratch.order, &mut scratch.permute);
-    }
-    // Without sorting the particle arrays stay put and `order` is the cell listing.
-    let sorted = settings.spatial_sort;
-    // Particle listed at cell slot s: slot s itself when sorted, order[s] otherwise.
-    let order = &scratch.order;
-    let slot_particle = |s: usize| if sorted { s } else { order[s] as usize };
+    // Sorted by cell, so that neighbours sit close in memory: cell slot s holds particle s.
+    particles.permute(&scratch.order, &mut scratch.permute);
 
     let large: Vec<usize> = (0..n)
         .filter(|&i| particles.radius[i] > large_limit)
@@ -499,11 +493,9 @@ pub(crate) fn rebuild(
                     for &cy in &around[1] {
                         for &(cx, len) in x_runs.iter() {
                             let cell = grid.index([cx, cy, cz]);
-                            // Sorted, slot s holds particle s: slots up to i hold no j > i.
-                            let first = cell_start[cell] as usize;
-                            let first = if sorted { first.max(i + 1) } else { first };
-                            for s in first..cell_start[cell + len] as usize {
-                                let j = slot_particle(s);
+                            // Slot s holds particle s: slots up to i hold no j > i.
+                            let first = (cell_start[cell] as usize).max(i + 1);
+                            for j in first..cell_start[cell + len] as usize {
                                 if !is_large(j) {
                                     consider(candidate, j, entries, images);
                                 }
@@ -550,14 +542,7 @@ pub(crate) fn rebuild(
     // smaller old index; seen from the other side, ξ changes sign. Then each entry's gap,
     // and the first visit order: touching pairs in list order, then the others by gap.
     {
-        let identity = !sorted;
-        let old_index = |k: usize| {
-            if identity {
-                k
-            } else {
-                scratch.order[k] as usize
-            }
-        };
+        let old_index = |k: usize| scratch.order[k] as usize;
         let old_offsets = &scratch.old_offsets;
         let old_entries = &scratch.old_entries;
         let old_history = &scratch.old_history;

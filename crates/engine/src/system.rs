@@ -172,8 +172,9 @@ pub trait Forcing: Sync {
 pub struct NoForcing;
 impl Forcing for NoForcing {}
 
-/// The whole state of a simulation: a plain value that checkpoints bitwise.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+/// The whole state of a simulation: a plain value ([`crate::write_checkpoint`] saves its
+/// physical part, from which it is rebuilt bitwise).
+#[derive(Clone, Debug, PartialEq)]
 pub struct System {
     pub particles: Particles,
     pub bodies: Vec<RigidBody>,
@@ -188,7 +189,6 @@ pub struct System {
     pub neighbor_settings: NeighborSettings,
     pub neighbors: NeighborList,
     pub guards: Guards,
-    #[serde(skip)]
     scratch: Scratch,
 }
 
@@ -325,7 +325,7 @@ impl System {
         self.compute_forces(0.0, forcing, 0.0);
     }
 
-    fn rebuild_neighbors(&mut self) {
+    pub(crate) fn rebuild_neighbors(&mut self) {
         neighbor::rebuild(
             &mut self.particles,
             &mut self.neighbors,

@@ -81,7 +81,6 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
     let settings = NeighborSettings {
         skin: SKIN,
         reference_flow: None,
-        spatial_sort: true,
     };
     let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
     let mut system = System::new(

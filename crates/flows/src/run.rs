@@ -302,7 +302,6 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     let settings = NeighborSettings {
         skin: scenario.engine.skin * d,
         reference_flow: None,
-        spatial_sort: true,
     };
     let mut system = System::new(
         built.particles,
