@@ -4,12 +4,12 @@
 //! central differences. Smoothing and time averaging are both linear, so they commute:
 //! the time average is taken first, which gives the same numbers with less work.
 //!
-//! Derived columns (SPEC §0; z up):
+//! Derived columns (docs/measurement.md §5; z up):
 //! - `p = σ_zz` and `τ = −σ_xz`, from the total (kinetic plus contact) compressive-positive
 //!   stress. The sign of `τ`: in a flow with `γ̇ = ∂u/∂z > 0` the layers above drag those
 //!   below forward, so the compressive-positive `σ_xz` is negative there; `τ = −σ_xz` is
 //!   the shear stress that is positive with `γ̇` and gives `μ = τ/p > 0` to compare with
-//!   `μ(I)` (SPEC §0 writes `τ = σ_xz`, which holds in the tensile-positive convention);
+//!   `μ(I)` (`τ = σ_xz` holds in the tensile-positive convention; docs/measurement.md §5);
 //! - `γ̇ = ∂u_x/∂z`, `∂γ̇/∂z`, `∂p/∂z`, `∂τ/∂z` by central differences
 //!   `(f_{k+1} − f_{k−1}) / 2Δz`, and at the two end bins the second-order one-sided
 //!   `(∓3 f_0 ± 4 f_1 ∓ f_2) / 2Δz`, so a linear or parabolic profile is differentiated

@@ -1,4 +1,5 @@
-//! Segregation force and local flow from a run's saved samples (SPEC §4, paper §2.3).
+//! Segregation force and local flow from a run's saved samples (docs/tether.md §4,
+//! docs/measurement.md, docs/statistics.md; paper §2.3).
 //!
 //! - [`run_dir`]: the run directory's layout and [`RunInfo`];
 //! - [`Recorder`]: the samples kept in memory during a run and written as raw tables;

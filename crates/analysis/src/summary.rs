@@ -64,7 +64,7 @@ pub struct SegregationForce {
     pub verdict: &'static str,
 }
 
-/// Each estimator of `F_seg` the run gives (SPEC §4).
+/// Each estimator of `F_seg` the run gives (docs/tether.md §4).
 #[derive(Clone, Debug, Serialize)]
 pub struct Estimators {
     /// `k (z_i − z_0) + m_i g_z` [N]; null without a tether.

@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use segforce_analysis::RunDir;
-use segforce_flows::run::{self as runner, Outcome, Progress, RunControl};
+use segforce_run::{self as runner, Outcome, Progress, RunControl};
 use segforce_scenario::Scenario;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -559,7 +559,7 @@ mod tests {
             .map(|k| Material {
                 youngs_modulus: 5e7 * (1.0 + k as f64),
                 friction: 0.2 + 0.2 * k as f64,
-                ..Material::STUDY
+                ..crate::contact::study_material()
             })
             .collect();
         let model = ContactModel::new(materials, TangentialScheme::Plain);

@@ -1,10 +1,10 @@
 //! The discrete element engine of segforce.
 //!
-//! Spheres with translation and rotation, advanced by velocity Verlet under the
-//! LIGGGHTS `hertz tangential history` contact law (SPEC §2). The state is plain data
-//! ([`System`]); [`System::step`] is a function of that state and of the caller's
-//! [`Forcing`] hooks, which is what makes bitwise restart and thread-count determinism
-//! testable.
+//! Spheres with translation and rotation, advanced by velocity Verlet under the LIGGGHTS
+//! `hertz tangential history` contact law (docs/contact-law.md; step order:
+//! docs/integration.md §2). The state is plain data ([`System`]); [`System::step`] is a
+//! function of that state and of the caller's [`Forcing`] hooks, which is what makes bitwise
+//! restart and thread-count determinism testable.
 //!
 //! Order of one step (fixed, like LAMMPS `Verlet::run`):
 //! 1. first half kick and drift (free particles), prescribed motion (walls);

@@ -63,12 +63,13 @@ impl Domain {
         std::array::from_fn(|code| self.image_shift(code as u8))
     }
 
-    /// Wraps periodic coordinates into `[lo, hi)`.
+    /// Wraps periodic coordinates into `[lo, hi)`, leaving those inside untouched (so that
+    /// wrapping twice changes nothing, which restoring a checkpoint relies on).
     pub fn wrap_all(&self, positions: &mut [Vec3]) {
         let l = self.hi - self.lo;
         for x in positions {
             for d in 0..3 {
-                if self.periodic[d] {
+                if self.periodic[d] && !(x[d] >= self.lo[d] && x[d] < self.hi[d]) {
                     let rel = (x[d] - self.lo[d]).rem_euclid(l[d]);
                     // rem_euclid can round up to l for tiny negative inputs.
                     x[d] = self.lo[d] + if rel >= l[d] { 0.0 } else { rel };

@@ -1,4 +1,4 @@
-//! Time-step limits: the Hertz collision time and the Rayleigh time (SPEC §2, §6).
+//! Time-step limits: the Hertz collision time and the Rayleigh time (docs/contact-law.md §7).
 
 use crate::contact::PairParameters;
 use crate::error::EngineError;

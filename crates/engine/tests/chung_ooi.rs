@@ -1,4 +1,4 @@
-//! Chung & Ooi (2011) impact benchmarks for Hertz–Mindlin spheres (their tests 1–4, 6, 7;
+//! Chung & Ooi (2011) impact benchmarks for Hertz–Mindlin spheres (their tests 1–7;
 //! docs/test-data.md) and the sliding-to-rolling closed form.
 //! Expected values are recomputed from the closed forms or read from the digitised curves in
 //! `tests/data/chung-ooi` (their source in its README); none is typed in.
@@ -469,7 +469,7 @@ fn test7_opposite_spins_do_not_slip() {
 #[test]
 fn sliding_becomes_rolling_at_five_sevenths() {
     let (radius, rho, u0, g) = (0.0025, 2500.0, 0.2, 9.81);
-    let m = Material::STUDY;
+    let m = study_material();
     let y_star = 1.0 / ((1.0 - m.poisson_ratio.powi(2)) / m.youngs_modulus);
     let r_star = radius * PLANE_RADIUS_FACTOR / (1.0 + PLANE_RADIUS_FACTOR);
     // Start at the static overlap, so only the sliding phase matters.

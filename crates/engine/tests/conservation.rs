@@ -8,16 +8,17 @@ fn total_energy(s: &System) -> f64 {
     s.kinetic_energy() + s.normal_elastic_energy()
 }
 
-/// CHECKS.md: with e = 1 and μ = 0 a dense packing conserves energy to the integrator's
-/// order; the issue asks for a relative drift below 1e-4 over 10⁵ steps. Velocity Verlet
-/// energy oscillates at O((ω dt)²) around a constant; the drift is the change of the mean
-/// between the first and the last tenth of the run, and the oscillation is bounded too.
+/// docs/test-data.md §4: with e = 1 and μ = 0 a dense packing conserves energy to the
+/// integrator's order; the test requires a relative drift below 1e-4 over 10⁵ steps
+/// (docs/test-data.md §4). Velocity Verlet energy oscillates at O((ω dt)²) around a constant;
+/// the drift is the change of the mean between the first and the last tenth of the run, and
+/// the oscillation is bounded too.
 #[test]
 fn elastic_frictionless_packing_conserves_energy() {
     let frictionless = Material {
         restitution: 1.0,
         friction: 0.0,
-        ..Material::STUDY
+        ..study_material()
     };
     let mut s = dense_periodic_packing(4, frictionless, 0.003, 0.1, 1);
     s.setup(&mut NoForcing);
@@ -52,7 +53,7 @@ fn elastic_frictionless_packing_conserves_energy() {
 /// to rounding (every pair force is evaluated as an exact negative from both sides).
 #[test]
 fn momentum_is_conserved_without_walls() {
-    let mut s = dense_periodic_packing(4, Material::STUDY, 0.003, 0.2, 2);
+    let mut s = dense_periodic_packing(4, study_material(), 0.003, 0.2, 2);
     let p0 = s.momentum();
     let scale: f64 = (0..s.particles.len())
         .map(|i| s.particles.mass[i] * s.particles.velocity[i].length())

@@ -80,7 +80,7 @@ fn impact(material: Material, speed: f64, dt: f64) -> (f64, f64, f64, f64) {
 fn undamped_hooke_impact_matches_the_linear_spring() {
     let material = Material {
         restitution: 1.0,
-        ..Material::STUDY
+        ..study_material()
     };
     let spring = linear_spring(&material);
     let duration = PI / spring.natural;
@@ -107,7 +107,7 @@ fn damped_hooke_impact_rebounds_with_the_requested_restitution_at_any_speed() {
     for e in [0.3, 0.6, 0.9] {
         let material = Material {
             restitution: e,
-            ..Material::STUDY
+            ..study_material()
         };
         let spring = linear_spring(&material);
         let duration = PI / spring.damped;
@@ -127,7 +127,7 @@ fn damped_hooke_impact_rebounds_with_the_requested_restitution_at_any_speed() {
 fn hooke_energy_is_conserved_through_an_undamped_impact() {
     let material = Material {
         restitution: 1.0,
-        ..Material::STUDY
+        ..study_material()
     };
     let spring = linear_spring(&material);
     let dt = PI / spring.natural / 2000.0;

@@ -123,7 +123,7 @@ fn build(c: &Config) -> System {
         hi: Vec3::new(c.side[0], c.side[1], c.side[2]),
         periodic: [true, true, c.periodic_z],
     };
-    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
+    let model = ContactModel::new(vec![study_material()], TangentialScheme::Plain);
     let settings = NeighborSettings {
         skin: 0.3 * D,
         ..Default::default()

@@ -136,8 +136,8 @@ fn checkpoint_of_another_version_or_garbage_is_refused() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
-/// SPEC §6: dt = 1e-5 s is about t_c/35 and 0.11 of the Rayleigh time for the study's
-/// bed; a step twice the Rayleigh limit is refused with the limit in the message.
+/// docs/contact-law.md §7: dt = 1e-5 s is about t_c/35 and 0.11 of the Rayleigh time for the
+/// study's bed; a step twice the Rayleigh limit is refused with the limit in the message.
 #[test]
 fn time_step_guard_reports_and_refuses() {
     let mut s = sheared_bed();

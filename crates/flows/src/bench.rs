@@ -1,4 +1,4 @@
-//! The benchmark bed (issue 3): the study's controlled-velocity bed between rough particle
+//! The benchmark bed (BENCHMARKS.md): the study's controlled-velocity bed between rough particle
 //! walls, sheared with the stabilizing force, in a tile of 15 d × 10 d × 40 d that is
 //! prepared once (lid held at P₀ until the packing has compacted) and then repeated
 //! periodically in x and y to reach the requested size. During the timed part the lid keeps
@@ -12,16 +12,19 @@ use segforce_engine::{
     ContactModel, Domain, EngineError, Material, NeighborSettings, Particles, RigidBody, System,
     TangentialScheme, Vec3, ZControl,
 };
+use segforce_scenario::{defaults, flow::controlled_velocity};
 use std::fmt::Write as _;
 use std::path::Path;
 
-/// Bed diameter d [m], density ρ [kg/m³] and the flow of the benchmark (SPEC §2, §6).
-pub const DIAMETER: f64 = 0.005;
-pub const DENSITY: f64 = 2500.0;
-pub const SHEAR_RATE: f64 = 30.0;
-pub const OVERBURDEN_PRESSURE: f64 = 1000.0;
+/// Bed diameter d [m], density ρ [kg/m³] and the flow of the benchmark: the study's
+/// controlled-velocity flow with its defaults (`segforce_scenario::defaults` and
+/// `segforce_scenario::flow`), with gravity.
+pub const DIAMETER: f64 = defaults::bed::DIAMETER;
+pub const DENSITY: f64 = defaults::bed::DENSITY;
+pub const SHEAR_RATE: f64 = controlled_velocity::SHEAR_RATE;
+pub const OVERBURDEN_PRESSURE: f64 = controlled_velocity::OVERBURDEN_PRESSURE;
 pub const GRAVITY: f64 = 9.81;
-pub const STABILIZING_COEFFICIENT: f64 = 0.1;
+pub const STABILIZING_COEFFICIENT: f64 = controlled_velocity::STABILIZING_COEFFICIENT;
 /// Tile size in bed diameters.
 pub const TILE: [f64; 3] = [15.0, 10.0, 40.0];
 /// Time over which the shear is ramped up during preparation [s].
@@ -29,8 +32,18 @@ pub const RAMP_TIME: f64 = 0.03;
 /// Version of the tile's preparation, kept in its cache: a tile prepared another way (2: the
 /// random insertion) is prepared again, not reused.
 const TILE_RECIPE: f64 = 2.0;
-/// Verlet skin [m] (0.2 d), the same in both codes.
-pub const SKIN: f64 = 0.001;
+/// Verlet skin [m] (the scenario's default in bed diameters), the same in both codes.
+pub const SKIN: f64 = defaults::engine::SKIN * DIAMETER;
+
+/// The study's bed material (paper §2.3), from the scenario's defaults.
+pub fn study_material() -> Material {
+    Material {
+        youngs_modulus: defaults::bed::YOUNGS_MODULUS,
+        poisson_ratio: defaults::bed::POISSON_RATIO,
+        restitution: defaults::bed::RESTITUTION,
+        friction: defaults::bed::FRICTION,
+    }
+}
 
 /// A benchmark problem: state plus forcing.
 pub struct BenchBed {
@@ -56,7 +69,7 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         width: TILE[1] * DIAMETER,
         depth: TILE[2] * DIAMETER,
         diameter: DIAMETER,
-        polydispersity: 0.1,
+        polydispersity: defaults::bed::POLYDISPERSITY,
         density: DENSITY,
         top_wall: true,
         seed,
@@ -82,7 +95,7 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         skin: SKIN,
         reference_flow: None,
     };
-    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
+    let model = ContactModel::new(vec![study_material()], TangentialScheme::Plain);
     let mut system = System::new(
         built.particles,
         bodies,
@@ -308,7 +321,7 @@ impl BenchBed {
             )
             .unwrap();
         }
-        let m = Material::STUDY;
+        let m = study_material();
         let VelocityProfile::Quadratic {
             shear_rate,
             curvature,

@@ -3,6 +3,7 @@
 
 use crate::profile::VelocityProfile;
 use segforce_engine::{Forcing, ParticleState, System, Vec3};
+use segforce_samplers::Tether;
 
 /// The controlled-velocity stabilizing force `A (u(z_p) − u_p)` along x on every free
 /// particle, the intruder included (SPEC §3).
@@ -15,25 +16,12 @@ pub struct StabilizingForce {
     pub z_bottom: f64,
 }
 
-/// The virtual spring on the intruder, in z only: `F_z = −k (z − z₀)`.
+/// An intruder held by its tether (the spring and its force law: [`Tether`]).
 #[derive(Clone, Debug)]
-pub struct Tether {
+pub struct TetheredIntruder {
     /// Stable id of the intruder.
-    pub intruder: u32,
-    /// k [N/m].
-    pub stiffness: f64,
-    /// z₀ [m].
-    pub z0: f64,
-}
-
-impl Tether {
-    pub fn new(intruder: u32, stiffness: f64, z0: f64) -> Self {
-        Tether {
-            intruder,
-            stiffness,
-            z0,
-        }
-    }
+    pub id: u32,
+    pub tether: Tether,
 }
 
 /// The top wall driven along x at `speed` [m/s].
@@ -50,7 +38,7 @@ pub struct LidDrive {
 pub struct FlowForcing {
     pub stabilizing: Option<StabilizingForce>,
     pub lid: Option<LidDrive>,
-    pub tethers: Vec<Tether>,
+    pub tethers: Vec<TetheredIntruder>,
     pub shear_start: f64,
     pub ramp_time: f64,
     /// Settling drag `−m v / τ` on every free particle, with τ [s], while a packing is
@@ -92,8 +80,8 @@ impl Forcing for FlowForcing {
             f -= p.mass / tau * p.velocity;
         }
         for t in &self.tethers {
-            if t.intruder == p.id {
-                f.z -= t.stiffness * (p.position.z - t.z0);
+            if t.id == p.id {
+                f.z += t.tether.force(p.position.z);
             }
         }
         f

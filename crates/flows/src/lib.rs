@@ -4,10 +4,11 @@
 
 pub mod bed;
 pub mod bench;
+pub mod flow;
 pub mod forcing;
 pub mod profile;
-pub mod run;
 
 pub use bed::{BedBuilder, Built, BOTTOM_WALL, TOP_WALL};
-pub use forcing::{FlowForcing, LidDrive, StabilizingForce, Tether};
+pub use flow::{physics, FlowPhysics};
+pub use forcing::{FlowForcing, LidDrive, StabilizingForce, TetheredIntruder};
 pub use profile::VelocityProfile;

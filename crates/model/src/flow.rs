@@ -86,10 +86,11 @@ pub struct Bed {
 }
 
 impl Bed {
-    /// The study's material (paper §2.3): `d = 5 mm`, `ρ = 2500 kg/m³`.
+    /// The study's material (paper §2.3, `d = 5 mm`, `ρ = 2500 kg/m³`): the scenario's
+    /// defaults.
     pub const STUDY: Bed = Bed {
-        diameter: 5e-3,
-        density: 2500.0,
+        diameter: segforce_scenario::defaults::bed::DIAMETER,
+        density: segforce_scenario::defaults::bed::DENSITY,
     };
 
     /// `diameter` `d` [m] and `density` `ρ` [kg/m³], both > 0.

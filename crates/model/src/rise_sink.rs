@@ -1,4 +1,4 @@
-//! The two flows of the paper's §3.4 and fig. 10 ("rise_sink"), built from the local values the
+//! The two flows of the paper's §3.2.2 ("rise_sink"), built from the local values the
 //! paper quotes at the intruder's height `z_eq ≈ 0.5 h` in beds `h ≈ 40 d` deep.
 //!
 //! The paper gives each flow's `-∂p/∂z` and only the combination `(p/γ̇)(∂γ̇/∂z)` of the

@@ -1,5 +1,5 @@
-//! The paper's qualitative predictions for its two fig. 10 flows (SPEC §5), computed from the
-//! local values it quotes.
+//! The paper's qualitative predictions for its two rise–sink flows (paper §3.2.2;
+//! docs/model.md §10), computed from the local values it quotes.
 
 use segforce_model::{
     predict, rise_sink_transitions, Coefficients, Intruder, PaperFlow, SizeRatioFactor, Verdict,

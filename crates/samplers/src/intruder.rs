@@ -1,5 +1,5 @@
 //! The intruder: its height, the tether's force, the net contact force on it, and the
-//! segregation force of SPEC §4.
+//! segregation force of docs/tether.md §2–3.
 
 use segforce_engine::{System, Vec3};
 use serde::{Deserialize, Serialize};
@@ -45,7 +45,7 @@ pub struct IntruderSample {
     /// Tether force on the intruder along z, `−k (z_i − z_0)` [N]; zero without a tether.
     pub spring_force: f64,
     /// Net contact force on the intruder [N] (the mean of its z component is `F_seg` when
-    /// the intruder is held: SPEC §4).
+    /// the intruder is held: docs/tether.md §4).
     pub contact_force: Vec3,
     /// `F_seg(t) = k (z_i − z_0) + m_i g_z` [N], the spring-displacement estimator; NaN
     /// without a tether.

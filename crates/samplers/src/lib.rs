@@ -3,7 +3,7 @@
 //! Each sampler is a plain function of `&System` (no state, no cost between samples):
 //!
 //! - [`sample_intruder`]: the intruder's height, tether force, net contact force and the
-//!   segregation force `F_seg(t) = k (z_i(t) − z_0) + m_i g_z` (SPEC §4);
+//!   segregation force `F_seg(t) = k (z_i(t) − z_0) + m_i g_z` (docs/tether.md §3; paper §2.2);
 //! - [`depth_profile`]: binned depth profiles after Silbert et al. (2001) and the paper's
 //!   §2.3 (packing fraction, velocity, fluctuations, kinetic and contact stress);
 //! - [`kernel_profile`]: the same fields coarse-grained with a Gaussian or Lucy kernel in z
@@ -11,10 +11,10 @@
 //! - [`sample_global`]: kinetic energy, contact count, wall heights and pressures;
 //! - [`write_vtu`]: a particle snapshot as a VTK XML UnstructuredGrid (`.vtu`).
 //!
-//! The samplers that need contact forces read `System::recorded_contacts`, the touching
-//! pairs of the last force evaluation with their branch vectors and forces, so they are
-//! called after a completed step (`Forcing::end_of_step`). Conventions (SPEC §0): SI units,
-//! z up, stress compressive-positive.
+//! The samplers that need contact forces read `System::recorded_contacts`, the touching pairs
+//! of the last force evaluation with their branch vectors and forces, so they are called after
+//! a completed step (`Forcing::end_of_step`). Conventions (docs/README.md §2): SI units, z up,
+//! stress compressive-positive.
 
 mod error;
 mod global;

@@ -8,7 +8,7 @@
 //! - packing fraction `φ = Σ_i (π d_i³/6) / V` (the volume of the particles whose centres
 //!   lie in the bin, the paper's convention, so a sphere cut by a bin face counts whole);
 //! - mean velocity `u = Σ m_i v_i / Σ m_i` (mass-weighted);
-//! - stress, compressive-positive (SPEC §0),
+//! - stress, compressive-positive (docs/measurement.md §2),
 //!   `σ = (1/V) [Σ_i m_i v'_i ⊗ v'_i + Σ_contacts w_k sym(r_ij ⊗ f_ij)]`, with `v' = v − u`
 //!   relative to the bin's mean velocity, `r_ij = x_i − x_j`, `f_ij` the force on i from j,
 //!   and `w_k` the fraction of the branch from `z_j` to `z_i` that lies in the bin (the

@@ -126,13 +126,7 @@ fn pressure_rises_with_depth_as_the_weight_above() {
     let n = interior.len() as f64;
     let z: Vec<f64> = interior.iter().map(|&k| grid.centre(k)).collect();
     let pz: Vec<f64> = interior.iter().map(|&k| pressure[k]).collect();
-    let (zm, pm) = (z.iter().sum::<f64>() / n, pz.iter().sum::<f64>() / n);
-    let slope = z
-        .iter()
-        .zip(&pz)
-        .map(|(z, p)| (z - zm) * (p - pm))
-        .sum::<f64>()
-        / z.iter().map(|z| (z - zm).powi(2)).sum::<f64>();
+    let slope = segforce_model::fit::fit_line(&z, &pz).unwrap().slope;
     let phi = interior
         .iter()
         .map(|&k| profile.points[k].packing_fraction)

@@ -7,13 +7,16 @@
 //!
 //! Lengths of the domain are in bed diameters d; everything else is SI.
 
+pub mod defaults;
+pub mod flow;
 mod raw;
 mod resolve;
 
+pub use flow::{Chute, ControlledVelocity, Flow, FlowSpec, ProfileShape, WallDriven};
 pub use raw::{RawScenario, FORMAT_VERSION};
 pub use resolve::{
-    BedMaterial, Durations, EngineOptions, Flow, IntruderSpec, LidSpec, ProfileShape, Sampling,
-    Scenario, TangentialScheme,
+    BedMaterial, Durations, EngineOptions, IntruderSpec, LidSpec, Sampling, Scenario,
+    TangentialScheme,
 };
 
 use thiserror::Error;

@@ -1,4 +1,6 @@
 //! The scenario file as written: sections and keys, with `Option` where a default exists.
+//! The defaults are in [`crate::defaults`] and, for a flow's own keys, in its file under
+//! `flow/`; every run writes them all out in its `scenario.resolved.toml`.
 
 use serde::{Deserialize, Serialize};
 
@@ -35,31 +37,31 @@ pub struct RawScenario {
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawBed {
-    /// Mean diameter d [m] (0.005).
+    /// Mean diameter d [m].
     pub diameter: Option<f64>,
-    /// Density ρ [kg/m³] (2500).
+    /// Density ρ [kg/m³].
     pub density: Option<f64>,
-    /// Diameters uniform in [(1 − p) d, (1 + p) d] [-] (0.1).
+    /// Diameters uniform in [(1 − p) d, (1 + p) d] [-].
     pub polydispersity: Option<f64>,
-    /// Young's modulus Y [Pa] (5e7).
+    /// Young's modulus Y [Pa].
     pub youngs_modulus: Option<f64>,
-    /// Poisson ratio ν [-] (0.4).
+    /// Poisson ratio ν [-].
     pub poisson_ratio: Option<f64>,
-    /// Coefficient of restitution e [-] (0.8).
+    /// Coefficient of restitution e [-].
     pub restitution: Option<f64>,
-    /// Friction coefficient μ_p [-] (0.5).
+    /// Friction coefficient μ_p [-].
     pub friction: Option<f64>,
 }
 
-/// `[domain]`: box size in bed diameters (SPEC §3).
+/// `[domain]`: box size in bed diameters (docs/walls-and-flows.md §1).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawDomain {
-    /// L_x / d [-] (30).
+    /// L_x / d [-].
     pub length: Option<f64>,
-    /// L_y / d [-] (20).
+    /// L_y / d [-].
     pub width: Option<f64>,
-    /// Bed depth h / d after settling, wall to wall or base to surface [-] (40).
+    /// Bed depth h / d after settling, wall to wall or base to surface [-].
     pub depth: Option<f64>,
 }
 
@@ -70,11 +72,11 @@ pub struct RawFlow {
     /// `controlled-velocity` (default), `wall-driven` or `chute`.
     #[serde(rename = "type")]
     pub kind: Option<String>,
-    /// Overburden pressure P₀ held by the top wall [Pa] (1000; wall-driven 1500).
+    /// Overburden pressure P₀ held by the top wall [Pa].
     pub overburden_pressure: Option<f64>,
-    /// γ̇₀ [1/s]: shear rate at mid-depth (controlled velocity) or u₀/h (wall-driven) (30; 20).
+    /// γ̇₀ [1/s]: shear rate at mid-depth (controlled velocity) or u₀/h (wall-driven).
     pub shear_rate: Option<f64>,
-    /// C₀ h / γ̇₀ [-], the normalized shear-rate gradient of eq. (2.1) (0).
+    /// C₀ h / γ̇₀ [-], the normalized shear-rate gradient of eq. (2.1).
     pub normalized_curvature: Option<f64>,
     /// Imposed profile: `quadratic` (eq. 2.1, default), `linear`, `power-law`, `exponential`.
     pub profile: Option<String>,
@@ -82,11 +84,11 @@ pub struct RawFlow {
     pub exponent: Option<f64>,
     /// Length λ / d of the exponential profile u ∝ e^{z/λ} − 1 [-].
     pub length: Option<f64>,
-    /// Stabilizing-force coefficient A [N s/m] (0.1).
+    /// Stabilizing-force coefficient A [N s/m].
     pub stabilizing_coefficient: Option<f64>,
-    /// Magnitude of gravity g [m/s²] (controlled velocity 0, others 9.81).
+    /// Magnitude of gravity g [m/s²].
     pub gravity: Option<f64>,
-    /// Tilt θ of gravity from −z in the xz-plane [degrees] (wall-driven 0, chute 24).
+    /// Tilt θ of gravity from −z in the xz-plane [degrees].
     pub angle: Option<f64>,
 }
 
@@ -95,9 +97,9 @@ pub struct RawFlow {
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawLid {
-    /// M / A [kg/m²] (two bed layers: 2 d × 0.6 ρ).
+    /// M / A [kg/m²].
     pub mass: Option<f64>,
-    /// c / A once the shear has started [Pa s/m] (P₀ / 0.9 m/s). While the bed settles the
+    /// c / A once the shear has started [Pa s/m]. While the bed settles the
     /// damping is P₀ / 0.6 m/s, so that the lid never falls faster than 0.6 m/s.
     pub damping: Option<f64>,
 }
@@ -106,13 +108,13 @@ pub struct RawLid {
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawIntruder {
-    /// Size ratio R = d_i / d [-] (2).
+    /// Size ratio R = d_i / d [-].
     pub size_ratio: Option<f64>,
-    /// Density ratio R_ρ = ρ_i / ρ [-] (1).
+    /// Density ratio R_ρ = ρ_i / ρ [-].
     pub density_ratio: Option<f64>,
-    /// Spring stiffness k [N/m] (100).
+    /// Spring stiffness k [N/m].
     pub spring_stiffness: Option<f64>,
-    /// Tether height z₀ / h above the bottom wall plane [-] (0.5; vertical silo 0.25).
+    /// Tether height z₀ / h above the bottom wall plane [-].
     pub tether_height: Option<f64>,
 }
 
@@ -120,16 +122,16 @@ pub struct RawIntruder {
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawTime {
-    /// Δt [s] (1e-5).
+    /// Δt [s].
     pub time_step: Option<f64>,
-    /// Settling (and compression) before shear starts [s] (0.7): the randomly inserted bed
+    /// Settling (and compression) before shear starts [s]: the randomly inserted bed
     /// falls into place; a run refuses a time too short for its depth.
     pub settling: Option<f64>,
-    /// Shear ramp-up at the start of shear [s] (0.05).
+    /// Shear ramp-up at the start of shear [s].
     pub shear_ramp: Option<f64>,
-    /// Transient after shear starts, discarded [s] (1).
+    /// Transient after shear starts, discarded [s].
     pub transient: Option<f64>,
-    /// Averaging window [s] (2).
+    /// Averaging window [s].
     pub averaging: Option<f64>,
 }
 
@@ -137,17 +139,15 @@ pub struct RawTime {
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawSampling {
-    /// Between intruder samples [s] (1e-4).
+    /// Between intruder samples [s].
     pub intruder_interval: Option<f64>,
-    /// Between profile snapshots [s] (0.002: 1000 over the paper's 2 s; the stress of a
-    /// bin decorrelates within a few collisions, so fewer snapshots leave the pressure
-    /// gradient noisy, by several per cent in a 10 d × 8 d box at 0.01).
+    /// Between profile snapshots [s].
     pub profile_interval: Option<f64>,
-    /// Profile bin width / d [-] (1).
+    /// Profile bin width / d [-].
     pub bin_width: Option<f64>,
-    /// Between particle snapshots (VTK) [s]; 0 writes none (0.5).
+    /// Between particle snapshots (VTK) [s]; 0 writes none.
     pub snapshot_interval: Option<f64>,
-    /// Between checkpoints, in wall-clock seconds (60).
+    /// Between checkpoints, in wall-clock seconds.
     pub checkpoint_interval: Option<f64>,
 }
 
@@ -155,14 +155,14 @@ pub struct RawSampling {
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RawEngine {
-    /// Verlet skin / d [-] (0.2).
+    /// Verlet skin / d [-].
     pub skin: Option<f64>,
     /// `plain` (LIGGGHTS) or `synchronized` (Vyas et al. 2025); default synchronized for R > 3.
     pub tangential_scheme: Option<String>,
     /// Worker threads; default all cores.
     pub threads: Option<usize>,
-    /// Largest overlap, as a fraction of the smaller radius, before the run stops (0.25).
+    /// Largest overlap, as a fraction of the smaller radius, before the run stops.
     pub max_overlap_fraction: Option<f64>,
-    /// Largest Δt as a fraction of the Rayleigh time (0.2).
+    /// Largest Δt as a fraction of the Rayleigh time.
     pub max_rayleigh_fraction: Option<f64>,
 }

@@ -1,5 +1,7 @@
 //! The resolved scenario: every default filled in, every value checked.
 
+use crate::defaults;
+use crate::flow::Flow;
 use crate::raw::*;
 use crate::ScenarioError;
 use serde::Serialize;
@@ -21,94 +23,6 @@ pub struct BedMaterial {
     pub restitution: f64,
     /// μ_p [-].
     pub friction: f64,
-}
-
-/// Shape of the imposed velocity profile of a controlled-velocity flow.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub enum ProfileShape {
-    /// Eq. (2.1).
-    Quadratic,
-    Linear,
-    /// u ∝ zⁿ.
-    PowerLaw {
-        exponent: f64,
-    },
-    /// u ∝ e^{z/λ} − 1, λ in bed diameters.
-    Exponential {
-        length: f64,
-    },
-}
-
-/// The flow configuration (SPEC §3).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub enum Flow {
-    /// Imposed u(z) by a stabilizing force on every particle; gravity along −z only.
-    ControlledVelocity {
-        /// P₀ [Pa].
-        overburden_pressure: f64,
-        /// γ̇₀ [1/s].
-        shear_rate: f64,
-        /// C₀ h / γ̇₀ [-].
-        normalized_curvature: f64,
-        profile: ProfileShape,
-        /// A [N s/m].
-        stabilizing_coefficient: f64,
-        /// g [m/s²], along −z.
-        gravity: f64,
-    },
-    /// Top wall at u₀ = γ̇₀ h holding P₀; gravity tilted by θ in the xz-plane.
-    WallDriven {
-        overburden_pressure: f64,
-        shear_rate: f64,
-        gravity: f64,
-        angle: f64,
-    },
-    /// Free surface on a rough base inclined by θ.
-    Chute { gravity: f64, angle: f64 },
-}
-
-impl Flow {
-    pub fn name(&self) -> &'static str {
-        match self {
-            Flow::ControlledVelocity { .. } => "controlled-velocity",
-            Flow::WallDriven { .. } => "wall-driven",
-            Flow::Chute { .. } => "chute",
-        }
-    }
-
-    /// Whether a top wall closes the bed.
-    pub fn has_top_wall(&self) -> bool {
-        !matches!(self, Flow::Chute { .. })
-    }
-
-    /// Gravity vector g = (g sin θ, 0, −g cos θ) [m/s²].
-    pub fn gravity(&self) -> [f64; 3] {
-        let (g, angle) = match *self {
-            Flow::ControlledVelocity { gravity, .. } => (gravity, 0.0),
-            Flow::WallDriven { gravity, angle, .. } | Flow::Chute { gravity, angle } => {
-                (gravity, angle)
-            }
-        };
-        let theta = angle.to_radians();
-        // cos 90° is 6e-17, not 0: a vertical silo must have g_z = 0 exactly.
-        let cos = if angle == 90.0 { 0.0 } else { theta.cos() };
-        [g * theta.sin(), 0.0, -g * cos]
-    }
-
-    /// P₀ [Pa] of a confined flow.
-    pub fn overburden_pressure(&self) -> Option<f64> {
-        match *self {
-            Flow::ControlledVelocity {
-                overburden_pressure,
-                ..
-            }
-            | Flow::WallDriven {
-                overburden_pressure,
-                ..
-            } => Some(overburden_pressure),
-            Flow::Chute { .. } => None,
-        }
-    }
 }
 
 /// The lid's z-dynamics per unit area (confined flows).
@@ -158,7 +72,7 @@ pub struct Sampling {
     pub checkpoint_interval: f64,
 }
 
-/// How ξ is advanced (SPEC §2).
+/// How ξ is advanced (docs/contact-law.md §4–5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum TangentialScheme {
     Plain,
@@ -193,7 +107,7 @@ pub struct Scenario {
     pub engine: EngineOptions,
 }
 
-fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
+pub(crate) fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
@@ -201,7 +115,7 @@ fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
+pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
@@ -209,7 +123,7 @@ fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
     }
 }
 
-fn within(field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, ScenarioError> {
+pub(crate) fn within(field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, ScenarioError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(v)
     } else {
@@ -222,7 +136,7 @@ fn within(field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, Scen
 }
 
 /// Refuses a key that has no meaning for the flow type, saying why.
-fn not_for(
+pub(crate) fn not_for(
     field: &str,
     value: Option<impl std::fmt::Display>,
     why: &str,
@@ -255,31 +169,31 @@ impl RawScenario {
         }
         let b = &self.bed;
         let bed = BedMaterial {
-            diameter: positive("bed.diameter", b.diameter.unwrap_or(0.005))?,
-            density: positive("bed.density", b.density.unwrap_or(2500.0))?,
+            diameter: positive("bed.diameter", b.diameter.unwrap_or(defaults::bed::DIAMETER))?,
+            density: positive("bed.density", b.density.unwrap_or(defaults::bed::DENSITY))?,
             polydispersity: within(
                 "bed.polydispersity",
-                b.polydispersity.unwrap_or(0.1),
+                b.polydispersity.unwrap_or(defaults::bed::POLYDISPERSITY),
                 0.0,
                 0.4,
                 "a fraction of d",
             )?,
-            youngs_modulus: positive("bed.youngs_modulus", b.youngs_modulus.unwrap_or(5e7))?,
+            youngs_modulus: positive("bed.youngs_modulus", b.youngs_modulus.unwrap_or(defaults::bed::YOUNGS_MODULUS))?,
             poisson_ratio: within(
                 "bed.poisson_ratio",
-                b.poisson_ratio.unwrap_or(0.4),
+                b.poisson_ratio.unwrap_or(defaults::bed::POISSON_RATIO),
                 0.0,
                 0.5,
                 "elastic solids",
             )?,
             restitution: within(
                 "bed.restitution",
-                b.restitution.unwrap_or(0.8),
+                b.restitution.unwrap_or(defaults::bed::RESTITUTION),
                 1e-3,
                 1.0,
                 "a dissipative impact",
             )?,
-            friction: non_negative("bed.friction", b.friction.unwrap_or(0.5))?,
+            friction: non_negative("bed.friction", b.friction.unwrap_or(defaults::bed::FRICTION))?,
         };
         let flow = self.flow.resolve()?;
         let lid = match flow.overburden_pressure() {
@@ -288,9 +202,10 @@ impl RawScenario {
                     "lid.mass",
                     self.lid
                         .mass
-                        .unwrap_or(2.0 * bed.diameter * 0.6 * bed.density),
+                        // The lid weighs as much as its layers of bed at φ = 0.6.
+                        .unwrap_or(defaults::lid::MASS_LAYERS * bed.diameter * 0.6 * bed.density),
                 )?,
-                damping: positive("lid.damping", self.lid.damping.unwrap_or(p0 / 0.9))?,
+                damping: positive("lid.damping", self.lid.damping.unwrap_or(p0 / defaults::lid::DAMPING_SPEED))?,
             }),
             None => {
                 let why = "a chute flow has a free surface: there is no lid";
@@ -300,17 +215,16 @@ impl RawScenario {
             }
         };
         let i = &self.intruder;
-        let silo = matches!(flow, Flow::WallDriven { angle, .. } if angle == 90.0);
         let intruder = IntruderSpec {
-            size_ratio: positive("intruder.size_ratio", i.size_ratio.unwrap_or(2.0))?,
-            density_ratio: positive("intruder.density_ratio", i.density_ratio.unwrap_or(1.0))?,
+            size_ratio: positive("intruder.size_ratio", i.size_ratio.unwrap_or(defaults::intruder::SIZE_RATIO))?,
+            density_ratio: positive("intruder.density_ratio", i.density_ratio.unwrap_or(defaults::intruder::DENSITY_RATIO))?,
             spring_stiffness: non_negative(
                 "intruder.spring_stiffness",
-                i.spring_stiffness.unwrap_or(100.0),
+                i.spring_stiffness.unwrap_or(defaults::intruder::SPRING_STIFFNESS),
             )?,
             tether_height: within(
                 "intruder.tether_height",
-                i.tether_height.unwrap_or(if silo { 0.25 } else { 0.5 }),
+                i.tether_height.unwrap_or(flow.spec().default_tether_height()),
                 0.0,
                 1.0,
                 "a fraction of the depth",
@@ -318,9 +232,9 @@ impl RawScenario {
         };
         let d = &self.domain;
         let domain = [
-            positive("domain.length", d.length.unwrap_or(30.0))?,
-            positive("domain.width", d.width.unwrap_or(20.0))?,
-            positive("domain.depth", d.depth.unwrap_or(40.0))?,
+            positive("domain.length", d.length.unwrap_or(defaults::domain::LENGTH))?,
+            positive("domain.width", d.width.unwrap_or(defaults::domain::WIDTH))?,
+            positive("domain.depth", d.depth.unwrap_or(defaults::domain::DEPTH))?,
         ];
         // Periodic images of the intruder must not meet, nor feel each other through one
         // layer of bed: at least the intruder diameter plus four bed diameters.
@@ -357,30 +271,30 @@ impl RawScenario {
         }
         let t = &self.time;
         let time = Durations {
-            time_step: positive("time.time_step", t.time_step.unwrap_or(1e-5))?,
-            settling: non_negative("time.settling", t.settling.unwrap_or(0.7))?,
-            shear_ramp: non_negative("time.shear_ramp", t.shear_ramp.unwrap_or(0.05))?,
-            transient: non_negative("time.transient", t.transient.unwrap_or(1.0))?,
-            averaging: positive("time.averaging", t.averaging.unwrap_or(2.0))?,
+            time_step: positive("time.time_step", t.time_step.unwrap_or(defaults::time::TIME_STEP))?,
+            settling: non_negative("time.settling", t.settling.unwrap_or(defaults::time::SETTLING))?,
+            shear_ramp: non_negative("time.shear_ramp", t.shear_ramp.unwrap_or(defaults::time::SHEAR_RAMP))?,
+            transient: non_negative("time.transient", t.transient.unwrap_or(defaults::time::TRANSIENT))?,
+            averaging: positive("time.averaging", t.averaging.unwrap_or(defaults::time::AVERAGING))?,
         };
         let s = &self.sampling;
         let sampling = Sampling {
             intruder_interval: positive(
                 "sampling.intruder_interval",
-                s.intruder_interval.unwrap_or(1e-4),
+                s.intruder_interval.unwrap_or(defaults::sampling::INTRUDER_INTERVAL),
             )?,
             profile_interval: positive(
                 "sampling.profile_interval",
-                s.profile_interval.unwrap_or(0.002),
+                s.profile_interval.unwrap_or(defaults::sampling::PROFILE_INTERVAL),
             )?,
-            bin_width: positive("sampling.bin_width", s.bin_width.unwrap_or(1.0))?,
+            bin_width: positive("sampling.bin_width", s.bin_width.unwrap_or(defaults::sampling::BIN_WIDTH))?,
             snapshot_interval: non_negative(
                 "sampling.snapshot_interval",
-                s.snapshot_interval.unwrap_or(0.5),
+                s.snapshot_interval.unwrap_or(defaults::sampling::SNAPSHOT_INTERVAL),
             )?,
             checkpoint_interval: positive(
                 "sampling.checkpoint_interval",
-                s.checkpoint_interval.unwrap_or(60.0),
+                s.checkpoint_interval.unwrap_or(defaults::sampling::CHECKPOINT_INTERVAL),
             )?,
         };
         for (name, v) in [
@@ -407,7 +321,9 @@ impl RawScenario {
         }
         let e = &self.engine;
         let tangential_scheme = match e.tangential_scheme.as_deref() {
-            None if intruder.size_ratio > 3.0 => TangentialScheme::Synchronized,
+            None if intruder.size_ratio > defaults::engine::SYNCHRONIZED_ABOVE_SIZE_RATIO => {
+                TangentialScheme::Synchronized
+            }
             None | Some("plain") => TangentialScheme::Plain,
             Some("synchronized") => TangentialScheme::Synchronized,
             Some(other) => {
@@ -421,7 +337,7 @@ impl RawScenario {
         let engine = EngineOptions {
             skin: within(
                 "engine.skin",
-                e.skin.unwrap_or(0.2),
+                e.skin.unwrap_or(defaults::engine::SKIN),
                 0.01,
                 1.0,
                 "a fraction of d",
@@ -439,21 +355,21 @@ impl RawScenario {
             },
             max_overlap_fraction: within(
                 "engine.max_overlap_fraction",
-                e.max_overlap_fraction.unwrap_or(0.25),
+                e.max_overlap_fraction.unwrap_or(defaults::engine::MAX_OVERLAP_FRACTION),
                 1e-3,
                 1.0,
                 "of the smaller radius",
             )?,
             max_rayleigh_fraction: within(
                 "engine.max_rayleigh_fraction",
-                e.max_rayleigh_fraction.unwrap_or(0.2),
+                e.max_rayleigh_fraction.unwrap_or(defaults::engine::MAX_RAYLEIGH_FRACTION),
                 1e-3,
                 1.0,
                 "of the Rayleigh time",
             )?,
         };
         Ok(Scenario {
-            seed: self.seed.unwrap_or(1),
+            seed: self.seed.unwrap_or(defaults::SEED),
             bed,
             domain,
             flow,
@@ -466,220 +382,11 @@ impl RawScenario {
     }
 }
 
-impl RawFlow {
-    /// Refuses the keys of a controlled-velocity flow in a flow that `driven` otherwise.
-    fn no_imposed_profile(&self, driven: &str) -> Result<(), ScenarioError> {
-        let why = format!("{driven}; the stabilizing force and imposed profile belong to controlled-velocity flows");
-        not_for(
-            "flow.stabilizing_coefficient",
-            self.stabilizing_coefficient,
-            &why,
-        )?;
-        not_for("flow.profile", self.profile.as_deref(), &why)?;
-        not_for("flow.normalized_curvature", self.normalized_curvature, &why)?;
-        not_for("flow.exponent", self.exponent, &why)?;
-        not_for("flow.length", self.length, &why)
-    }
-
-    fn resolve(&self) -> Result<Flow, ScenarioError> {
-        let kind = self.kind.as_deref().unwrap_or("controlled-velocity");
-        let confined =
-            |default_pressure: f64, default_rate: f64| -> Result<(f64, f64), ScenarioError> {
-                Ok((
-                    positive(
-                        "flow.overburden_pressure",
-                        self.overburden_pressure.unwrap_or(default_pressure),
-                    )?,
-                    positive("flow.shear_rate", self.shear_rate.unwrap_or(default_rate))?,
-                ))
-            };
-        let gravity = |default: f64| non_negative("flow.gravity", self.gravity.unwrap_or(default));
-        match kind {
-            "controlled-velocity" => {
-                not_for("flow.angle", self.angle, "a controlled-velocity flow keeps gravity along −z (g_x = 0); tilt gravity in a wall-driven flow")?;
-                let (overburden_pressure, shear_rate) = confined(1000.0, 30.0)?;
-                let profile = match self.profile.as_deref().unwrap_or("quadratic") {
-                    "quadratic" => ProfileShape::Quadratic,
-                    "linear" => ProfileShape::Linear,
-                    "power-law" => ProfileShape::PowerLaw {
-                        exponent: positive(
-                            "flow.exponent",
-                            self.exponent.ok_or_else(|| {
-                                ScenarioError::invalid(
-                                    "flow.exponent",
-                                    "(missing)",
-                                    "a power-law profile needs its exponent",
-                                )
-                            })?,
-                        )?,
-                    },
-                    "exponential" => {
-                        let length = self.length.ok_or_else(|| {
-                            ScenarioError::invalid(
-                                "flow.length",
-                                "(missing)",
-                                "an exponential profile needs its length λ / d",
-                            )
-                        })?;
-                        if length == 0.0 || !length.is_finite() {
-                            return Err(ScenarioError::invalid(
-                                "flow.length",
-                                length,
-                                "must be non-zero",
-                            ));
-                        }
-                        ProfileShape::Exponential { length }
-                    }
-                    other => {
-                        return Err(ScenarioError::invalid(
-                            "flow.profile",
-                            other,
-                            "must be quadratic, linear, power-law or exponential",
-                        ))
-                    }
-                };
-                let normalized_curvature = self.normalized_curvature.unwrap_or(0.0);
-                if !matches!(profile, ProfileShape::Quadratic) {
-                    not_for(
-                        "flow.normalized_curvature",
-                        self.normalized_curvature,
-                        "only the quadratic profile of eq. (2.1) takes a curvature",
-                    )?;
-                }
-                if !matches!(profile, ProfileShape::PowerLaw { .. }) {
-                    not_for(
-                        "flow.exponent",
-                        self.exponent,
-                        "only a power-law profile takes an exponent",
-                    )?;
-                }
-                if !matches!(profile, ProfileShape::Exponential { .. }) {
-                    not_for(
-                        "flow.length",
-                        self.length,
-                        "only an exponential profile takes a length",
-                    )?;
-                }
-                // u(z) must not run backwards: γ̇(0) = γ̇₀ (1 − C₀h/2γ̇₀) ≥ 0.
-                within(
-                    "flow.normalized_curvature",
-                    normalized_curvature,
-                    -2.0,
-                    2.0,
-                    "beyond ±2 the imposed profile reverses near a wall",
-                )?;
-                Ok(Flow::ControlledVelocity {
-                    overburden_pressure,
-                    shear_rate,
-                    normalized_curvature,
-                    profile,
-                    stabilizing_coefficient: positive(
-                        "flow.stabilizing_coefficient",
-                        self.stabilizing_coefficient.unwrap_or(0.1),
-                    )?,
-                    gravity: gravity(0.0)?,
-                })
-            }
-            "wall-driven" => {
-                self.no_imposed_profile("a wall-driven flow is driven by its top wall alone")?;
-                let (overburden_pressure, shear_rate) = confined(1500.0, 20.0)?;
-                Ok(Flow::WallDriven {
-                    overburden_pressure,
-                    shear_rate,
-                    gravity: gravity(9.81)?,
-                    angle: within(
-                        "flow.angle",
-                        self.angle.unwrap_or(0.0),
-                        0.0,
-                        90.0,
-                        "0 horizontal, 90 vertical silo",
-                    )?,
-                })
-            }
-            "chute" => {
-                let why = "a chute flow has a free surface: there is no top wall to hold a pressure or to drive the flow";
-                not_for("flow.overburden_pressure", self.overburden_pressure, why)?;
-                not_for("flow.shear_rate", self.shear_rate, why)?;
-                self.no_imposed_profile("a chute flow is driven by gravity alone")?;
-                let g = positive("flow.gravity", self.gravity.unwrap_or(9.81))?;
-                Ok(Flow::Chute {
-                    gravity: g,
-                    angle: within(
-                        "flow.angle",
-                        self.angle.unwrap_or(24.0),
-                        1.0,
-                        60.0,
-                        "a chute inclination",
-                    )?,
-                })
-            }
-            other => Err(ScenarioError::invalid(
-                "flow.type",
-                other,
-                "must be controlled-velocity, wall-driven or chute",
-            )),
-        }
-    }
-}
-
 impl Scenario {
     /// The scenario with every field written out, as a file that reads back to it.
     pub fn to_raw(&self) -> RawScenario {
         let b = self.bed;
-        let flow = match self.flow {
-            Flow::ControlledVelocity {
-                overburden_pressure,
-                shear_rate,
-                normalized_curvature,
-                profile,
-                stabilizing_coefficient,
-                gravity,
-            } => {
-                let (name, exponent, length, curvature) = match profile {
-                    ProfileShape::Quadratic => {
-                        ("quadratic", None, None, Some(normalized_curvature))
-                    }
-                    ProfileShape::Linear => ("linear", None, None, None),
-                    ProfileShape::PowerLaw { exponent } => {
-                        ("power-law", Some(exponent), None, None)
-                    }
-                    ProfileShape::Exponential { length } => {
-                        ("exponential", None, Some(length), None)
-                    }
-                };
-                RawFlow {
-                    kind: Some(self.flow.name().into()),
-                    overburden_pressure: Some(overburden_pressure),
-                    shear_rate: Some(shear_rate),
-                    normalized_curvature: curvature,
-                    profile: Some(name.into()),
-                    exponent,
-                    length,
-                    stabilizing_coefficient: Some(stabilizing_coefficient),
-                    gravity: Some(gravity),
-                    angle: None,
-                }
-            }
-            Flow::WallDriven {
-                overburden_pressure,
-                shear_rate,
-                gravity,
-                angle,
-            } => RawFlow {
-                kind: Some(self.flow.name().into()),
-                overburden_pressure: Some(overburden_pressure),
-                shear_rate: Some(shear_rate),
-                gravity: Some(gravity),
-                angle: Some(angle),
-                ..Default::default()
-            },
-            Flow::Chute { gravity, angle } => RawFlow {
-                kind: Some(self.flow.name().into()),
-                gravity: Some(gravity),
-                angle: Some(angle),
-                ..Default::default()
-            },
-        };
+        let flow = self.flow.spec().to_raw();
         RawScenario {
             version: Some(FORMAT_VERSION),
             seed: Some(self.seed),

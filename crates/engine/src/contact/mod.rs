@@ -35,16 +35,6 @@ pub struct Material {
     pub friction: f64,
 }
 
-impl Material {
-    /// The study's bed material (paper §2.3): Y = 5e7 Pa, ν = 0.4, e = 0.8, μ_p = 0.5.
-    pub const STUDY: Material = Material {
-        youngs_modulus: 5e7,
-        poisson_ratio: 0.4,
-        restitution: 0.8,
-        friction: 0.5,
-    };
-}
-
 /// Mixed parameters of one pair of materials, precomputed once.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct PairParameters {
@@ -152,6 +142,18 @@ impl ContactModel {
     pub fn uniform_pair(&self) -> Option<&PairParameters> {
         let first = self.pairs.first()?;
         self.pairs.iter().all(|p| p == first).then_some(first)
+    }
+}
+
+/// The study's bed material (from the scenario's defaults), for the engine's own tests.
+#[cfg(test)]
+pub(crate) fn study_material() -> Material {
+    use segforce_scenario::defaults::bed;
+    Material {
+        youngs_modulus: bed::YOUNGS_MODULUS,
+        poisson_ratio: bed::POISSON_RATIO,
+        restitution: bed::RESTITUTION,
+        friction: bed::FRICTION,
     }
 }
 
@@ -394,7 +396,7 @@ mod tests {
     /// Lane 0 holds a pair seen as (i, j), lane 1 the same pair seen as (j, i), lanes 2 and 3
     /// other contacts (one sliding, one not touching the others' values).
     fn pair() -> PairParameters {
-        PairParameters::mix(&Material::STUDY, &Material::STUDY, 0.8, 0.5)
+        PairParameters::mix(&study_material(), &study_material(), 0.8, 0.5)
     }
 
     /// Every law the force loop is compiled for.
@@ -407,7 +409,7 @@ mod tests {
             },
         ] {
             for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
-                out.push(ContactModel::new(vec![Material::STUDY], scheme).with_normal(normal));
+                out.push(ContactModel::new(vec![study_material()], scheme).with_normal(normal));
             }
         }
         out
@@ -500,7 +502,7 @@ mod tests {
             (TangentialScheme::Synchronized, 1.0),
             (TangentialScheme::Plain, plain),
         ] {
-            let model = ContactModel::new(vec![Material::STUDY], scheme);
+            let model = ContactModel::new(vec![study_material()], scheme);
             let tangent = |theta: f64| Vec3::new(-theta.sin(), theta.cos(), 0.0);
             let mut xi = lane_vec([xi_length * tangent(0.0); LANES]);
             for step in 1..=steps {

@@ -27,6 +27,17 @@ pub fn material(
     }
 }
 
+/// The study's bed material (paper §2.3), from the scenario's defaults.
+pub fn study_material() -> Material {
+    use segforce_scenario::defaults::bed;
+    material(
+        bed::YOUNGS_MODULUS,
+        bed::POISSON_RATIO,
+        bed::RESTITUTION,
+        bed::FRICTION,
+    )
+}
+
 /// A rigid, effectively flat plane: a frozen sphere `PLANE_RADIUS_FACTOR` times the
 /// sphere's radius with infinite Young's modulus, its top at z = 0.
 pub const PLANE_RADIUS_FACTOR: f64 = 1e4;
@@ -112,7 +123,8 @@ pub fn run_until_separated<F: Forcing>(s: &mut System, probe: &mut F, max_steps:
     panic!("bodies still in contact after {max_steps} steps");
 }
 
-/// Hertz closed forms of CHECKS.md for a normal impact at relative speed v.
+/// Hertz closed forms (docs/contact-law.md §2; Chung & Ooi 2011) for a normal impact at
+/// relative speed v.
 pub struct Hertz {
     pub max_overlap: f64,
     pub max_force: f64,
@@ -306,7 +318,7 @@ pub fn bed(spec: &BedSpec) -> System {
         hi: Vec3::new(lx, ly, 2.0 * height),
         periodic: [true, true, false],
     };
-    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
+    let model = ContactModel::new(vec![study_material()], TangentialScheme::Plain);
     let settings = NeighborSettings {
         skin: 0.2 * D,
         ..Default::default()

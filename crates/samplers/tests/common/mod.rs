@@ -40,7 +40,7 @@ pub fn fcc_lattice(cells: usize, layers_of_cells: usize, a: f64, radius: f64) ->
         hi: Vec3::new(side, side, layers_of_cells as f64 * a),
         periodic: [true, true, false],
     };
-    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Plain);
+    let model = ContactModel::new(vec![study_material()], TangentialScheme::Plain);
     let settings = NeighborSettings {
         skin: 0.1 * radius,
         ..Default::default()
@@ -107,7 +107,7 @@ pub fn settled_bed(n: usize, layers: usize, g: f64, seed: u64) -> System {
         hi: Vec3::new(side, side, (layers as f64 + 6.0) * 1.2 * D),
         periodic: [true, true, false],
     };
-    let model = ContactModel::new(vec![Material::STUDY], TangentialScheme::Synchronized);
+    let model = ContactModel::new(vec![study_material()], TangentialScheme::Synchronized);
     let settings = NeighborSettings {
         skin: 0.2 * D,
         ..Default::default()
@@ -125,4 +125,15 @@ pub fn settled_bed(n: usize, layers: usize, g: f64, seed: u64) -> System {
     s.run(60_000, &mut Drag(40.0)).expect("settling");
     s.run(2_000, &mut NoForcing).expect("resting");
     s
+}
+
+/// The study's bed material (paper §2.3), from the scenario's defaults.
+pub fn study_material() -> Material {
+    use segforce_scenario::defaults::bed;
+    Material {
+        youngs_modulus: bed::YOUNGS_MODULUS,
+        poisson_ratio: bed::POISSON_RATIO,
+        restitution: bed::RESTITUTION,
+        friction: bed::FRICTION,
+    }
 }

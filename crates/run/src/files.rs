@@ -1,0 +1,99 @@
+//! The run directory's own files: the resolved scenario, the log and the checkpoint (the
+//! engine's state with the runner's [`RunState`] as its payload); starting a run and
+//! resuming one.
+
+use crate::setup::build;
+use crate::state::RunState;
+use crate::{io, RunError};
+use segforce_analysis::RunDir;
+use segforce_engine::{read_checkpoint, write_checkpoint, System};
+use segforce_scenario::Scenario;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+
+/// File names in the run directory besides the analysis' own.
+pub const SCENARIO_FILE: &str = "scenario.resolved.toml";
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+pub const LOG_FILE: &str = "log.txt";
+
+/// Appends a line to the run's log.
+pub fn log(run: &RunDir, line: &str) -> Result<(), RunError> {
+    let path = run.root().join(LOG_FILE);
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(&path)
+        .map_err(io(&path))?;
+    writeln!(file, "{line}").map_err(io(&path))
+}
+
+/// Writes the checkpoint and the raw tables recorded so far.
+pub(crate) fn checkpoint(run: &RunDir, system: &System, state: &RunState) -> Result<(), RunError> {
+    let payload =
+        bincode::serialize(state).map_err(|e| RunError::Invalid(format!("checkpoint: {e}")))?;
+    write_checkpoint(&checkpoint_path(run.root()), system, &payload)?;
+    state.recorder.write_raw(run)?;
+    Ok(())
+}
+
+/// Creates the run directory for `scenario` (refusing one that already holds a run) and
+/// returns it with the built system.
+pub fn start(scenario: &Scenario, dir: &Path) -> Result<(RunDir, System, RunState), RunError> {
+    if checkpoint_path(dir).exists() {
+        return Err(RunError::Invalid(format!(
+            "{} already holds a run: resume it with --resume, or choose another directory",
+            dir.display()
+        )));
+    }
+    // Build first: a scenario that cannot run leaves no directory behind.
+    let (system, state, report) = build(scenario)?;
+    let run = RunDir::create(dir)?;
+    let path = run.root().join(SCENARIO_FILE);
+    segforce_samplers::write_atomically(&path, scenario.to_toml().as_bytes())?;
+    log(
+        &run,
+        &format!(
+            "segforce {} — {} flow, R = {}",
+            env!("CARGO_PKG_VERSION"),
+            scenario.flow.name(),
+            scenario.intruder.size_ratio
+        ),
+    )?;
+    log(
+        &run,
+        &format!(
+            "{} particles ({} free); {report}",
+            system.particles.len(),
+            (0..system.particles.len())
+                .filter(|&i| system.particles.is_free(i))
+                .count()
+        ),
+    )?;
+    log(
+        &run,
+        &format!("tangential scheme: {:?}", scenario.engine.tangential_scheme),
+    )?;
+    checkpoint(&run, &system, &state)?;
+    Ok((run, system, state))
+}
+
+/// Reads a run directory written by [`start`] back: scenario, system and state.
+pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState), RunError> {
+    let run = RunDir::new(dir);
+    let path = dir.join(SCENARIO_FILE);
+    let text = std::fs::read_to_string(&path).map_err(io(&path))?;
+    let scenario = segforce_scenario::parse(&text)?;
+    let (system, payload) = read_checkpoint(&checkpoint_path(dir))?;
+    let state: RunState = bincode::deserialize(&payload).map_err(|e| {
+        RunError::Invalid(format!(
+            "{}: not a run checkpoint ({e})",
+            checkpoint_path(dir).display()
+        ))
+    })?;
+    Ok((scenario, run, system, state))
+}
+
+/// Where a run directory's checkpoint lives.
+pub fn checkpoint_path(dir: &Path) -> PathBuf {
+    dir.join(CHECKPOINT_FILE)
+}

@@ -1,0 +1,163 @@
+//! The run's phases and what each one applies: gravity, the flow's forcing and, when the
+//! shear starts, the flow depth, the tether's anchor and the flow's own start.
+
+use crate::state::RunState;
+use segforce_engine::{ReferenceFlow, System, Vec3};
+use segforce_flows::bed::{POUR_GRAVITY, SETTLING_DRAG_TIME, TOP_WALL};
+use segforce_flows::{physics, FlowForcing, LidDrive, StabilizingForce, TetheredIntruder};
+use segforce_scenario::Scenario;
+
+/// Fraction of the settling time with the settling drag on.
+pub(crate) const DRAG_FRACTION: f64 = 0.7;
+
+/// What the forcing depends on at a step: whether the shear has started, whether the
+/// settling drag is still on. The forcing changes only when this does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Phase {
+    pub sheared: bool,
+    pub drag: bool,
+}
+
+impl Phase {
+    pub fn at(state: &RunState, step: u64) -> Phase {
+        let drag_until = (DRAG_FRACTION * state.shear_start_step as f64) as u64;
+        Phase {
+            sheared: step >= state.shear_start_step,
+            drag: step < drag_until,
+        }
+    }
+}
+
+/// The phase's name for progress displays.
+pub fn name(state: &RunState, step: u64) -> &'static str {
+    if step < state.shear_start_step {
+        "settling"
+    } else if step < state.averaging_start_step {
+        "transient"
+    } else {
+        "averaging"
+    }
+}
+
+/// Gravity for the phase: the full tilted vector once sheared; while settling along −z only,
+/// the flow's g_z or [`POUR_GRAVITY`], whichever is stronger.
+pub fn gravity(scenario: &Scenario, sheared: bool) -> Vec3 {
+    let [gx, gy, gz] = scenario.flow.gravity();
+    if sheared {
+        Vec3::new(gx, gy, gz)
+    } else {
+        Vec3::new(0.0, 0.0, gz.min(-POUR_GRAVITY))
+    }
+}
+
+/// The forcing of the run at its current phase: a function of scenario and state only.
+pub fn forcing(scenario: &Scenario, state: &RunState, system: &System) -> FlowForcing {
+    let shear_start = state.shear_start_step as f64 * scenario.time.time_step;
+    let phase = Phase::at(state, system.step);
+    let tethers = state
+        .tether(scenario)
+        .map(|tether| TetheredIntruder {
+            id: state.intruder_id,
+            tether,
+        })
+        .into_iter()
+        .collect();
+    let flow = physics(&scenario.flow);
+    let d = scenario.bed.diameter;
+    let stabilizing = if phase.sheared {
+        flow.imposed_profile(state.depth, d)
+            .map(|(profile, coefficient)| StabilizingForce {
+                profile,
+                coefficient,
+                z_bottom: state.z_bottom,
+            })
+    } else {
+        None
+    };
+    // h is measured when the shear starts: before, nothing depends on it.
+    let lid = phase
+        .sheared
+        .then(|| flow.lid_speed(state.depth, d))
+        .flatten()
+        .map(|speed| LidDrive {
+            body: TOP_WALL,
+            speed,
+        });
+    FlowForcing {
+        stabilizing,
+        lid,
+        tethers,
+        shear_start,
+        ramp_time: scenario.time.shear_ramp,
+        settling_drag: phase.drag.then_some(SETTLING_DRAG_TIME),
+        fraction: 0.0,
+    }
+}
+
+/// Kinetic energy of the free particles per particle, in units of the energy m g d of a
+/// mean particle falling one diameter under the pour's gravity [-].
+pub fn settled_kinetic_energy(scenario: &Scenario, system: &System) -> f64 {
+    let b = scenario.bed;
+    let p = &system.particles;
+    let free = (0..p.len()).filter(|&i| p.is_free(i)).count().max(1);
+    let mass = b.density * std::f64::consts::PI / 6.0 * b.diameter.powi(3);
+    system.kinetic_energy() / free as f64 / (mass * -gravity(scenario, false).z * b.diameter)
+}
+
+/// Height of the top of a free-surface bed: the mean height of the highest 5 % of the
+/// free particles' tops [m].
+fn surface_height(system: &System) -> f64 {
+    let p = &system.particles;
+    let mut tops: Vec<f64> = (0..p.len())
+        .filter(|&i| p.is_free(i))
+        .map(|i| p.position[i].z + p.radius[i])
+        .collect();
+    tops.sort_by(|a, b| b.total_cmp(a));
+    let n = (tops.len() / 20).max(1);
+    tops[..n].iter().sum::<f64>() / n as f64
+}
+
+/// Starts the shear: measures h, anchors the tether, sets the imposed profile as the
+/// reference flow of the neighbour list, tilts gravity and lets the flow start.
+pub fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut System) {
+    state.depth = if scenario.flow.has_top_wall() {
+        state.z_top_built + system.bodies[TOP_WALL as usize].displacement.z - state.z_bottom
+    } else {
+        surface_height(system) - state.z_bottom
+    };
+    state.anchor = state.z_bottom + scenario.intruder.tether_height * state.depth;
+    system.gravity = gravity(scenario, true);
+    let l = system.domain.hi - system.domain.lo;
+    if let (Some(zc), Some(lid)) = (
+        system
+            .bodies
+            .get_mut(TOP_WALL as usize)
+            .and_then(|b| b.z_control.as_mut()),
+        scenario.lid,
+    ) {
+        // The strong settling damping would hold P₀ + c ż while the bed dilates under shear.
+        zc.damping = lid.damping * l.x * l.y;
+    }
+    let flow = physics(&scenario.flow);
+    let d = scenario.bed.diameter;
+    if let Some((profile, _)) = flow.imposed_profile(state.depth, d) {
+        system.set_reference_flow(Some(profile.reference_flow(state.z_bottom)));
+    }
+    flow.start_shear(system, state.z_bottom, state.depth, d);
+}
+
+/// The measured mean streamwise velocity as the neighbour list's reference flow (for flows
+/// whose profile is not imposed): any reference keeps the list exact, a close one keeps
+/// rebuilds rare.
+pub fn follow_measured_flow(profile: &segforce_samplers::Profile, system: &mut System) {
+    let (z, u): (Vec<f64>, Vec<f64>) = profile
+        .z
+        .iter()
+        .zip(&profile.points)
+        .filter(|(_, p)| p.mass_density > 0.0)
+        .map(|(&z, p)| (z, p.velocity.x))
+        .unzip();
+    if z.len() >= 2 {
+        system.set_reference_flow(Some(ReferenceFlow { z, u }));
+    }
+}

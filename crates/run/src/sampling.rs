@@ -1,0 +1,79 @@
+//! What is sampled after a step: the intruder, the global series and the depth profile,
+//! and the particle snapshots, each at its own interval from the start of the shear.
+
+use crate::phase::follow_measured_flow;
+use crate::state::RunState;
+use crate::RunError;
+use segforce_analysis::RunDir;
+use segforce_engine::System;
+use segforce_flows::bed::{BOTTOM_WALL, TOP_WALL};
+use segforce_flows::physics;
+use segforce_samplers::{
+    depth_profile, sample_global, sample_intruder, write_vtu, ContactForce, VtuEncoding, Walls,
+};
+use segforce_scenario::Scenario;
+
+/// Samples due after the step just done.
+pub fn sample(
+    scenario: &Scenario,
+    state: &mut RunState,
+    system: &mut System,
+    run: &RunDir,
+) -> Result<(), RunError> {
+    let step = system.step;
+    if step < state.shear_start_step {
+        return Ok(());
+    }
+    let since = step - state.shear_start_step;
+    let walls = Walls {
+        bottom: BOTTOM_WALL as usize,
+        top: scenario.flow.has_top_wall().then_some(TOP_WALL as usize),
+    };
+    state.wall_force_sums[0] += system.bodies[BOTTOM_WALL as usize].force.z;
+    if let Some(top) = system.bodies.get(TOP_WALL as usize) {
+        state.wall_force_sums[1] += top.force.z;
+    }
+    state.wall_force_count += 1;
+    if since.is_multiple_of(state.intruder_every) {
+        let tether = state.tether(scenario);
+        let s = sample_intruder(
+            system,
+            state.intruder_id,
+            tether.as_ref(),
+            ContactForce::Recorded,
+        )?;
+        state.recorder.intruder.push(s);
+    }
+    if since.is_multiple_of(state.profile_every) {
+        let mut global = sample_global(system, &walls)?;
+        // The instantaneous wall forces fluctuate by tens of per cent from step to step:
+        // report their mean over the interval instead.
+        let l = system.domain.hi - system.domain.lo;
+        let (area, n) = (l.x * l.y, state.wall_force_count as f64);
+        global.bottom_wall_pressure = -state.wall_force_sums[0] / n / area;
+        if scenario.flow.has_top_wall() {
+            global.top_wall_pressure = state.wall_force_sums[1] / n / area;
+        }
+        state.wall_force_sums = [0.0; 2];
+        state.wall_force_count = 0;
+        state.recorder.global.push(global);
+        let profile = depth_profile(system, &state.bins)?;
+        if physics(&scenario.flow)
+            .imposed_profile(state.depth, scenario.bed.diameter)
+            .is_none()
+        {
+            follow_measured_flow(&profile, system);
+        }
+        state.recorder.profiles.push(profile);
+    }
+    if state.snapshot_every > 0 && since.is_multiple_of(state.snapshot_every) {
+        write_vtu(
+            &run.snapshot_path(state.snapshots_written),
+            system,
+            Some(state.intruder_id),
+            VtuEncoding::Base64,
+        )?;
+        state.snapshots_written += 1;
+    }
+    Ok(())
+}

@@ -1,0 +1,166 @@
+//! From a scenario to the engine's state: the bed, its walls and lid, the intruder, the
+//! contact model, the time-step check and the run's schedule.
+
+use crate::phase::{gravity, DRAG_FRACTION};
+use crate::state::RunState;
+use crate::RunError;
+use segforce_analysis::Recorder;
+use segforce_engine::{
+    ContactModel, Domain, Material, NeighborSettings, RigidBody, System, TimeStepReport, Vec3,
+    ZControl,
+};
+use segforce_flows::bed::{BedBuilder, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
+use segforce_flows::physics;
+use segforce_samplers::BinGrid;
+use segforce_scenario::{Scenario, TangentialScheme};
+
+/// The pour, at its terminal speed, must take at most this fraction of the drag phase: the
+/// rest is for the packing to compact. (The quick default bed inserted at φ = 0.35, 17.4 d
+/// deeper than h, reached the same depth with settling times from 0.2 s to 0.4 s, and not
+/// with 0.15 s; this asks for 0.26 s there. At φ = 0.30 it starts 19.5 d deeper: 0.30 s.)
+const POUR_FRACTION: f64 = 0.8;
+/// The depth profile's bins reach this many h above the bottom wall: a sheared bed dilates
+/// by a few per cent.
+pub const PROFILE_SPAN: f64 = 1.2;
+
+/// Whole steps in `seconds` of time step `dt`.
+pub(crate) fn steps(seconds: f64, dt: f64) -> u64 {
+    (seconds / dt).round() as u64
+}
+
+/// Builds the bed, the walls and the intruder of `scenario`.
+pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), RunError> {
+    let d = scenario.bed.diameter;
+    let [lx, ly, h] = scenario.domain.map(|v| v * d);
+    let builder = BedBuilder {
+        length: lx,
+        width: ly,
+        depth: h,
+        diameter: d,
+        polydispersity: scenario.bed.polydispersity,
+        density: scenario.bed.density,
+        top_wall: scenario.flow.has_top_wall(),
+        seed: scenario.seed,
+    };
+    let mut built = builder.build();
+    check_settling(scenario, built.z_top - built.z_bottom - h)?;
+    let r = scenario.intruder.size_ratio;
+    let z_intruder =
+        built.z_bottom + scenario.intruder.tether_height * (built.z_top - built.z_bottom);
+    let intruder_id = built.insert_intruder(
+        Vec3::new(0.5 * lx, 0.5 * ly, z_intruder),
+        r * d,
+        scenario.intruder.density_ratio * scenario.bed.density,
+        0,
+        Vec3::new(lx, ly, 0.0),
+    );
+    let mut bodies = built.bodies;
+    if let (Some(p0), Some(lid)) = (scenario.flow.overburden_pressure(), scenario.lid) {
+        let area = lx * ly;
+        // While settling, damped so that it never falls faster than LID_SPEED_LIMIT under
+        // P₀; the scenario's damping takes over when shear starts.
+        bodies[TOP_WALL as usize] = RigidBody {
+            z_control: Some(ZControl {
+                mass: lid.mass * area,
+                damping: p0 * area / LID_SPEED_LIMIT,
+                applied_force: -p0 * area,
+            }),
+            ..Default::default()
+        };
+    }
+    let domain = Domain {
+        lo: Vec3::ZERO,
+        hi: Vec3::new(lx, ly, built.z_top + (10.0 + r) * d),
+        periodic: [true, true, false],
+    };
+    let b = scenario.bed;
+    let material = Material {
+        youngs_modulus: b.youngs_modulus,
+        poisson_ratio: b.poisson_ratio,
+        restitution: b.restitution,
+        friction: b.friction,
+    };
+    let scheme = match scenario.engine.tangential_scheme {
+        TangentialScheme::Plain => segforce_engine::TangentialScheme::Plain,
+        TangentialScheme::Synchronized => segforce_engine::TangentialScheme::Synchronized,
+    };
+    let settings = NeighborSettings {
+        skin: scenario.engine.skin * d,
+        reference_flow: None,
+    };
+    let mut system = System::new(
+        built.particles,
+        bodies,
+        domain,
+        ContactModel::new(vec![material], scheme),
+        gravity(scenario, false),
+        scenario.time.time_step,
+        settings,
+    )?;
+    system.guards.max_overlap_fraction = scenario.engine.max_overlap_fraction;
+    system.guards.max_rayleigh_fraction = scenario.engine.max_rayleigh_fraction;
+    // Impacts happen at the shear velocity scale, or at the speed of a fall of one diameter.
+    let gmag = Vec3::from(scenario.flow.gravity()).length();
+    let report = system.check_time_step(
+        physics(&scenario.flow)
+            .shear_speed(d)
+            .max((2.0 * gmag * d).sqrt())
+            .max(pour_speed(scenario))
+            .max(LID_SPEED_LIMIT),
+    )?;
+
+    let dt = scenario.time.time_step;
+    let shear_start_step = steps(scenario.time.settling, dt);
+    let averaging_start_step = shear_start_step + steps(scenario.time.transient, dt);
+    let bins = BinGrid::spanning(
+        built.z_bottom,
+        built.z_bottom + PROFILE_SPAN * h,
+        scenario.sampling.bin_width * d,
+    )?;
+    let state = RunState {
+        intruder_id,
+        z_bottom: built.z_bottom,
+        z_top_built: built.z_top,
+        depth: f64::NAN,
+        anchor: f64::NAN,
+        shear_start_step,
+        averaging_start_step,
+        end_step: averaging_start_step + steps(scenario.time.averaging, dt),
+        intruder_every: steps(scenario.sampling.intruder_interval, dt).max(1),
+        profile_every: steps(scenario.sampling.profile_interval, dt).max(1),
+        snapshot_every: steps(scenario.sampling.snapshot_interval, dt),
+        snapshots_written: 0,
+        bins,
+        wall_force_sums: [0.0; 2],
+        wall_force_count: 0,
+        steady_state: None,
+        recorder: Recorder::default(),
+    };
+    Ok((system, state, report))
+}
+
+/// Terminal speed g τ of the pour under the settling drag [m/s].
+pub(crate) fn pour_speed(scenario: &Scenario) -> f64 {
+    -gravity(scenario, false).z * SETTLING_DRAG_TIME
+}
+
+/// Refuses a settling time too short for the loose random packing, `fall` deeper than the
+/// bed it settles to [m], to fall into place at the pour's terminal speed g τ (or the lid's
+/// speed limit, where that is slower) within [`POUR_FRACTION`] of the drag phase.
+fn check_settling(scenario: &Scenario, fall: f64) -> Result<(), RunError> {
+    let speed = if scenario.flow.has_top_wall() {
+        pour_speed(scenario).min(LID_SPEED_LIMIT)
+    } else {
+        pour_speed(scenario)
+    };
+    let needed = fall.max(0.0) / speed / (POUR_FRACTION * DRAG_FRACTION);
+    if scenario.time.settling < needed {
+        return Err(RunError::Invalid(format!(
+            "time.settling = {} s is too short: the randomly inserted bed starts {:.1} d deeper \
+             than h and falls at {speed:.2} m/s at most, which needs at least {needed:.2} s",
+            scenario.time.settling,
+            fall / scenario.bed.diameter
+        )));
+    }
+    Ok(())
+}

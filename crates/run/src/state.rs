@@ -1,0 +1,48 @@
+//! The runner's state beside the engine's.
+
+use crate::steady::SteadyState;
+use segforce_analysis::Recorder;
+use segforce_samplers::{BinGrid, Tether};
+use segforce_scenario::Scenario;
+use serde::{Deserialize, Serialize};
+
+/// Everything needed to continue a run, besides the engine's state.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct RunState {
+    pub intruder_id: u32,
+    /// Height of the bottom wall plane [m].
+    pub z_bottom: f64,
+    /// Height of the top wall plane (or the top of the fill) when the bed was built [m].
+    pub z_top_built: f64,
+    /// Depth h measured when the shear started [m]; NaN before.
+    pub depth: f64,
+    /// Tether anchor z₀ [m]; NaN before shear starts (the intruder settles with the bed).
+    pub anchor: f64,
+    pub shear_start_step: u64,
+    pub averaging_start_step: u64,
+    pub end_step: u64,
+    /// Steps between samples.
+    pub intruder_every: u64,
+    pub profile_every: u64,
+    pub snapshot_every: u64,
+    pub snapshots_written: u64,
+    pub bins: BinGrid,
+    /// Sums of the walls' normal forces (bottom, top) [N] and their count since the last
+    /// global sample: wall pressures are reported as means over the sampling interval.
+    pub wall_force_sums: [f64; 2],
+    pub wall_force_count: u64,
+    /// The steady-state check made when averaging started.
+    pub steady_state: Option<SteadyState>,
+    pub recorder: Recorder,
+}
+
+impl RunState {
+    /// The intruder's tether once the shear has started (the intruder settles with the bed
+    /// before), and where the scenario has one (k > 0).
+    pub fn tether(&self, scenario: &Scenario) -> Option<Tether> {
+        (!self.anchor.is_nan() && scenario.intruder.spring_stiffness > 0.0).then_some(Tether {
+            stiffness: scenario.intruder.spring_stiffness,
+            anchor: self.anchor,
+        })
+    }
+}

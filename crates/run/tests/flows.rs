@@ -1,0 +1,334 @@
+//! The statistical tier of the flow tests: the study's flows, small and short, judged by
+//! aggregate statistics over several seeds (the bed's random packing), each against a
+//! physical tolerance that the seeds' spread must resolve (`common::OverSeeds`). A change
+//! that only reorders a sum gives new trajectories and new draws of these statistics, not
+//! a failure; a change of the physics beyond the tolerance fails. The per-bin versions with
+//! long windows are the long tier (`tests/long.rs`, `scripts/test-long`).
+
+mod common;
+use common::*;
+use segforce_analysis::table::Table;
+use segforce_run as runner;
+
+/// The measured u(z) follows the imposed one (docs/walls-and-flows.md §6): over the bins
+/// beyond 3 d from a wall, the root-mean-square deviation is within 5 % of u(h), and γ̇ at
+/// mid-depth is γ̇₀ within 5 %, for C₀h/γ̇₀ ∈ {−2, 0, 2}, each over three seeds.
+#[test]
+fn controlled_velocity_follows_the_imposed_profile() {
+    for curvature in [-2.0, 0.0, 2.0] {
+        let mut deviation = OverSeeds {
+            name: "rms |u − u_imposed| / u(h)",
+            values: Vec::new(),
+        };
+        let mut mid_rate = OverSeeds {
+            name: "γ̇(h/2) / γ̇₀",
+            values: Vec::new(),
+        };
+        for seed in 1..=3 {
+            let f = run(&seeded(&controlled(curvature, 0.0, 0.1, 0.2), seed));
+            let segforce_scenario::Flow::ControlledVelocity(flow) = f.scenario.flow else {
+                unreachable!()
+            };
+            let shear_rate = flow.shear_rate;
+            let d = f.scenario.bed.diameter;
+            let info = f.run.read_run_info().unwrap();
+            let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
+            let h: f64 = log
+                .split("h = ")
+                .nth(1)
+                .unwrap()
+                .split(' ')
+                .next()
+                .unwrap()
+                .parse::<f64>()
+                .unwrap()
+                * d;
+            let z_bottom = info.bins.z_lo;
+            let (z, u, rate) = (
+                column(&f.profiles, "z"),
+                column(&f.profiles, "velocity_x"),
+                column(&f.profiles, "shear_rate"),
+            );
+            let c0 = curvature * shear_rate / h;
+            let imposed = |z: f64| (shear_rate - 0.5 * c0 * h) * z + 0.5 * c0 * z * z;
+            let u_top = imposed(h);
+            let squares: Vec<f64> = (0..z.len())
+                .filter(|&k| z[k] - z_bottom > 3.0 * d && z[k] - z_bottom < h - 3.0 * d)
+                .map(|k| ((u[k] - imposed(z[k] - z_bottom)) / u_top).powi(2))
+                .collect();
+            deviation
+                .values
+                .push((squares.iter().sum::<f64>() / squares.len() as f64).sqrt());
+            let mid =
+                segforce_analysis::averaging::interpolate(&z, &rate, z_bottom + 0.5 * h).unwrap();
+            mid_rate.values.push(mid / shear_rate);
+        }
+        eprintln!("C0 h/γ̇0 = {curvature}:");
+        deviation.assert_within(0.0, 0.05);
+        mid_rate.assert_within(1.0, 0.05);
+    }
+}
+
+/// The lid holds P₀ (docs/walls-and-flows.md §4) within 1 % on average, whatever its mass
+/// and damping, which leave the segregation force unchanged (the difference over seeds is
+/// consistent with zero); and with g_z > 0 the pressure grows linearly with depth at
+/// φ ρ g_z within 3 %. The tethered intruder is a point force on the bed: the pressure
+/// steps by its spring force over the box's area across it, so the slope is fitted to p
+/// with that step (known from the intruder's record) taken off. The profile is sampled
+/// every 1 ms (400 snapshots); at 10 ms (40) one run's slope came out up to 6 % off.
+#[test]
+fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
+    let gravity = 9.81;
+    let p0 = 1000.0;
+    let mut held = OverSeeds {
+        name: "lid pressure / P0",
+        values: Vec::new(),
+    };
+    let mut held_other = OverSeeds {
+        name: "lighter, more damped lid: pressure / P0",
+        values: Vec::new(),
+    };
+    let mut force_change = OverSeeds {
+        name: "F_seg(lighter lid) − F_seg [N]",
+        values: Vec::new(),
+    };
+    let mut slope_ratio = OverSeeds {
+        name: "dp/dz / (−φ ρ g_z)",
+        values: Vec::new(),
+    };
+    for seed in 1..=4 {
+        // The pressure profile needs the bed's dilation after shear start to have settled.
+        let text = seeded(&controlled(0.0, gravity, 0.3, 0.4), seed);
+        let f = run(&text.replace("[sampling]\n", "[sampling]\nprofile_interval = 0.001\n"));
+        held.values.push(f.summary.global.top_wall_pressure / p0);
+        let lid = f.scenario.lid.unwrap();
+        let other = run(&format!(
+            "{text}[lid]\nmass = {}\ndamping = {}\n",
+            0.5 * lid.mass,
+            2.0 * lid.damping
+        ));
+        held_other
+            .values
+            .push(other.summary.global.top_wall_pressure / p0);
+        force_change
+            .values
+            .push(other.summary.segregation_force.mean - f.summary.segregation_force.mean);
+        slope_ratio.values.push(pressure_slope_ratio(&f, gravity));
+    }
+    held.assert_within(1.0, 0.01);
+    held_other.assert_within(1.0, 0.01);
+    force_change.assert_consistent(0.0, 3.0);
+    slope_ratio.assert_within(1.0, 0.03);
+}
+
+/// dp/dz over the bulk of a run's averaged raw bins, p = σ_zz (contact + kinetic), with the
+/// tether's step taken off, over −φ ρ g_z.
+fn pressure_slope_ratio(f: &Finished, gravity: f64) -> f64 {
+    let d = f.scenario.bed.diameter;
+    let info = f.run.read_run_info().unwrap();
+    let raw = Table::read_csv(&f.run.root().join("profiles_raw.csv")).unwrap();
+    let (time, z_raw) = (column(&raw, "time"), column(&raw, "z"));
+    let fields = [
+        column(&raw, "stress_contact_zz"),
+        column(&raw, "stress_kinetic_zz"),
+        column(&raw, "packing_fraction"),
+    ];
+    let bins = info.bins.count;
+    let mut mean = vec![[0.0; 3]; bins];
+    let mut count = vec![0.0; bins];
+    for row in (0..raw.rows()).filter(|&r| time[r] >= f.summary.window.start - 1e-12) {
+        let k = info.bins.bin_of(z_raw[row]).unwrap();
+        for (m, field) in mean[k].iter_mut().zip(&fields) {
+            *m += field[row];
+        }
+        count[k] += 1.0;
+    }
+    let z: Vec<f64> = (0..bins).map(|k| info.bins.centre(k)).collect();
+    let p: Vec<f64> = (0..bins)
+        .map(|k| (mean[k][0] + mean[k][1]) / count[k])
+        .collect();
+    let phi: Vec<f64> = (0..bins).map(|k| mean[k][2] / count[k]).collect();
+    let (top, z_eq) = (top_of_bed(&z, &phi), f.summary.z_eq);
+    // Two bed diameters from the bottom wall and the lid, and clear of the intruder.
+    let fitted: Vec<usize> = (0..bins)
+        .filter(|&k| z[k] > info.bins.z_lo + 2.0 * d && z[k] < top - 2.0 * d)
+        .filter(|&k| (z[k] - z_eq).abs() > 1.5 * d)
+        .collect();
+    assert!(fitted.len() >= 8, "{} bins to fit", fitted.len());
+    // The box's xy-area [m²] (its sides are given in bed diameters).
+    let area = f.scenario.domain[0] * d * f.scenario.domain[1] * d;
+    // The tether's mean force on the bed over the window, from the intruder's own record.
+    let force = &f.summary.segregation_force;
+    let spring = (force.mean - force.weight) / area;
+    let below = |k: usize| f64::from(u8::from(z[k] < z_eq));
+    let heights: Vec<f64> = fitted.iter().map(|&k| z[k]).collect();
+    let values: Vec<f64> = fitted.iter().map(|&k| p[k] - spring * below(k)).collect();
+    let slope = segforce_model::fit::fit_line(&heights, &values).unwrap().slope;
+    let mean_phi = fitted.iter().map(|&k| phi[k]).sum::<f64>() / fitted.len() as f64;
+    slope / (-mean_phi * f.scenario.bed.density * gravity)
+}
+
+/// A vertical silo (θ = 90°, g_z = 0) shears near its bottom wall and moves as a plug
+/// above it (docs/walls-and-flows.md §7): over three seeds, the mean shear rate of the
+/// upper half is less than a third of that near the bottom.
+#[test]
+fn vertical_silo_localizes_shear_at_the_bottom() {
+    let text = "version = 1\n[domain]\nlength = 10\nwidth = 8\ndepth = 20\n\
+                [flow]\ntype = \"wall-driven\"\nangle = 90\n\
+                [time]\nsettling = 0.35\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
+                [sampling]\nsnapshot_interval = 0\n";
+    let mut localization = OverSeeds {
+        name: "|γ̇ upper half| / γ̇ near the bottom",
+        values: Vec::new(),
+    };
+    for seed in 1..=3 {
+        let f = run(&seeded(text, seed));
+        let d = f.scenario.bed.diameter;
+        let info = f.run.read_run_info().unwrap();
+        let (z, rate, phi) = (
+            column(&f.profiles, "z"),
+            column(&f.profiles, "shear_rate"),
+            column(&f.profiles, "packing_fraction"),
+        );
+        let top = top_of_bed(&z, &phi);
+        let h = top - info.bins.z_lo;
+        let mean = |lo: f64, hi: f64| {
+            let v: Vec<f64> = (0..z.len())
+                .filter(|&k| (lo..hi).contains(&(z[k] - info.bins.z_lo)))
+                .map(|k| rate[k])
+                .collect();
+            v.iter().sum::<f64>() / v.len() as f64
+        };
+        let (bottom, upper) = (mean(2.0 * d, 0.3 * h), mean(0.5 * h, h - 3.0 * d));
+        eprintln!("silo seed {seed}: mean γ̇ near the bottom {bottom:.2} 1/s, upper half {upper:.2} 1/s");
+        localization.values.push(upper.abs() / bottom);
+    }
+    // Between 0 and 1/3: within 1/6 of 1/6.
+    localization.assert_within(1.0 / 6.0, 1.0 / 6.0);
+}
+
+/// A chute at θ = 24° reaches a steady Bagnold-like flow (Silbert et al. 2001;
+/// docs/test-data.md): neither arresting nor accelerating, μ = τ/p = tan θ through the
+/// bulk (the momentum balance of a steady uniform layer), a packing fraction constant with
+/// depth, and a shear rate that falls towards the surface like sqrt(h − z); each judged
+/// over four seeds by a bulk statistic (not bin by bin).
+#[test]
+fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
+    let text = "version = 1\n[domain]\nlength = 12\nwidth = 8\ndepth = 20\n\
+                [flow]\ntype = \"chute\"\nangle = 24\n\
+                [time]\nsettling = 0.35\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
+                [sampling]\nsnapshot_interval = 0\n";
+    let tan = 24f64.to_radians().tan();
+    let mut drift = OverSeeds {
+        name: "kinetic energy, last tenth / first tenth of the window",
+        values: Vec::new(),
+    };
+    let mut friction = OverSeeds {
+        name: "bulk μ / tan θ",
+        values: Vec::new(),
+    };
+    let mut packing = OverSeeds {
+        name: "change of φ across the bulk / φ",
+        values: Vec::new(),
+    };
+    let mut bagnold = OverSeeds {
+        name: "γ̇ ratio (quarter / three quarters of the bulk) / Bagnold's",
+        values: Vec::new(),
+    };
+    for seed in 1..=4 {
+        let f = run(&seeded(text, seed));
+        let d = f.scenario.bed.diameter;
+        let info = f.run.read_run_info().unwrap();
+        let global = Table::read_csv(&f.run.root().join("global.csv")).unwrap();
+        let (t, ke) = (column(&global, "time"), column(&global, "kinetic_energy"));
+        let window: Vec<f64> = t
+            .iter()
+            .zip(&ke)
+            .filter(|(&t, _)| t >= info.steady_start)
+            .map(|(_, &k)| k)
+            .collect();
+        let tenth = window.len() / 10;
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        drift
+            .values
+            .push(mean(&window[window.len() - tenth..]) / mean(&window[..tenth]));
+
+        let (z, phi, mu, rate) = (
+            column(&f.profiles, "z"),
+            column(&f.profiles, "packing_fraction"),
+            column(&f.profiles, "friction"),
+            column(&f.profiles, "shear_rate"),
+        );
+        let surface = top_of_bed(&z, &phi);
+        let bulk: Vec<usize> = (0..z.len())
+            .filter(|&k| z[k] > info.bins.z_lo + 3.0 * d && z[k] < surface - 3.0 * d)
+            .collect();
+        let of = |v: &[f64]| bulk.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+        friction.values.push(mean(&of(&mu)) / tan);
+        let heights = of(&z);
+        let fit = segforce_model::fit::fit_line(&heights, &of(&phi)).unwrap();
+        let span = heights[heights.len() - 1] - heights[0];
+        packing.values.push(fit.slope * span / mean(&of(&phi)));
+        let (low, high) = (bulk[bulk.len() / 4], bulk[3 * bulk.len() / 4]);
+        let expected = ((surface - z[low]) / (surface - z[high])).sqrt();
+        bagnold.values.push(rate[low] / rate[high] / expected);
+    }
+    drift.assert_within(1.0, 0.15);
+    friction.assert_within(1.0, 0.05);
+    packing.assert_within(0.0, 0.03);
+    bagnold.assert_within(1.0, 0.3);
+}
+
+/// The random insertion (docs/walls-and-flows.md §3) fills h with about φ ≈ 0.58 worth of spheres, none
+/// overlapping, and the quick version of every flow with intruders up to R = 10 builds (its
+/// box, R + 6 bed diameters wide, holds the intruder's neighbour cut-off, and its settling
+/// time covers the pour).
+#[test]
+fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
+    for flow in ["controlled-velocity", "wall-driven", "chute"] {
+        for size_ratio in [0.5, 2.0, 6.0, 10.0] {
+            // A small intruder's Rayleigh time asks for a shorter step.
+            let time_step = if size_ratio < 1.0 { 4e-6 } else { 1e-5 };
+            let text = format!(
+                "version = 1\n[flow]\ntype = \"{flow}\"\n[intruder]\nsize_ratio = {size_ratio}\n\
+                 [time]\ntime_step = {time_step}\n"
+            );
+            let scenario = segforce_scenario::parse(&text).unwrap().quick();
+            let (system, state, _) = runner::build(&scenario)
+                .unwrap_or_else(|e| panic!("{flow}, R = {size_ratio}: {e}"));
+            let p = &system.particles;
+            let d = scenario.bed.diameter;
+            let [lx, ly, h] = scenario.domain.map(|v| v * d);
+            let free: Vec<usize> = (0..p.len()).filter(|&i| p.is_free(i)).collect();
+            let volume: f64 = free
+                .iter()
+                .filter(|&&i| p.id[i] != state.intruder_id)
+                .map(|&i| 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3))
+                .sum();
+            // The bed's free spheres (the intruder took the place of a few) as the packing
+            // fraction they would have over h less the walls' half diameters.
+            let walls = if flow == "chute" { 0.5 * d } else { d };
+            let phi = volume / (lx * ly * (h - walls));
+            assert!(
+                (0.55..0.62).contains(&phi),
+                "{flow}, R = {size_ratio}: φ over h {phi}"
+            );
+            // No two spheres overlap (brute force, periodic in x and y).
+            for (a, &i) in free.iter().enumerate() {
+                for &j in &free[a + 1..] {
+                    let mut r = p.position[i] - p.position[j];
+                    r.x -= lx * (r.x / lx).round();
+                    r.y -= ly * (r.y / ly).round();
+                    assert!(
+                        r.length() >= p.radius[i] + p.radius[j] - 1e-12,
+                        "{flow}, R = {size_ratio}: spheres {i} and {j} overlap"
+                    );
+                }
+            }
+            assert!(
+                state.z_top_built > state.z_bottom + h,
+                "a loose start deeper than h"
+            );
+        }
+    }
+}

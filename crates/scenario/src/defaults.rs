@@ -1,0 +1,90 @@
+//! The study's parameters (Jing et al. 2021, §2), the one source of every default a scenario
+//! takes when a key is left out; each flow's own defaults are in its file under `flow/`.
+//! Other crates (the benchmark bed, the model's `Bed::STUDY`, the tests) take them from here.
+
+/// `[bed]`: the bed particles and their material (paper §2.3).
+pub mod bed {
+    /// Mean diameter d [m].
+    pub const DIAMETER: f64 = 0.005;
+    /// Density ρ [kg/m³].
+    pub const DENSITY: f64 = 2500.0;
+    /// Diameters uniform in [(1 − p) d, (1 + p) d] [-].
+    pub const POLYDISPERSITY: f64 = 0.1;
+    /// Young's modulus Y [Pa].
+    pub const YOUNGS_MODULUS: f64 = 5e7;
+    /// Poisson ratio ν [-].
+    pub const POISSON_RATIO: f64 = 0.4;
+    /// Coefficient of restitution e [-].
+    pub const RESTITUTION: f64 = 0.8;
+    /// Particle friction coefficient μ_p [-].
+    pub const FRICTION: f64 = 0.5;
+}
+
+/// `[domain]`: the box in bed diameters (paper §2.1).
+pub mod domain {
+    /// L_x / d [-].
+    pub const LENGTH: f64 = 30.0;
+    /// L_y / d [-].
+    pub const WIDTH: f64 = 20.0;
+    /// h / d [-].
+    pub const DEPTH: f64 = 40.0;
+}
+
+/// `[lid]`: the top wall of a confined flow.
+pub mod lid {
+    /// M / A in bed layers: two layers of the bed at φ = 0.6, 2 d × 0.6 ρ [kg/m²].
+    pub const MASS_LAYERS: f64 = 2.0;
+    /// Once sheared the lid's damping is P₀ over this speed [m/s].
+    pub const DAMPING_SPEED: f64 = 0.9;
+}
+
+/// `[intruder]` (paper §2.2).
+pub mod intruder {
+    /// R = d_i / d [-].
+    pub const SIZE_RATIO: f64 = 2.0;
+    /// R_ρ = ρ_i / ρ [-].
+    pub const DENSITY_RATIO: f64 = 1.0;
+    /// k [N/m].
+    pub const SPRING_STIFFNESS: f64 = 100.0;
+    /// z₀ / h [-] (a flow may choose another: the vertical silo's).
+    pub const TETHER_HEIGHT: f64 = 0.5;
+}
+
+/// `[time]` [s].
+pub mod time {
+    pub const TIME_STEP: f64 = 1e-5;
+    pub const SETTLING: f64 = 0.7;
+    pub const SHEAR_RAMP: f64 = 0.05;
+    pub const TRANSIENT: f64 = 1.0;
+    pub const AVERAGING: f64 = 2.0;
+}
+
+/// `[sampling]`.
+pub mod sampling {
+    /// Between intruder samples [s].
+    pub const INTRUDER_INTERVAL: f64 = 1e-4;
+    /// Between profile snapshots [s]: 1000 over the paper's 2 s (the stress of a bin
+    /// decorrelates within a few collisions; fewer snapshots leave ∂p/∂z noisy).
+    pub const PROFILE_INTERVAL: f64 = 0.002;
+    /// Profile bin width / d [-].
+    pub const BIN_WIDTH: f64 = 1.0;
+    /// Between particle snapshots [s].
+    pub const SNAPSHOT_INTERVAL: f64 = 0.5;
+    /// Between checkpoints, wall-clock [s].
+    pub const CHECKPOINT_INTERVAL: f64 = 60.0;
+}
+
+/// `[engine]`.
+pub mod engine {
+    /// Verlet skin / d [-].
+    pub const SKIN: f64 = 0.2;
+    /// Above this size ratio the synchronized tangential scheme is the default.
+    pub const SYNCHRONIZED_ABOVE_SIZE_RATIO: f64 = 3.0;
+    /// Largest overlap as a fraction of the smaller radius [-].
+    pub const MAX_OVERLAP_FRACTION: f64 = 0.25;
+    /// Largest Δt as a fraction of the Rayleigh time [-].
+    pub const MAX_RAYLEIGH_FRACTION: f64 = 0.2;
+}
+
+/// The default seed of the random bed.
+pub const SEED: u64 = 1;
