@@ -13,11 +13,14 @@
 //! bitwise, and a checkpoint written by one build resumes in a later one whose list is laid
 //! out differently.
 
+use crate::body::RigidBody;
 use crate::contact::ContactModel;
+use crate::domain::Domain;
 use crate::error::EngineError;
-use crate::neighbor::{chunk_range, NeighborSettings, PairLoad, CHUNK, INDEX_MASK, TOUCHING};
+use crate::neighbor::{NeighborSettings, PairLoad, INDEX_MASK, TOUCHING};
 use crate::particles::Particles;
-use crate::system::{Domain, Guards, RigidBody, System};
+use crate::system::{Guards, System};
+use crate::workers::{chunk_range, CHUNK};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
 use std::io::{Read, Write};
@@ -258,6 +261,8 @@ pub fn read_checkpoint(path: &Path) -> Result<(System, Vec<u8>), EngineError> {
     }
     let (saved, payload): (SavedSystem, Vec<u8>) =
         bincode::deserialize(&bytes[12..]).map_err(|e| bad(format!("corrupt: {e}")))?;
-    let system = saved.restore().map_err(|reason| bad(format!("corrupt: {reason}")))?;
+    let system = saved
+        .restore()
+        .map_err(|reason| bad(format!("corrupt: {reason}")))?;
     Ok((system, payload))
 }

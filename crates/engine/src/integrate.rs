@@ -2,16 +2,16 @@
 //! into fixed chunks of particles, each written by one worker, so the result does not
 //! depend on the number of threads.
 
+use crate::body::RigidBody;
 use crate::contact::{
     contact_force, ContactInput, ContactModel, Hertz, Hooke, Lane, LaneVec, NormalForce,
     NormalModel, PairParameters, Plain, Synchronized, TangentialForce, TangentialScheme, LANES,
 };
-use crate::neighbor::{
-    chunk_range, NeighborList, PairLoad, SharedMut, CHUNK, INDEX_MASK, TOUCHING,
-};
+use crate::domain::Domain;
+use crate::forcing::{Forcing, ParticleState};
+use crate::neighbor::{NeighborList, PairLoad, INDEX_MASK, TOUCHING};
 use crate::particles::{Particles, BODY_FREE};
-use crate::system::{Domain, Forcing, ParticleState, RigidBody};
-use crate::workers::{for_each_chunk, over_chunks};
+use crate::workers::{chunk_range, for_each_chunk, over_chunks, SharedMut, CHUNK};
 use crate::Vec3;
 
 /// What the drift saw: the largest displacement since the neighbour build, measured
@@ -285,7 +285,9 @@ pub(crate) fn contact_forces(
 ) {
     let args = (p, list, next_order, domain, model, history_dt);
     match (model.normal, model.scheme) {
-        (NormalModel::Hertz, TangentialScheme::Plain) => contact_forces_with::<_, Plain>(Hertz, args),
+        (NormalModel::Hertz, TangentialScheme::Plain) => {
+            contact_forces_with::<_, Plain>(Hertz, args)
+        }
         (NormalModel::Hertz, TangentialScheme::Synchronized) => {
             contact_forces_with::<_, Synchronized>(Hertz, args)
         }

@@ -15,9 +15,12 @@
 //!    and the second half kick; then the walls' force sums and the lid's z-dynamics;
 //! 5. `Forcing::end_of_step`: samplers.
 
+mod body;
 mod checkpoint;
 mod contact;
+mod domain;
 mod error;
+mod forcing;
 mod integrate;
 mod neighbor;
 mod particles;
@@ -25,14 +28,15 @@ mod system;
 mod timestep;
 mod workers;
 
+pub use body::{RigidBody, ZControl};
 pub use checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT_VERSION};
 pub use contact::{ContactModel, Material, NormalModel, PairParameters, TangentialScheme};
+pub use domain::Domain;
 pub use error::EngineError;
+pub use forcing::{Forcing, NoForcing, ParticleState};
 pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
 pub use particles::{Particles, BODY_FREE};
-pub use system::{
-    ContactRecord, Domain, Forcing, Guards, NoForcing, ParticleState, RigidBody, System, ZControl,
-};
+pub use system::{ContactRecord, Guards, System};
 pub use timestep::{hertz_collision_time, rayleigh_time, TimeStepReport};
 pub use workers::SpinningWorkers;
 

@@ -11,9 +11,9 @@
 //! where `Δx_i` is the displacement since the build and `c_max` the largest contact distance.
 //! With no reference flow (`s = 0`, `L = 0`) this is the textbook rule.
 
+use crate::domain::Domain;
 use crate::particles::{Particles, PermuteBuffers};
-use crate::system::Domain;
-use crate::workers::{for_each_chunk, over_chunks};
+use crate::workers::{chunk_range, for_each_chunk, over_chunks, SharedMut, CHUNK};
 use crate::Vec3;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -223,21 +223,6 @@ pub(crate) struct RebuildScratch {
     chunk_entries: Vec<Vec<u32>>,
     chunk_images: Vec<Vec<u8>>,
     chunk_counts: Vec<Vec<u32>>,
-}
-
-/// Particles per parallel chunk, the unit of work a thread claims. Small, because a pass
-/// ends when the last claimed chunk does: at 128 a chunk is about 5 µs of the force loop,
-/// and two threads on the 7k bench waited for each other about 3 µs per pass, against
-/// about 5 µs at 256 (a pass there is about 100 µs). The results do not depend on it.
-pub(crate) const CHUNK: usize = 128;
-const _: () = assert!(
-    CHUNK <= 256,
-    "entry_owner holds a place in a chunk in one byte"
-);
-
-/// The particles of chunk `c` of `n`.
-pub(crate) fn chunk_range(c: usize, n: usize) -> std::ops::Range<usize> {
-    c * CHUNK..((c + 1) * CHUNK).min(n)
 }
 
 /// `gap` [m] in single precision, rounded towards −∞ so that it never exceeds the gap.
@@ -649,38 +634,4 @@ pub(crate) fn rebuild(
     list.wall_particles
         .extend((0..n as u32).filter(|&i| !particles.is_free(i as usize)));
     list.builds += 1;
-}
-
-/// A slice shared by parallel workers that each write their own disjoint range.
-pub(crate) struct SharedMut<T> {
-    ptr: *mut T,
-    len: usize,
-}
-
-// SAFETY: access goes through `slice`, whose callers guarantee disjoint ranges.
-unsafe impl<T: Send> Send for SharedMut<T> {}
-unsafe impl<T: Send> Sync for SharedMut<T> {}
-
-impl<T> SharedMut<T> {
-    pub(crate) fn new(v: &mut [T]) -> Self {
-        SharedMut {
-            ptr: v.as_mut_ptr(),
-            len: v.len(),
-        }
-    }
-
-    /// # Safety
-    /// No two live slices obtained from the same `SharedMut` may overlap.
-    #[allow(clippy::mut_from_ref)]
-    pub(crate) unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
-        assert!(range.start <= range.end && range.end <= self.len);
-        std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.end - range.start)
-    }
-
-    /// # Safety
-    /// As for [`SharedMut::slice`] with the range `i..i + 1`.
-    #[allow(clippy::mut_from_ref)]
-    pub(crate) unsafe fn element(&self, i: usize) -> &mut T {
-        &mut self.slice(i..i + 1)[0]
-    }
 }

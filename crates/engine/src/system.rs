@@ -1,114 +1,13 @@
+use crate::body::RigidBody;
 use crate::contact::ContactModel;
+use crate::domain::Domain;
 use crate::error::EngineError;
+use crate::forcing::Forcing;
 use crate::integrate;
 use crate::neighbor::{self, NeighborList, NeighborSettings, PairLoad, RebuildScratch};
 use crate::particles::{Particles, BODY_FREE};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
-
-/// The simulation box: periodic along the flagged axes, bounded along the others.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-pub struct Domain {
-    /// Lower corner [m].
-    pub lo: Vec3,
-    /// Upper corner [m].
-    pub hi: Vec3,
-    /// Periodic in x, y, z.
-    pub periodic: [bool; 3],
-}
-
-impl Domain {
-    /// Minimum-image separation. Valid while the true separation is below half the box
-    /// and positions are at most one box length outside it (they are wrapped at rebuilds).
-    #[inline(always)]
-    pub fn minimum_image(&self, r: Vec3) -> Vec3 {
-        r + self.image_shift(self.image_code(r))
-    }
-
-    /// Which periodic image the minimum image of the raw separation `r` is, as an index into
-    /// [`Domain::image_shifts`] (0: none): per periodic axis, none within half a box, +L
-    /// below −L/2, −L above L/2. Between rebuilds positions are not wrapped, so a listed pair
-    /// keeps the image it had at the build.
-    #[inline(always)]
-    pub fn image_code(&self, r: Vec3) -> u8 {
-        let l = self.hi - self.lo;
-        let mut code = 0;
-        for (d, weight) in [1, 3, 9].into_iter().enumerate() {
-            if self.periodic[d] {
-                let half = 0.5 * l[d];
-                if r[d] < -half {
-                    code += weight;
-                } else if r[d] > half {
-                    code += 2 * weight;
-                }
-            }
-        }
-        code
-    }
-
-    /// The shift added to a raw separation of [`Domain::image_code`] `code`.
-    #[inline(always)]
-    fn image_shift(&self, code: u8) -> Vec3 {
-        let l = self.hi - self.lo;
-        let along = |d: usize, c: u8| [0.0, l[d], -l[d]][c as usize];
-        Vec3::new(
-            along(0, code % 3),
-            along(1, code / 3 % 3),
-            along(2, code / 9),
-        )
-    }
-
-    /// [`Domain::image_shift`] of every code, for loops over many pairs.
-    pub fn image_shifts(&self) -> [Vec3; 27] {
-        std::array::from_fn(|code| self.image_shift(code as u8))
-    }
-
-    /// Wraps periodic coordinates into `[lo, hi)`, leaving those inside untouched (so that
-    /// wrapping twice changes nothing, which restoring a checkpoint relies on).
-    pub fn wrap_all(&self, positions: &mut [Vec3]) {
-        let l = self.hi - self.lo;
-        for x in positions {
-            for d in 0..3 {
-                if self.periodic[d] && !(x[d] >= self.lo[d] && x[d] < self.hi[d]) {
-                    let rel = (x[d] - self.lo[d]).rem_euclid(l[d]);
-                    // rem_euclid can round up to l for tiny negative inputs.
-                    x[d] = self.lo[d] + if rel >= l[d] { 0.0 } else { rel };
-                }
-            }
-        }
-    }
-
-    /// Whether a position lies outside a bounded (non-periodic) direction.
-    pub fn outside(&self, x: Vec3) -> bool {
-        (0..3).any(|d| !self.periodic[d] && (x[d] < self.lo[d] || x[d] > self.hi[d]))
-    }
-}
-
-/// z-dynamics of a rigid wall held by a force law:
-/// `M z̈ = F_contact,z + applied_force − damping ż`.
-#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
-pub struct ZControl {
-    /// Wall mass M [kg] (only sets how fast it follows).
-    pub mass: f64,
-    /// Linear damping c [N s/m].
-    pub damping: f64,
-    /// Applied force [N]; `−P_0 L_x L_y` holds the overburden pressure P_0.
-    pub applied_force: f64,
-}
-
-/// A rigid group of frozen particles (a wall).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq, Default)]
-pub struct RigidBody {
-    /// Velocity [m/s]; x and y are prescribed, z too unless `z_control` is set.
-    pub velocity: Vec3,
-    pub z_control: Option<ZControl>,
-    /// Sum of the contact (and forcing) forces on its particles in the last step [N].
-    pub force: Vec3,
-    /// z acceleration of the last step [m/s²] (velocity Verlet for `z_control`).
-    pub acceleration_z: f64,
-    /// Displacement since the start [m].
-    pub displacement: Vec3,
-}
 
 /// Stop conditions checked during the run.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -133,45 +32,6 @@ impl Default for Guards {
         }
     }
 }
-
-/// What [`Forcing::particle_force`] sees of a free particle.
-#[derive(Clone, Copy, Debug)]
-pub struct ParticleState {
-    pub id: u32,
-    pub position: Vec3,
-    pub velocity: Vec3,
-    pub angular_velocity: Vec3,
-    pub radius: f64,
-    pub mass: f64,
-}
-
-/// The flow's own forces. `pre_force` runs once per step with the whole state
-/// (orchestration: a wall's speed, a cached value); `particle_force` is evaluated for every
-/// free particle inside the engine's parallel force pass, monomorphized, so a forcing costs
-/// no pass of its own; `end_of_step` samples.
-pub trait Forcing: Sync {
-    /// Before the contact forces of the step. It must not move particles: the drift has
-    /// already measured how far they went, which decides both the rebuild and which pairs
-    /// the force loop may pass by.
-    fn pre_force(&mut self, _system: &mut System) {}
-    /// Extra force on a free particle [N] (stabilizing force, tether, drag), added to its
-    /// contact force before the second half kick; it must not depend on contact forces.
-    #[inline(always)]
-    fn particle_force(&self, _particle: ParticleState) -> Vec3 {
-        Vec3::ZERO
-    }
-    /// Extra torque on a free particle [N m], likewise.
-    #[inline(always)]
-    fn particle_torque(&self, _particle: ParticleState) -> Vec3 {
-        Vec3::ZERO
-    }
-    /// After the step is complete.
-    fn end_of_step(&mut self, _system: &System) {}
-}
-
-/// No extra forcing.
-pub struct NoForcing;
-impl Forcing for NoForcing {}
 
 /// The whole state of a simulation: a plain value ([`crate::write_checkpoint`] saves its
 /// physical part, from which it is rebuilt bitwise).

@@ -5,26 +5,19 @@
 //! over single chunks of another's block once its own is done. The results do not depend
 //! on who computes which chunk.
 //!
-//! A step has three short parallel passes (at 7,000 particles on two threads, about 100 µs
-//! each) with a little serial work between them. While a [`SpinningWorkers`] guard lives,
-//! the pool's other threads form a team with the thread that steps: they poll a word that
-//! it bumps to start a pass, run their share, and check in on a counter that it polls.
-//! Through rayon, whose waiting threads look for work between `sched_yield`s (about a
-//! microsecond each on a virtual machine), the other thread started its share 1.2 µs late
-//! and the pass returned 2.4–3.2 µs after both had finished; in the team, 0.4 µs and
-//! 0.6 µs (instrumented 7k runs on two threads). Between passes the team's workers also
-//! run the pool's own rayon jobs (the rebuild's permutation, a sampler). A rayon worker
-//! left idle parks after about 33 yields and must be woken by the next pass, which costs
-//! more than the gap itself: a two-thread run parked about twice a step and used 1.75 of
-//! its 2 CPUs before workers were kept polling.
+//! A step has three short parallel passes with a little serial work between them. While a
+//! [`SpinningWorkers`] guard lives, the pool's other threads form a team with the thread
+//! that steps: they poll a word that it bumps to start a pass, run their share, and check
+//! in on a counter that it polls, so that a pass starts and ends within a microsecond of
+//! the stepping thread instead of waiting for rayon's idle workers to wake (BENCHMARKS.md
+//! has the delays measured both ways). Between passes the team's workers also run the
+//! pool's own rayon jobs (the rebuild's permutation, a sampler).
 //!
 //! A waiting thread spins on plain loads for a few microseconds, then yields its core to
 //! the OS at each poll: with more threads than free cores (a pool larger than the machine,
-//! or other runs beside this one) a thread that only spins keeps the one holding the work
-//! off its core (three threads on two cores once ran 15× slower that way). The spin does
-//! not use the `pause` instruction: with it, the 7k bench on two threads ran 10–15 %
-//! slower on this project's virtual machine (a hypervisor may take a `pause` loop as a
-//! sign to deschedule the virtual CPU).
+//! or other runs beside this one) a thread that only spins would keep the one holding the
+//! work off its core. The spin does not use the `pause` instruction, which a hypervisor may
+//! take as a sign to deschedule the virtual CPU (BENCHMARKS.md: slower with it).
 //!
 //! A pass that panics on the stepping thread is re-raised once the workers are done with
 //! it; a panic on a worker aborts the process (rayon's rule for spawned work), where
@@ -324,6 +317,54 @@ pub(crate) fn over_chunks<S: Send>(
 /// [`over_chunks`] without a state: `work` on every chunk index in `0..chunks`, once.
 pub(crate) fn for_each_chunk(chunks: usize, work: impl Fn(usize) + Sync) {
     over_chunks(chunks, || (), |_, c| work(c), |_, _| ());
+}
+
+/// Particles per parallel chunk, the unit of work a thread claims. Small, because a pass
+/// ends when the last claimed chunk does (BENCHMARKS.md has the waits measured at 128 and
+/// 256). The results do not depend on it.
+pub(crate) const CHUNK: usize = 128;
+const _: () = assert!(
+    CHUNK <= 256,
+    "entry_owner holds a place in a chunk in one byte"
+);
+
+/// The particles of chunk `c` of `n`.
+pub(crate) fn chunk_range(c: usize, n: usize) -> std::ops::Range<usize> {
+    c * CHUNK..((c + 1) * CHUNK).min(n)
+}
+
+/// A slice shared by parallel workers that each write their own disjoint range.
+pub(crate) struct SharedMut<T> {
+    ptr: *mut T,
+    len: usize,
+}
+
+// SAFETY: access goes through `slice`, whose callers guarantee disjoint ranges.
+unsafe impl<T: Send> Send for SharedMut<T> {}
+unsafe impl<T: Send> Sync for SharedMut<T> {}
+
+impl<T> SharedMut<T> {
+    pub(crate) fn new(v: &mut [T]) -> Self {
+        SharedMut {
+            ptr: v.as_mut_ptr(),
+            len: v.len(),
+        }
+    }
+
+    /// # Safety
+    /// No two live slices obtained from the same `SharedMut` may overlap.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn slice(&self, range: std::ops::Range<usize>) -> &mut [T] {
+        assert!(range.start <= range.end && range.end <= self.len);
+        std::slice::from_raw_parts_mut(self.ptr.add(range.start), range.end - range.start)
+    }
+
+    /// # Safety
+    /// As for [`SharedMut::slice`] with the range `i..i + 1`.
+    #[allow(clippy::mut_from_ref)]
+    pub(crate) unsafe fn element(&self, i: usize) -> &mut T {
+        &mut self.slice(i..i + 1)[0]
+    }
 }
 
 #[cfg(test)]

@@ -30,7 +30,16 @@ fn hooke_pair(material: Material, speed: f64, dt: f64) -> System {
         skin: 0.2 * RADIUS,
         ..Default::default()
     };
-    System::new(p, vec![], open_box(20.0 * RADIUS), model, Vec3::ZERO, dt, settings).unwrap()
+    System::new(
+        p,
+        vec![],
+        open_box(20.0 * RADIUS),
+        model,
+        Vec3::ZERO,
+        dt,
+        settings,
+    )
+    .unwrap()
 }
 
 /// The closed form of the damped linear spring m* δ'' + γ_n δ' + k_n δ = 0.
@@ -92,8 +101,14 @@ fn undamped_hooke_impact_matches_the_linear_spring() {
             "v = 2 × {speed} m/s: duration {measured:.4e} s (closed form {duration:.4e}), \
              δ_max {overlap:.4e} m ({max_overlap:.4e}), rebound {rebound:.6}"
         );
-        assert!(relative_error(measured, duration) < 5e-3, "duration {measured}");
-        assert!(relative_error(overlap, max_overlap) < 2e-3, "overlap {overlap}");
+        assert!(
+            relative_error(measured, duration) < 5e-3,
+            "duration {measured}"
+        );
+        assert!(
+            relative_error(overlap, max_overlap) < 2e-3,
+            "overlap {overlap}"
+        );
         assert!(
             relative_error(force, spring.k_n * max_overlap) < 2e-3,
             "force {force}"
@@ -115,7 +130,10 @@ fn damped_hooke_impact_rebounds_with_the_requested_restitution_at_any_speed() {
         for speed in [0.05, 1.0] {
             let (measured, rebound, _, _) = impact(material, speed, dt);
             eprintln!("e = {e}, v = 2 × {speed} m/s: duration {measured:.4e} s ({duration:.4e}), rebound {rebound:.5}");
-            assert!(relative_error(measured, duration) < 5e-3, "duration {measured}");
+            assert!(
+                relative_error(measured, duration) < 5e-3,
+                "duration {measured}"
+            );
             assert!((rebound - e).abs() < 2e-3, "e = {e}: rebound {rebound}");
         }
     }
@@ -139,7 +157,10 @@ fn hooke_energy_is_conserved_through_an_undamped_impact() {
         let elastic = s.normal_elastic_energy();
         deepest = deepest.max(elastic);
         let total = s.kinetic_energy() + elastic;
-        assert!(relative_error(total, start) < 1e-4, "energy {total} vs {start}");
+        assert!(
+            relative_error(total, start) < 1e-4,
+            "energy {total} vs {start}"
+        );
     }
     assert!(deepest > 0.9 * start, "the impact stored only {deepest} J");
 }

@@ -6,7 +6,7 @@ use segforce_engine::{Forcing, ParticleState, System, Vec3};
 use segforce_samplers::Tether;
 
 /// The controlled-velocity stabilizing force `A (u(z_p) − u_p)` along x on every free
-/// particle, the intruder included (SPEC §3).
+/// particle, the intruder included (paper eq. 2.1; docs/walls-and-flows.md §6).
 #[derive(Clone, Debug)]
 pub struct StabilizingForce {
     pub profile: VelocityProfile,

@@ -1,6 +1,7 @@
-//! The flow configurations of the study (SPEC §3) on top of the engine: beds between rough
-//! particle walls, imposed velocity profiles with their stabilizing force, the intruder on
-//! its virtual spring, and the benchmark bed.
+//! The flow configurations of the study on top of the engine (paper §2.1;
+//! docs/walls-and-flows.md): beds between rough particle walls, each flow's physics
+//! ([`flow`]), imposed velocity profiles with their stabilizing force, the forcing that
+//! holds the intruder on its tether, and the benchmark bed.
 
 pub mod bed;
 pub mod bench;

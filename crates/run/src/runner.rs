@@ -164,4 +164,3 @@ pub fn run(
     )?;
     Ok(Outcome::Finished(Box::new(summary)))
 }
-

@@ -46,8 +46,7 @@ pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
     } else {
         0.0
     };
-    let mean_ke =
-        global.iter().map(|g| g.kinetic_energy).sum::<f64>() / global.len().max(1) as f64;
+    let mean_ke = global.iter().map(|g| g.kinetic_energy).sum::<f64>() / global.len().max(1) as f64;
     let kinetic_energy_drift = drift(global.iter().map(|g| (g.time, g.kinetic_energy))) / mean_ke;
     let intruder_drift = drift(
         state

@@ -163,7 +163,9 @@ fn pressure_slope_ratio(f: &Finished, gravity: f64) -> f64 {
     let below = |k: usize| f64::from(u8::from(z[k] < z_eq));
     let heights: Vec<f64> = fitted.iter().map(|&k| z[k]).collect();
     let values: Vec<f64> = fitted.iter().map(|&k| p[k] - spring * below(k)).collect();
-    let slope = segforce_model::fit::fit_line(&heights, &values).unwrap().slope;
+    let slope = segforce_model::fit::fit_line(&heights, &values)
+        .unwrap()
+        .slope;
     let mean_phi = fitted.iter().map(|&k| phi[k]).sum::<f64>() / fitted.len() as f64;
     slope / (-mean_phi * f.scenario.bed.density * gravity)
 }
@@ -200,7 +202,9 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
             v.iter().sum::<f64>() / v.len() as f64
         };
         let (bottom, upper) = (mean(2.0 * d, 0.3 * h), mean(0.5 * h, h - 3.0 * d));
-        eprintln!("silo seed {seed}: mean γ̇ near the bottom {bottom:.2} 1/s, upper half {upper:.2} 1/s");
+        eprintln!(
+            "silo seed {seed}: mean γ̇ near the bottom {bottom:.2} 1/s, upper half {upper:.2} 1/s"
+        );
         localization.values.push(upper.abs() / bottom);
     }
     // Between 0 and 1/3: within 1/6 of 1/6.

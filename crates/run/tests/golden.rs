@@ -63,7 +63,10 @@ fn run_hashes(name: &str, flow: &str) -> BTreeMap<String, String> {
         },
     )
     .unwrap_or_else(|e| panic!("{name}: {e}"));
-    assert!(matches!(outcome, Outcome::Finished(_)), "{name} stopped early");
+    assert!(
+        matches!(outcome, Outcome::Finished(_)),
+        "{name} stopped early"
+    );
     OUTPUTS
         .iter()
         .map(|file| {

@@ -10,10 +10,12 @@ use common::*;
 #[test]
 #[ignore = "long tier: scripts/test-long"]
 fn chute_bulk_is_uniform_bin_by_bin() {
-    let f = run("version = 1\n[domain]\nlength = 12\nwidth = 8\ndepth = 20\n\
+    let f = run(
+        "version = 1\n[domain]\nlength = 12\nwidth = 8\ndepth = 20\n\
                  [flow]\ntype = \"chute\"\nangle = 24\n\
                  [time]\nsettling = 0.35\nshear_ramp = 0\ntransient = 0.5\naveraging = 2\n\
-                 [sampling]\nsnapshot_interval = 0\n");
+                 [sampling]\nsnapshot_interval = 0\n",
+    );
     let d = f.scenario.bed.diameter;
     let info = f.run.read_run_info().unwrap();
     let (z, phi, mu) = (
@@ -29,7 +31,12 @@ fn chute_bulk_is_uniform_bin_by_bin() {
     let mean_phi = bulk.iter().map(|&k| phi[k]).sum::<f64>() / bulk.len() as f64;
     for &k in &bulk {
         eprintln!("z = {:.4} m: μ = {:.4}, φ = {:.4}", z[k], mu[k], phi[k]);
-        assert!((mu[k] - tan).abs() < 0.05 * tan, "μ = {} at z = {}", mu[k], z[k]);
+        assert!(
+            (mu[k] - tan).abs() < 0.05 * tan,
+            "μ = {} at z = {}",
+            mu[k],
+            z[k]
+        );
         assert!(
             (phi[k] - mean_phi).abs() < 0.03 * mean_phi,
             "φ = {} at z = {} (mean {mean_phi})",
@@ -60,7 +67,10 @@ fn controlled_velocity_profile_bin_by_bin() {
         let zr = z[k] - info.bins.z_lo;
         if zr > 3.0 * d && zr < h - 3.0 * d {
             let off = (u[k] - imposed(zr)).abs() / imposed(h);
-            eprintln!("z = {zr:.4} m: u = {:.4} m/s, off by {off:.4} of u(h)", u[k]);
+            eprintln!(
+                "z = {zr:.4} m: u = {:.4} m/s, off by {off:.4} of u(h)",
+                u[k]
+            );
             assert!(off < 0.03, "u off by {off} of u(h) at {zr} m");
         }
     }

@@ -123,7 +123,13 @@ pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
     }
 }
 
-pub(crate) fn within(field: &str, v: f64, lo: f64, hi: f64, what: &str) -> Result<f64, ScenarioError> {
+pub(crate) fn within(
+    field: &str,
+    v: f64,
+    lo: f64,
+    hi: f64,
+    what: &str,
+) -> Result<f64, ScenarioError> {
     if v.is_finite() && v >= lo && v <= hi {
         Ok(v)
     } else {
@@ -169,7 +175,10 @@ impl RawScenario {
         }
         let b = &self.bed;
         let bed = BedMaterial {
-            diameter: positive("bed.diameter", b.diameter.unwrap_or(defaults::bed::DIAMETER))?,
+            diameter: positive(
+                "bed.diameter",
+                b.diameter.unwrap_or(defaults::bed::DIAMETER),
+            )?,
             density: positive("bed.density", b.density.unwrap_or(defaults::bed::DENSITY))?,
             polydispersity: within(
                 "bed.polydispersity",
@@ -178,7 +187,10 @@ impl RawScenario {
                 0.4,
                 "a fraction of d",
             )?,
-            youngs_modulus: positive("bed.youngs_modulus", b.youngs_modulus.unwrap_or(defaults::bed::YOUNGS_MODULUS))?,
+            youngs_modulus: positive(
+                "bed.youngs_modulus",
+                b.youngs_modulus.unwrap_or(defaults::bed::YOUNGS_MODULUS),
+            )?,
             poisson_ratio: within(
                 "bed.poisson_ratio",
                 b.poisson_ratio.unwrap_or(defaults::bed::POISSON_RATIO),
@@ -193,7 +205,10 @@ impl RawScenario {
                 1.0,
                 "a dissipative impact",
             )?,
-            friction: non_negative("bed.friction", b.friction.unwrap_or(defaults::bed::FRICTION))?,
+            friction: non_negative(
+                "bed.friction",
+                b.friction.unwrap_or(defaults::bed::FRICTION),
+            )?,
         };
         let flow = self.flow.resolve()?;
         let lid = match flow.overburden_pressure() {
@@ -205,7 +220,12 @@ impl RawScenario {
                         // The lid weighs as much as its layers of bed at φ = 0.6.
                         .unwrap_or(defaults::lid::MASS_LAYERS * bed.diameter * 0.6 * bed.density),
                 )?,
-                damping: positive("lid.damping", self.lid.damping.unwrap_or(p0 / defaults::lid::DAMPING_SPEED))?,
+                damping: positive(
+                    "lid.damping",
+                    self.lid
+                        .damping
+                        .unwrap_or(p0 / defaults::lid::DAMPING_SPEED),
+                )?,
             }),
             None => {
                 let why = "a chute flow has a free surface: there is no lid";
@@ -216,15 +236,23 @@ impl RawScenario {
         };
         let i = &self.intruder;
         let intruder = IntruderSpec {
-            size_ratio: positive("intruder.size_ratio", i.size_ratio.unwrap_or(defaults::intruder::SIZE_RATIO))?,
-            density_ratio: positive("intruder.density_ratio", i.density_ratio.unwrap_or(defaults::intruder::DENSITY_RATIO))?,
+            size_ratio: positive(
+                "intruder.size_ratio",
+                i.size_ratio.unwrap_or(defaults::intruder::SIZE_RATIO),
+            )?,
+            density_ratio: positive(
+                "intruder.density_ratio",
+                i.density_ratio.unwrap_or(defaults::intruder::DENSITY_RATIO),
+            )?,
             spring_stiffness: non_negative(
                 "intruder.spring_stiffness",
-                i.spring_stiffness.unwrap_or(defaults::intruder::SPRING_STIFFNESS),
+                i.spring_stiffness
+                    .unwrap_or(defaults::intruder::SPRING_STIFFNESS),
             )?,
             tether_height: within(
                 "intruder.tether_height",
-                i.tether_height.unwrap_or(flow.spec().default_tether_height()),
+                i.tether_height
+                    .unwrap_or(flow.spec().default_tether_height()),
                 0.0,
                 1.0,
                 "a fraction of the depth",
@@ -232,7 +260,10 @@ impl RawScenario {
         };
         let d = &self.domain;
         let domain = [
-            positive("domain.length", d.length.unwrap_or(defaults::domain::LENGTH))?,
+            positive(
+                "domain.length",
+                d.length.unwrap_or(defaults::domain::LENGTH),
+            )?,
             positive("domain.width", d.width.unwrap_or(defaults::domain::WIDTH))?,
             positive("domain.depth", d.depth.unwrap_or(defaults::domain::DEPTH))?,
         ];
@@ -271,30 +302,52 @@ impl RawScenario {
         }
         let t = &self.time;
         let time = Durations {
-            time_step: positive("time.time_step", t.time_step.unwrap_or(defaults::time::TIME_STEP))?,
-            settling: non_negative("time.settling", t.settling.unwrap_or(defaults::time::SETTLING))?,
-            shear_ramp: non_negative("time.shear_ramp", t.shear_ramp.unwrap_or(defaults::time::SHEAR_RAMP))?,
-            transient: non_negative("time.transient", t.transient.unwrap_or(defaults::time::TRANSIENT))?,
-            averaging: positive("time.averaging", t.averaging.unwrap_or(defaults::time::AVERAGING))?,
+            time_step: positive(
+                "time.time_step",
+                t.time_step.unwrap_or(defaults::time::TIME_STEP),
+            )?,
+            settling: non_negative(
+                "time.settling",
+                t.settling.unwrap_or(defaults::time::SETTLING),
+            )?,
+            shear_ramp: non_negative(
+                "time.shear_ramp",
+                t.shear_ramp.unwrap_or(defaults::time::SHEAR_RAMP),
+            )?,
+            transient: non_negative(
+                "time.transient",
+                t.transient.unwrap_or(defaults::time::TRANSIENT),
+            )?,
+            averaging: positive(
+                "time.averaging",
+                t.averaging.unwrap_or(defaults::time::AVERAGING),
+            )?,
         };
         let s = &self.sampling;
         let sampling = Sampling {
             intruder_interval: positive(
                 "sampling.intruder_interval",
-                s.intruder_interval.unwrap_or(defaults::sampling::INTRUDER_INTERVAL),
+                s.intruder_interval
+                    .unwrap_or(defaults::sampling::INTRUDER_INTERVAL),
             )?,
             profile_interval: positive(
                 "sampling.profile_interval",
-                s.profile_interval.unwrap_or(defaults::sampling::PROFILE_INTERVAL),
+                s.profile_interval
+                    .unwrap_or(defaults::sampling::PROFILE_INTERVAL),
             )?,
-            bin_width: positive("sampling.bin_width", s.bin_width.unwrap_or(defaults::sampling::BIN_WIDTH))?,
+            bin_width: positive(
+                "sampling.bin_width",
+                s.bin_width.unwrap_or(defaults::sampling::BIN_WIDTH),
+            )?,
             snapshot_interval: non_negative(
                 "sampling.snapshot_interval",
-                s.snapshot_interval.unwrap_or(defaults::sampling::SNAPSHOT_INTERVAL),
+                s.snapshot_interval
+                    .unwrap_or(defaults::sampling::SNAPSHOT_INTERVAL),
             )?,
             checkpoint_interval: positive(
                 "sampling.checkpoint_interval",
-                s.checkpoint_interval.unwrap_or(defaults::sampling::CHECKPOINT_INTERVAL),
+                s.checkpoint_interval
+                    .unwrap_or(defaults::sampling::CHECKPOINT_INTERVAL),
             )?,
         };
         for (name, v) in [
@@ -355,14 +408,16 @@ impl RawScenario {
             },
             max_overlap_fraction: within(
                 "engine.max_overlap_fraction",
-                e.max_overlap_fraction.unwrap_or(defaults::engine::MAX_OVERLAP_FRACTION),
+                e.max_overlap_fraction
+                    .unwrap_or(defaults::engine::MAX_OVERLAP_FRACTION),
                 1e-3,
                 1.0,
                 "of the smaller radius",
             )?,
             max_rayleigh_fraction: within(
                 "engine.max_rayleigh_fraction",
-                e.max_rayleigh_fraction.unwrap_or(defaults::engine::MAX_RAYLEIGH_FRACTION),
+                e.max_rayleigh_fraction
+                    .unwrap_or(defaults::engine::MAX_RAYLEIGH_FRACTION),
                 1e-3,
                 1.0,
                 "of the Rayleigh time",

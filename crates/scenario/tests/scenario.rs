@@ -8,9 +8,7 @@ fn a_minimal_file_gets_the_papers_defaults_and_round_trips() {
     assert_eq!(s.bed.diameter, 0.005);
     assert_eq!(s.bed.youngs_modulus, 5e7);
     assert_eq!(s.intruder.spring_stiffness, 100.0);
-    assert!(
-        matches!(s.flow, Flow::ControlledVelocity(f) if f.stabilizing_coefficient == 0.1)
-    );
+    assert!(matches!(s.flow, Flow::ControlledVelocity(f) if f.stabilizing_coefficient == 0.1));
     assert_eq!(parse(&s.to_toml()).unwrap(), s);
     for flow in ["wall-driven", "chute"] {
         let s = parse(&format!("version = 1\n[flow]\ntype = \"{flow}\"\n")).unwrap();

@@ -12,10 +12,10 @@
 mod normal;
 mod tangential;
 
-pub(crate) use normal::{Hertz, Hooke, NormalForce, NormalInput};
 pub use normal::NormalModel;
-pub(crate) use tangential::{Plain, Synchronized, TangentialForce};
+pub(crate) use normal::{Hertz, Hooke, NormalForce, NormalInput};
 pub use tangential::TangentialScheme;
+pub(crate) use tangential::{Plain, Synchronized, TangentialForce};
 
 #[cfg(test)]
 use crate::Vec3;
@@ -347,14 +347,16 @@ pub(crate) fn contact_force_of(
         (NormalModel::Hertz, TangentialScheme::Plain) => {
             contact_force::<Hertz, Plain>(input, &Hertz, &Hertz::pair_lanes(lanes), limit, dt, xi)
         }
-        (NormalModel::Hertz, TangentialScheme::Synchronized) => contact_force::<Hertz, Synchronized>(
-            input,
-            &Hertz,
-            &Hertz::pair_lanes(lanes),
-            limit,
-            dt,
-            xi,
-        ),
+        (NormalModel::Hertz, TangentialScheme::Synchronized) => {
+            contact_force::<Hertz, Synchronized>(
+                input,
+                &Hertz,
+                &Hertz::pair_lanes(lanes),
+                limit,
+                dt,
+                xi,
+            )
+        }
         (
             NormalModel::Hooke {
                 characteristic_velocity,
@@ -532,7 +534,10 @@ mod tests {
                 (ratio - expected).abs() < 3e-5,
                 "{scheme:?}: |ξ| ratio {ratio}, expected {expected}"
             );
-            assert!(misalignment > 1.0 - 1e-6, "{scheme:?}: ξ left the tangent ({misalignment})");
+            assert!(
+                misalignment > 1.0 - 1e-6,
+                "{scheme:?}: ξ left the tangent ({misalignment})"
+            );
         }
     }
 }

@@ -147,7 +147,13 @@ impl NormalForce for Hooke {
 impl NormalModel {
     /// Elastic energy stored in the normal spring of one contact of overlap δ > 0 [J]:
     /// Hertz 8/15 Y* sqrt(R*) δ^{5/2}, Hooke ½ k_n δ².
-    pub fn elastic_energy(&self, pair: &PairParameters, r_star: f64, m_star: f64, overlap: f64) -> f64 {
+    pub fn elastic_energy(
+        &self,
+        pair: &PairParameters,
+        r_star: f64,
+        m_star: f64,
+        overlap: f64,
+    ) -> f64 {
         match *self {
             NormalModel::Hertz => 8.0 / 15.0 * pair.y_star * r_star.sqrt() * overlap.powf(2.5),
             NormalModel::Hooke {

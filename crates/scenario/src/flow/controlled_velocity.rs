@@ -134,7 +134,8 @@ impl ControlledVelocity {
             profile,
             stabilizing_coefficient: positive(
                 "flow.stabilizing_coefficient",
-                raw.stabilizing_coefficient.unwrap_or(STABILIZING_COEFFICIENT),
+                raw.stabilizing_coefficient
+                    .unwrap_or(STABILIZING_COEFFICIENT),
             )?,
             gravity: crate::resolve::non_negative("flow.gravity", raw.gravity.unwrap_or(GRAVITY))?,
         })
@@ -143,7 +144,9 @@ impl ControlledVelocity {
 
 /// Refuses the keys of the imposed profile in a flow `driven` otherwise.
 pub(crate) fn refuse_profile_keys(raw: &RawFlow, driven: &str) -> Result<(), ScenarioError> {
-    let why = format!("{driven}; the stabilizing force and imposed profile belong to controlled-velocity flows");
+    let why = format!(
+        "{driven}; the stabilizing force and imposed profile belong to controlled-velocity flows"
+    );
     not_for(
         "flow.stabilizing_coefficient",
         raw.stabilizing_coefficient,

@@ -74,7 +74,9 @@ impl Flow {
 impl RawFlow {
     pub(crate) fn resolve(&self) -> Result<Flow, ScenarioError> {
         match self.kind.as_deref().unwrap_or(ControlledVelocity::NAME) {
-            ControlledVelocity::NAME => ControlledVelocity::resolve(self).map(Flow::ControlledVelocity),
+            ControlledVelocity::NAME => {
+                ControlledVelocity::resolve(self).map(Flow::ControlledVelocity)
+            }
             WallDriven::NAME => WallDriven::resolve(self).map(Flow::WallDriven),
             Chute::NAME => Chute::resolve(self).map(Flow::Chute),
             other => Err(ScenarioError::invalid(
