@@ -4,8 +4,8 @@
 
 use crate::body::RigidBody;
 use crate::contact::{
-    contact_force, ContactInput, ContactModel, Hertz, Hooke, Lane, LaneVec, NormalForce,
-    NormalModel, PairParameters, Plain, Synchronized, TangentialForce, TangentialScheme, LANES,
+    contact_force, ContactInput, ContactModel, Lane, LaneVec, NormalForce, PairParameters,
+    TangentialForce, WithLaws, LANES,
 };
 use crate::domain::Domain;
 use crate::forcing::{Forcing, ParticleState};
@@ -283,29 +283,14 @@ pub(crate) fn contact_forces(
     model: &ContactModel,
     history_dt: f64,
 ) {
-    let args = (p, list, next_order, domain, model, history_dt);
-    match (model.normal, model.scheme) {
-        (NormalModel::Hertz, TangentialScheme::Plain) => {
-            contact_forces_with::<_, Plain>(Hertz, args)
-        }
-        (NormalModel::Hertz, TangentialScheme::Synchronized) => {
-            contact_forces_with::<_, Synchronized>(Hertz, args)
-        }
-        (
-            NormalModel::Hooke {
-                characteristic_velocity,
-            },
-            scheme,
-        ) => {
-            let law = Hooke {
-                characteristic_velocity,
-            };
-            match scheme {
-                TangentialScheme::Plain => contact_forces_with::<_, Plain>(law, args),
-                TangentialScheme::Synchronized => contact_forces_with::<_, Synchronized>(law, args),
-            }
+    struct ForcePass<'a>(ForceArgs<'a>);
+    impl WithLaws for ForcePass<'_> {
+        type Output = ();
+        fn run<N: NormalForce, T: TangentialForce>(self, normal: N) {
+            contact_forces_with::<N, T>(normal, self.0);
         }
     }
+    model.with_laws(ForcePass((p, list, next_order, domain, model, history_dt)));
 }
 
 type ForceArgs<'a> = (
@@ -526,7 +511,7 @@ pub(crate) fn gather_and_kick<F: Forcing>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::contact::Material;
+    use crate::contact::{Material, NormalModel, TangentialScheme};
     use crate::neighbor::{rebuild, NeighborSettings, RebuildScratch};
     use rand::{Rng, SeedableRng};
 

@@ -5,11 +5,11 @@
 //! this test with `SEGFORCE_BLESS=1`) and committing it, with the reason in the message.
 //! Same scenario, seed and build: same bytes, on any thread count.
 
-use segforce_run::{self as runner, Outcome, RunControl};
+mod common;
+use common::run;
 use sha2::{Digest, Sha256};
 use std::collections::BTreeMap;
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
 
 /// A tiny bed of each flow: 8 d × 6 d × 12 d, phases of a few hundredths of a second.
 const SCENARIOS: &[(&str, &str)] = &[
@@ -45,32 +45,12 @@ fn hex(bytes: &[u8]) -> String {
         .collect()
 }
 
-fn run_hashes(name: &str, flow: &str) -> BTreeMap<String, String> {
-    let scenario = segforce_scenario::parse(&format!("{COMMON}{flow}"))
-        .unwrap_or_else(|e| panic!("{name}: {e}"));
-    let dir = tempfile::tempdir().unwrap();
-    let (run, mut system, mut state) =
-        runner::start(&scenario, &dir.path().join(name)).unwrap_or_else(|e| panic!("{name}: {e}"));
-    let outcome = runner::run(
-        &scenario,
-        &run,
-        &mut system,
-        &mut state,
-        RunControl {
-            interrupt: &AtomicBool::new(false),
-            stop_at_step: None,
-            progress: &mut |_| {},
-        },
-    )
-    .unwrap_or_else(|e| panic!("{name}: {e}"));
-    assert!(
-        matches!(outcome, Outcome::Finished(_)),
-        "{name} stopped early"
-    );
+fn run_hashes(flow: &str) -> BTreeMap<String, String> {
+    let f = run(&format!("{COMMON}{flow}"));
     OUTPUTS
         .iter()
         .map(|file| {
-            let bytes = std::fs::read(run.root().join(file)).unwrap();
+            let bytes = std::fs::read(f.run.root().join(file)).unwrap();
             (file.to_string(), hex(&bytes))
         })
         .collect()
@@ -98,7 +78,7 @@ fn bench_hash() -> BTreeMap<String, String> {
 fn outputs_match_the_golden_hashes() {
     let mut hashes: BTreeMap<String, BTreeMap<String, String>> = SCENARIOS
         .iter()
-        .map(|(name, flow)| (name.to_string(), run_hashes(name, flow)))
+        .map(|(name, flow)| (name.to_string(), run_hashes(flow)))
         .collect();
     hashes.insert("bench-tile".into(), bench_hash());
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden/hashes.json");

@@ -331,6 +331,40 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce>(
     }
 }
 
+/// Work to be done with the contact model's laws once they are chosen ([`ContactModel::
+/// with_laws`]): the force loop, compiled for each pair of laws.
+pub(crate) trait WithLaws {
+    type Output;
+    fn run<N: NormalForce, T: TangentialForce>(self, normal: N) -> Self::Output;
+}
+
+impl ContactModel {
+    /// Runs `work` with this model's normal and tangential laws as types.
+    #[inline(always)]
+    pub(crate) fn with_laws<W: WithLaws>(&self, work: W) -> W::Output {
+        match (self.normal, self.scheme) {
+            (NormalModel::Hertz, TangentialScheme::Plain) => work.run::<_, Plain>(Hertz),
+            (NormalModel::Hertz, TangentialScheme::Synchronized) => {
+                work.run::<_, Synchronized>(Hertz)
+            }
+            (
+                NormalModel::Hooke {
+                    characteristic_velocity,
+                },
+                scheme,
+            ) => {
+                let law = Hooke {
+                    characteristic_velocity,
+                };
+                match scheme {
+                    TangentialScheme::Plain => work.run::<_, Plain>(law),
+                    TangentialScheme::Synchronized => work.run::<_, Synchronized>(law),
+                }
+            }
+        }
+    }
+}
+
 /// One lane group evaluated with `model`'s laws, chosen at run time: for tests that
 /// compare the batched loop with contacts evaluated alone.
 #[cfg(test)]
@@ -341,42 +375,27 @@ pub(crate) fn contact_force_of(
     dt: f64,
     xi: &mut LaneVec,
 ) -> ContactOutput {
-    let lanes = |field: fn(&PairParameters) -> f64| Lane::splat(field(pair));
-    let limit = model.limit_normal_force;
-    match (model.normal, model.scheme) {
-        (NormalModel::Hertz, TangentialScheme::Plain) => {
-            contact_force::<Hertz, Plain>(input, &Hertz, &Hertz::pair_lanes(lanes), limit, dt, xi)
-        }
-        (NormalModel::Hertz, TangentialScheme::Synchronized) => {
-            contact_force::<Hertz, Synchronized>(
-                input,
-                &Hertz,
-                &Hertz::pair_lanes(lanes),
-                limit,
-                dt,
-                xi,
-            )
-        }
-        (
-            NormalModel::Hooke {
-                characteristic_velocity,
-            },
-            scheme,
-        ) => {
-            let law = Hooke {
-                characteristic_velocity,
-            };
-            let pair_lanes = Hooke::pair_lanes(lanes);
-            match scheme {
-                TangentialScheme::Plain => {
-                    contact_force::<Hooke, Plain>(input, &law, &pair_lanes, limit, dt, xi)
-                }
-                TangentialScheme::Synchronized => {
-                    contact_force::<Hooke, Synchronized>(input, &law, &pair_lanes, limit, dt, xi)
-                }
-            }
+    struct Alone<'a> {
+        pair: &'a PairParameters,
+        input: &'a ContactInput,
+        limit: bool,
+        dt: f64,
+        xi: &'a mut LaneVec,
+    }
+    impl WithLaws for Alone<'_> {
+        type Output = ContactOutput;
+        fn run<N: NormalForce, T: TangentialForce>(self, normal: N) -> ContactOutput {
+            let lanes = N::pair_lanes(|field| Lane::splat(field(self.pair)));
+            contact_force::<N, T>(self.input, &normal, &lanes, self.limit, self.dt, self.xi)
         }
     }
+    model.with_laws(Alone {
+        pair,
+        input,
+        limit: model.limit_normal_force,
+        dt,
+        xi,
+    })
 }
 
 #[cfg(test)]
