@@ -307,62 +307,9 @@ pub(crate) fn rebuild(
 ) {
     let n = particles.len();
     domain.wrap_all(&mut particles.position);
-
-    let r_min = particles
-        .radius
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    let large_limit = LARGE_RADIUS_FACTOR * r_min;
-    let r_small_max = particles
-        .radius
-        .iter()
-        .copied()
-        .filter(|&r| r <= large_limit)
-        .fold(0.0, f64::max);
-    let cell_size = 2.0 * r_small_max + settings.skin;
-    let extent = domain.hi - domain.lo;
-    let ext = [extent.x, extent.y, extent.z];
-    let ncell: [usize; 3] = std::array::from_fn(|d| ((ext[d] / cell_size).floor() as usize).max(1));
-    let grid = Grid {
-        lo: domain.lo,
-        n: ncell,
-        inv_size: Vec3::new(
-            ncell[0] as f64 / ext[0],
-            ncell[1] as f64 / ext[1],
-            ncell[2] as f64 / ext[2],
-        ),
-        periodic: domain.periodic,
-    };
-    let total_cells = ncell[0] * ncell[1] * ncell[2];
-
-    // Counting sort by cell: stable, so the order is a function of the positions only.
-    scratch.cell_of.clear();
-    scratch.cell_of.extend(
-        particles
-            .position
-            .iter()
-            .map(|&x| grid.index(grid.coordinate(x)) as u32),
-    );
-    scratch.cell_start.clear();
-    scratch.cell_start.resize(total_cells + 1, 0);
-    for &c in &scratch.cell_of {
-        scratch.cell_start[c as usize + 1] += 1;
-    }
-    for c in 0..total_cells {
-        scratch.cell_start[c + 1] += scratch.cell_start[c];
-    }
-    scratch.order.clear();
-    scratch.order.resize(n, 0);
-    {
-        let fill = &mut scratch.fill;
-        fill.clone_from(&scratch.cell_start);
-        for (i, &c) in scratch.cell_of.iter().enumerate() {
-            scratch.order[fill[c as usize] as usize] = i as u32;
-            fill[c as usize] += 1;
-        }
-    }
-
+    let cells = Cells::of(particles, domain, settings.skin);
+    // Stable, so the order is a function of the positions only.
+    sort_by_cell(&particles.position, &cells, scratch);
     // Keep the old list to carry contact history over.
     std::mem::swap(&mut scratch.old_offsets, &mut list.offsets);
     std::mem::swap(&mut scratch.old_entries, &mut list.entries);
@@ -371,21 +318,126 @@ pub(crate) fn rebuild(
 
     // Sorted by cell, so that neighbours sit close in memory: cell slot s holds particle s.
     particles.permute(&scratch.order, &mut scratch.permute);
-
-    let large: Vec<usize> = (0..n)
-        .filter(|&i| particles.radius[i] > large_limit)
-        .collect();
     // The two largest radii: the largest contact distance any pair can have.
     let (r_max, r_second) = particles.two_largest_radii();
     list.max_contact_distance = r_max + r_second;
+    search_pairs(particles, &cells, domain, settings.skin, scratch);
+    assemble_entries(list, scratch);
+    carry_history(particles, list, domain, scratch, had_list);
+    list.reach = 0.0;
+    reverse_index(list, n, &mut scratch.fill);
+    record_build(particles, list, settings);
+}
+
+/// The cell grid of a build and which particles it bins: cells at least the cut-off of two
+/// of the largest binned particles wide; particles larger than [`LARGE_RADIUS_FACTOR`]
+/// times the smallest are searched for directly.
+struct Cells {
+    grid: Grid,
+    /// Radius above which a particle is not binned [m].
+    large_limit: f64,
+    /// Largest binned radius [m].
+    r_small_max: f64,
+    /// Cell side, at least [m].
+    cell_size: f64,
+}
+
+impl Cells {
+    fn of(particles: &Particles, domain: &Domain, skin: f64) -> Cells {
+        let r_min = particles
+            .radius
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        let large_limit = LARGE_RADIUS_FACTOR * r_min;
+        let r_small_max = particles
+            .radius
+            .iter()
+            .copied()
+            .filter(|&r| r <= large_limit)
+            .fold(0.0, f64::max);
+        let cell_size = 2.0 * r_small_max + skin;
+        let extent = domain.hi - domain.lo;
+        let ext = [extent.x, extent.y, extent.z];
+        let ncell: [usize; 3] =
+            std::array::from_fn(|d| ((ext[d] / cell_size).floor() as usize).max(1));
+        let grid = Grid {
+            lo: domain.lo,
+            n: ncell,
+            inv_size: Vec3::new(
+                ncell[0] as f64 / ext[0],
+                ncell[1] as f64 / ext[1],
+                ncell[2] as f64 / ext[2],
+            ),
+            periodic: domain.periodic,
+        };
+        Cells {
+            grid,
+            large_limit,
+            r_small_max,
+            cell_size,
+        }
+    }
+
+    fn count(&self) -> usize {
+        self.grid.n.iter().product()
+    }
+}
+
+/// Counting sort of the particles at `positions` by cell into `scratch.order` (old index
+/// of each new place), with each cell's first place in `scratch.cell_start`.
+fn sort_by_cell(positions: &[Vec3], cells: &Cells, scratch: &mut RebuildScratch) {
+    // Counting sort by cell: stable, so the order is a function of the positions only.
+    scratch.cell_of.clear();
+    scratch.cell_of.extend(
+        positions
+            .iter()
+            .map(|&x| cells.grid.index(cells.grid.coordinate(x)) as u32),
+    );
+    scratch.cell_start.clear();
+    scratch.cell_start.resize(cells.count() + 1, 0);
+    for &c in &scratch.cell_of {
+        scratch.cell_start[c as usize + 1] += 1;
+    }
+    for c in 0..cells.count() {
+        scratch.cell_start[c + 1] += scratch.cell_start[c];
+    }
+    scratch.order.clear();
+    scratch.order.resize(positions.len(), 0);
+    {
+        let fill = &mut scratch.fill;
+        fill.clone_from(&scratch.cell_start);
+        for (i, &c) in scratch.cell_of.iter().enumerate() {
+            scratch.order[fill[c as usize] as usize] = i as u32;
+            fill[c as usize] += 1;
+        }
+    }
+}
+
+/// Every pair within its cut-off, r_i + r_j + skin, each under its smaller index, with the
+/// periodic image the force loop will use: per chunk of particles in `scratch`'s
+/// `chunk_entries`, `chunk_images` and `chunk_counts` (pairs per particle).
+fn search_pairs(
+    p: &Particles,
+    cells: &Cells,
+    domain: &Domain,
+    skin: f64,
+    scratch: &mut RebuildScratch,
+) {
+    let n = p.len();
+    let (grid, large_limit, r_small_max, cell_size) = (
+        &cells.grid,
+        cells.large_limit,
+        cells.r_small_max,
+        cells.cell_size,
+    );
+    let large: Vec<usize> = (0..n).filter(|&i| p.radius[i] > large_limit).collect();
 
     let n_chunks = n.div_ceil(CHUNK);
     scratch.chunk_entries.resize_with(n_chunks, Vec::new);
     scratch.chunk_images.resize_with(n_chunks, Vec::new);
     scratch.chunk_counts.resize_with(n_chunks, Vec::new);
     let cell_start = &scratch.cell_start;
-    let p = &*particles;
-    let skin = settings.skin;
     let is_large = |i: usize| p.radius[i] > large_limit;
     let shifts = domain.image_shifts();
 
@@ -496,7 +548,12 @@ pub(crate) fn rebuild(
         },
         |lists, _| lists,
     );
+}
 
+/// The list's CSR arrays from the chunks' pairs, with history, visit order and build gaps
+/// reset for them.
+fn assemble_entries(list: &mut NeighborList, scratch: &RebuildScratch) {
+    let n: usize = scratch.chunk_counts.iter().map(Vec::len).sum();
     list.offsets.clear();
     list.offsets.reserve(n + 1);
     list.offsets.push(0);
@@ -522,7 +579,20 @@ pub(crate) fn rebuild(
     list.visit_order.resize(list.entries.len(), 0);
     list.build_gap.clear();
     list.build_gap.resize(list.entries.len(), 0.0);
+}
 
+/// Carries each touching pair's history over from the old list (left in `scratch`), and
+/// sets each entry's build gap and the first visit order.
+fn carry_history(
+    p: &Particles,
+    list: &mut NeighborList,
+    domain: &Domain,
+    scratch: &RebuildScratch,
+    had_list: bool,
+) {
+    let n = p.len();
+    let n_chunks = n.div_ceil(CHUNK);
+    let shifts = domain.image_shifts();
     // Carry ξ over: new entry (i, j) is the old pair (old(i), old(j)), stored under the
     // smaller old index; seen from the other side, ξ changes sign. Then each entry's gap,
     // and the first visit order: touching pairs in list order, then the others by gap.
@@ -589,9 +659,11 @@ pub(crate) fn rebuild(
             });
         });
     }
-    list.reach = 0.0;
+}
 
-    // Reverse index, in entry order so that gathering is deterministic.
+/// The reverse index: for each particle the entries that name it as their j, in entry
+/// order so that gathering is deterministic.
+fn reverse_index(list: &mut NeighborList, n: usize, fill: &mut Vec<u32>) {
     list.reverse_offsets.clear();
     list.reverse_offsets.resize(n + 1, 0);
     for &e in &list.entries {
@@ -603,7 +675,6 @@ pub(crate) fn rebuild(
     list.reverse_entries.clear();
     list.reverse_entries.resize(list.entries.len(), 0);
     {
-        let fill = &mut scratch.fill;
         fill.clone_from(&list.reverse_offsets);
         for (k, &e) in list.entries.iter().enumerate() {
             let j = (e & INDEX_MASK) as usize;
@@ -612,6 +683,12 @@ pub(crate) fn rebuild(
         }
     }
     places_in_chunk(&list.reverse_offsets, &mut list.reverse_owner);
+}
+
+/// What the rebuild rule and the force loop need of the build itself: the positions and
+/// reference-flow velocities at the build, the walls' particles, the count.
+fn record_build(particles: &Particles, list: &mut NeighborList, settings: &NeighborSettings) {
+    let n = particles.len();
     list.pair_load.clear();
     list.pair_load.resize(list.entries.len(), PairLoad::ZERO);
 

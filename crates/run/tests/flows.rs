@@ -232,7 +232,7 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
         values: Vec::new(),
     };
     let mut packing = OverSeeds {
-        name: "change of φ across the bulk / φ",
+        name: "rms deviation of φ from the bulk mean / φ",
         values: Vec::new(),
     };
     let mut bagnold = OverSeeds {
@@ -269,10 +269,14 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
             .collect();
         let of = |v: &[f64]| bulk.iter().map(|&k| v[k]).collect::<Vec<f64>>();
         friction.values.push(mean(&of(&mu)) / tan);
-        let heights = of(&z);
-        let fit = segforce_model::fit::fit_line(&heights, &of(&phi)).unwrap();
-        let span = heights[heights.len() - 1] - heights[0];
-        packing.values.push(fit.slope * span / mean(&of(&phi)));
+        // Every bulk bin within 3 % of the bulk's mean, as a root mean square over the bins.
+        let bulk_phi = of(&phi);
+        let mean_phi = mean(&bulk_phi);
+        let squares: Vec<f64> = bulk_phi
+            .iter()
+            .map(|f| (f / mean_phi - 1.0).powi(2))
+            .collect();
+        packing.values.push(mean(&squares).sqrt());
         let (low, high) = (bulk[bulk.len() / 4], bulk[3 * bulk.len() / 4]);
         let expected = ((surface - z[low]) / (surface - z[high])).sqrt();
         bagnold.values.push(rate[low] / rate[high] / expected);
