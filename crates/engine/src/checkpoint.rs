@@ -17,7 +17,7 @@ use crate::body::RigidBody;
 use crate::contact::ContactModel;
 use crate::domain::Domain;
 use crate::error::EngineError;
-use crate::neighbor::{NeighborSettings, PairLoad, INDEX_MASK, TOUCHING};
+use crate::neighbor::{cell_count, NeighborSettings, PairLoad, INDEX_MASK, TOUCHING};
 use crate::particles::Particles;
 use crate::system::{Guards, System};
 use crate::workers::{chunk_range, CHUNK};
@@ -30,6 +30,9 @@ const MAGIC: &[u8; 8] = b"SEGFCKPT";
 /// Format version; a checkpoint of another version is refused, not misread. It changes
 /// with the physical state a [`System`] holds, not with the neighbour list's layout.
 pub const CHECKPOINT_VERSION: u32 = 14;
+
+/// The largest neighbour grid a checkpoint may ask for (4 bytes a cell: 400 MB).
+const MAX_CELLS: f64 = 1e8;
 
 /// The saved form of a [`System`].
 #[derive(Serialize, Deserialize)]
@@ -129,9 +132,66 @@ impl SavedSystem {
         }
     }
 
+    /// Refuses a state that cannot be a system's: arrays of different lengths, repeated
+    /// ids, a material table of the wrong size, a box that is not one, or a neighbour grid
+    /// too large to allocate.
+    fn check(&self) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.id.len();
+        let lengths = [
+            ("position", p.position.len()),
+            ("velocity", p.velocity.len()),
+            ("angular_velocity", p.angular_velocity.len()),
+            ("force", p.force.len()),
+            ("torque", p.torque.len()),
+            ("radius", p.radius.len()),
+            ("mass", p.mass.len()),
+            ("inv_mass", p.inv_mass.len()),
+            ("inv_inertia", p.inv_inertia.len()),
+            ("material", p.material.len()),
+            ("body", p.body.len()),
+        ]
+        .into_iter()
+        .chain(self.list.iter().flat_map(|l| {
+            [
+                ("build_position", l.build_position.len()),
+                ("build_flow_velocity", l.build_flow_velocity.len()),
+            ]
+        }));
+        for (name, len) in lengths {
+            if len != n {
+                return Err(format!("{len} values of {name} for {n} particles"));
+            }
+        }
+        let mut ids = p.id.clone();
+        ids.sort_unstable();
+        if let Some(pair) = ids.windows(2).find(|w| w[0] == w[1]) {
+            return Err(format!("particle id {} appears twice", pair[0]));
+        }
+        let materials = self.contact.materials.len();
+        if self.contact.pairs.len() != materials * materials {
+            return Err(format!(
+                "{} material pairs for {materials} materials",
+                self.contact.pairs.len()
+            ));
+        }
+        let (lo, hi) = (self.domain.lo, self.domain.hi);
+        if !(lo.is_finite() && hi.is_finite() && (hi - lo).min_element() > 0.0) {
+            return Err(format!("the box from {lo} to {hi} is not one"));
+        }
+        let cells = cell_count(p, &self.domain, self.neighbor_settings.skin);
+        if cells.is_nan() || cells > MAX_CELLS {
+            return Err(format!(
+                "its neighbour grid would have {cells:.3e} cells (at most {MAX_CELLS:.0e})"
+            ));
+        }
+        Ok(())
+    }
+
     /// The system, its neighbour list rebuilt from the build positions with the saved pairs
     /// laid back in; `Err` with the reason where the pairs do not fit that list.
     fn restore(self) -> Result<System, String> {
+        self.check()?;
         let mut particles = self.particles;
         let current = match &self.list {
             Some(list) if list.build_position.len() == particles.len() => Some(std::mem::replace(

@@ -68,8 +68,14 @@ impl Domain {
             for d in 0..3 {
                 if self.periodic[d] && !(x[d] >= self.lo[d] && x[d] < self.hi[d]) {
                     let rel = (x[d] - self.lo[d]).rem_euclid(l[d]);
-                    // rem_euclid can round up to l for tiny negative inputs.
-                    x[d] = self.lo[d] + if rel >= l[d] { 0.0 } else { rel };
+                    // rem_euclid can round up to l for tiny negative inputs, and lo + rel up
+                    // to hi: either is lo, so that the wrapped value lies in [lo, hi).
+                    let wrapped = self.lo[d] + rel;
+                    x[d] = if rel >= l[d] || wrapped >= self.hi[d] {
+                        self.lo[d]
+                    } else {
+                        wrapped
+                    };
                 }
             }
         }

@@ -1,8 +1,8 @@
 //! The discrete element engine of segforce.
 //!
-//! Spheres with translation and rotation, advanced by velocity Verlet under the LIGGGHTS
-//! `hertz tangential history` contact law (docs/contact-law.md; step order:
-//! docs/integration.md §2). The state is plain data ([`System`]); [`System::step`] is a
+//! Spheres with translation and rotation, advanced by velocity Verlet under a contact law
+//! of a normal and a tangential sub-model (LIGGGHTS `hertz` or `hooke`, `tangential
+//! history`: docs/contact-law.md; step order: docs/integration.md §2). The state is plain data ([`System`]); [`System::step`] is a
 //! function of that state and of the caller's [`Forcing`] hooks, which is what makes bitwise
 //! restart and thread-count determinism testable.
 //!

@@ -384,6 +384,19 @@ impl Cells {
     }
 }
 
+/// The number of cells a build of `particles` in `domain` would bin them into, as a float
+/// (so that an absurd box cannot overflow it): for callers that must refuse a build before
+/// allocating it.
+pub(crate) fn cell_count(particles: &Particles, domain: &Domain, skin: f64) -> f64 {
+    let extent = domain.hi - domain.lo;
+    let cells = Cells::of(particles, domain, skin);
+    let size = cells.cell_size;
+    [extent.x, extent.y, extent.z]
+        .iter()
+        .map(|e| (e / size).floor().max(1.0))
+        .product()
+}
+
 /// Counting sort of the particles at `positions` by cell into `scratch.order` (old index
 /// of each new place), with each cell's first place in `scratch.cell_start`.
 fn sort_by_cell(positions: &[Vec3], cells: &Cells, scratch: &mut RebuildScratch) {

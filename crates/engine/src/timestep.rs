@@ -1,4 +1,5 @@
-//! Time-step limits: the Hertz collision time and the Rayleigh time (docs/contact-law.md §7).
+//! Time-step limits: the collision time of the contact model's normal law and the Rayleigh
+//! time (docs/contact-law.md §7).
 
 use crate::contact::PairParameters;
 use crate::error::EngineError;

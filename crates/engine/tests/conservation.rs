@@ -9,8 +9,8 @@ fn total_energy(s: &System) -> f64 {
 }
 
 /// docs/test-data.md §4: with e = 1 and μ = 0 a dense packing conserves energy to the
-/// integrator's order; the test requires a relative drift below 1e-4 over 10⁵ steps
-/// (docs/test-data.md §4). Velocity Verlet energy oscillates at O((ω dt)²) around a constant;
+/// integrator's order; the test requires a relative drift below 1e-4 over 10⁵ steps.
+/// Velocity Verlet energy oscillates at O((ω dt)²) around a constant;
 /// the drift is the change of the mean between the first and the last tenth of the run, and
 /// the oscillation is bounded too.
 #[test]

@@ -17,8 +17,27 @@ const V_N: f64 = 5.0;
 const DT: f64 = 1e-8;
 const STEPS: usize = 6000;
 
+/// A contact law as LIGGGHTS names it, with its restitution.
+struct Law {
+    /// `hertz`, or `hooke` with its characteristic velocity [m/s].
+    model: &'static str,
+    characteristic_velocity: Option<f64>,
+    restitution: f64,
+}
+
+const HERTZ: Law = Law {
+    model: "hertz",
+    characteristic_velocity: None,
+    restitution: 1.0,
+};
+
 /// Final (v_x, ω_y) of the sphere in LIGGGHTS.
-fn liggghts(v_t: f64, dir: &std::path::Path) -> (f64, f64) {
+fn liggghts(law: &Law, v_t: f64, dir: &std::path::Path) -> (f64, f64) {
+    let model = law.model;
+    let e = law.restitution;
+    let velocity = law.characteristic_velocity.map_or(String::new(), |v| {
+        format!("fix m5 all property/global characteristicVelocity scalar {v}\n")
+    });
     let script = format!(
         "atom_style granular\natom_modify map array\nboundary f f f\nnewton off\n\
          communicate single vel yes\nunits si\nhard_particles yes\n\
@@ -26,10 +45,10 @@ fn liggghts(v_t: f64, dir: &std::path::Path) -> (f64, f64) {
          neighbor 0.0005 bin\nneigh_modify delay 0\n\
          fix m1 all property/global youngsModulus peratomtype 208e9\n\
          fix m2 all property/global poissonsRatio peratomtype 0.3\n\
-         fix m3 all property/global coefficientRestitution peratomtypepair 1 1.0\n\
-         fix m4 all property/global coefficientFriction peratomtypepair 1 {MU}\n\
-         pair_style gran model hertz tangential history\npair_coeff * *\ntimestep {DT}\n\
-         fix wall all wall/gran model hertz tangential history primitive type 1 zplane 0.0\n\
+         fix m3 all property/global coefficientRestitution peratomtypepair 1 {e}\n\
+         fix m4 all property/global coefficientFriction peratomtypepair 1 {MU}\n{velocity}\
+         pair_style gran model {model} tangential history\npair_coeff * *\ntimestep {DT}\n\
+         fix wall all wall/gran model {model} tangential history primitive type 1 zplane 0.0\n\
          create_atoms 1 single 0 0 {z} units box\n\
          set atom 1 diameter {d} density {DENSITY} vx {v_t} vz -{V_N}\n\
          fix integr all nve/sphere\n\
@@ -38,9 +57,9 @@ fn liggghts(v_t: f64, dir: &std::path::Path) -> (f64, f64) {
         z = RADIUS + 1e-9,
         d = 2.0 * RADIUS,
     );
-    let input = dir.join(format!("in.{v_t}"));
+    let input = dir.join(format!("in.{model}.{v_t}"));
     std::fs::write(&input, script).unwrap();
-    let log = dir.join(format!("log.{v_t}"));
+    let log = dir.join(format!("log.{model}.{v_t}"));
     let out = Command::new("liggghts")
         .arg("-in")
         .arg(&input)
@@ -68,14 +87,19 @@ fn liggghts(v_t: f64, dir: &std::path::Path) -> (f64, f64) {
     (v[0], v[1])
 }
 
-#[test]
-fn oblique_impacts_match_liggghts() {
-    let dir = std::env::temp_dir().join(format!("segforce-liggghts-{}", std::process::id()));
+/// Both codes' rebound (v_x, ω_y) for tangential speeds x μ v_n, x ∈ {0.5, 2, 5, 10}, with
+/// `normal` as segforce's normal law and `law` as LIGGGHTS's.
+fn compare(law: &Law, normal: NormalModel) {
+    let dir = std::env::temp_dir().join(format!(
+        "segforce-liggghts-{}-{}",
+        law.model,
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).unwrap();
-    let steel = material(208e9, 0.3, 1.0, MU);
+    let steel = material(208e9, 0.3, law.restitution, MU);
     for x in [0.5, 2.0, 5.0, 10.0] {
         let v_t = x * MU * V_N;
-        let (lx, lw) = liggghts(v_t, &dir);
+        let (lx, lw) = liggghts(law, v_t, &dir);
         // The plane as a frozen sphere 10⁴ times larger, of the sphere's own material.
         let mut s = sphere_on_plane(
             steel,
@@ -86,20 +110,48 @@ fn oblique_impacts_match_liggghts() {
             DT,
             Vec3::ZERO,
         );
+        s.contact = s.contact.clone().with_normal(normal);
         s.particles.velocity[0] = Vec3::new(v_t, 0.0, -V_N);
         s.run(STEPS as u64, &mut NoForcing).unwrap();
         let i = s.particles.index_of(0).unwrap();
         let (sx, sw) = (s.particles.velocity[i].x, s.particles.angular_velocity[i].y);
         let (v_scale, w_scale) = (MU * V_N, MU * V_N / RADIUS);
-        eprintln!("x = {x}: v_x' {sx:.6} (LIGGGHTS {lx:.6}), ω_y' {sw:.3} (LIGGGHTS {lw:.3})");
+        eprintln!(
+            "{} x = {x}: v_x' {sx:.6} (LIGGGHTS {lx:.6}), ω_y' {sw:.3} (LIGGGHTS {lw:.3})",
+            law.model
+        );
         assert!(
             (sx - lx).abs() < 2e-4 * v_scale,
-            "x = {x}: v_x' {sx} vs LIGGGHTS {lx}"
+            "{} x = {x}: v_x' {sx} vs LIGGGHTS {lx}",
+            law.model
         );
         assert!(
             (sw - lw).abs() < 2e-4 * w_scale,
-            "x = {x}: ω_y' {sw} vs LIGGGHTS {lw}"
+            "{} x = {x}: ω_y' {sw} vs LIGGGHTS {lw}",
+            law.model
         );
     }
     std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn oblique_impacts_match_liggghts() {
+    compare(&HERTZ, NormalModel::Hertz);
+}
+
+/// The linear law, damped (e = 0.5), against LIGGGHTS's `model hooke` with the same
+/// characteristic velocity: the stiffness, the damping and the tangential spring of both.
+#[test]
+fn oblique_hooke_impacts_match_liggghts() {
+    let velocity = 2.0;
+    compare(
+        &Law {
+            model: "hooke",
+            characteristic_velocity: Some(velocity),
+            restitution: 0.5,
+        },
+        NormalModel::Hooke {
+            characteristic_velocity: velocity,
+        },
+    );
 }

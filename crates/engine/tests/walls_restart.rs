@@ -72,18 +72,17 @@ fn sheared_bed() -> System {
     s
 }
 
-/// Stop at a random step, write a checkpoint, read it back, resume: the final state is
-/// bitwise that of a run that never stopped.
-#[test]
-fn restart_from_checkpoint_is_bitwise() {
+/// Stops `bed()` at a random step, writes a checkpoint, reads it back and resumes: the
+/// final state is bitwise that of a run that never stopped.
+fn assert_restart_is_bitwise(bed: impl Fn() -> System, name: &str) {
     let total = 3_000;
-    let mut reference = sheared_bed();
+    let mut reference = bed();
     reference.run(total, &mut NoForcing).unwrap();
 
     let stop = rand_chacha::ChaCha8Rng::seed_from_u64(99).random_range(1..total);
-    let mut first = sheared_bed();
+    let mut first = bed();
     first.run(stop, &mut NoForcing).unwrap();
-    let dir = std::env::temp_dir().join(format!("segforce-restart-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("segforce-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("state.ckpt");
     write_checkpoint(&path, &first, b"sampler state").unwrap();
@@ -95,8 +94,48 @@ fn restart_from_checkpoint_is_bitwise() {
     assert!(resumed.neighbors.contact_count() > 0);
     assert_eq!(
         resumed, reference,
-        "resumed run (stopped at step {stop}) differs"
+        "{name}: resumed run (stopped at step {stop}) differs"
     );
+}
+
+/// Stop at a random step, write a checkpoint, read it back, resume: the final state is
+/// bitwise that of a run that never stopped.
+#[test]
+fn restart_from_checkpoint_is_bitwise() {
+    assert_restart_is_bitwise(sheared_bed, "restart");
+}
+
+/// Likewise with a reference flow for the neighbour list's rule (what every run has): the
+/// checkpoint carries the flow's velocities at the build and its Lipschitz constant.
+#[test]
+fn restart_with_a_reference_flow_is_bitwise() {
+    let bed = || {
+        let mut s = sheared_bed();
+        let top = s.domain.hi.z;
+        s.set_reference_flow(Some(ReferenceFlow::sample(0.0, top, 20, |z| 0.3 * z / top)));
+        s
+    };
+    assert!(bed().neighbor_settings.reference_flow.is_some());
+    assert_restart_is_bitwise(bed, "restart-flow");
+}
+
+/// A checkpoint cut short (a full disk, a copy interrupted) is refused with a reason, not
+/// read as something else and not a panic.
+#[test]
+fn truncated_checkpoint_is_refused() {
+    let mut s = sheared_bed();
+    s.run(50, &mut NoForcing).unwrap();
+    let dir = std::env::temp_dir().join(format!("segforce-cut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("state.ckpt");
+    write_checkpoint(&path, &s, b"").unwrap();
+    let bytes = std::fs::read(&path).unwrap();
+    for keep in [13, bytes.len() / 2, bytes.len() - 1] {
+        std::fs::write(&path, &bytes[..keep]).unwrap();
+        let err = read_checkpoint(&path).unwrap_err().to_string();
+        assert!(err.contains("corrupt"), "{keep} bytes: {err}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// Same scenario and thread count: same numbers; and here also across thread counts,

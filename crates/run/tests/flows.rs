@@ -32,25 +32,14 @@ fn controlled_velocity_follows_the_imposed_profile() {
             let shear_rate = flow.shear_rate;
             let d = f.scenario.bed.diameter;
             let info = f.run.read_run_info().unwrap();
-            let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
-            let h: f64 = log
-                .split("h = ")
-                .nth(1)
-                .unwrap()
-                .split(' ')
-                .next()
-                .unwrap()
-                .parse::<f64>()
-                .unwrap()
-                * d;
+            let h = flow_depth(&f);
             let z_bottom = info.bins.z_lo;
             let (z, u, rate) = (
                 column(&f.profiles, "z"),
                 column(&f.profiles, "velocity_x"),
                 column(&f.profiles, "shear_rate"),
             );
-            let c0 = curvature * shear_rate / h;
-            let imposed = |z: f64| (shear_rate - 0.5 * c0 * h) * z + 0.5 * c0 * z * z;
+            let imposed = quadratic_profile(shear_rate, curvature, h);
             let u_top = imposed(h);
             let squares: Vec<f64> = (0..z.len())
                 .filter(|&k| z[k] - z_bottom > 3.0 * d && z[k] - z_bottom < h - 3.0 * d)

@@ -57,12 +57,9 @@ fn controlled_velocity_profile_bin_by_bin() {
     };
     let d = f.scenario.bed.diameter;
     let info = f.run.read_run_info().unwrap();
-    let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
-    let h = log.split("h = ").nth(1).unwrap().split(' ').next().unwrap();
-    let h = h.parse::<f64>().unwrap() * d;
+    let h = flow_depth(&f);
     let (z, u) = (column(&f.profiles, "z"), column(&f.profiles, "velocity_x"));
-    let (g0, c0) = (flow.shear_rate, 2.0 * flow.shear_rate / h);
-    let imposed = |z: f64| (g0 - 0.5 * c0 * h) * z + 0.5 * c0 * z * z;
+    let imposed = quadratic_profile(flow.shear_rate, 2.0, h);
     for k in 0..z.len() {
         let zr = z[k] - info.bins.z_lo;
         if zr > 3.0 * d && zr < h - 3.0 * d {

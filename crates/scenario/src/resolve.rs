@@ -228,7 +228,8 @@ impl RawScenario {
                 )?,
             }),
             None => {
-                let why = "a chute flow has a free surface: there is no lid";
+                let why = format!("a {} flow has a free surface: there is no lid", flow.name());
+                let why = why.as_str();
                 not_for("lid.mass", self.lid.mass, why)?;
                 not_for("lid.damping", self.lid.damping, why)?;
                 None

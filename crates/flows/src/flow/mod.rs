@@ -12,8 +12,8 @@ use crate::profile::VelocityProfile;
 use segforce_engine::System;
 use segforce_scenario::Flow;
 
-/// The physics of one flow configuration. Called when a run is built and at phase
-/// changes, never per step.
+/// The physics of one flow configuration. Called when a run is built, at phase changes and
+/// at profile samples, never inside a step.
 pub trait FlowPhysics {
     /// Typical impact speed of the sheared flow in a bed of diameter `d` [m] [m/s], for
     /// the time-step check.

@@ -43,6 +43,19 @@ pub fn run(text: &str) -> Finished {
     }
 }
 
+/// The flow depth h the run measured when its shear started, as its log says [m].
+pub fn flow_depth(f: &Finished) -> f64 {
+    let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
+    let h = log.split("h = ").nth(1).unwrap().split(' ').next().unwrap();
+    h.parse::<f64>().unwrap() * f.scenario.bed.diameter
+}
+
+/// u(z) of eq. (2.1) with γ̇₀ = `shear_rate`, C₀h/γ̇₀ = `curvature`, depth `h` [m/s].
+pub fn quadratic_profile(shear_rate: f64, curvature: f64, h: f64) -> impl Fn(f64) -> f64 {
+    let c0 = curvature * shear_rate / h;
+    move |z| (shear_rate - 0.5 * c0 * h) * z + 0.5 * c0 * z * z
+}
+
 /// The scenario `text` with `seed` (the text must not set one).
 pub fn seeded(text: &str, seed: u64) -> String {
     text.replacen("version = 1\n", &format!("version = 1\nseed = {seed}\n"), 1)
