@@ -190,9 +190,9 @@ fn unpack(word: u64) -> (usize, usize) {
 /// The chunks of one parallel pass, cut into one contiguous block per thread. A thread
 /// claims its own block's chunks from the front, then, when it has none left, the last
 /// chunk of the fullest other block, one at a time. So each thread works on the same
-/// particles pass after pass, whose data stay in its own cache (handing every chunk to
-/// whichever thread asked first, as rayon does, made the 7k bench about 5 % slower on two
-/// threads), and a thread that the machine slows down is relieved one chunk at a time.
+/// particles pass after pass, whose data stay in its own cache (BENCHMARKS.md compares it
+/// with handing every chunk to whichever thread asks first, as rayon does), and a thread
+/// that the machine slows down is relieved one chunk at a time.
 struct ChunkQueue {
     blocks: [Block; MAX_BLOCKS],
     count: usize,

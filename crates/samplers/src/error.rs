@@ -13,13 +13,9 @@ pub enum SamplerError {
     #[error("no wall with index {index}: the system has {count}")]
     UnknownWall { index: usize, count: usize },
 
-    /// The neighbour list has touching entries but the engine recorded no contact force for
-    /// the last step (an engine that records on demand had recording off).
-    #[error(
-        "the neighbour list has {touching} touching entries but no contact force was recorded \
-         for the last step: switch contact recording on for the steps that are sampled"
-    )]
-    ContactsNotRecorded { touching: usize },
+    /// The system has not evaluated its contact forces yet.
+    #[error("the system has no contact forces yet: sample it after a step")]
+    NoForcesYet,
 
     /// A bin grid, kernel or height grid that cannot be used.
     #[error("{0}")]

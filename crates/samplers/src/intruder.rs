@@ -65,13 +65,9 @@ pub fn sample_intruder(
     let i = p.index_of(id).ok_or(SamplerError::UnknownParticle(id))?;
     let z = p.position[i].z;
     let contact_force = match contact {
-        ContactForce::Recorded => {
-            system
-                .contact_force_on(i)
-                .ok_or_else(|| SamplerError::ContactsNotRecorded {
-                    touching: system.neighbors.contact_count(),
-                })?
-        }
+        ContactForce::Recorded => system
+            .contact_force_on(i)
+            .ok_or(SamplerError::NoForcesYet)?,
         ContactForce::NetLessApplied(applied) => p.force[i] - applied,
     };
     let weight = p.mass[i] * -system.gravity.z;

@@ -155,7 +155,7 @@ pub fn kernel_profile(
             "kernel profile heights must be finite and strictly increasing".into(),
         ));
     }
-    let contacts = recorded_contacts(system)?;
+    let contacts = recorded_contacts(system);
     let p = &system.particles;
     let reach = kernel.reach();
     // Heights within the kernel's reach of [lo, hi].

@@ -39,15 +39,10 @@ use std::path::Path;
 
 use segforce_engine::{ContactRecord, System};
 
-/// The contacts of the last force evaluation, each touching pair once; an error when the
-/// neighbour list has touching entries but no force was recorded for them.
-fn recorded_contacts(system: &System) -> Result<Vec<ContactRecord>, SamplerError> {
-    let contacts: Vec<ContactRecord> = system.recorded_contacts().collect();
-    let touching = system.neighbors.contact_count();
-    if contacts.is_empty() && touching > 0 {
-        return Err(SamplerError::ContactsNotRecorded { touching });
-    }
-    Ok(contacts)
+/// The contacts of the last force evaluation, each touching pair once (none before the
+/// first).
+fn recorded_contacts(system: &System) -> Vec<ContactRecord> {
+    system.recorded_contacts().collect()
 }
 
 /// The stress a contact carries along its branch: `sym(b ⊗ f)` spread uniformly from height

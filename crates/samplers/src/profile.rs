@@ -234,7 +234,7 @@ impl BinGrid {
 /// Needs the contact forces of the last step (`System::recorded_contacts`); an error says
 /// so when the engine recorded none.
 pub fn depth_profile(system: &System, grid: &BinGrid) -> Result<Profile, SamplerError> {
-    let contacts = recorded_contacts(system)?;
+    let contacts = recorded_contacts(system);
     let p = &system.particles;
     let volume = xy_area(system) * grid.width;
     let n = grid.count;
