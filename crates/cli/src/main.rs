@@ -1,8 +1,10 @@
 //! `segforce`: the command-line front end. Each subcommand lives in its own module; this file
 //! only dispatches and turns errors into one line on stderr.
 //!
-//! Exit codes: 0 on success, 2 on any error (bad input, unreadable or unwritable files), the
-//! same code clap uses for usage errors, so a script needs to check only one.
+//! Exit codes: 0 on success; 2 on any error (bad input, unreadable or unwritable files), the
+//! same code clap uses for usage errors, so a script needs to check only one; 3 for a run
+//! stopped on request (a signal or `--stop-at-step`) with its checkpoint written, which
+//! `segforce run --resume` continues.
 
 use std::io;
 use std::process::ExitCode;
@@ -35,16 +37,22 @@ enum Command {
     Analyze(analyze::AnalyzeArgs),
 }
 
+/// Exit status of a run stopped on request, resumable.
+const STOPPED: u8 = 3;
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let outcome = match cli.command {
-        Command::Run(args) => run::run(args),
-        Command::Predict(args) => predict::run(args),
-        Command::Bench(args) => bench::run(args),
-        Command::Analyze(args) => analyze::run(args),
+        Command::Run(args) => run::run(args).map(|ended| match ended {
+            run::Ended::Finished => ExitCode::SUCCESS,
+            run::Ended::Stopped => ExitCode::from(STOPPED),
+        }),
+        Command::Predict(args) => predict::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Bench(args) => bench::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Analyze(args) => analyze::run(args).map(|()| ExitCode::SUCCESS),
     };
     match outcome {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(code) => code,
         // A reader that stops early (`| head`) is not a failure of ours.
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {

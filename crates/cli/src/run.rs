@@ -6,8 +6,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use segforce_analysis::RunDir;
 use segforce_run::{self as runner, Outcome, Progress, RunControl};
 use segforce_scenario::Scenario;
+use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
 use std::time::Instant;
 
@@ -36,7 +37,7 @@ pub struct RunArgs {
     stop_at_step: Option<u64>,
 }
 
-pub fn run(args: RunArgs) -> Result<()> {
+pub fn run(args: RunArgs) -> Result<Ended> {
     let (scenario, run_dir, mut system, mut state) = match &args.resume {
         Some(dir) => {
             let (scenario, run, system, state) =
@@ -94,12 +95,13 @@ pub fn run(args: RunArgs) -> Result<()> {
         .num_threads(threads)
         .build()?;
 
+    // Ctrl-C, a cluster's time limit or `scancel` (SIGTERM), or SIGUSR1 (what a job script
+    // sends ahead of its limit): checkpoint and stop. A second signal while the checkpoint
+    // is written only sets the flag again: losing the checkpoint is worse.
     let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = interrupt.clone();
-        // A second Ctrl-C while the checkpoint is written is ignored: losing it is worse.
-        ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))
-            .context("installing the Ctrl-C handler")?;
+    for signal in [SIGINT, SIGTERM, SIGUSR1] {
+        signal_hook::flag::register(signal, Arc::clone(&interrupt))
+            .with_context(|| format!("installing the handler of signal {signal}"))?;
     }
     let bar = ProgressBar::new(state.end_step);
     bar.set_style(
@@ -137,10 +139,20 @@ pub fn run(args: RunArgs) -> Result<()> {
                 runner::checkpoint_path(run_dir.root()).display(),
                 run_dir.root().display()
             );
+            Ok(Ended::Stopped)
         }
-        Outcome::Finished(summary) => print_result(&summary, &run_dir),
+        Outcome::Finished(summary) => {
+            print_result(&summary, &run_dir);
+            Ok(Ended::Finished)
+        }
     }
-    Ok(())
+}
+
+/// How `segforce run` ended without an error.
+pub enum Ended {
+    Finished,
+    /// Stopped on request with a checkpoint written: resumable (exit status 3).
+    Stopped,
 }
 
 /// `base`, or `base-2`, `base-3`, ... : the first that holds no run yet (without -o, a

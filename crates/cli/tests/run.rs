@@ -67,9 +67,10 @@ fn a_stopped_run_resumes_to_the_same_result() {
             ]
         };
         let out = segforce(&args);
-        assert!(
-            out.status.success(),
-            "{}",
+        assert_eq!(
+            out.status.code(),
+            Some(3),
+            "a stopped run exits with 3: {}",
             String::from_utf8_lossy(&out.stderr)
         );
         assert!(
@@ -107,6 +108,92 @@ fn a_stopped_run_resumes_to_the_same_result() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
+}
+
+/// SIGTERM (what Slurm sends at a time limit, and `scancel`) mid-run writes a checkpoint and
+/// exits with 3; the resumed run ends with the tables and summary of a run that never
+/// stopped. A resume under an edited scenario is refused.
+#[test]
+fn a_run_stopped_by_sigterm_resumes_to_the_same_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    let run = |args: &[&str]| segforce(args);
+    let out = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        whole.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mut child = Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            parts.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Once the shear has started (the log says so), signal it.
+    let log = parts.join("log.txt");
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains("shear starts")) {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "the run never reached its shear"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(
+        status.code(),
+        Some(3),
+        "a run stopped by SIGTERM exits with 3"
+    );
+    assert!(read(&log).contains("stopped at step"), "{}", read(&log));
+    assert!(
+        !parts.join("summary.json").exists(),
+        "it stopped before its end"
+    );
+
+    // The resolved scenario edited: the resume is refused, nothing written.
+    let resolved = parts.join("scenario.resolved.toml");
+    let original = read(&resolved);
+    std::fs::write(&resolved, original.replace("seed = 7", "seed = 8")).unwrap();
+    let out = run(&["run", "--resume", parts.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("was changed after the run started"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(&resolved, original).unwrap();
+
+    let out = run(&["run", "--resume", parts.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in ["intruder.csv", "global.csv", "profiles.csv", "summary.json"] {
+        assert_eq!(
+            read(&whole.join(file)),
+            read(&parts.join(file)),
+            "{file} differs after a SIGTERM and a resume"
+        );
+    }
 }
 
 #[test]

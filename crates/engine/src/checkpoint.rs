@@ -1,5 +1,5 @@
 //! Checkpoints: the physical state of a [`System`] and a caller's payload, written
-//! atomically, in a versioned format that does not follow the neighbour list's in-memory
+//! atomically, with a checksum, in a versioned format that does not follow the neighbour list's in-memory
 //! layout (docs/checkpoint.md).
 //!
 //! What is saved: the particles (in the order of the last neighbour build), the walls, the
@@ -23,13 +23,14 @@ use crate::system::{Guards, System};
 use crate::workers::{chunk_range, CHUNK};
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
 use std::io::{Read, Write};
 use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SEGFCKPT";
 /// Format version; a checkpoint of another version is refused, not misread. It changes
 /// with the physical state a [`System`] holds, not with the neighbour list's layout.
-pub const CHECKPOINT_VERSION: u32 = 14;
+pub const CHECKPOINT_VERSION: u32 = 15;
 
 /// The largest neighbour grid a checkpoint may ask for (4 bytes a cell: 400 MB).
 const MAX_CELLS: f64 = 1e8;
@@ -295,6 +296,8 @@ pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<
     file.write_all(MAGIC).map_err(|e| io_error(&tmp, e))?;
     file.write_all(&CHECKPOINT_VERSION.to_le_bytes())
         .map_err(|e| io_error(&tmp, e))?;
+    file.write_all(&Sha256::digest(&body))
+        .map_err(|e| io_error(&tmp, e))?;
     file.write_all(&body).map_err(|e| io_error(&tmp, e))?;
     file.sync_all().map_err(|e| io_error(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| io_error(path, e))
@@ -319,8 +322,17 @@ pub fn read_checkpoint(path: &Path) -> Result<(System, Vec<u8>), EngineError> {
             "format version {version}, this segforce reads version {CHECKPOINT_VERSION}"
         )));
     }
+    // The SHA-256 of the body follows the version: a damaged file is refused, not resumed.
+    let Some((checksum, body)) = bytes[12..].split_at_checked(32) else {
+        return Err(bad("corrupt: cut short before its checksum".into()));
+    };
+    if Sha256::digest(body).as_slice() != checksum {
+        return Err(bad(
+            "corrupt: its checksum does not match its contents (damaged or cut short)".into(),
+        ));
+    }
     let (saved, payload): (SavedSystem, Vec<u8>) =
-        bincode::deserialize(&bytes[12..]).map_err(|e| bad(format!("corrupt: {e}")))?;
+        bincode::deserialize(body).map_err(|e| bad(format!("corrupt: {e}")))?;
     let system = saved
         .restore()
         .map_err(|reason| bad(format!("corrupt: {reason}")))?;

@@ -119,10 +119,10 @@ fn restart_with_a_reference_flow_is_bitwise() {
     assert_restart_is_bitwise(bed, "restart-flow");
 }
 
-/// A checkpoint cut short (a full disk, a copy interrupted) is refused with a reason, not
-/// read as something else and not a panic.
+/// A checkpoint cut short (a full disk, a copy interrupted) or with one byte flipped is
+/// refused with a reason, not read as something else and not a panic.
 #[test]
-fn truncated_checkpoint_is_refused() {
+fn damaged_checkpoint_is_refused() {
     let mut s = sheared_bed();
     s.run(50, &mut NoForcing).unwrap();
     let dir = std::env::temp_dir().join(format!("segforce-cut-{}", std::process::id()));
@@ -130,10 +130,17 @@ fn truncated_checkpoint_is_refused() {
     let path = dir.join("state.ckpt");
     write_checkpoint(&path, &s, b"").unwrap();
     let bytes = std::fs::read(&path).unwrap();
-    for keep in [13, bytes.len() / 2, bytes.len() - 1] {
+    for keep in [13, 44, bytes.len() / 2, bytes.len() - 1] {
         std::fs::write(&path, &bytes[..keep]).unwrap();
         let err = read_checkpoint(&path).unwrap_err().to_string();
         assert!(err.contains("corrupt"), "{keep} bytes: {err}");
+    }
+    for at in [12, 50, bytes.len() / 3, bytes.len() - 1] {
+        let mut flipped = bytes.clone();
+        flipped[at] ^= 0x10;
+        std::fs::write(&path, &flipped).unwrap();
+        let err = read_checkpoint(&path).unwrap_err().to_string();
+        assert!(err.contains("checksum"), "byte {at} flipped: {err}");
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -3,7 +3,7 @@
 //! resuming one.
 
 use crate::setup::build;
-use crate::state::RunState;
+use crate::state::{fingerprint, RunState};
 use crate::{io, RunError};
 use segforce_analysis::RunDir;
 use segforce_engine::{read_checkpoint, write_checkpoint, System};
@@ -90,6 +90,13 @@ pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState), RunErr
             checkpoint_path(dir).display()
         ))
     })?;
+    if fingerprint(&scenario) != state.scenario_fingerprint {
+        return Err(RunError::Invalid(format!(
+            "{} was changed after the run started (its checkpoint was written under another \
+             scenario): restore it, or start a new run",
+            path.display()
+        )));
+    }
     Ok((scenario, run, system, state))
 }
 

@@ -118,6 +118,7 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         scenario.sampling.bin_width * d,
     )?;
     let state = RunState {
+        scenario_fingerprint: crate::state::fingerprint(scenario),
         intruder_id,
         z_bottom: built.z_bottom,
         z_top_built: built.z_top,

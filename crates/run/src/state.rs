@@ -9,6 +9,9 @@ use serde::{Deserialize, Serialize};
 /// Everything needed to continue a run, besides the engine's state.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct RunState {
+    /// SHA-256 of the resolved scenario the run started with (hex): a resume under another
+    /// is refused.
+    pub scenario_fingerprint: String,
     pub intruder_id: u32,
     /// Height of the bottom wall plane [m].
     pub z_bottom: f64,
@@ -34,6 +37,15 @@ pub struct RunState {
     /// The steady-state check made when averaging started.
     pub steady_state: Option<SteadyState>,
     pub recorder: Recorder,
+}
+
+/// The SHA-256 (hex) of `scenario`'s resolved form.
+pub fn fingerprint(scenario: &Scenario) -> String {
+    use sha2::{Digest, Sha256};
+    Sha256::digest(scenario.to_toml().as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 impl RunState {
