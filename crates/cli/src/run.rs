@@ -32,15 +32,19 @@ pub struct RunArgs {
     /// Worker threads [default: the scenario's, else all cores].
     #[arg(long)]
     threads: Option<usize>,
-    /// Write a checkpoint and stop once this step is reached (cluster time limits, tests).
+    /// Write a checkpoint and stop once this step is reached (tests, a run in pieces).
     #[arg(long, value_name = "STEP")]
     stop_at_step: Option<u64>,
+    /// Write a checkpoint and stop after this many seconds of wall-clock time: ahead of a
+    /// cluster's time limit (exit status 3; `--resume` continues).
+    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
+    max_wall_time: Option<f64>,
 }
 
 pub fn run(args: RunArgs) -> Result<Ended> {
-    let (scenario, run_dir, mut system, mut state) = match &args.resume {
+    let (scenario, run_dir, mut system, mut state, _lock) = match &args.resume {
         Some(dir) => {
-            let (scenario, run, system, state) =
+            let (scenario, run, system, state, lock) =
                 runner::resume(dir).with_context(|| format!("resuming {}", dir.display()))?;
             eprintln!(
                 "resuming {} at t = {:.4} s (step {})",
@@ -48,7 +52,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 system.time(),
                 system.step
             );
-            (scenario, run, system, state)
+            (scenario, run, system, state, lock)
         }
         None => {
             let (text, name) = match &args.scenario {
@@ -72,7 +76,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 .output
                 .clone()
                 .unwrap_or_else(|| fresh_run_dir(&PathBuf::from("runs").join(name)));
-            let (run, system, state) = runner::start(&scenario, &dir)?;
+            let (run, system, state, lock) = runner::start(&scenario, &dir)?;
             eprintln!(
                 "{} flow, R = {}: {} particles, {:.2} s simulated in {}",
                 scenario.flow.name(),
@@ -81,7 +85,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 state.end_step as f64 * scenario.time.time_step,
                 dir.display()
             );
-            (scenario, run, system, state)
+            (scenario, run, system, state, lock)
         }
     };
     let threads = args
@@ -110,6 +114,9 @@ pub fn run(args: RunArgs) -> Result<Ended> {
     );
     bar.set_position(system.step);
     let (start_step, started) = (system.step, Instant::now());
+    let deadline = args
+        .max_wall_time
+        .map(|s| started + std::time::Duration::from_secs_f64(s));
     let mut progress = |p: Progress| {
         let rate = (p.step - start_step) as f64 / started.elapsed().as_secs_f64().max(1e-9);
         bar.set_position(p.step);
@@ -127,6 +134,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
             RunControl {
                 interrupt: &interrupt,
                 stop_at_step: args.stop_at_step,
+                deadline,
                 progress: &mut progress,
             },
         )
@@ -155,7 +163,7 @@ pub enum Ended {
     Stopped,
 }
 
-/// `base`, or `base-2`, `base-3`, ... : the first that holds no run yet (without -o, a
+/// `base`, or `base-2`, `base-3`, ... : the first that is missing or empty (without -o, a
 /// second `segforce run` must not fail on the first one's directory).
 fn fresh_run_dir(base: &std::path::Path) -> PathBuf {
     (1..)
@@ -166,10 +174,19 @@ fn fresh_run_dir(base: &std::path::Path) -> PathBuf {
                 PathBuf::from(format!("{}-{k}", base.display()))
             }
         })
-        .find(|d| !runner::checkpoint_path(d).exists())
+        .find(|d| runner::is_free(d))
         .expect("a free name")
 }
 
 fn print_result(summary: &segforce_analysis::Summary, run: &RunDir) {
     print!("{}", crate::analyze::report(summary, run));
+}
+
+/// A wall-clock limit in seconds: positive and finite.
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s > 0.0 && s.is_finite() && s < 1e9 => Ok(s),
+        Ok(s) => Err(format!("{s} s: must be positive and below 1e9 s")),
+        Err(e) => Err(format!("{text}: {e}")),
+    }
 }

@@ -196,6 +196,96 @@ fn a_run_stopped_by_sigterm_resumes_to_the_same_result() {
     }
 }
 
+/// A run directory belongs to one run: while a run writes it, a resume into it is refused
+/// naming the process, and so is a new run; `-o` into a folder of the user's own that is
+/// not empty is refused and leaves its files alone; `--max-wall-time` stops a run cleanly
+/// with exit status 3, and `--resume` finishes it.
+#[test]
+fn a_run_directory_belongs_to_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let busy = dir.path().join("busy");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            busy.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let log = busy.join("log.txt");
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains("tangential scheme")) {
+        assert!(started.elapsed().as_secs() < 60, "the run never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let out = segforce(&["run", "--resume", busy.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("in use by another segforce run") && err.contains(&child.id().to_string()),
+        "{err}"
+    );
+    let out = segforce(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        busy.to_str().unwrap(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
+    Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert_eq!(child.wait().unwrap().code(), Some(3));
+
+    let mine = dir.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("summary.json"), "my own notes").unwrap();
+    let out = segforce(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        mine.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("not empty and not a segforce run"), "{err}");
+    assert_eq!(read(&mine.join("summary.json")), "my own notes");
+    assert_eq!(
+        std::fs::read_dir(&mine).unwrap().count(),
+        1,
+        "nothing added"
+    );
+
+    let timed = dir.path().join("timed");
+    let out = segforce(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        timed.to_str().unwrap(),
+        "--max-wall-time",
+        "0.5",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(read(&timed.join("log.txt")).contains("at its wall-time limit"));
+    let out = segforce(&["run", "--resume", timed.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(timed.join("summary.json").exists());
+}
+
 #[test]
 fn bad_scenarios_are_refused_before_anything_runs() {
     let dir = tempfile::tempdir().unwrap();

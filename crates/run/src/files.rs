@@ -15,6 +15,42 @@ use std::path::{Path, PathBuf};
 pub const SCENARIO_FILE: &str = "scenario.resolved.toml";
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 pub const LOG_FILE: &str = "log.txt";
+/// Locked by the process that writes the run directory, for as long as it does.
+pub const LOCK_FILE: &str = "run.lock";
+
+/// A run directory held by this process: an advisory lock on its lock file, which the
+/// operating system releases when the process ends, however it ends (a kill included).
+pub struct RunLock {
+    _file: std::fs::File,
+}
+
+/// Takes the lock of the run directory `dir`, or says which process holds it.
+fn lock(dir: &Path) -> Result<RunLock, RunError> {
+    let path = dir.join(LOCK_FILE);
+    let mut file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .read(true)
+        .write(true)
+        .open(&path)
+        .map_err(io(&path))?;
+    match file.try_lock() {
+        Ok(()) => {
+            file.set_len(0).map_err(io(&path))?;
+            writeln!(file, "{}", std::process::id()).map_err(io(&path))?;
+            Ok(RunLock { _file: file })
+        }
+        Err(std::fs::TryLockError::WouldBlock) => {
+            let holder = std::fs::read_to_string(&path).unwrap_or_default();
+            Err(RunError::Invalid(format!(
+                "{} is in use by another segforce run (process {}): wait for it, or stop it",
+                dir.display(),
+                holder.trim()
+            )))
+        }
+        Err(std::fs::TryLockError::Error(e)) => Err(io(&path)(e)),
+    }
+}
 
 /// Appends a line to the run's log.
 pub fn log(run: &RunDir, line: &str) -> Result<(), RunError> {
@@ -36,18 +72,30 @@ pub(crate) fn checkpoint(run: &RunDir, system: &System, state: &RunState) -> Res
     Ok(())
 }
 
-/// Creates the run directory for `scenario` (refusing one that already holds a run) and
-/// returns it with the built system.
-pub fn start(scenario: &Scenario, dir: &Path) -> Result<(RunDir, System, RunState), RunError> {
-    if checkpoint_path(dir).exists() {
-        return Err(RunError::Invalid(format!(
-            "{} already holds a run: resume it with --resume, or choose another directory",
-            dir.display()
-        )));
+/// Whether `dir` is missing or empty: the only directories a new run starts in.
+pub fn is_free(dir: &Path) -> bool {
+    std::fs::read_dir(dir).map_or(!dir.exists(), |mut entries| entries.next().is_none())
+}
+
+/// Creates the run directory for `scenario` and returns it, locked, with the built system.
+/// A directory that holds anything is refused: a run (finished or not) continues only with
+/// [`resume`], and a folder of the user's own is never written into.
+pub fn start(
+    scenario: &Scenario,
+    dir: &Path,
+) -> Result<(RunDir, System, RunState, RunLock), RunError> {
+    if !is_free(dir) {
+        let why = if dir.join(SCENARIO_FILE).exists() || checkpoint_path(dir).exists() {
+            "already holds a run: resume it with --resume, or choose another directory"
+        } else {
+            "is not empty and not a segforce run: choose another directory"
+        };
+        return Err(RunError::Invalid(format!("{} {why}", dir.display())));
     }
     // Build first: a scenario that cannot run leaves no directory behind.
     let (system, state, report) = build(scenario)?;
     let run = RunDir::create(dir)?;
+    let held = lock(dir)?;
     let path = run.root().join(SCENARIO_FILE);
     segforce_samplers::write_atomically(&path, scenario.to_toml().as_bytes())?;
     log(
@@ -74,11 +122,18 @@ pub fn start(scenario: &Scenario, dir: &Path) -> Result<(RunDir, System, RunStat
         &format!("tangential scheme: {:?}", scenario.engine.tangential_scheme),
     )?;
     checkpoint(&run, &system, &state)?;
-    Ok((run, system, state))
+    Ok((run, system, state, held))
 }
 
-/// Reads a run directory written by [`start`] back: scenario, system and state.
-pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState), RunError> {
+/// Reads a run directory written by [`start`] back, locked: scenario, system and state.
+pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState, RunLock), RunError> {
+    if !checkpoint_path(dir).exists() {
+        return Err(RunError::Invalid(format!(
+            "{} holds no run checkpoint to resume",
+            dir.display()
+        )));
+    }
+    let held = lock(dir)?;
     let run = RunDir::new(dir);
     let path = dir.join(SCENARIO_FILE);
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
@@ -97,7 +152,7 @@ pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState), RunErr
             path.display()
         )));
     }
-    Ok((scenario, run, system, state))
+    Ok((scenario, run, system, state, held))
 }
 
 /// Where a run directory's checkpoint lives.

@@ -19,7 +19,10 @@ pub mod setup;
 pub mod state;
 pub mod steady;
 
-pub use files::{checkpoint_path, log, resume, start, CHECKPOINT_FILE, LOG_FILE, SCENARIO_FILE};
+pub use files::{
+    checkpoint_path, is_free, log, resume, start, RunLock, CHECKPOINT_FILE, LOCK_FILE, LOG_FILE,
+    SCENARIO_FILE,
+};
 pub use runner::{run, Outcome, Progress, RunControl};
 pub use setup::build;
 pub use state::RunState;

@@ -37,6 +37,9 @@ pub struct RunControl<'a> {
     pub interrupt: &'a AtomicBool,
     /// Stop (with a checkpoint) once this step is reached.
     pub stop_at_step: Option<u64>,
+    /// Stop (with a checkpoint) once this wall-clock time is reached: ahead of a cluster's
+    /// time limit.
+    pub deadline: Option<Instant>,
     /// Called every few hundred steps.
     pub progress: &'a mut dyn FnMut(Progress),
 }
@@ -100,7 +103,8 @@ pub fn run(
         }
         sample(scenario, state, system, run)?;
         let interrupted = control.interrupt.load(Ordering::Relaxed);
-        let stop = control.stop_at_step.is_some_and(|s| system.step >= s);
+        let out_of_time = control.deadline.is_some_and(|d| Instant::now() >= d);
+        let stop = out_of_time || control.stop_at_step.is_some_and(|s| system.step >= s);
         if interrupted
             || stop
             || last_checkpoint.elapsed().as_secs_f64() >= scenario.sampling.checkpoint_interval
@@ -111,9 +115,14 @@ pub fn run(
                 log(
                     run,
                     &format!(
-                        "t = {:.4} s: stopped at step {} on request, checkpoint written",
+                        "t = {:.4} s: stopped at step {} {}, checkpoint written",
                         system.time(),
-                        system.step
+                        system.step,
+                        if out_of_time {
+                            "at its wall-time limit"
+                        } else {
+                            "on request"
+                        }
                     ),
                 )?;
                 return Ok(Outcome::Stopped { step: system.step });

@@ -17,7 +17,8 @@ pub struct Finished {
 pub fn run(text: &str) -> Finished {
     let scenario = segforce_scenario::parse(text).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let (run, mut system, mut state) = runner::start(&scenario, &dir.path().join("run")).unwrap();
+    let (run, mut system, mut state, _lock) =
+        runner::start(&scenario, &dir.path().join("run")).unwrap();
     let outcome = runner::run(
         &scenario,
         &run,
@@ -26,6 +27,7 @@ pub fn run(text: &str) -> Finished {
         RunControl {
             interrupt: &AtomicBool::new(false),
             stop_at_step: None,
+            deadline: None,
             progress: &mut |_| {},
         },
     )
