@@ -17,6 +17,40 @@ const SCENARIO: &str = "version = 1\nseed = 7\n[domain]\nlength = 10\nwidth = 8\
     [time]\nsettling = 0.25\nshear_ramp = 0.01\ntransient = 0.03\naveraging = 0.05\n\
     [sampling]\nprofile_interval = 0.005\nsnapshot_interval = 0.05\n";
 
+/// `segforce run SCENARIO -o DIR` in the background, returned once its log holds `marker`.
+fn spawn_until(scenario: &Path, dir: &Path, marker: &str) -> std::process::Child {
+    let child = Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            dir.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let log = dir.join("log.txt");
+    let started = std::time::Instant::now();
+    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains(marker)) {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "the run's log never said `{marker}`"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child
+}
+
+/// Sends SIGTERM to `child` and returns its exit status.
+fn terminate(mut child: std::process::Child) -> Option<i32> {
+    let killed = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    child.wait().unwrap().code()
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -131,37 +165,14 @@ fn a_run_stopped_by_sigterm_resumes_to_the_same_result() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let mut child = Command::new(env!("CARGO_BIN_EXE_segforce"))
-        .args([
-            "run",
-            scenario.to_str().unwrap(),
-            "-o",
-            parts.to_str().unwrap(),
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
     // Once the shear has started (the log says so), signal it.
-    let log = parts.join("log.txt");
-    let started = std::time::Instant::now();
-    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains("shear starts")) {
-        assert!(
-            started.elapsed().as_secs() < 120,
-            "the run never reached its shear"
-        );
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
-    let status = child.wait().unwrap();
+    let child = spawn_until(&scenario, &parts, "shear starts");
     assert_eq!(
-        status.code(),
+        terminate(child),
         Some(3),
         "a run stopped by SIGTERM exits with 3"
     );
+    let log = parts.join("log.txt");
     assert!(read(&log).contains("stopped at step"), "{}", read(&log));
     assert!(
         !parts.join("summary.json").exists(),
@@ -206,22 +217,7 @@ fn a_run_directory_belongs_to_one_run() {
     let scenario = dir.path().join("s.toml");
     std::fs::write(&scenario, SCENARIO).unwrap();
     let busy = dir.path().join("busy");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_segforce"))
-        .args([
-            "run",
-            scenario.to_str().unwrap(),
-            "-o",
-            busy.to_str().unwrap(),
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let log = busy.join("log.txt");
-    let started = std::time::Instant::now();
-    while !std::fs::read_to_string(&log).is_ok_and(|l| l.contains("tangential scheme")) {
-        assert!(started.elapsed().as_secs() < 60, "the run never started");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let child = spawn_until(&scenario, &busy, "tangential scheme");
     let out = segforce(&["run", "--resume", busy.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
@@ -236,11 +232,7 @@ fn a_run_directory_belongs_to_one_run() {
         busy.to_str().unwrap(),
     ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
-    Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert_eq!(child.wait().unwrap().code(), Some(3));
+    assert_eq!(terminate(child), Some(3));
 
     let mine = dir.path().join("mine");
     std::fs::create_dir(&mine).unwrap();
