@@ -63,6 +63,21 @@ fn main() -> ExitCode {
     }
 }
 
+/// Worker threads for `requested` (all cores without): more threads than cores only slow
+/// the passes down, so a larger request is capped at the cores, with a note.
+pub(crate) fn worker_threads(requested: Option<usize>) -> anyhow::Result<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    match requested {
+        Some(0) => anyhow::bail!("--threads must be at least 1"),
+        Some(n) if n > cores => {
+            eprintln!("note: {n} threads asked for, {cores} cores here: using {cores}");
+            Ok(cores)
+        }
+        Some(n) => Ok(n),
+        None => Ok(cores),
+    }
+}
+
 fn is_broken_pipe(error: &anyhow::Error) -> bool {
     error
         .downcast_ref::<io::Error>()

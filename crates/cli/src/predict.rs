@@ -9,7 +9,7 @@ use std::fmt::Display;
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
-use anyhow::{ensure, Context, Result};
+use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, ValueEnum};
 use segforce_model::{
     parse_toml, predict, rise_sink_transitions, Bed, Coefficients, Intruder, LocalConditions,
@@ -256,7 +256,7 @@ pub fn run(args: PredictArgs) -> Result<()> {
                 .iter()
                 .map(|&size_ratio| {
                     let intruder = Intruder::new(size_ratio, density_ratio)?;
-                    Ok(predict(&coefficients, &conditions, &intruder))
+                    finite(predict(&coefficients, &conditions, &intruder))
                 })
                 .collect::<Result<Vec<_>>>()?;
             let transitions =
@@ -283,7 +283,7 @@ pub fn run(args: PredictArgs) -> Result<()> {
         None => {
             let size_ratio = required(fields.size_ratio, "size_ratio")?;
             let intruder = Intruder::new(size_ratio, density_ratio)?;
-            let prediction = predict(&coefficients, &conditions, &intruder);
+            let prediction = finite(predict(&coefficients, &conditions, &intruder))?;
             if args.json {
                 let mut inputs = serde_json::to_value(conditions)?;
                 inputs["intruder"] = serde_json::to_value(intruder)?;
@@ -492,13 +492,37 @@ fn write_sweep_table(
     Ok(())
 }
 
+/// The prediction, or an error where inputs too large for floating point made a force
+/// infinite or undefined.
+fn finite(prediction: Prediction) -> Result<Prediction> {
+    let p = &prediction;
+    for (name, value) in [
+        ("the gravity force scale", p.gravity_scale),
+        ("the kinematic force scale", p.kinematic_scale),
+        ("F_seg", p.total),
+        ("the intruder's weight", p.weight),
+    ] {
+        if !value.is_finite() {
+            bail!(
+                "{name} comes out as {value} N at R = {}: the inputs are beyond the range of \
+                 floating point (check their units)",
+                p.size_ratio
+            );
+        }
+    }
+    Ok(prediction)
+}
+
 /// A number to six significant digits without trailing zeros; in exponent form outside
-/// `1e-3 ≤ |x| < 1e6`.
+/// `1e-3 ≤ |x| < 1e6`; `inf` and `NaN` as such.
 struct Sci(f64);
 
 impl Display for Sci {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let value = self.0;
+        if !value.is_finite() {
+            return f.pad(&value.to_string());
+        }
         let magnitude = if value == 0.0 {
             0
         } else {

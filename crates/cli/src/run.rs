@@ -1,6 +1,6 @@
 //! `segforce run [SCENARIO.toml] -o RUN_DIR` and `segforce run --resume RUN_DIR`.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use segforce_analysis::RunDir;
@@ -88,13 +88,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
             (scenario, run, system, state, lock)
         }
     };
-    let threads = args
-        .threads
-        .or(scenario.engine.threads)
-        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    if threads == 0 {
-        bail!("--threads must be at least 1");
-    }
+    let threads = crate::worker_threads(args.threads.or(scenario.engine.threads))?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

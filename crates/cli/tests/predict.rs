@@ -365,3 +365,33 @@ fn usage_errors_exit_with_two() {
     let output = segforce(&["--example", "no-such-flow", "--size-ratio", "2"]);
     assert_eq!(output.status.code(), Some(2));
 }
+
+/// Inputs beyond floating point (an absurd size ratio or pressure) give one line saying so,
+/// not a panic, in the table and in a sweep.
+#[test]
+fn inputs_that_overflow_are_refused_not_a_panic() {
+    for args in [
+        ["--size-ratio", "1e308", "--pressure", "1000"],
+        ["--size-ratio", "2", "--pressure", "1e308"],
+    ] {
+        let mut all = vec!["--example", "chute-24deg"];
+        all.extend(args);
+        let stderr = rejected(&all);
+        assert!(
+            stderr.contains("beyond the range of floating point"),
+            "{stderr}"
+        );
+    }
+    let stderr = rejected(&[
+        "--example",
+        "chute-24deg",
+        "--pressure",
+        "1e308",
+        "--sweep-r",
+        "1:3:1",
+    ]);
+    assert!(
+        stderr.contains("beyond the range of floating point"),
+        "{stderr}"
+    );
+}

@@ -316,3 +316,29 @@ fn bad_scenarios_are_refused_before_anything_runs() {
         assert!(!run.exists(), "nothing may be written for {text}");
     }
 }
+
+/// More threads than cores only slow the passes: a request beyond the cores is capped, with
+/// a note (here on the benchmark, which reports the threads it used).
+#[test]
+fn thread_requests_beyond_the_cores_are_capped() {
+    let out = segforce(&[
+        "bench",
+        "--threads",
+        "1000",
+        "--particles",
+        "100",
+        "--prepare-steps",
+        "10",
+        "--warmup-steps",
+        "1",
+        "--steps",
+        "1",
+        "--json",
+    ]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("1000 threads asked for"), "{stderr}");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    assert_eq!(report["threads"], cores);
+}
