@@ -29,6 +29,9 @@ segforce=target/release/segforce
 
 # Prepared once (lid at P0, then sheared): not timed.
 tile="$work/tile.ckpt"
+# The script's own cache: prepared again by a newer build (segforce never overwrites a file
+# that is not a tile of its own version).
+if [ -e "$tile" ] && [ "$tile" -ot "$segforce" ]; then rm -f "$tile"; fi
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)"
 echo "problem: sheared bed between rough particle walls, Hertz + tangential history, dt = 1e-5 s, skin 1 mm, $steps steps after $warmup"
 echo "rounds: $rounds (each runs every case once; figures below are medians over rounds)"

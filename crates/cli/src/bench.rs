@@ -50,14 +50,15 @@ pub fn run(args: BenchArgs) -> Result<()> {
 fn tile(args: &BenchArgs) -> Result<BenchBed> {
     if let Some(path) = &args.tile_cache {
         if path.exists() {
-            // A cache from another checkpoint version or preparation is prepared again.
-            match BenchBed::read_cache(path) {
-                Ok(bed) => return Ok(bed),
-                Err(e) => eprintln!(
-                    "tile cache {} not usable ({e}): preparing the tile again",
+            // Only a tile of this segforce is reused; anything else there (a run's
+            // checkpoint, a file of the user's, a tile of another version) is left alone.
+            return BenchBed::read_cache(path).with_context(|| {
+                format!(
+                    "--tile-cache {} exists and is not a benchmark tile of this segforce: \
+                     remove it to prepare the tile again, or choose another path",
                     path.display()
-                ),
-            }
+                )
+            });
         }
     }
     let bed = prepared_tile(args.prepare_steps, args.seed)?;

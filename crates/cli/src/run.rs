@@ -7,6 +7,7 @@ use segforce_analysis::RunDir;
 use segforce_run::{self as runner, Outcome, Progress, RunControl};
 use segforce_scenario::Scenario;
 use signal_hook::consts::{SIGINT, SIGTERM, SIGUSR1};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::sync::atomic::AtomicBool;
 use std::sync::Arc;
@@ -39,6 +40,10 @@ pub struct RunArgs {
     /// cluster's time limit (exit status 3; `--resume` continues).
     #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
     max_wall_time: Option<f64>,
+    /// A progress line (simulated time, steps/s, ETA) in the run's log this often
+    /// [default: every 60 s when stderr is not a terminal, else none].
+    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
+    log_progress: Option<f64>,
 }
 
 pub fn run(args: RunArgs) -> Result<Ended> {
@@ -111,13 +116,32 @@ pub fn run(args: RunArgs) -> Result<Ended> {
     let deadline = args
         .max_wall_time
         .map(|s| started + std::time::Duration::from_secs_f64(s));
+    // Without a terminal (a batch job) the bar shows nothing: the log gets a line instead.
+    let log_every = (!std::io::stderr().is_terminal())
+        .then(|| args.log_progress.unwrap_or(60.0))
+        .or(args.log_progress);
+    let mut last_logged = started;
     let mut progress = |p: Progress| {
-        let rate = (p.step - start_step) as f64 / started.elapsed().as_secs_f64().max(1e-9);
+        let elapsed = started.elapsed().as_secs_f64().max(1e-9);
+        let rate = (p.step - start_step) as f64 / elapsed;
         bar.set_position(p.step);
         bar.set_message(format!(
             "{} t = {:.3} s, {:.0} steps/s",
             p.phase, p.time, rate
         ));
+        if log_every.is_some_and(|every| last_logged.elapsed().as_secs_f64() >= every) {
+            last_logged = Instant::now();
+            let eta = (p.end_step - p.step) as f64 / rate;
+            // Progress is a convenience: a log that cannot be written stops nothing here
+            // (the run's own log lines report it).
+            let _ = runner::log(
+                &run_dir,
+                &format!(
+                    "progress: {} t = {:.4} s, step {} of {}, {rate:.0} steps/s, ETA {eta:.0} s",
+                    p.phase, p.time, p.step, p.end_step
+                ),
+            );
+        }
     };
     let outcome = pool.install(|| {
         runner::run(

@@ -342,3 +342,50 @@ fn thread_requests_beyond_the_cores_are_capped() {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     assert_eq!(report["threads"], cores);
 }
+
+/// `bench --tile-cache FILE` reuses a tile it wrote and never writes over anything else.
+#[test]
+fn the_tile_cache_never_overwrites_a_file_it_did_not_write() {
+    let dir = tempfile::tempdir().unwrap();
+    let mine = dir.path().join("notes.toml");
+    std::fs::write(&mine, "my scenario").unwrap();
+    let out = segforce(&[
+        "bench",
+        "--tile-cache",
+        mine.to_str().unwrap(),
+        "--steps",
+        "1",
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("is not a benchmark tile"), "{err}");
+    assert_eq!(read(&mine), "my scenario");
+}
+
+/// Without a terminal, the run's log gets progress lines (simulated time, steps/s, ETA).
+#[test]
+fn progress_goes_to_the_log_without_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let run = dir.path().join("run");
+    let out = segforce(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "-o",
+        run.to_str().unwrap(),
+        "--log-progress",
+        "0.2",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let log = read(&run.join("log.txt"));
+    let line = log
+        .lines()
+        .find(|l| l.starts_with("progress:"))
+        .expect(&log);
+    assert!(line.contains("steps/s") && line.contains("ETA"), "{line}");
+}

@@ -283,9 +283,12 @@ fn io_error(path: &Path, source: std::io::Error) -> EngineError {
 }
 
 /// Writes `system` and a caller's payload (e.g. sampler state) to `path` via a temporary
-/// file and a rename, so a kill never leaves a half-written checkpoint.
+/// file beside it (`path` with `.tmp` appended) and a rename, so a kill never leaves a
+/// half-written checkpoint.
 pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<(), EngineError> {
-    let tmp = path.with_extension("tmp");
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
     let body = bincode::serialize(&(SavedSystem::of(system), payload)).map_err(|e| {
         EngineError::Checkpoint {
             path: path.display().to_string(),
