@@ -57,6 +57,9 @@ pub mod time {
     pub const SHEAR_RAMP: f64 = 0.05;
     pub const TRANSIENT: f64 = 1.0;
     pub const AVERAGING: f64 = 2.0;
+    /// The most steps a run may take (settling, transient and averaging together): 1e9 steps
+    /// of the study's bed are months of this machine.
+    pub const MAX_STEPS: f64 = 1e9;
 }
 
 /// `[sampling]`.

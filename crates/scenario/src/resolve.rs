@@ -324,6 +324,21 @@ impl RawScenario {
                 t.averaging.unwrap_or(defaults::time::AVERAGING),
             )?,
         };
+        // A run must end: refuse a time step or durations that imply more steps than any run
+        // could take (a typing slip such as 1e-300 s or 1e12 s), before anything runs.
+        let steps = (time.settling + time.transient + time.averaging) / time.time_step;
+        if steps.is_nan() || steps > defaults::time::MAX_STEPS {
+            return Err(ScenarioError::invalid(
+                "time.time_step",
+                time.time_step,
+                format!(
+                    "the phases ({} s in all) would take {steps:.3e} steps, more than the {:.0e} \
+                     a run may take",
+                    time.settling + time.transient + time.averaging,
+                    defaults::time::MAX_STEPS
+                ),
+            ));
+        }
         let s = &self.sampling;
         let sampling = Sampling {
             intruder_interval: positive(

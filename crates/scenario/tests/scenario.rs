@@ -32,6 +32,14 @@ fn each_mistake_names_the_field_and_the_reason() {
         ("[bed]\ndiameter = 0.005\n", &["version", "missing"]),
         ("version = 2\n", &["version", "reads version 1"]),
         (
+            "version = 1\n[time]\ntime_step = 1e-300\n",
+            &["time.time_step", "steps", "a run may take"],
+        ),
+        (
+            "version = 1\n[time]\nsettling = 1e12\n",
+            &["time.time_step", "1000000000003 s", "a run may take"],
+        ),
+        (
             "version = 1\n[bed]\ndensity = \"heavy\"\n",
             &["line 3", "invalid type"],
         ),
