@@ -16,14 +16,8 @@ use segforce_run as runner;
 #[test]
 fn controlled_velocity_follows_the_imposed_profile() {
     for curvature in [-2.0, 0.0, 2.0] {
-        let mut deviation = OverSeeds {
-            name: "rms |u − u_imposed| / u(h)",
-            values: Vec::new(),
-        };
-        let mut mid_rate = OverSeeds {
-            name: "γ̇(h/2) / γ̇₀",
-            values: Vec::new(),
-        };
+        let mut deviation = OverSeeds::new("rms |u − u_imposed| / u(h)");
+        let mut mid_rate = OverSeeds::new("γ̇(h/2) / γ̇₀");
         for seed in 1..=3 {
             let f = run(&seeded(&controlled(curvature, 0.0, 0.1, 0.2), seed));
             let segforce_scenario::Flow::ControlledVelocity(flow) = f.scenario.flow else {
@@ -69,22 +63,10 @@ fn controlled_velocity_follows_the_imposed_profile() {
 fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let gravity = 9.81;
     let p0 = 1000.0;
-    let mut held = OverSeeds {
-        name: "lid pressure / P0",
-        values: Vec::new(),
-    };
-    let mut held_other = OverSeeds {
-        name: "lighter, more damped lid: pressure / P0",
-        values: Vec::new(),
-    };
-    let mut force_change = OverSeeds {
-        name: "F_seg(lighter lid) − F_seg [N]",
-        values: Vec::new(),
-    };
-    let mut slope_ratio = OverSeeds {
-        name: "dp/dz / (−φ ρ g_z)",
-        values: Vec::new(),
-    };
+    let mut held = OverSeeds::new("lid pressure / P0");
+    let mut held_other = OverSeeds::new("lighter, more damped lid: pressure / P0");
+    let mut force_change = OverSeeds::new("F_seg(lighter lid) − F_seg [N]");
+    let mut slope_ratio = OverSeeds::new("dp/dz / (−φ ρ g_z)");
     for seed in 1..=4 {
         // The pressure profile needs the bed's dilation after shear start to have settled.
         let text = seeded(&controlled(0.0, gravity, 0.3, 0.4), seed);
@@ -168,10 +150,7 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
                 [flow]\ntype = \"wall-driven\"\nangle = 90\n\
                 [time]\nsettling = 0.35\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
                 [sampling]\nsnapshot_interval = 0\n";
-    let mut localization = OverSeeds {
-        name: "|γ̇ upper half| / γ̇ near the bottom",
-        values: Vec::new(),
-    };
+    let mut localization = OverSeeds::new("|γ̇ upper half| / γ̇ near the bottom");
     for seed in 1..=3 {
         let f = run(&seeded(text, seed));
         let d = f.scenario.bed.diameter;
@@ -212,22 +191,10 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
                 [time]\nsettling = 0.35\nshear_ramp = 0\ntransient = 0.5\naveraging = 0.5\n\
                 [sampling]\nsnapshot_interval = 0\n";
     let tan = 24f64.to_radians().tan();
-    let mut drift = OverSeeds {
-        name: "kinetic energy, last tenth / first tenth of the window",
-        values: Vec::new(),
-    };
-    let mut friction = OverSeeds {
-        name: "bulk μ / tan θ",
-        values: Vec::new(),
-    };
-    let mut packing = OverSeeds {
-        name: "rms deviation of φ from the bulk mean / φ",
-        values: Vec::new(),
-    };
-    let mut bagnold = OverSeeds {
-        name: "γ̇ ratio (quarter / three quarters of the bulk) / Bagnold's",
-        values: Vec::new(),
-    };
+    let mut drift = OverSeeds::new("kinetic energy, last tenth / first tenth of the window");
+    let mut friction = OverSeeds::new("bulk μ / tan θ");
+    let mut packing = OverSeeds::new("rms deviation of φ from the bulk mean / φ");
+    let mut bagnold = OverSeeds::new("γ̇ ratio (quarter / three quarters of the bulk) / Bagnold's");
     for seed in 1..=4 {
         let f = run(&seeded(text, seed));
         let d = f.scenario.bed.diameter;

@@ -95,6 +95,14 @@ pub struct OverSeeds {
 }
 
 impl OverSeeds {
+    /// No seed measured yet.
+    pub fn new(name: &'static str) -> Self {
+        OverSeeds {
+            name,
+            values: Vec::new(),
+        }
+    }
+
     pub fn mean(&self) -> f64 {
         self.values.iter().sum::<f64>() / self.values.len() as f64
     }
