@@ -128,6 +128,11 @@ fn smoothing_weights(
                     "the moving average needs an odd number of bins, got {bins}"
                 )));
             }
+            if bins > n {
+                return Err(AnalysisError::Invalid(format!(
+                    "a moving average over {bins} bins is wider than the profile's {n} bins"
+                )));
+            }
             let half = bins / 2;
             let rows = (0..n)
                 .map(|k| {

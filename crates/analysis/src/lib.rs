@@ -24,6 +24,6 @@ pub mod table;
 pub use averaging::{AveragedProfile, Smoothing};
 pub use error::AnalysisError;
 pub use recorder::Recorder;
-pub use run_dir::{RunDir, RunInfo};
+pub use run_dir::{RunDir, RunInfo, SampleCounts};
 pub use statistics::{mean_estimate, MeanEstimate};
 pub use summary::{analyze, AnalysisOptions, Summary};

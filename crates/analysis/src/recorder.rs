@@ -6,7 +6,7 @@ use segforce_samplers::{
 };
 use serde::{Deserialize, Serialize};
 
-use crate::run_dir::{RunDir, GLOBAL, INTRUDER, PROFILES_RAW};
+use crate::run_dir::{RunDir, SampleCounts, GLOBAL, INTRUDER, PROFILES_RAW};
 use crate::table::{Column, Table};
 use crate::AnalysisError;
 
@@ -26,6 +26,15 @@ impl Recorder {
         intruder_table(&self.intruder).write_both(run.root(), INTRUDER)?;
         global_table(&self.global).write_both(run.root(), GLOBAL)?;
         profile_table(&self.profiles).write_both(run.root(), PROFILES_RAW)
+    }
+
+    /// How many samples of each kind are recorded.
+    pub fn counts(&self) -> SampleCounts {
+        SampleCounts {
+            intruder: self.intruder.len(),
+            profiles: self.profiles.len(),
+            global: self.global.len(),
+        }
     }
 
     /// Reads the raw tables back from the CSV files of `run`.

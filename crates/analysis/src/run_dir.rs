@@ -63,6 +63,22 @@ pub struct RunInfo {
     /// analysis repeats it among its warnings.
     #[serde(default)]
     pub steady_state_warning: Option<String>,
+    /// What the raw tables held when the run finished; `analyze` refuses tables that hold
+    /// other counts (cut short, or changed by hand). Absent in run directories of older
+    /// versions.
+    #[serde(default)]
+    pub recorded: Option<SampleCounts>,
+}
+
+/// How many samples of each kind a run recorded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct SampleCounts {
+    /// Rows of `intruder`.
+    pub intruder: usize,
+    /// Snapshots in `profiles_raw` (each one row per bin).
+    pub profiles: usize,
+    /// Rows of `global`.
+    pub global: usize,
 }
 
 /// A run directory (see the module docs for its files).

@@ -12,7 +12,7 @@ use serde::Serialize;
 
 use crate::averaging::{average_profiles, interpolate, AveragedProfile, Smoothing};
 use crate::recorder::Recorder;
-use crate::run_dir::{write_json, RunDir, RunInfo, PROFILES};
+use crate::run_dir::{write_json, RunDir, RunInfo, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW};
 use crate::statistics::{mean_estimate, MeanEstimate};
 use crate::table::{Column, Table};
 use crate::AnalysisError;
@@ -181,6 +181,7 @@ pub struct Summary {
 pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, AnalysisError> {
     let info = run.read_run_info()?;
     let recorder = Recorder::read_raw(run)?;
+    check_counts(run, &info, &recorder)?;
     let mut warnings: Vec<String> = info.steady_state_warning.iter().cloned().collect();
     let (start, end) = options.window.unwrap_or((info.steady_start, f64::INFINITY));
     if end <= start || start.is_nan() || end.is_nan() {
@@ -203,7 +204,6 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         info.bed_diameter,
         info.bed_density,
     )?;
-    profile_table(&averaged).write_both(run.root(), PROFILES)?;
 
     let samples: Vec<_> = recorder
         .intruder
@@ -274,6 +274,36 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let intruder = Intruder::new(info.size_ratio, info.density_ratio)?;
     let bed = Bed::new(info.bed_diameter, info.bed_density)?;
     let local = local_values(&averaged, &bed, z_eq, &mut warnings);
+    let reference = (options.smoothing != Smoothing::default())
+        .then(|| {
+            average_profiles(
+                &profiles,
+                &Smoothing::default(),
+                info.bed_diameter,
+                info.bed_density,
+            )
+        })
+        .and_then(Result::ok);
+    if let Some(reference) = reference {
+        let base = local_values(&reference, &bed, z_eq, &mut Vec::new());
+        for (name, mine, theirs) in [
+            ("dp/dz", local.pressure_gradient, base.pressure_gradient),
+            (
+                "d(shear rate)/dz",
+                local.shear_rate_gradient,
+                base.shear_rate_gradient,
+            ),
+        ] {
+            if mine * theirs < 0.0 {
+                warnings.push(format!(
+                    "the smoothing ({}) gives {name} = {mine:.4e} at z_eq, of the other sign than \
+                     the default smoothing ({}), {theirs:.4e}: it is too wide for this profile",
+                    options.smoothing,
+                    Smoothing::default()
+                ));
+            }
+        }
+    }
     let volume = intruder.volume(&bed);
     let force_scales = ForceScales {
         gravity: gravity_force_scale(local.pressure_gradient, volume),
@@ -312,8 +342,35 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         },
         warnings,
     };
+    // Written only once everything is computed: a refused analysis leaves the run's
+    // previous profiles and summary as they were.
+    profile_table(&averaged).write_both(run.root(), PROFILES)?;
     write_json(&run.summary_path(), &summary)?;
     Ok(summary)
+}
+
+/// Refuses raw tables that hold other sample counts than the run recorded.
+fn check_counts(run: &RunDir, info: &RunInfo, recorder: &Recorder) -> Result<(), AnalysisError> {
+    let Some(recorded) = info.recorded else {
+        return Ok(());
+    };
+    let found = recorder.counts();
+    for (stem, what, found, recorded) in [
+        (INTRUDER, "samples", found.intruder, recorded.intruder),
+        (PROFILES_RAW, "snapshots", found.profiles, recorded.profiles),
+        (GLOBAL, "samples", found.global, recorded.global),
+    ] {
+        if found != recorded {
+            return Err(AnalysisError::table(
+                &run.csv_path(stem),
+                format!(
+                    "holds {found} {what} where the run recorded {recorded}: the table was cut \
+                     short or changed; restore it, or rerun"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// How many raw bins make one analysed bin.

@@ -133,6 +133,14 @@ impl Table {
     /// and that have no unit read back as integers.
     pub fn read_csv(path: &Path) -> Result<Table, AnalysisError> {
         let text = std::fs::read(path).map_err(|e| AnalysisError::io(path, e))?;
+        // Every row written ends in a newline: a file that does not was cut short.
+        if !text.ends_with(b"\n") {
+            let line = text.iter().filter(|&&b| b == b'\n').count() + 1;
+            return Err(AnalysisError::table(
+                path,
+                format!("line {line} ends without a newline: the file was cut short"),
+            ));
+        }
         let mut reader = csv::Reader::from_reader(text.as_slice());
         let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
         let headers: Vec<(String, String)> = reader
@@ -164,11 +172,16 @@ impl Table {
                     None => Values::Float(
                         cells
                             .iter()
-                            .map(|c| {
+                            .enumerate()
+                            .map(|(row, c)| {
                                 c.parse().map_err(|_| {
+                                    // Line 1 is the header.
                                     AnalysisError::table(
                                         path,
-                                        format!("column '{name}': '{c}' is not a number"),
+                                        format!(
+                                            "line {}, column '{name}': '{c}' is not a number",
+                                            row + 2
+                                        ),
                                     )
                                 })
                             })

@@ -51,6 +51,7 @@ fn info() -> RunInfo {
         steady_start: 0.5,
         coefficients: "jing2021".into(),
         steady_state_warning: None,
+        recorded: None,
     }
 }
 

@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use clap::Args;
 use segforce_flows::bench::{prepared_tile, BenchBed, TILE};
+use segforce_run::Cost;
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -37,9 +38,16 @@ pub struct BenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
+    #[command(flatten)]
+    limits: crate::limits::LimitArgs,
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    // Before the tile is prepared: a bed beyond the limits is refused at once.
+    args.limits
+        .limits()
+        .check(&Cost::of_particles(args.particles as f64))
+        .context("--particles")?;
     let threads = crate::worker_threads(args.threads)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)

@@ -13,6 +13,7 @@ use clap::{Parser, Subcommand};
 
 mod analyze;
 mod bench;
+mod limits;
 mod plot;
 mod predict;
 mod run;

@@ -33,19 +33,38 @@ pub fn ratio_against_size_ratio(
         .map(|p| p.ratio.map(|ratio| (p.size_ratio, ratio)))
         .collect::<Option<Vec<_>>>()
         .context("--plot needs gravity_z > 0: F_seg/(m_i g_z) is undefined without gravity")?;
+    // plotters cannot lay out an axis over an infinite (or overflowing) range.
+    if let Some((r, ratio)) = points
+        .iter()
+        .find(|(r, ratio)| !(r.is_finite() && ratio.is_finite()))
+    {
+        bail!("--plot: F_seg/(m_i g_z) at R = {r} is {ratio}: a curve with it cannot be drawn");
+    }
+    let (lo, hi) = bounds(points.iter().map(|p| p.1));
+    if !(hi - lo).is_finite() {
+        bail!("--plot: F_seg/(m_i g_z) spans {lo:e} to {hi:e}, too wide a range to draw");
+    }
     register_font()?;
     let extension = path
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    match extension.as_deref() {
+    // Drawn beside the target under a name with the same extension (the PNG encoder goes
+    // by it), then renamed: a failed or interrupted plot leaves any earlier file whole.
+    let partial = path.with_file_name(format!(
+        ".{}.partial.{}",
+        path.file_name()
+            .map_or("plot".into(), |n| n.to_string_lossy()),
+        extension.as_deref().unwrap_or("")
+    ));
+    let drawn = match extension.as_deref() {
         Some("png") => draw(
-            BitMapBackend::new(path, SIZE).into_drawing_area(),
+            BitMapBackend::new(&partial, SIZE).into_drawing_area(),
             &points,
             title,
         ),
         Some("svg") => draw(
-            SVGBackend::new(path, SIZE).into_drawing_area(),
+            SVGBackend::new(&partial, SIZE).into_drawing_area(),
             &points,
             title,
         ),
@@ -54,7 +73,11 @@ pub fn ratio_against_size_ratio(
             path.display()
         ),
     }
-    .with_context(|| format!("cannot draw {}", path.display()))
+    .and_then(|()| std::fs::rename(&partial, path).map_err(anyhow::Error::from));
+    if drawn.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    drawn.with_context(|| format!("cannot draw {}", path.display()))
 }
 
 fn draw<DB: DrawingBackend>(

@@ -44,13 +44,16 @@ pub struct RunArgs {
     /// [default: every 60 s when stderr is not a terminal, else none].
     #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
     log_progress: Option<f64>,
+    #[command(flatten)]
+    limits: crate::limits::LimitArgs,
 }
 
 pub fn run(args: RunArgs) -> Result<Ended> {
     let (scenario, run_dir, mut system, mut state, _lock) = match &args.resume {
         Some(dir) => {
             let (scenario, run, system, state, lock) =
-                runner::resume(dir).with_context(|| format!("resuming {}", dir.display()))?;
+                runner::resume(dir, &args.limits.limits())
+                    .with_context(|| format!("resuming {}", dir.display()))?;
             eprintln!(
                 "resuming {} at t = {:.4} s (step {})",
                 dir.display(),
@@ -81,7 +84,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 .output
                 .clone()
                 .unwrap_or_else(|| fresh_run_dir(&PathBuf::from("runs").join(name)));
-            let (run, system, state, lock) = runner::start(&scenario, &dir)?;
+            let (run, system, state, lock) = runner::start(&scenario, &dir, &args.limits.limits())?;
             eprintln!(
                 "{} flow, R = {}: {} particles, {:.2} s simulated in {}",
                 scenario.flow.name(),

@@ -33,6 +33,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         steady_start: 0.1,
         coefficients: "jing2021".into(),
         steady_state_warning: None,
+        recorded: None,
     })
     .unwrap();
     let intruder = (0..1000)

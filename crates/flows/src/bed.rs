@@ -3,7 +3,7 @@
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use segforce_engine::{Particles, RigidBody, Vec3};
+use segforce_engine::{EngineError, Particles, RigidBody, Vec3};
 
 /// Body index of the bottom wall (never moves).
 pub const BOTTOM_WALL: u32 = 0;
@@ -100,6 +100,10 @@ impl BedBuilder {
         let (lx, ly, d) = (self.length, self.width, self.diameter);
         // No bed sphere passes between two wall spheres closer than the smallest diameter.
         let min_gap = self.smallest_diameter();
+        // Cells wider than the gap by more than a probe step: every centre closer than the
+        // gap to a point (a probe may lie up to a step beyond the box) is in its 3 × 3 cells.
+        let step = 0.1 * d;
+        let mut grid = WallGrid::new(lx, ly, min_gap + 2.0 * step);
         let mut placed: Vec<(f64, f64)> = Vec::new();
         let mut failures = 0;
         // Jamming of random sequential addition is approached slowly; this many failed
@@ -107,10 +111,11 @@ impl BedBuilder {
         let patience = 200 * ((lx * ly / (d * d)) as usize).max(10);
         while failures < patience {
             let at = (rng.random_range(0.0..lx), rng.random_range(0.0..ly));
-            let clear = placed
-                .iter()
-                .all(|&c| self.in_plane_distance2(at, c) >= min_gap * min_gap);
+            let clear = grid
+                .near(at, &placed)
+                .all(|c| self.in_plane_distance2(at, c) >= min_gap * min_gap);
             if clear {
+                grid.insert(at, placed.len());
                 placed.push(at);
                 failures = 0;
             } else {
@@ -120,15 +125,15 @@ impl BedBuilder {
         // Probe points a tenth of a diameter apart: every point of the plane is within half
         // a probe diagonal of one, so probes farther than the hole less that from every
         // centre find every point farther than the hole.
-        let step = 0.1 * d;
         let probe_reach = self.wall_hole() - step / std::f64::consts::SQRT_2;
         let (nx, ny) = ((lx / step).ceil() as usize, (ly / step).ceil() as usize);
         for k in 0..nx * ny {
             let probe = ((k % nx) as f64 * step, (k / nx) as f64 * step);
-            let far = placed
-                .iter()
-                .all(|&c| self.in_plane_distance2(probe, c) > probe_reach * probe_reach);
+            let far = grid
+                .near(probe, &placed)
+                .all(|c| self.in_plane_distance2(probe, c) > probe_reach * probe_reach);
             if far {
+                grid.insert(probe, placed.len());
                 placed.push(probe);
             }
         }
@@ -139,13 +144,27 @@ impl BedBuilder {
         }
     }
 
+    /// About how many particles [`BedBuilder::build`] makes: the bed's spheres and the
+    /// rough walls' (random sequential addition of discs a smallest diameter apart covers
+    /// 0.547 of the plane at jamming). Computed in floating point, so that a box too large
+    /// to build still gives its number.
+    pub fn particle_estimate(&self) -> f64 {
+        let walls = if self.top_wall { 2.0 } else { 1.0 };
+        let disc = std::f64::consts::FRAC_PI_4 * self.smallest_diameter().powi(2);
+        self.sphere_volume_count() + walls * 0.547 * self.length * self.width / disc
+    }
+
     /// How many spheres fill `depth` of the box at φ = [`SETTLED_PACKING`]; the rough walls
     /// take about half a diameter each from the depth.
     fn sphere_count(&self) -> usize {
+        self.sphere_volume_count().round() as usize
+    }
+
+    fn sphere_volume_count(&self) -> f64 {
         let d = self.diameter;
         let walls = if self.top_wall { d } else { 0.5 * d };
         let volume = self.length * self.width * (self.depth - walls).max(0.0);
-        (SETTLED_PACKING * volume / self.mean_volume()).round() as usize
+        SETTLED_PACKING * volume / self.mean_volume()
     }
 
     /// Mean volume of a bed sphere, (π/6) d³ (1 + p²) [m³].
@@ -157,8 +176,9 @@ impl BedBuilder {
     /// diameter drawn first, goes to the first random place where it overlaps nothing,
     /// in a column as deep as [`INSERTION_PACKING`] needs (deepened by a tenth whenever
     /// places run out). The loose packing reaches its flowing density under the
-    /// overburden or gravity. Returns the particles and the wall bodies.
-    pub fn build(&self) -> Built {
+    /// overburden or gravity. Returns the particles and the wall bodies, or an error where
+    /// the spheres find no room.
+    pub fn build(&self) -> Result<Built, EngineError> {
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut particles = Particles::default();
         let z_bottom = 0.75 * self.diameter;
@@ -179,7 +199,7 @@ impl BedBuilder {
         );
         for _ in 0..count {
             let diameter = self.diameter_sample(&mut rng);
-            let at = fill.place(0.5 * diameter, &mut rng);
+            let at = fill.place(0.5 * diameter, &mut rng)?;
             particles.add_sphere(at, 0.5 * diameter, self.density, 0);
         }
         let z_top = if self.top_wall {
@@ -190,12 +210,69 @@ impl BedBuilder {
         } else {
             fill.highest
         };
-        Built {
+        Ok(Built {
             particles,
             bodies,
             z_bottom,
             z_top,
+        })
+    }
+}
+
+/// The wall centres placed so far, by cell of a periodic grid in the x-y plane, to find
+/// those near a point without visiting all.
+struct WallGrid {
+    cell: [f64; 2],
+    cells: [usize; 2],
+    /// Indices into the placed centres, by cell (x fastest).
+    members: Vec<Vec<usize>>,
+}
+
+impl WallGrid {
+    /// Cells at least `reach` wide over a `length` × `width` plane.
+    fn new(length: f64, width: f64, reach: f64) -> Self {
+        let nx = ((length / reach).floor() as usize).max(1);
+        let ny = ((width / reach).floor() as usize).max(1);
+        WallGrid {
+            cell: [length / nx as f64, width / ny as f64],
+            cells: [nx, ny],
+            members: vec![Vec::new(); nx * ny],
         }
+    }
+
+    fn cell_of(&self, at: (f64, f64)) -> [usize; 2] {
+        let [nx, ny] = self.cells;
+        [
+            ((at.0 / self.cell[0]) as usize).min(nx - 1),
+            ((at.1 / self.cell[1]) as usize).min(ny - 1),
+        ]
+    }
+
+    fn insert(&mut self, at: (f64, f64), index: usize) {
+        let [i, j] = self.cell_of(at);
+        self.members[j * self.cells[0] + i].push(index);
+    }
+
+    /// The placed centres in the cells around `at` (each cell once, all of them where the
+    /// plane is fewer than three cells wide).
+    fn near<'a>(
+        &'a self,
+        at: (f64, f64),
+        placed: &'a [(f64, f64)],
+    ) -> impl Iterator<Item = (f64, f64)> + 'a {
+        let [nx, ny] = self.cells;
+        let [ci, cj] = self.cell_of(at);
+        let around = |c: usize, n: usize| -> ([usize; 3], usize) {
+            if n < 3 {
+                ([0, 1, 2], n)
+            } else {
+                ([(c + n - 1) % n, c, (c + 1) % n], 3)
+            }
+        };
+        let ((is, ni), (js, nj)) = (around(ci, nx), around(cj, ny));
+        (0..nj)
+            .flat_map(move |b| (0..ni).map(move |a| js[b] * nx + is[a]))
+            .flat_map(move |cell| self.members[cell].iter().map(move |&k| placed[k]))
     }
 }
 
@@ -275,10 +352,12 @@ impl RandomFill {
     }
 
     /// Places a sphere of radius `radius` at the first random free place; when this many
-    /// tries in a row fail, the column is deepened by a tenth.
-    fn place(&mut self, radius: f64, rng: &mut ChaCha8Rng) -> Vec3 {
+    /// tries in a row fail, the column is deepened by a tenth, at most [`DEEPENINGS`] times.
+    fn place(&mut self, radius: f64, rng: &mut ChaCha8Rng) -> Result<Vec3, EngineError> {
         const PATIENCE: usize = 20_000;
-        loop {
+        /// 1.1⁴⁰ ≈ 45 times the column's depth: no packing needs more.
+        const DEEPENINGS: usize = 40;
+        for _ in 0..DEEPENINGS {
             for _ in 0..PATIENCE {
                 let at = Vec3::new(
                     rng.random_range(0.0..self.length),
@@ -294,11 +373,16 @@ impl RandomFill {
                     }
                     self.grid[index].push((at, radius));
                     self.highest = self.highest.max(at.z);
-                    return at;
+                    return Ok(at);
                 }
             }
             self.z_hi += 0.1 * (self.z_hi - self.z_lo);
         }
+        Err(EngineError::Invalid(format!(
+            "no room for a sphere of radius {radius:.3e} m in the bed's column after \
+             {DEEPENINGS} deepenings by a tenth (now {:.3e} m deep)",
+            self.z_hi - self.z_lo
+        )))
     }
 }
 

@@ -74,7 +74,7 @@ pub fn prepared_tile(prepare_steps: u64, seed: u64) -> Result<BenchBed, EngineEr
         top_wall: true,
         seed,
     };
-    let built = builder.build();
+    let built = builder.build()?;
     let mut bodies = built.bodies;
     let area = builder.length * builder.width;
     bodies[TOP_WALL as usize] = RigidBody {

@@ -2,6 +2,7 @@
 //! engine's state with the runner's [`RunState`] as its payload); starting a run and
 //! resuming one.
 
+use crate::budget::{cost, Limits};
 use crate::setup::build;
 use crate::state::{fingerprint, RunState};
 use crate::{io, RunError};
@@ -79,10 +80,12 @@ pub fn is_free(dir: &Path) -> bool {
 
 /// Creates the run directory for `scenario` and returns it, locked, with the built system.
 /// A directory that holds anything is refused: a run (finished or not) continues only with
-/// [`resume`], and a folder of the user's own is never written into.
+/// [`resume`], and a folder of the user's own is never written into. A scenario whose
+/// estimated cost passes `limits` is refused before anything is built.
 pub fn start(
     scenario: &Scenario,
     dir: &Path,
+    limits: &Limits,
 ) -> Result<(RunDir, System, RunState, RunLock), RunError> {
     if !is_free(dir) {
         let why = if dir.join(SCENARIO_FILE).exists() || checkpoint_path(dir).exists() {
@@ -92,7 +95,8 @@ pub fn start(
         };
         return Err(RunError::Invalid(format!("{} {why}", dir.display())));
     }
-    // Build first: a scenario that cannot run leaves no directory behind.
+    // Build first, after the estimate: a scenario that cannot run leaves no directory behind.
+    limits.check(&cost(scenario))?;
     let (system, state, report) = build(scenario)?;
     let run = RunDir::create(dir)?;
     let held = lock(dir)?;
@@ -126,7 +130,10 @@ pub fn start(
 }
 
 /// Reads a run directory written by [`start`] back, locked: scenario, system and state.
-pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState, RunLock), RunError> {
+pub fn resume(
+    dir: &Path,
+    limits: &Limits,
+) -> Result<(Scenario, RunDir, System, RunState, RunLock), RunError> {
     if !checkpoint_path(dir).exists() {
         return Err(RunError::Invalid(format!(
             "{} holds no run checkpoint to resume",
@@ -138,6 +145,7 @@ pub fn resume(dir: &Path) -> Result<(Scenario, RunDir, System, RunState, RunLock
     let path = dir.join(SCENARIO_FILE);
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
     let scenario = segforce_scenario::parse(&text)?;
+    limits.check(&cost(&scenario))?;
     let (system, payload) = read_checkpoint(&checkpoint_path(dir))?;
     let state: RunState = bincode::deserialize(&payload).map_err(|e| {
         RunError::Invalid(format!(

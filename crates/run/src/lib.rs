@@ -11,6 +11,7 @@
 //! [`RunState`], a plain value stored in each checkpoint beside the engine's, so a resumed
 //! run continues bitwise.
 
+pub mod budget;
 pub mod files;
 pub mod phase;
 pub mod runner;
@@ -19,6 +20,7 @@ pub mod setup;
 pub mod state;
 pub mod steady;
 
+pub use budget::{cost, Cost, Limits};
 pub use files::{
     checkpoint_path, is_free, log, resume, start, RunLock, CHECKPOINT_FILE, LOCK_FILE, LOG_FILE,
     SCENARIO_FILE,

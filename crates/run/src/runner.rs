@@ -4,13 +4,12 @@
 use crate::files::{checkpoint, log};
 use crate::phase::{self, forcing, settled_kinetic_energy, start_shear, Phase};
 use crate::sampling::sample;
-use crate::setup::PROFILE_SPAN;
 use crate::state::RunState;
 use crate::steady::steady_state;
 use crate::RunError;
 use segforce_analysis::{analyze, AnalysisOptions, RunDir, RunInfo, Summary};
 use segforce_engine::System;
-use segforce_scenario::Scenario;
+use segforce_scenario::{defaults, Scenario};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
@@ -72,7 +71,7 @@ pub fn run(
                     (state.anchor - state.z_bottom) / scenario.bed.diameter
                 ),
             )?;
-            let span = PROFILE_SPAN * scenario.domain[2];
+            let span = defaults::sampling::PROFILE_SPAN * scenario.domain[2];
             if state.depth > span * scenario.bed.diameter {
                 log(
                     run,
@@ -161,6 +160,7 @@ pub fn run(
                 s.lid_drift, s.intruder_drift, 100.0 * s.kinetic_energy_drift
             )
         }),
+        recorded: Some(state.recorder.counts()),
     })?;
     let summary = analyze(run, &AnalysisOptions::default())?;
     log(

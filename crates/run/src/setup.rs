@@ -12,37 +12,40 @@ use segforce_engine::{
 use segforce_flows::bed::{BedBuilder, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
 use segforce_flows::physics;
 use segforce_samplers::BinGrid;
-use segforce_scenario::{Scenario, TangentialScheme};
+use segforce_scenario::{defaults, Scenario, TangentialScheme};
 
 /// The pour, at its terminal speed, must take at most this fraction of the drag phase: the
 /// rest is for the packing to compact. (The quick default bed inserted at φ = 0.35, 17.4 d
 /// deeper than h, reached the same depth with settling times from 0.2 s to 0.4 s, and not
 /// with 0.15 s; this asks for 0.26 s there. At φ = 0.30 it starts 19.5 d deeper: 0.30 s.)
 const POUR_FRACTION: f64 = 0.8;
-/// The depth profile's bins reach this many h above the bottom wall: a sheared bed dilates
-/// by a few per cent.
-pub const PROFILE_SPAN: f64 = 1.2;
 
 /// Whole steps in `seconds` of time step `dt`.
 pub(crate) fn steps(seconds: f64, dt: f64) -> u64 {
     (seconds / dt).round() as u64
 }
 
-/// Builds the bed, the walls and the intruder of `scenario`.
-pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), RunError> {
+/// The builder of `scenario`'s bed and walls, lengths in metres.
+pub fn bed_builder(scenario: &Scenario) -> BedBuilder {
     let d = scenario.bed.diameter;
-    let [lx, ly, h] = scenario.domain.map(|v| v * d);
-    let builder = BedBuilder {
-        length: lx,
-        width: ly,
-        depth: h,
+    let [length, width, depth] = scenario.domain.map(|v| v * d);
+    BedBuilder {
+        length,
+        width,
+        depth,
         diameter: d,
         polydispersity: scenario.bed.polydispersity,
         density: scenario.bed.density,
         top_wall: scenario.flow.has_top_wall(),
         seed: scenario.seed,
-    };
-    let mut built = builder.build();
+    }
+}
+
+/// Builds the bed, the walls and the intruder of `scenario`.
+pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), RunError> {
+    let d = scenario.bed.diameter;
+    let [lx, ly, h] = scenario.domain.map(|v| v * d);
+    let mut built = bed_builder(scenario).build()?;
     check_settling(scenario, built.z_top - built.z_bottom - h)?;
     let r = scenario.intruder.size_ratio;
     let z_intruder =
@@ -114,7 +117,7 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     let averaging_start_step = shear_start_step + steps(scenario.time.transient, dt);
     let bins = BinGrid::spanning(
         built.z_bottom,
-        built.z_bottom + PROFILE_SPAN * h,
+        built.z_bottom + defaults::sampling::PROFILE_SPAN * h,
         scenario.sampling.bin_width * d,
     )?;
     let state = RunState {

@@ -6,6 +6,9 @@
 pub mod bed {
     /// Mean diameter d [m].
     pub const DIAMETER: f64 = 0.005;
+    /// The diameters a bed may have [m]: from fine powders to boulders. Outside, squares and
+    /// cubes of d leave the range where the bed's geometry is computed exactly.
+    pub const DIAMETER_RANGE: (f64, f64) = (1e-6, 10.0);
     /// Density ρ [kg/m³].
     pub const DENSITY: f64 = 2500.0;
     /// Diameters uniform in [(1 − p) d, (1 + p) d] [-].
@@ -71,6 +74,17 @@ pub mod sampling {
     pub const PROFILE_INTERVAL: f64 = 0.002;
     /// Profile bin width / d [-].
     pub const BIN_WIDTH: f64 = 1.0;
+    /// The profile bins span this many depths h from the bottom wall, so that a bed
+    /// dilated by the shear stays inside them.
+    pub const PROFILE_SPAN: f64 = 1.2;
+    /// The fewest profile bins: three differentiate a profile.
+    pub const MIN_BINS: usize = 3;
+    /// The most profile bins, 100,000: every snapshot keeps all of them.
+    pub const MAX_BINS: usize = 100_000;
+    /// The fewest intruder samples the averaging window must hold for a mean and its error
+    /// (four, the least the error estimate takes, and one for the rounding of the interval
+    /// to whole steps).
+    pub const MIN_INTRUDER_SAMPLES: f64 = 5.0;
     /// Between particle snapshots [s].
     pub const SNAPSHOT_INTERVAL: f64 = 0.5;
     /// Between checkpoints, wall-clock [s].

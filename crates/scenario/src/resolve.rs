@@ -175,9 +175,12 @@ impl RawScenario {
         }
         let b = &self.bed;
         let bed = BedMaterial {
-            diameter: positive(
+            diameter: within(
                 "bed.diameter",
                 b.diameter.unwrap_or(defaults::bed::DIAMETER),
+                defaults::bed::DIAMETER_RANGE.0,
+                defaults::bed::DIAMETER_RANGE.1,
+                "metres",
             )?,
             density: positive("bed.density", b.density.unwrap_or(defaults::bed::DENSITY))?,
             polydispersity: within(
@@ -377,6 +380,32 @@ impl RawScenario {
                     format!("shorter than the time step {} s", time.time_step),
                 ));
             }
+        }
+        if sampling.intruder_interval * defaults::sampling::MIN_INTRUDER_SAMPLES > time.averaging {
+            return Err(ScenarioError::invalid(
+                "sampling.intruder_interval",
+                sampling.intruder_interval,
+                format!(
+                    "the averaging window of {} s would hold fewer than {} intruder samples, \
+                     too few for a mean and its error",
+                    time.averaging,
+                    defaults::sampling::MIN_INTRUDER_SAMPLES
+                ),
+            ));
+        }
+        let bins = defaults::sampling::PROFILE_SPAN * domain[2] / sampling.bin_width;
+        if bins < defaults::sampling::MIN_BINS as f64 || bins > defaults::sampling::MAX_BINS as f64
+        {
+            return Err(ScenarioError::invalid(
+                "sampling.bin_width",
+                sampling.bin_width,
+                format!(
+                    "the profile spans {:.1} d and would have {bins:.0} bins: it needs {} to {}",
+                    defaults::sampling::PROFILE_SPAN * domain[2],
+                    defaults::sampling::MIN_BINS,
+                    defaults::sampling::MAX_BINS
+                ),
+            ));
         }
         if sampling.profile_interval > time.averaging {
             return Err(ScenarioError::invalid(

@@ -17,8 +17,12 @@ pub struct Finished {
 pub fn run(text: &str) -> Finished {
     let scenario = segforce_scenario::parse(text).unwrap();
     let dir = tempfile::tempdir().unwrap();
-    let (run, mut system, mut state, _lock) =
-        runner::start(&scenario, &dir.path().join("run")).unwrap();
+    let (run, mut system, mut state, _lock) = runner::start(
+        &scenario,
+        &dir.path().join("run"),
+        &runner::Limits::for_this_machine(),
+    )
+    .unwrap();
     let outcome = runner::run(
         &scenario,
         &run,
