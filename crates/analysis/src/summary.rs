@@ -448,7 +448,8 @@ fn read_coefficients(root: &Path, name: &str) -> Result<Coefficients, AnalysisEr
     }
     let path = root.join(name);
     let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::io(&path, e))?;
-    Ok(Coefficients::from_toml_str(&text)?)
+    Coefficients::from_toml_str(&text)
+        .map_err(|e| AnalysisError::Invalid(format!("coefficients {}: {e}", path.display())))
 }
 
 fn prediction(

@@ -17,7 +17,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 2000)]
     steps: u64,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = crate::thread_count)]
     threads: Option<usize>,
     /// Steps that prepare the tile (pour and compaction under the lid at P₀, then shear)
     /// before timing; not timed. The pour of the 40 d tile needs about 40 % of 100,000.
@@ -48,7 +48,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         .limits()
         .check(&Cost::of_particles(args.particles as f64))
         .context("--particles")?;
-    let threads = crate::worker_threads(args.threads)?;
+    let threads = crate::worker_threads(args.threads);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

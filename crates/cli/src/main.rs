@@ -29,12 +29,17 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run a scenario (or the built-in default) and measure the segregation force.
+    // A negative number is a (bad) value, not an unknown flag: its check names it.
+    #[command(allow_negative_numbers = true)]
     Run(run::RunArgs),
+    #[command(allow_negative_numbers = true)]
     Predict(predict::PredictArgs),
     /// Throughput of the engine on the study's sheared bed (particle-steps per second).
+    #[command(allow_negative_numbers = true)]
     Bench(bench::BenchArgs),
     /// Segregation force, its error, the local flow and the model's prediction from a run
     /// directory's saved tables.
+    #[command(allow_negative_numbers = true)]
     Analyze(analyze::AnalyzeArgs),
 }
 
@@ -42,7 +47,10 @@ enum Command {
 const STOPPED: u8 = 3;
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(error) => return usage_error(error),
+    };
     let outcome = match cli.command {
         Command::Run(args) => run::run(args).map(|ended| match ended {
             run::Ended::Finished => ExitCode::SUCCESS,
@@ -64,18 +72,63 @@ fn main() -> ExitCode {
     }
 }
 
+/// Help and version as clap prints them; a usage error on one line (clap's message, its
+/// tips, and which help to read) with exit status 2, like every other error.
+fn usage_error(error: clap::Error) -> ExitCode {
+    use clap::error::ErrorKind;
+    match error.kind() {
+        ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => error.exit(),
+        ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
+            eprintln!("error: a command is needed: run, predict, bench or analyze (see 'segforce --help')");
+        }
+        _ => {
+            // clap's message runs up to a blank line, its lists indented below it; tips and
+            // usage follow.
+            let text = error.render().to_string();
+            let message: Vec<&str> = text
+                .lines()
+                .take_while(|l| !l.trim().is_empty())
+                .map(str::trim)
+                .collect();
+            let tips: String = text
+                .lines()
+                .map(str::trim)
+                .filter(|l| l.starts_with("tip:"))
+                .map(|t| format!("; {t}"))
+                .collect();
+            let subcommand = std::env::args()
+                .nth(1)
+                .filter(|a| ["run", "predict", "bench", "analyze"].contains(&a.as_str()))
+                .map_or(String::new(), |a| format!(" {a}"));
+            eprintln!(
+                "{}{tips} (see 'segforce{subcommand} --help')",
+                message.join(" ")
+            );
+        }
+    }
+    ExitCode::from(2)
+}
+
 /// Worker threads for `requested` (all cores without): more threads than cores only slow
 /// the passes down, so a larger request is capped at the cores, with a note.
-pub(crate) fn worker_threads(requested: Option<usize>) -> anyhow::Result<usize> {
+pub(crate) fn worker_threads(requested: Option<usize>) -> usize {
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     match requested {
-        Some(0) => anyhow::bail!("--threads must be at least 1"),
         Some(n) if n > cores => {
             eprintln!("note: {n} threads asked for, {cores} cores here: using {cores}");
-            Ok(cores)
+            cores
         }
-        Some(n) => Ok(n),
-        None => Ok(cores),
+        Some(n) => n,
+        None => cores,
+    }
+}
+
+/// `--threads N`: a whole number, at least 1.
+pub(crate) fn thread_count(text: &str) -> Result<usize, String> {
+    match text.parse::<usize>() {
+        Ok(0) => Err("must be at least 1".into()),
+        Ok(n) => Ok(n),
+        Err(_) => Err(format!("'{text}' is not a whole number of threads")),
     }
 }
 

@@ -236,6 +236,11 @@ impl Sweep {
 }
 
 pub fn run(args: PredictArgs) -> Result<()> {
+    // clap's `requires` does not hold once --size-ratio, which conflicts with --sweep-r,
+    // is given.
+    if args.plot.is_some() && args.sweep_r.is_none() {
+        bail!("--plot draws a sweep: give --sweep-r MIN:MAX:STEP instead of --size-ratio");
+    }
     let (coefficients, coefficients_name) = match &args.coefficients {
         Some(path) => (read_coefficients(path)?, path.display().to_string()),
         None => (Coefficients::jing2021(), JING2021.to_owned()),
@@ -506,7 +511,7 @@ fn finite(prediction: Prediction) -> Result<Prediction> {
             bail!(
                 "{name} comes out as {value} N at R = {}: the inputs are beyond the range of \
                  floating point (check their units)",
-                p.size_ratio
+                Sci(p.size_ratio)
             );
         }
     }

@@ -31,7 +31,7 @@ pub struct RunArgs {
     #[arg(long)]
     quick: bool,
     /// Worker threads [default: the scenario's, else all cores].
-    #[arg(long)]
+    #[arg(long, value_parser = crate::thread_count)]
     threads: Option<usize>,
     /// Write a checkpoint and stop once this step is reached (tests, a run in pieces).
     #[arg(long, value_name = "STEP")]
@@ -72,11 +72,12 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 ),
                 None => (DEFAULT_SCENARIO.to_string(), "default".to_string()),
             };
-            let mut scenario: Scenario = segforce_scenario::parse(&text).with_context(|| {
-                args.scenario
-                    .as_ref()
-                    .map_or("the built-in scenario".into(), |p| p.display().to_string())
-            })?;
+            let source = args
+                .scenario
+                .as_ref()
+                .map_or("the built-in scenario".into(), |p| p.display().to_string());
+            let mut scenario: Scenario =
+                segforce_scenario::parse(&text).with_context(|| source.clone())?;
             if args.quick {
                 scenario = scenario.quick();
             }
@@ -84,7 +85,8 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 .output
                 .clone()
                 .unwrap_or_else(|| fresh_run_dir(&PathBuf::from("runs").join(name)));
-            let (run, system, state, lock) = runner::start(&scenario, &dir, &args.limits.limits())?;
+            let (run, system, state, lock) =
+                runner::start(&scenario, &dir, &args.limits.limits()).context(source)?;
             eprintln!(
                 "{} flow, R = {}: {} particles, {:.2} s simulated in {}",
                 scenario.flow.name(),
@@ -96,7 +98,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
             (scenario, run, system, state, lock)
         }
     };
-    let threads = crate::worker_threads(args.threads.or(scenario.engine.threads))?;
+    let threads = crate::worker_threads(args.threads.or(scenario.engine.threads));
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

@@ -22,13 +22,24 @@ pub const LOCK_FILE: &str = "run.lock";
 /// A run directory held by this process: an advisory lock on its lock file, which the
 /// operating system releases when the process ends, however it ends (a kill included).
 pub struct RunLock {
-    _file: std::fs::File,
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+impl RunLock {
+    /// Writes this process's id into the lock file, for a second run to name the holder.
+    /// Done once every check has passed, so that a refused resume changes nothing.
+    fn hold(mut self) -> Result<RunLock, RunError> {
+        self.file.set_len(0).map_err(io(&self.path))?;
+        writeln!(self.file, "{}", std::process::id()).map_err(io(&self.path))?;
+        Ok(self)
+    }
 }
 
 /// Takes the lock of the run directory `dir`, or says which process holds it.
 fn lock(dir: &Path) -> Result<RunLock, RunError> {
     let path = dir.join(LOCK_FILE);
-    let mut file = std::fs::OpenOptions::new()
+    let file = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
         .read(true)
@@ -36,11 +47,7 @@ fn lock(dir: &Path) -> Result<RunLock, RunError> {
         .open(&path)
         .map_err(io(&path))?;
     match file.try_lock() {
-        Ok(()) => {
-            file.set_len(0).map_err(io(&path))?;
-            writeln!(file, "{}", std::process::id()).map_err(io(&path))?;
-            Ok(RunLock { _file: file })
-        }
+        Ok(()) => Ok(RunLock { file, path }),
         Err(std::fs::TryLockError::WouldBlock) => {
             let holder = std::fs::read_to_string(&path).unwrap_or_default();
             Err(RunError::Invalid(format!(
@@ -99,7 +106,7 @@ pub fn start(
     limits.check(&cost(scenario))?;
     let (system, state, report) = build(scenario)?;
     let run = RunDir::create(dir)?;
-    let held = lock(dir)?;
+    let held = lock(dir)?.hold()?;
     let path = run.root().join(SCENARIO_FILE);
     segforce_samplers::write_atomically(&path, scenario.to_toml().as_bytes())?;
     log(
@@ -160,7 +167,7 @@ pub fn resume(
             path.display()
         )));
     }
-    Ok((scenario, run, system, state, held))
+    Ok((scenario, run, system, state, held.hold()?))
 }
 
 /// Where a run directory's checkpoint lives.

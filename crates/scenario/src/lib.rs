@@ -24,7 +24,7 @@ use thiserror::Error;
 /// A scenario that cannot run, with the field, the value and the reason.
 #[derive(Debug, Error, PartialEq)]
 pub enum ScenarioError {
-    #[error("scenario: {0}")]
+    #[error("scenario is not valid TOML or has a wrong type: {0}")]
     Parse(String),
     #[error("scenario field `{field}` = {value}: {reason}")]
     Invalid {
@@ -32,6 +32,21 @@ pub enum ScenarioError {
         value: String,
         reason: String,
     },
+}
+
+/// A number as a reader expects it in a message: plain where that is short, else in
+/// scientific notation (1e-300, not three hundred zeros).
+pub(crate) struct Number(pub f64);
+
+impl std::fmt::Display for Number {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
+    }
 }
 
 impl ScenarioError {

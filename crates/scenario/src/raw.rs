@@ -9,7 +9,7 @@ pub const FORMAT_VERSION: u32 = 1;
 
 /// The file, section by section. Unknown keys are errors.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a scenario (TOML tables)")]
 pub struct RawScenario {
     /// Format version; must be 1.
     pub version: Option<u32>,
@@ -35,7 +35,7 @@ pub struct RawScenario {
 
 /// `[bed]`: the bed particles and their material (paper §2.3).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [bed]")]
 pub struct RawBed {
     /// Mean diameter d [m].
     pub diameter: Option<f64>,
@@ -55,7 +55,7 @@ pub struct RawBed {
 
 /// `[domain]`: box size in bed diameters (docs/walls-and-flows.md §1).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [domain]")]
 pub struct RawDomain {
     /// L_x / d [-].
     pub length: Option<f64>,
@@ -67,7 +67,7 @@ pub struct RawDomain {
 
 /// `[flow]`: the configuration and its parameters; which keys apply depends on `type`.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [flow]")]
 pub struct RawFlow {
     /// `controlled-velocity` (default), `wall-driven` or `chute`.
     #[serde(rename = "type")]
@@ -95,7 +95,7 @@ pub struct RawFlow {
 /// `[lid]`: the top wall's z-dynamics, `M z̈ = F_bed − P₀ A − c ż` (confined flows only).
 /// Neither changes the mean pressure the lid holds; they set how it follows the bed.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [lid]")]
 pub struct RawLid {
     /// M / A [kg/m²].
     pub mass: Option<f64>,
@@ -106,7 +106,7 @@ pub struct RawLid {
 
 /// `[intruder]`: the tethered intruder (paper §2.2).
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [intruder]")]
 pub struct RawIntruder {
     /// Size ratio R = d_i / d [-].
     pub size_ratio: Option<f64>,
@@ -120,7 +120,7 @@ pub struct RawIntruder {
 
 /// `[time]`: the time step and the durations of the phases [s].
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [time]")]
 pub struct RawTime {
     /// Δt [s].
     pub time_step: Option<f64>,
@@ -137,7 +137,7 @@ pub struct RawTime {
 
 /// `[sampling]`: what is sampled and how often.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [sampling]")]
 pub struct RawSampling {
     /// Between intruder samples [s].
     pub intruder_interval: Option<f64>,
@@ -153,7 +153,7 @@ pub struct RawSampling {
 
 /// `[engine]`: numerical options.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the table [engine]")]
 pub struct RawEngine {
     /// Verlet skin / d [-].
     pub skin: Option<f64>,

@@ -3,7 +3,7 @@
 use crate::defaults;
 use crate::flow::Flow;
 use crate::raw::*;
-use crate::ScenarioError;
+use crate::{Number, ScenarioError};
 use serde::Serialize;
 
 /// The bed material (paper §2.3).
@@ -111,7 +111,7 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(ScenarioError::invalid(field, v, "must be positive"))
+        Err(ScenarioError::invalid(field, Number(v), "must be positive"))
     }
 }
 
@@ -119,7 +119,11 @@ pub(crate) fn non_negative(field: &str, v: f64) -> Result<f64, ScenarioError> {
     if v.is_finite() && v >= 0.0 {
         Ok(v)
     } else {
-        Err(ScenarioError::invalid(field, v, "must be zero or positive"))
+        Err(ScenarioError::invalid(
+            field,
+            Number(v),
+            "must be zero or positive",
+        ))
     }
 }
 
@@ -135,8 +139,8 @@ pub(crate) fn within(
     } else {
         Err(ScenarioError::invalid(
             field,
-            v,
-            format!("must lie in [{lo}, {hi}] ({what})"),
+            Number(v),
+            format!("must lie in [{}, {}] ({what})", Number(lo), Number(hi)),
         ))
     }
 }
@@ -278,7 +282,7 @@ impl RawScenario {
             if domain[k] < r + 4.0 || domain[k] < 6.0 {
                 return Err(ScenarioError::invalid(
                     name,
-                    domain[k],
+                    Number(domain[k]),
                     format!("the box is too thin for an intruder of R = {}: it needs at least {} bed diameters", intruder.size_ratio, (r + 4.0).max(6.0)),
                 ));
             }
@@ -295,7 +299,7 @@ impl RawScenario {
         {
             return Err(ScenarioError::invalid(
                 "intruder.tether_height",
-                intruder.tether_height,
+                Number(intruder.tether_height),
                 format!(
                     "an intruder of R = {} tethered at z₀ = {:.1} d in a bed {} d deep does not fit with two bed layers between it and the walls",
                     intruder.size_ratio,
@@ -333,7 +337,7 @@ impl RawScenario {
         if steps.is_nan() || steps > defaults::time::MAX_STEPS {
             return Err(ScenarioError::invalid(
                 "time.time_step",
-                time.time_step,
+                Number(time.time_step),
                 format!(
                     "the phases ({} s in all) would take {steps:.3e} steps, more than the {:.0e} \
                      a run may take",
@@ -376,15 +380,15 @@ impl RawScenario {
             if v < time.time_step {
                 return Err(ScenarioError::invalid(
                     name,
-                    v,
-                    format!("shorter than the time step {} s", time.time_step),
+                    Number(v),
+                    format!("shorter than the time step {} s", Number(time.time_step)),
                 ));
             }
         }
         if sampling.intruder_interval * defaults::sampling::MIN_INTRUDER_SAMPLES > time.averaging {
             return Err(ScenarioError::invalid(
                 "sampling.intruder_interval",
-                sampling.intruder_interval,
+                Number(sampling.intruder_interval),
                 format!(
                     "the averaging window of {} s would hold fewer than {} intruder samples, \
                      too few for a mean and its error",
@@ -398,7 +402,7 @@ impl RawScenario {
         {
             return Err(ScenarioError::invalid(
                 "sampling.bin_width",
-                sampling.bin_width,
+                Number(sampling.bin_width),
                 format!(
                     "the profile spans {:.1} d and would have {bins:.0} bins: it needs {} to {}",
                     defaults::sampling::PROFILE_SPAN * domain[2],
@@ -410,7 +414,7 @@ impl RawScenario {
         if sampling.profile_interval > time.averaging {
             return Err(ScenarioError::invalid(
                 "sampling.profile_interval",
-                sampling.profile_interval,
+                Number(sampling.profile_interval),
                 format!(
                     "longer than the averaging window {} s: no profile would be sampled",
                     time.averaging
