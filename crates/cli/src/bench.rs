@@ -1,6 +1,6 @@
 //! `segforce bench`: particle-steps per second and peak memory on the study's sheared bed.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::Args;
 use segforce_flows::bench::{prepared_tile, BenchBed, TILE};
 use segforce_run::Cost;
@@ -42,7 +42,33 @@ pub struct BenchArgs {
     limits: crate::limits::LimitArgs,
 }
 
+/// The files `--export-liggghts` writes.
+const LIGGGHTS_DATA: &str = "bench.data";
+const LIGGGHTS_SCRIPT: &str = "in.bench";
+
+/// Refuses an export folder holding a `bench.data` or `in.bench` that segforce did not
+/// write (each of ours begins with "segforce" or "# segforce"), before any work.
+fn check_export_folder(dir: &std::path::Path) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("--export-liggghts: {} is not a folder", dir.display());
+    }
+    for name in [LIGGGHTS_DATA, LIGGGHTS_SCRIPT] {
+        let path = dir.join(name);
+        let ours = |old: &[u8]| old.starts_with(b"segforce") || old.starts_with(b"# segforce");
+        if path.is_dir() || std::fs::read(&path).is_ok_and(|old| !ours(&old)) {
+            bail!(
+                "--export-liggghts: {} exists and was not written by segforce: choose another folder",
+                path.display()
+            );
+        }
+    }
+    Ok(())
+}
+
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(dir) = &args.export_liggghts {
+        check_export_folder(dir)?;
+    }
     // Before the tile is prepared: a bed beyond the limits is refused at once.
     args.limits
         .limits()
@@ -89,9 +115,10 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let mut bed = tile.tiled(tiles_x, tiles_y)?;
     if let Some(dir) = &args.export_liggghts {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let (data, script) = bed.liggghts_input(args.warmup_steps + args.steps, "bench.data");
-        std::fs::write(dir.join("bench.data"), data)?;
-        std::fs::write(dir.join("in.bench"), script)?;
+        let (data, script) = bed.liggghts_input(args.warmup_steps + args.steps, LIGGGHTS_DATA);
+        for (name, text) in [(LIGGGHTS_DATA, data), (LIGGGHTS_SCRIPT, script)] {
+            segforce_samplers::write_atomically(&dir.join(name), text.as_bytes())?;
+        }
     }
     bed.system.run(args.warmup_steps, &mut bed.forcing)?;
     let bed_ke = |s: &segforce_engine::System| -> f64 {

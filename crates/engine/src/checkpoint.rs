@@ -296,26 +296,37 @@ pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<
         }
     })?;
     let mut file = std::fs::File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
-    file.write_all(MAGIC).map_err(|e| io_error(&tmp, e))?;
-    file.write_all(&CHECKPOINT_VERSION.to_le_bytes())
-        .map_err(|e| io_error(&tmp, e))?;
-    file.write_all(&Sha256::digest(&body))
+    file.write_all(&checkpoint_header(&body))
         .map_err(|e| io_error(&tmp, e))?;
     file.write_all(&body).map_err(|e| io_error(&tmp, e))?;
     file.sync_all().map_err(|e| io_error(&tmp, e))?;
     std::fs::rename(&tmp, path).map_err(|e| io_error(path, e))
 }
 
+/// What precedes a checkpoint's `body`: the magic, the format version and the body's
+/// SHA-256.
+pub fn checkpoint_header(body: &[u8]) -> Vec<u8> {
+    let mut header = MAGIC.to_vec();
+    header.extend_from_slice(&CHECKPOINT_VERSION.to_le_bytes());
+    header.extend_from_slice(&Sha256::digest(body));
+    header
+}
+
 /// Reads a checkpoint written by [`write_checkpoint`]: the system and the payload.
 pub fn read_checkpoint(path: &Path) -> Result<(System, Vec<u8>), EngineError> {
-    let bad = |reason: String| EngineError::Checkpoint {
-        path: path.display().to_string(),
-        reason,
-    };
     let mut bytes = Vec::new();
     std::fs::File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
         .map_err(|e| io_error(path, e))?;
+    decode_checkpoint(&bytes, &path.display().to_string())
+}
+
+/// The system and the payload of a checkpoint's bytes; `source` names it in errors.
+pub fn decode_checkpoint(bytes: &[u8], source: &str) -> Result<(System, Vec<u8>), EngineError> {
+    let bad = |reason: String| EngineError::Checkpoint {
+        path: source.to_string(),
+        reason,
+    };
     if bytes.len() < 12 || &bytes[..8] != MAGIC {
         return Err(bad("not a segforce checkpoint".into()));
     }

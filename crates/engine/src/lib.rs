@@ -29,7 +29,9 @@ mod timestep;
 mod workers;
 
 pub use body::{RigidBody, ZControl};
-pub use checkpoint::{read_checkpoint, write_checkpoint, CHECKPOINT_VERSION};
+pub use checkpoint::{
+    checkpoint_header, decode_checkpoint, read_checkpoint, write_checkpoint, CHECKPOINT_VERSION,
+};
 pub use contact::{ContactModel, Material, NormalModel, PairParameters, TangentialScheme};
 pub use domain::Domain;
 pub use error::EngineError;
