@@ -181,7 +181,8 @@ pub fn average_profiles(
         )));
     }
     let dz = (z[n - 1] - z[0]) / (n - 1) as f64;
-    if z.windows(2).any(|w| ((w[1] - w[0]) - dz).abs() > 1e-6 * dz) {
+    if !(dz.is_finite() && dz > 0.0) || z.windows(2).any(|w| ((w[1] - w[0]) - dz).abs() > 1e-6 * dz)
+    {
         return Err(AnalysisError::Invalid(
             "profile heights are not uniformly spaced".into(),
         ));
@@ -242,6 +243,6 @@ pub fn average_profiles(
         inertial_number,
         friction,
         snapshots: profiles.len(),
-        edge_bins: half_width + 2,
+        edge_bins: half_width.saturating_add(2),
     })
 }

@@ -351,6 +351,22 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
 
 /// Refuses raw tables that hold other sample counts than the run recorded.
 fn check_counts(run: &RunDir, info: &RunInfo, recorder: &Recorder) -> Result<(), AnalysisError> {
+    if let Some(p) = recorder
+        .profiles
+        .iter()
+        .find(|p| p.z.len() != info.bins.count)
+    {
+        return Err(AnalysisError::table(
+            &run.csv_path(PROFILES_RAW),
+            format!(
+                "the snapshot at t = {} s holds {} bins where the run has {}: the table was \
+                 cut short or changed; restore it, or rerun",
+                p.time,
+                p.z.len(),
+                info.bins.count
+            ),
+        ));
+    }
     let Some(recorded) = info.recorded else {
         return Ok(());
     };

@@ -153,8 +153,11 @@ impl Table {
             })
             .collect();
         let mut cells: Vec<Vec<String>> = vec![Vec::new(); headers.len()];
+        // The file's line of each row, for errors (the reader skips blank lines).
+        let mut lines: Vec<u64> = Vec::new();
         for record in reader.records() {
             let record = record.map_err(fail)?;
+            lines.push(record.position().map_or(0, |p| p.line()));
             for (column, cell) in cells.iter_mut().zip(record.iter()) {
                 column.push(cell.to_string());
             }
@@ -175,12 +178,11 @@ impl Table {
                             .enumerate()
                             .map(|(row, c)| {
                                 c.parse().map_err(|_| {
-                                    // Line 1 is the header.
                                     AnalysisError::table(
                                         path,
                                         format!(
                                             "line {}, column '{name}': '{c}' is not a number",
-                                            row + 2
+                                            lines[row]
                                         ),
                                     )
                                 })

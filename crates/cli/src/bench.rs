@@ -55,7 +55,11 @@ fn check_export_folder(dir: &std::path::Path) -> Result<()> {
     for name in [LIGGGHTS_DATA, LIGGGHTS_SCRIPT] {
         let path = dir.join(name);
         let ours = |old: &[u8]| old.starts_with(b"segforce") || old.starts_with(b"# segforce");
-        if path.is_dir() || std::fs::read(&path).is_ok_and(|old| !ours(&old)) {
+        let foreign = match std::fs::read(&path) {
+            Ok(old) => !ours(&old),
+            Err(e) => e.kind() != std::io::ErrorKind::NotFound,
+        };
+        if foreign {
             bail!(
                 "--export-liggghts: {} exists and was not written by segforce: choose another folder",
                 path.display()

@@ -96,8 +96,9 @@ fn usage_error(error: clap::Error) -> ExitCode {
                 .filter(|l| l.starts_with("tip:"))
                 .map(|t| format!("; {t}"))
                 .collect();
-            let subcommand = std::env::args()
+            let subcommand = std::env::args_os()
                 .nth(1)
+                .and_then(|a| a.into_string().ok())
                 .filter(|a| ["run", "predict", "bench", "analyze"].contains(&a.as_str()))
                 .map_or(String::new(), |a| format!(" {a}"));
             eprintln!(

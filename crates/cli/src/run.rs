@@ -49,6 +49,19 @@ pub struct RunArgs {
 }
 
 pub fn run(args: RunArgs) -> Result<Ended> {
+    // The wall-time limit counts from here: building the bed or reading a checkpoint is
+    // part of a job's time.
+    let launched = Instant::now();
+    // Ctrl-C, a cluster's time limit or `scancel` (SIGTERM), or SIGUSR1 (what a job script
+    // sends ahead of its limit): checkpoint and stop. Installed first, so that a signal while
+    // the bed is built stops the run at its first step with a checkpoint, instead of leaving
+    // a directory without one. A second signal while the checkpoint is written only sets
+    // the flag again: losing the checkpoint is worse.
+    let interrupt = Arc::new(AtomicBool::new(false));
+    for signal in [SIGINT, SIGTERM, SIGUSR1] {
+        signal_hook::flag::register(signal, Arc::clone(&interrupt))
+            .with_context(|| format!("installing the handler of signal {signal}"))?;
+    }
     let (scenario, run_dir, mut system, mut state, _lock) = match &args.resume {
         Some(dir) => {
             let (scenario, run, system, state, lock) =
@@ -103,14 +116,6 @@ pub fn run(args: RunArgs) -> Result<Ended> {
         .num_threads(threads)
         .build()?;
 
-    // Ctrl-C, a cluster's time limit or `scancel` (SIGTERM), or SIGUSR1 (what a job script
-    // sends ahead of its limit): checkpoint and stop. A second signal while the checkpoint
-    // is written only sets the flag again: losing the checkpoint is worse.
-    let interrupt = Arc::new(AtomicBool::new(false));
-    for signal in [SIGINT, SIGTERM, SIGUSR1] {
-        signal_hook::flag::register(signal, Arc::clone(&interrupt))
-            .with_context(|| format!("installing the handler of signal {signal}"))?;
-    }
     let bar = ProgressBar::new(state.end_step);
     bar.set_style(
         ProgressStyle::with_template("{spinner} [{elapsed_precise}] {wide_bar} {msg} ETA {eta}")
@@ -120,7 +125,7 @@ pub fn run(args: RunArgs) -> Result<Ended> {
     let (start_step, started) = (system.step, Instant::now());
     let deadline = args
         .max_wall_time
-        .map(|s| started + std::time::Duration::from_secs_f64(s));
+        .map(|s| launched + std::time::Duration::from_secs_f64(s));
     // Without a terminal (a batch job) the bar shows nothing: the log gets a line instead.
     let log_every = (!std::io::stderr().is_terminal())
         .then(|| args.log_progress.unwrap_or(60.0))

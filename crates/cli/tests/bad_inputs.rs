@@ -16,7 +16,8 @@ const BASE: &str = "version = 1\nseed = 7\n[domain]\nlength = 10\nwidth = 8\ndep
     [time]\nsettling = 0.25\nshear_ramp = 0.01\ntransient = 0.03\naveraging = 0.05\n\
     [sampling]\nprofile_interval = 0.005\nsnapshot_interval = 0.05\n";
 
-/// A refusal takes well under this; a case that runs longer hangs or simulates.
+/// A refusal takes well under this; a case still running then hangs or simulates, and is
+/// killed.
 const TIME_LIMIT: Duration = Duration::from_secs(20);
 
 #[derive(Deserialize)]
@@ -59,6 +60,33 @@ fn segforce(dir: &Path, args: &[&str]) -> std::process::Output {
         .current_dir(dir)
         .output()
         .expect("segforce runs")
+}
+
+/// `segforce args` in `dir`, killed once it has run [`TIME_LIMIT`]: its status (None when
+/// killed) and its stderr.
+fn segforce_within_limit(dir: &Path, args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("segforce runs");
+    let started = Instant::now();
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status.code();
+        }
+        if started.elapsed() > TIME_LIMIT {
+            child.kill().unwrap();
+            child.wait().unwrap();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut child.stderr.take().unwrap(), &mut err).unwrap();
+    (status, err)
 }
 
 /// A finished and a stopped run of [`BASE`], made once per test binary.
@@ -171,14 +199,13 @@ fn tree(dir: &Path) -> BTreeMap<PathBuf, Option<Vec<u8>>> {
 /// What is wrong with the outcome of `args` in `dir`, if anything.
 fn check(dir: &Path, args: &[&str], expect: &[String]) -> Option<String> {
     let before = tree(dir);
-    let started = Instant::now();
-    let out = segforce(dir, args);
-    let took = started.elapsed();
-    let err = String::from_utf8_lossy(&out.stderr);
+    let (status, err) = segforce_within_limit(dir, args);
     let line = err.trim();
     let mut problems = Vec::new();
-    if out.status.code() != Some(2) {
-        problems.push(format!("exit status {:?}, not 2", out.status.code()));
+    match status {
+        Some(2) => {}
+        None => problems.push(format!("still running after {TIME_LIMIT:?}")),
+        Some(code) => problems.push(format!("exit status {code}, not 2")),
     }
     if err.contains("panicked") {
         problems.push("panicked".into());
@@ -190,9 +217,6 @@ fn check(dir: &Path, args: &[&str], expect: &[String]) -> Option<String> {
         if !line.contains(word.as_str()) {
             problems.push(format!("lacks `{word}`"));
         }
-    }
-    if took > TIME_LIMIT {
-        problems.push(format!("took {took:?}"));
     }
     let after = tree(dir);
     if after != before {

@@ -283,24 +283,39 @@ fn io_error(path: &Path, source: std::io::Error) -> EngineError {
 }
 
 /// Writes `system` and a caller's payload (e.g. sampler state) to `path` via a temporary
-/// file beside it (`path` with `.tmp` appended) and a rename, so a kill never leaves a
-/// half-written checkpoint.
+/// file beside it (`.NAME.PID.tmp`, created new, removed on failure) and a rename, so a kill
+/// never leaves a half-written checkpoint and no file of anyone else's is touched.
 pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<(), EngineError> {
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = std::path::PathBuf::from(tmp);
     let body = bincode::serialize(&(SavedSystem::of(system), payload)).map_err(|e| {
         EngineError::Checkpoint {
             path: path.display().to_string(),
             reason: e.to_string(),
         }
     })?;
-    let mut file = std::fs::File::create(&tmp).map_err(|e| io_error(&tmp, e))?;
-    file.write_all(&checkpoint_header(&body))
-        .map_err(|e| io_error(&tmp, e))?;
-    file.write_all(&body).map_err(|e| io_error(&tmp, e))?;
-    file.sync_all().map_err(|e| io_error(&tmp, e))?;
-    std::fs::rename(&tmp, path).map_err(|e| io_error(path, e))
+    let name = path
+        .file_name()
+        .map_or("checkpoint".into(), |n| n.to_string_lossy());
+    let tmp = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let written = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&tmp)
+        .and_then(|mut file| {
+            file.write_all(&checkpoint_header(&body))?;
+            file.write_all(&body)?;
+            file.sync_all()
+        });
+    if let Err(e) = written {
+        // create_new failed on someone else's file: leave it; else remove our partial one.
+        if e.kind() != std::io::ErrorKind::AlreadyExists {
+            let _ = std::fs::remove_file(&tmp);
+        }
+        return Err(io_error(&tmp, e));
+    }
+    std::fs::rename(&tmp, path).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_error(path, e)
+    })
 }
 
 /// What precedes a checkpoint's `body`: the magic, the format version and the body's

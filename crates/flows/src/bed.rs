@@ -100,8 +100,8 @@ impl BedBuilder {
         let (lx, ly, d) = (self.length, self.width, self.diameter);
         // No bed sphere passes between two wall spheres closer than the smallest diameter.
         let min_gap = self.smallest_diameter();
-        // Cells wider than the gap by more than a probe step: every centre closer than the
-        // gap to a point (a probe may lie up to a step beyond the box) is in its 3 × 3 cells.
+        // Cells wider than the gap (with a margin against rounding): every centre closer than
+        // the gap to a point is in its 3 × 3 cells.
         let step = 0.1 * d;
         let mut grid = WallGrid::new(lx, ly, min_gap + 2.0 * step);
         let mut placed: Vec<(f64, f64)> = Vec::new();
@@ -357,7 +357,7 @@ impl RandomFill {
         const PATIENCE: usize = 20_000;
         /// 1.1⁴⁰ ≈ 45 times the column's depth: no packing needs more.
         const DEEPENINGS: usize = 40;
-        for _ in 0..DEEPENINGS {
+        for round in 0..=DEEPENINGS {
             for _ in 0..PATIENCE {
                 let at = Vec3::new(
                     rng.random_range(0.0..self.length),
@@ -376,7 +376,9 @@ impl RandomFill {
                     return Ok(at);
                 }
             }
-            self.z_hi += 0.1 * (self.z_hi - self.z_lo);
+            if round < DEEPENINGS {
+                self.z_hi += 0.1 * (self.z_hi - self.z_lo);
+            }
         }
         Err(EngineError::Invalid(format!(
             "no room for a sphere of radius {radius:.3e} m in the bed's column after \

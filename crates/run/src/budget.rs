@@ -44,7 +44,7 @@ impl Limits {
         }
     }
 
-    /// Refuses `cost` where it passes a limit, naming both.
+    /// Refuses `cost` where it passes a limit (or is not a number), naming both.
     pub fn check(&self, cost: &Cost) -> Result<(), RunError> {
         let over = |needs: String, limit: String, option: &str| {
             Err(RunError::Invalid(format!(
@@ -52,21 +52,21 @@ impl Limits {
                  (raise it with {option} if this is meant)"
             )))
         };
-        if cost.particles > self.particles {
+        if cost.particles.is_nan() || cost.particles > self.particles {
             return over(
                 format!("{:.3e} particles", cost.particles),
                 format!("{:.3e}", self.particles),
                 "--max-particles",
             );
         }
-        if cost.memory > self.memory {
+        if cost.memory.is_nan() || cost.memory > self.memory {
             return over(
                 format!("{:.1} GiB of memory", cost.memory / GIB),
                 format!("{:.1} GiB", self.memory / GIB),
                 "--max-memory GIB",
             );
         }
-        if cost.output > self.output {
+        if cost.output.is_nan() || cost.output > self.output {
             return over(
                 format!("{:.1} GiB of output", cost.output / GIB),
                 format!("{:.1} GiB", self.output / GIB),

@@ -106,7 +106,22 @@ pub fn start(
     limits.check(&cost(scenario))?;
     let (system, state, report) = build(scenario)?;
     let run = RunDir::create(dir)?;
-    let held = lock(dir)?.hold()?;
+    let held = lock(dir)?;
+    // Another run may have started here while this one was being built: with the lock
+    // held, the directory must still hold nothing but the lock and an empty `snapshots`.
+    let untouched = std::fs::read_dir(dir).map_err(io(dir))?.all(|entry| {
+        entry.is_ok_and(|e| {
+            e.file_name() == LOCK_FILE || (e.file_name() == "snapshots" && is_free(&e.path()))
+        })
+    });
+    if !untouched {
+        return Err(RunError::Invalid(format!(
+            "{} was taken by another run while this one was being built: choose another \
+             directory",
+            dir.display()
+        )));
+    }
+    let held = held.hold()?;
     let path = run.root().join(SCENARIO_FILE);
     segforce_samplers::write_atomically(&path, scenario.to_toml().as_bytes())?;
     log(
@@ -147,7 +162,13 @@ pub fn resume(
             dir.display()
         )));
     }
-    let held = lock(dir)?;
+    // A directory in use is refused at once; a missing lock file is created only once
+    // every check has passed, so that a refused resume leaves nothing behind.
+    let early = if dir.join(LOCK_FILE).exists() {
+        Some(lock(dir)?)
+    } else {
+        None
+    };
     let run = RunDir::new(dir);
     let path = dir.join(SCENARIO_FILE);
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
@@ -167,6 +188,18 @@ pub fn resume(
             path.display()
         )));
     }
+    if system.step >= state.end_step && run.summary_path().exists() {
+        return Err(RunError::Invalid(format!(
+            "{} holds a finished run: there is nothing to resume (`segforce analyze {}` \
+             recomputes its summary)",
+            dir.display(),
+            dir.display()
+        )));
+    }
+    let held = match early {
+        Some(held) => held,
+        None => lock(dir)?,
+    };
     Ok((scenario, run, system, state, held.hold()?))
 }
 

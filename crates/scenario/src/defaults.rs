@@ -77,8 +77,8 @@ pub mod sampling {
     /// The profile bins span this many depths h from the bottom wall, so that a bed
     /// dilated by the shear stays inside them.
     pub const PROFILE_SPAN: f64 = 1.2;
-    /// The fewest profile bins: three differentiate a profile.
-    pub const MIN_BINS: usize = 3;
+    /// The fewest profile bins: the default smoothing's five-bin window.
+    pub const MIN_BINS: usize = 5;
     /// The most profile bins, 100,000: every snapshot keeps all of them.
     pub const MAX_BINS: usize = 100_000;
     /// The fewest intruder samples the averaging window must hold for a mean and its error
