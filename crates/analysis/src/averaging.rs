@@ -14,7 +14,8 @@
 //!   `(f_{k+1} − f_{k−1}) / 2Δz`, and at the two end bins the second-order one-sided
 //!   `(∓3 f_0 ± 4 f_1 ∓ f_2) / 2Δz`, so a linear or parabolic profile is differentiated
 //!   exactly in every bin;
-//! - `I = γ̇ d sqrt(ρ/p)` and `μ = τ/p` (NaN where `p ≤ 0`).
+//! - `I = |γ̇| d sqrt(ρ/p)` (a rate of deformation, whatever the shear's sense) and
+//!   `μ = τ/p` (NaN where `p ≤ 0`).
 //!
 //! The edges. The moving average keeps its window symmetric: bin `k` averages over
 //! `min(h, k, n − 1 − k)` bins on each side (`h = (N − 1)/2`), so the end bins are not
@@ -76,7 +77,7 @@ pub struct AveragedProfile {
     pub pressure_gradient: Vec<f64>,
     /// `∂τ/∂z` [Pa/m].
     pub shear_stress_gradient: Vec<f64>,
-    /// `I = γ̇ d sqrt(ρ/p)` [-].
+    /// `I = |γ̇| d sqrt(ρ/p)` [-].
     pub inertial_number: Vec<f64>,
     /// `μ = τ/p` [-].
     pub friction: Vec<f64>,
@@ -225,7 +226,10 @@ pub fn average_profiles(
     let inertial_number = (0..n)
         .map(|k| {
             let p = pressure[k];
-            positive(p, shear_rate[k] * bed_diameter * (bed_density / p).sqrt())
+            positive(
+                p,
+                shear_rate[k].abs() * bed_diameter * (bed_density / p).sqrt(),
+            )
         })
         .collect();
     let friction = (0..n)

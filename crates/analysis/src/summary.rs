@@ -5,7 +5,8 @@ use std::path::Path;
 
 use segforce_model::flow::gravity_force_scale;
 use segforce_model::{
-    predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, Verdict, JING2021,
+    predict, predict_with_factors, Bed, Coefficients, Intruder, LocalConditions, LocalFlow,
+    Prediction, Verdict, JING2021, R2_FIT,
 };
 use segforce_samplers::{field_names, Profile};
 use serde::Serialize;
@@ -45,8 +46,11 @@ pub struct SegregationForce {
     pub estimator: &'static str,
     /// `F_seg` [N].
     pub mean: f64,
-    /// Zhang's standard error [N].
+    /// The standard error [N]: the larger of Zhang's and the blocking estimate, since
+    /// neither has been shown to cover the spread of independent runs' means by itself.
     pub stderr: f64,
+    /// Zhang's standard error [N].
+    pub zhang_stderr: f64,
     /// Blocking standard error [N].
     pub block_stderr: f64,
     /// `s/√n` [N].
@@ -169,7 +173,12 @@ pub struct Summary {
     pub z_eq: f64,
     pub local: Local,
     pub force_scales: ForceScales,
+    /// With the coefficient set's forms f_g(R), f_k(R) (the default: the paper's, `jing2021`).
     pub prediction: PredictionSummary,
+    /// For an R = 2 intruder, with the paper's fits to its R = 2 data alone
+    /// (`segforce_model::R2_FIT`); absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub prediction_r2_fit: Option<PredictionSummary>,
     pub window: Window,
     pub averaging: Averaging,
     pub global: GlobalMeans,
@@ -226,11 +235,13 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             )))
         }
     };
+    // The conservative error: the larger of the two estimates.
+    let stderr = chosen.stderr.max(chosen.block_stderr);
     let weight = info.intruder_mass * info.gravity_z;
     let net = chosen.mean - weight;
-    let verdict = if net > VERDICT_SIGMAS * chosen.stderr {
+    let verdict = if net > VERDICT_SIGMAS * stderr {
         "rise"
-    } else if net < -VERDICT_SIGMAS * chosen.stderr {
+    } else if net < -VERDICT_SIGMAS * stderr {
         "sink"
     } else {
         "undecided"
@@ -255,7 +266,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let segregation_force = SegregationForce {
         estimator,
         mean: chosen.mean,
-        stderr: chosen.stderr,
+        stderr,
+        zhang_stderr: chosen.stderr,
         block_stderr: chosen.block_stderr,
         naive_stderr: chosen.naive_stderr,
         effective_samples: chosen.effective_samples,
@@ -310,7 +322,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         kinematic: local.pressure / local.shear_rate * local.shear_rate_gradient * volume,
     };
     let coefficients = read_coefficients(run.root(), &info.coefficients)?;
-    let prediction = prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
+    let (prediction, prediction_r2_fit) =
+        prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
 
     let global: Vec<_> = recorder.global.iter().filter(|g| inside(g.time)).collect();
     let mean_of = |f: fn(&segforce_samplers::GlobalSample) -> f64| {
@@ -323,6 +336,7 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         local,
         force_scales,
         prediction,
+        prediction_r2_fit,
         window: Window {
             start: profiles.first().map_or(start, |p| p.time).max(start),
             end: samples.last().map_or(end, |s| s.time).min(end),
@@ -437,7 +451,7 @@ fn local_values(
     // would compute them from these local values.
     let (inertial_number, friction) = if pressure > 0.0 {
         (
-            shear_rate * bed.diameter() * (bed.density() / pressure).sqrt(),
+            shear_rate.abs() * bed.diameter() * (bed.density() / pressure).sqrt(),
             shear_stress / pressure,
         )
     } else {
@@ -468,6 +482,8 @@ fn read_coefficients(root: &Path, name: &str) -> Result<Coefficients, AnalysisEr
         .map_err(|e| AnalysisError::Invalid(format!("coefficients {}: {e}", path.display())))
 }
 
+/// The prediction with the coefficient set's R-forms, and for an R = 2 intruder also with
+/// the paper's R = 2 fits.
 fn prediction(
     coefficients: &Coefficients,
     info: &RunInfo,
@@ -475,7 +491,7 @@ fn prediction(
     bed: Bed,
     intruder: &Intruder,
     warnings: &mut Vec<String>,
-) -> PredictionSummary {
+) -> (PredictionSummary, Option<PredictionSummary>) {
     let flow = LocalFlow::new(
         local.pressure,
         local.pressure_gradient,
@@ -483,27 +499,26 @@ fn prediction(
         local.shear_rate_gradient,
     )
     .and_then(|flow| LocalConditions::new(flow, bed, info.gravity_z));
+    let at_r2 = intruder.size_ratio() == 2.0;
+    let r2_name = format!(
+        "{JING2021} R = 2 fits (f_g = {}, f_k = {})",
+        R2_FIT.0, R2_FIT.1
+    );
     match flow {
         Ok(conditions) => {
             let p = predict(coefficients, &conditions, intruder);
-            PredictionSummary {
-                coefficients: info.coefficients.clone(),
-                f_g: p.f_g,
-                f_k: p.f_k,
-                gravity: p.gravity,
-                kinematic: p.kinematic,
-                total: p.total,
-                weight: p.weight,
-                ratio: p.ratio,
-                verdict: Some(p.verdict),
-            }
+            let r2 = at_r2.then(|| {
+                let p = predict_with_factors(R2_FIT.0, R2_FIT.1, &conditions, intruder);
+                summarize(r2_name, &p)
+            });
+            (summarize(info.coefficients.clone(), &p), r2)
         }
         Err(error) => {
             warnings.push(format!(
                 "no prediction: the local flow at z_eq is not one the scaling law takes ({error})"
             ));
-            PredictionSummary {
-                coefficients: info.coefficients.clone(),
+            let none = |coefficients| PredictionSummary {
+                coefficients,
                 f_g: f64::NAN,
                 f_k: f64::NAN,
                 gravity: f64::NAN,
@@ -512,8 +527,26 @@ fn prediction(
                 weight: f64::NAN,
                 ratio: None,
                 verdict: None,
-            }
+            };
+            (
+                none(info.coefficients.clone()),
+                at_r2.then(|| none(r2_name)),
+            )
         }
+    }
+}
+
+fn summarize(coefficients: String, p: &Prediction) -> PredictionSummary {
+    PredictionSummary {
+        coefficients,
+        f_g: p.f_g,
+        f_k: p.f_k,
+        gravity: p.gravity,
+        kinematic: p.kinematic,
+        total: p.total,
+        weight: p.weight,
+        ratio: p.ratio,
+        verdict: Some(p.verdict),
     }
 }
 

@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use segforce_analysis::{analyze, mean_estimate, AnalysisOptions, Recorder, RunDir, RunInfo};
-use segforce_model::{predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow};
+use segforce_model::{predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, R2_FIT};
 use segforce_samplers::{BinGrid, GlobalSample, IntruderSample, Tether, Vec3};
 
 const D: f64 = 0.005;
@@ -146,9 +146,11 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     let force = &summary.segregation_force;
     assert_eq!(force.estimator, "spring");
     assert_eq!(
-        (force.mean, force.stderr, force.samples),
+        (force.mean, force.zhang_stderr, force.samples),
         (expected.mean, expected.stderr, window.len())
     );
+    // The reported error is the conservative one.
+    assert_eq!(force.stderr, expected.stderr.max(expected.block_stderr));
     assert!(summary.estimators.contact.is_some());
     let z_eq = window.iter().map(|s| s.z).sum::<f64>() / window.len() as f64;
     assert!((summary.z_eq - z_eq).abs() < 1e-15);
@@ -179,6 +181,13 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         &Intruder::new(2.0, 1.0).unwrap(),
     );
     assert_eq!(summary.prediction.total, model.total);
+    // An R = 2 intruder is also predicted with the paper's R = 2 fits.
+    let fits = summary.prediction_r2_fit.as_ref().unwrap();
+    assert_eq!((fits.f_g, fits.f_k), R2_FIT);
+    assert_eq!(
+        fits.total,
+        R2_FIT.0 * model.gravity_scale + R2_FIT.1 * model.kinematic_scale
+    );
     assert_eq!(summary.force_scales.gravity, model.gravity_scale);
     close(
         summary.force_scales.kinematic,

@@ -109,7 +109,7 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
         "no ratio without g_z".to_string()
     };
     out += &format!(
-        "F_seg         {:+.4e} ± {:.2e} N ({} estimator; weight m_i g_z = {:.4e} N, {ratio})\n",
+        "F_seg         {:+.4e} ± {:.2e} N ({} estimator, the larger of its two errors; weight m_i g_z = {:.4e} N, {ratio})\n",
         f.mean, f.stderr, f.estimator, f.weight
     );
     if let Some(e) = &s.estimators.spring {
@@ -140,6 +140,12 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
         "prediction    ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} N\n",
         p.coefficients, p.gravity, p.kinematic, p.total
     );
+    if let Some(r2) = &s.prediction_r2_fit {
+        out += &format!(
+            "              ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} N\n",
+            r2.coefficients, r2.gravity, r2.kinematic, r2.total
+        );
+    }
     let predicted = p.verdict.map_or("none".to_string(), |v| v.to_string());
     out += &format!(
         "verdict       measured {}, predicted {predicted}\n",

@@ -8,6 +8,12 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{finite, parse_toml, positive, ModelError};
 
+/// The paper's fits to its R = 2 data alone, `(f_g(2), f_k(2)) = (2.28, 0.57)`: the slopes of
+/// F_seg − F_k against −(∂p/∂z) V_i (fig. 5) and of F_seg against (p/γ̇)(∂γ̇/∂z) V_i at g = 0
+/// (fig. 4). The fitted forms of eqs. (3.4) and (3.5) give 2.343 and 0.625 at R = 2; both are
+/// the paper's, and `segforce analyze` reports the prediction with each for an R = 2 intruder.
+pub const R2_FIT: (f64, f64) = (2.28, 0.57);
+
 /// A dimensionless factor of the size ratio `R = d_i/d` with four fitted parameters.
 ///
 /// Both factors of the scaling law have this shape, which lets [`crate::fit::fit_factor`] fit

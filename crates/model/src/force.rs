@@ -75,9 +75,24 @@ pub fn predict(
     intruder: &Intruder,
 ) -> Prediction {
     let size_ratio = intruder.size_ratio();
+    predict_with_factors(
+        coefficients.f_g.value(size_ratio),
+        coefficients.f_k.value(size_ratio),
+        conditions,
+        intruder,
+    )
+}
+
+/// [`predict`] with the factors `f_g`, `f_k` given as numbers: for fits at one size ratio,
+/// such as the paper's R = 2 fits ([`crate::coefficients::R2_FIT`]).
+pub fn predict_with_factors(
+    f_g: f64,
+    f_k: f64,
+    conditions: &LocalConditions,
+    intruder: &Intruder,
+) -> Prediction {
+    let size_ratio = intruder.size_ratio();
     let volume = intruder.volume(&conditions.bed);
-    let f_g = coefficients.f_g.value(size_ratio);
-    let f_k = coefficients.f_k.value(size_ratio);
     let gravity_scale = conditions.flow.gravity_force_scale(volume);
     let kinematic_scale = conditions.flow.kinematic_force_scale(volume);
     let gravity = f_g * gravity_scale;

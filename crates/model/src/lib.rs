@@ -28,8 +28,12 @@ pub mod guillard;
 pub mod rheology;
 pub mod rise_sink;
 
-pub use coefficients::{Coefficients, GravityFactor, KinematicFactor, SizeRatioFactor, JING2021};
+pub use coefficients::{
+    Coefficients, GravityFactor, KinematicFactor, SizeRatioFactor, JING2021, R2_FIT,
+};
 pub use error::{parse_toml, ModelError};
 pub use flow::{Bed, Intruder, LocalConditions, LocalFlow};
-pub use force::{free_surface_force, predict, rise_sink_transitions, Prediction, Verdict};
+pub use force::{
+    free_surface_force, predict, predict_with_factors, rise_sink_transitions, Prediction, Verdict,
+};
 pub use rise_sink::PaperFlow;
