@@ -63,6 +63,11 @@ impl std::fmt::Display for Smoothing {
 pub struct AveragedProfile {
     /// Heights [m] (bin centres).
     pub z: Vec<f64>,
+    /// Whether each bin is in the bed (below the lid or the free surface); every value of
+    /// the others is NaN.
+    pub in_bed: Vec<bool>,
+    /// The bed's top [m]: the lid's mean plane, or the top of the free surface's bin.
+    pub bed_top: f64,
     /// Averaged fields.
     pub fields: Vec<PointFields>,
     /// `p = σ_zz` [Pa].
@@ -163,13 +168,41 @@ fn smoothing_weights(
     }
 }
 
+/// The last bin of the bed (the bins start at the bottom wall's plane): the last wholly
+/// below `top` (the lid's mean plane [m]) or, without a lid, the last before the packing
+/// fraction first falls below half its largest value (the free surface).
+fn last_bed_bin(mean: &[[f64; FIELD_COUNT]], z: &[f64], dz: f64, top: Option<f64>) -> usize {
+    let n = z.len();
+    let last = match top {
+        Some(top) => (0..n).rev().find(|&k| z[k] + 0.5 * dz <= top),
+        None => {
+            let phi: Vec<f64> = mean
+                .iter()
+                .map(|m| PointFields::from_values(m).packing_fraction)
+                .collect();
+            let densest = phi.iter().copied().fold(0.0, f64::max);
+            let peak = phi.iter().position(|&f| f == densest).unwrap_or(0);
+            Some(
+                (peak..n)
+                    .find(|&k| phi[k] < 0.5 * densest)
+                    .map_or(n - 1, |k| k.saturating_sub(1)),
+            )
+        }
+    };
+    last.unwrap_or(0)
+}
+
 /// Averages `profiles` (same heights, uniformly spaced, at least 3) over time, smooths in z
-/// and derives the columns above, for a bed of diameter `d` [m] and density `ρ` [kg/m³].
+/// and derives the columns above, for a bed of diameter `d` [m] and density `ρ` [kg/m³]
+/// whose top is the lid's mean plane `top` [m] (None: a free surface, found from the
+/// packing). Smoothing and differences stay within the bed's bins; every value beyond them
+/// is NaN.
 pub fn average_profiles(
     profiles: &[Profile],
     smoothing: &Smoothing,
     bed_diameter: f64,
     bed_density: f64,
+    top: Option<f64>,
 ) -> Result<AveragedProfile, AnalysisError> {
     let first = profiles
         .first()
@@ -202,26 +235,38 @@ pub fn average_profiles(
             }
         }
     }
-    let (weights, half_width) = smoothing_weights(smoothing, &z, dz)?;
-    let fields: Vec<PointFields> = weights
-        .iter()
-        .map(|row| {
-            let mut v = [0.0; FIELD_COUNT];
-            for &(j, w) in row {
-                for (a, b) in v.iter_mut().zip(mean[j]) {
-                    *a += w * b;
-                }
+    let hi = last_bed_bin(&mean, &z, dz, top);
+    let bed = hi + 1;
+    if bed < 3 {
+        return Err(AnalysisError::Invalid(format!(
+            "the bed spans {bed} bins of the profile, too few to differentiate"
+        )));
+    }
+    let (weights, half_width) = smoothing_weights(smoothing, &z[..=hi], dz)?;
+    let mut fields = vec![PointFields::from_values(&[f64::NAN; FIELD_COUNT]); n];
+    for (k, row) in weights.iter().enumerate() {
+        let mut v = [0.0; FIELD_COUNT];
+        for &(j, w) in row {
+            for (a, b) in v.iter_mut().zip(mean[j]) {
+                *a += w * b;
             }
-            PointFields::from_values(&v)
-        })
-        .collect();
+        }
+        fields[k] = PointFields::from_values(&v);
+    }
+    let in_bed: Vec<bool> = (0..n).map(|k| k <= hi).collect();
     let pressure: Vec<f64> = fields.iter().map(|f| f.stress().zz()).collect();
     let shear_stress: Vec<f64> = fields.iter().map(|f| -f.stress().xz()).collect();
     let velocity: Vec<f64> = fields.iter().map(|f| f.velocity.x).collect();
-    let shear_rate = gradient(&velocity, dz);
-    let shear_rate_gradient = gradient(&shear_rate, dz);
-    let pressure_gradient = gradient(&pressure, dz);
-    let shear_stress_gradient = gradient(&shear_stress, dz);
+    // Differences within the bed only: one-sided at its edges, NaN beyond.
+    let within = |values: &[f64]| {
+        let mut out = vec![f64::NAN; n];
+        out[..=hi].copy_from_slice(&gradient(&values[..=hi], dz));
+        out
+    };
+    let shear_rate = within(&velocity);
+    let shear_rate_gradient = within(&shear_rate);
+    let pressure_gradient = within(&pressure);
+    let shear_stress_gradient = within(&shear_stress);
     let positive = |p: f64, x: f64| if p > 0.0 { x } else { f64::NAN };
     let inertial_number = (0..n)
         .map(|k| {
@@ -236,7 +281,9 @@ pub fn average_profiles(
         .map(|k| positive(pressure[k], shear_stress[k] / pressure[k]))
         .collect();
     Ok(AveragedProfile {
+        bed_top: top.unwrap_or(z[hi] + 0.5 * dz),
         z,
+        in_bed,
         fields,
         pressure,
         shear_stress,

@@ -22,6 +22,8 @@ use crate::AnalysisError;
 const FEW_EFFECTIVE_SAMPLES: f64 = 20.0;
 /// Relative disagreement of the two error estimates worth a warning.
 const ERROR_ESTIMATES_DISAGREE: f64 = 0.3;
+/// Within this many bed diameters of the bed's edges a local value is flagged.
+const EDGE_DIAMETERS: f64 = 3.0;
 /// Standard errors by which `F_seg` must differ from the weight for a measured verdict.
 const VERDICT_SIGMAS: f64 = 2.0;
 
@@ -162,6 +164,9 @@ pub struct GlobalMeans {
     pub bottom_wall_pressure: f64,
     /// [J].
     pub kinetic_energy: f64,
+    /// The lid's mean plane above the bottom wall's plane over the window [m]; null without
+    /// a lid.
+    pub lid_height: f64,
 }
 
 /// Everything `summary.json` holds (SI units; NaN is written as null).
@@ -207,11 +212,18 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         .filter(|p| inside(p.time))
         .map(|p| p.coarsen(factor))
         .collect();
+    let global: Vec<_> = recorder.global.iter().filter(|g| inside(g.time)).collect();
+    let mean_of = |f: fn(&segforce_samplers::GlobalSample) -> f64| {
+        global.iter().map(|g| f(g)).sum::<f64>() / global.len() as f64
+    };
+    // The lid's mean plane over the window bounds the bed (NaN without a lid).
+    let lid = Some(mean_of(|g| g.top_wall_height)).filter(|h| h.is_finite());
     let averaged = average_profiles(
         &profiles,
         &options.smoothing,
         info.bed_diameter,
         info.bed_density,
+        lid,
     )?;
 
     let samples: Vec<_> = recorder
@@ -293,6 +305,7 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
                 &Smoothing::default(),
                 info.bed_diameter,
                 info.bed_density,
+                lid,
             )
         })
         .and_then(Result::ok);
@@ -325,10 +338,6 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let (prediction, prediction_r2_fit) =
         prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
 
-    let global: Vec<_> = recorder.global.iter().filter(|g| inside(g.time)).collect();
-    let mean_of = |f: fn(&segforce_samplers::GlobalSample) -> f64| {
-        global.iter().map(|g| f(g)).sum::<f64>() / global.len() as f64
-    };
     let summary = Summary {
         segregation_force,
         estimators: Estimators { spring, contact },
@@ -353,6 +362,7 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             top_wall_pressure: mean_of(|g| g.top_wall_pressure),
             bottom_wall_pressure: mean_of(|g| g.bottom_wall_pressure),
             kinetic_energy: mean_of(|g| g.kinetic_energy),
+            lid_height: lid.map_or(f64::NAN, |h| h - info.bins.z_lo),
         },
         warnings,
     };
@@ -428,17 +438,20 @@ fn local_values(
     let at = |values: &[f64]| interpolate(&averaged.z, values, z_eq).unwrap_or(f64::NAN);
     let z = &averaged.z;
     let n = z.len();
-    let edge = averaged.edge_bins.min(n / 2);
+    // The bins start at the bottom wall's plane.
+    let bottom = z[0] - 0.5 * (z[1] - z[0]);
+    let margin = EDGE_DIAMETERS * bed.diameter();
     if interpolate(z, z, z_eq).is_none() {
         warnings.push(format!(
             "z_eq = {z_eq:.5} m lies outside the profile ({:.5} to {:.5} m): no local values",
             z[0],
             z[n - 1]
         ));
-    } else if z_eq < z[edge] || z_eq > z[n - 1 - edge] {
+    } else if z_eq < bottom + margin || z_eq > averaged.bed_top - margin {
         warnings.push(format!(
-            "z_eq = {z_eq:.5} m lies within {edge} bins of the profile's end, where smoothing and \
-             differencing are not exact"
+            "z_eq = {z_eq:.5} m lies within {EDGE_DIAMETERS} d of the bed's edge (bottom wall at \
+             {bottom:.5} m, top at {:.5} m), where smoothing and differences are one-sided",
+            averaged.bed_top
         ));
     }
     let packing: Vec<f64> = averaged.fields.iter().map(|f| f.packing_fraction).collect();
@@ -551,7 +564,13 @@ fn summarize(coefficients: String, p: &Prediction) -> PredictionSummary {
 }
 
 fn profile_table(averaged: &AveragedProfile) -> Table {
-    let mut columns = vec![Column::float("z", "m", averaged.z.clone())];
+    let mut columns = vec![
+        Column::float("z", "m", averaged.z.clone()),
+        Column::integer(
+            "in_bed",
+            averaged.in_bed.iter().map(|&b| i64::from(b)).collect(),
+        ),
+    ];
     let values: Vec<_> = averaged.fields.iter().map(|f| f.to_values()).collect();
     for (f, (name, unit)) in field_names().into_iter().enumerate() {
         columns.push(Column::float(

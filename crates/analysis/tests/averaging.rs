@@ -31,7 +31,7 @@ fn linear_fields_are_recovered_exactly_in_every_bin() {
         Smoothing::MovingAverage { bins: 5 },
         Smoothing::MovingAverage { bins: 1 },
     ] {
-        let a = average_profiles(&profiles, &smoothing, D, 2500.0).unwrap();
+        let a = average_profiles(&profiles, &smoothing, D, 2500.0, None).unwrap();
         assert_eq!(a.snapshots, 4);
         for k in 0..BINS {
             let z = a.z[k];
@@ -70,7 +70,7 @@ fn parabolic_velocity_gives_its_curvature_away_from_the_edges() {
         |_| 1000.0,
         |_| 300.0,
     )];
-    let a = average_profiles(&profiles, &Smoothing::default(), D, 2500.0).unwrap();
+    let a = average_profiles(&profiles, &Smoothing::default(), D, 2500.0, None).unwrap();
     assert_eq!(a.edge_bins, 4);
     let h = 2.0;
     let offset = curvature * D * D * h * (h + 1.0) / 6.0;
@@ -90,8 +90,14 @@ fn parabolic_velocity_gives_its_curvature_away_from_the_edges() {
     assert!((a.shear_rate_gradient[0] - curvature).abs() > 0.1 * curvature);
     assert!((a.shear_rate_gradient[BINS - 1] - curvature).abs() > 0.1 * curvature);
     // Without smoothing, the second-order differences are exact everywhere.
-    let raw =
-        average_profiles(&profiles, &Smoothing::MovingAverage { bins: 1 }, D, 2500.0).unwrap();
+    let raw = average_profiles(
+        &profiles,
+        &Smoothing::MovingAverage { bins: 1 },
+        D,
+        2500.0,
+        None,
+    )
+    .unwrap();
     for k in 0..BINS {
         assert!(
             (raw.shear_rate_gradient[k] - curvature).abs() < 1e-6 * curvature,
@@ -120,7 +126,7 @@ fn kernel_smoothing_keeps_linear_fields_and_curvature_inside() {
         |_| 300.0,
     )];
     let kernel = Kernel::Gaussian { width };
-    let a = average_profiles(&profiles, &Smoothing::Kernel(kernel), D, 2500.0).unwrap();
+    let a = average_profiles(&profiles, &Smoothing::Kernel(kernel), D, 2500.0, None).unwrap();
     let edge = a.edge_bins;
     assert!(edge >= (8.0 * width / D) as usize);
     for k in edge..40 - edge {
@@ -134,5 +140,56 @@ fn kernel_smoothing_keeps_linear_fields_and_curvature_inside() {
             "bin {k}"
         );
     }
-    assert!(average_profiles(&profiles, &Smoothing::MovingAverage { bins: 4 }, D, 2500.0).is_err());
+    assert!(average_profiles(
+        &profiles,
+        &Smoothing::MovingAverage { bins: 4 },
+        D,
+        2500.0,
+        None
+    )
+    .is_err());
+}
+
+/// A bed of 20 bins under 10 empty ones: the bins above the bed, found from the lid's plane
+/// or (without a lid) from the packing, are NaN, and smoothing and differences stop at the
+/// bed's top, so that a linear field is recovered exactly in every bed bin up to the top.
+#[test]
+fn bins_beyond_the_bed_are_nan_and_smoothing_stops_at_its_top() {
+    let (shear_rate, slope) = (30.0, -1.0e4);
+    let mut profile = synthetic_profile(
+        0.0,
+        0.0,
+        D,
+        BINS,
+        |z| shear_rate * z,
+        |z| 2000.0 + slope * z,
+        |_| 300.0,
+    );
+    for point in &mut profile.points[20..] {
+        *point = Default::default();
+    }
+    let profiles = vec![profile];
+    for (top, last) in [(None, 19), (Some(20.0 * D), 19), (Some(19.7 * D), 18)] {
+        let a = average_profiles(&profiles, &Smoothing::default(), D, 2500.0, top).unwrap();
+        for k in 0..BINS {
+            assert_eq!(a.in_bed[k], k <= last, "{top:?}: bin {k}");
+            if k > last {
+                assert!(
+                    a.pressure[k].is_nan() && a.shear_rate[k].is_nan(),
+                    "bin {k}"
+                );
+                assert!(a.fields[k].packing_fraction.is_nan(), "bin {k}");
+                continue;
+            }
+            assert!(
+                (a.shear_rate[k] - shear_rate).abs() < 1e-9 * shear_rate,
+                "{top:?}: bin {k}"
+            );
+            assert!(
+                (a.pressure_gradient[k] - slope).abs() < 1e-9 * slope.abs(),
+                "{top:?}: bin {k}"
+            );
+        }
+        assert_eq!(a.bed_top, top.unwrap_or(20.0 * D));
+    }
 }

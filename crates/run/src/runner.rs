@@ -163,6 +163,9 @@ pub fn run(
         recorded: Some(state.recorder.counts()),
     })?;
     let summary = analyze(run, &AnalysisOptions::default())?;
+    for warning in &summary.warnings {
+        log(run, &format!("warning: {warning}"))?;
+    }
     log(
         run,
         &format!(
