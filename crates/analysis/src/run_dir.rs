@@ -68,6 +68,10 @@ pub struct RunInfo {
     /// versions.
     #[serde(default)]
     pub recorded: Option<SampleCounts>,
+    /// The flow depth h the imposed profile, the lid's speed and the tether used through
+    /// the averaging window [m]; absent in run directories of older versions.
+    #[serde(default)]
+    pub flow_depth: Option<f64>,
 }
 
 /// How many samples of each kind a run recorded.

@@ -176,6 +176,9 @@ pub struct Summary {
     pub estimators: Estimators,
     /// `z_eq` [m], as in `local`.
     pub z_eq: f64,
+    /// The flow depth h held through the averaging window [m] (`global.lid_height` is the
+    /// lid's mean plane over it); null for a run of an older version.
+    pub flow_depth: f64,
     pub local: Local,
     pub force_scales: ForceScales,
     /// With the coefficient set's forms f_g(R), f_k(R) (the default: the paper's, `jing2021`).
@@ -342,6 +345,7 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         segregation_force,
         estimators: Estimators { spring, contact },
         z_eq,
+        flow_depth: info.flow_depth.unwrap_or(f64::NAN),
         local,
         force_scales,
         prediction,

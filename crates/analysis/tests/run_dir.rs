@@ -52,6 +52,7 @@ fn info() -> RunInfo {
         coefficients: "jing2021".into(),
         steady_state_warning: None,
         recorded: None,
+        flow_depth: None,
     }
 }
 

@@ -34,6 +34,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         coefficients: "jing2021".into(),
         steady_state_warning: None,
         recorded: None,
+        flow_depth: None,
     })
     .unwrap();
     let intruder = (0..1000)

@@ -117,15 +117,41 @@ fn surface_height(system: &System) -> f64 {
     tops[..n].iter().sum::<f64>() / n as f64
 }
 
-/// Starts the shear: measures h, anchors the tether, sets the imposed profile as the
-/// reference flow of the neighbour list, tilts gravity and lets the flow start.
-pub fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut System) {
-    state.depth = if scenario.flow.has_top_wall() {
+/// Time constant of the flow depth's relaxation towards the bed's depth through the
+/// transient [s]: the sheared bed dilates over a few tenths of a second (1.9 d to 2.7 d in
+/// the default bed), and h, with the imposed profile, the lid's speed and the tether's
+/// anchor, follows it; from the averaging window on, h is held.
+pub const DEPTH_RELAXATION_TIME: f64 = 0.1;
+
+/// The bed's depth now [m]: the lid's plane, or the free surface, above the bottom wall's
+/// plane.
+fn current_depth(scenario: &Scenario, state: &RunState, system: &System) -> f64 {
+    if scenario.flow.has_top_wall() {
         state.z_top_built + system.bodies[TOP_WALL as usize].displacement.z - state.z_bottom
     } else {
         surface_height(system) - state.z_bottom
-    };
-    state.anchor = state.z_bottom + scenario.intruder.tether_height * state.depth;
+    }
+}
+
+/// Sets the flow depth h [m] and what follows from it: the tether's anchor z₀ and the
+/// imposed profile as the neighbour list's reference flow (the lid's speed and the
+/// stabilizing force follow in [`forcing`]).
+fn set_depth(scenario: &Scenario, state: &mut RunState, system: &mut System, depth: f64) {
+    state.depth = depth;
+    state.anchor = state.z_bottom + scenario.intruder.tether_height * depth;
+    if let Some((profile, _)) =
+        physics(&scenario.flow).imposed_profile(depth, scenario.bed.diameter)
+    {
+        system.set_reference_flow(Some(profile.reference_flow(state.z_bottom)));
+    }
+}
+
+/// Starts the shear: measures h, anchors the tether, sets the imposed profile as the
+/// neighbour list's reference flow, switches to the flow's gravity and to the lid's own
+/// damping, and lets the flow start.
+pub fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut System) {
+    let depth = current_depth(scenario, state, system);
+    set_depth(scenario, state, system, depth);
     system.gravity = gravity(scenario, true);
     let l = system.domain.hi - system.domain.lo;
     if let (Some(zc), Some(lid)) = (
@@ -138,12 +164,16 @@ pub fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut Syste
         // The strong settling damping would hold P₀ + c ż while the bed dilates under shear.
         zc.damping = lid.damping * l.x * l.y;
     }
-    let flow = physics(&scenario.flow);
-    let d = scenario.bed.diameter;
-    if let Some((profile, _)) = flow.imposed_profile(state.depth, d) {
-        system.set_reference_flow(Some(profile.reference_flow(state.z_bottom)));
-    }
-    flow.start_shear(system, state.z_bottom, state.depth, d);
+    physics(&scenario.flow).start_shear(system, state.z_bottom, depth, scenario.bed.diameter);
+}
+
+/// Through the transient, at each profile snapshot: relaxes h towards the bed's depth with
+/// [`DEPTH_RELAXATION_TIME`]. The caller rebuilds the forcing.
+pub fn follow_depth(scenario: &Scenario, state: &mut RunState, system: &mut System) {
+    let interval = state.profile_every as f64 * scenario.time.time_step;
+    let weight = interval / (DEPTH_RELAXATION_TIME + interval);
+    let depth = state.depth + weight * (current_depth(scenario, state, system) - state.depth);
+    set_depth(scenario, state, system, depth);
 }
 
 /// The measured mean streamwise velocity as the neighbour list's reference flow (for flows

@@ -2,7 +2,7 @@
 //! phase changes, the samples, the checkpoints and, at the end, the analysis.
 
 use crate::files::{checkpoint, log};
-use crate::phase::{self, forcing, settled_kinetic_energy, start_shear, Phase};
+use crate::phase::{self, follow_depth, forcing, settled_kinetic_energy, start_shear, Phase};
 use crate::sampling::sample;
 use crate::state::RunState;
 use crate::steady::steady_state;
@@ -83,10 +83,21 @@ pub fn run(
             }
         }
         if system.step == state.averaging_start_step && state.steady_state.is_none() {
+            let d = scenario.bed.diameter;
+            log(
+                run,
+                &format!(
+                    "t = {:.4} s: flow depth h = {:.3} d held from here (it followed the bed \
+                     through the transient), z₀ = {:.3} d above the bottom wall",
+                    system.time(),
+                    state.depth / d,
+                    (state.anchor - state.z_bottom) / d
+                ),
+            )?;
             let s = steady_state(scenario, state);
             log(run, &format!(
-                "t = {:.4} s: averaging starts; over the transient's second half the lid moved {:.3} d, the intruder {:.3} d, the kinetic energy {:+.1} %: {}",
-                system.time(), s.lid_drift / scenario.bed.diameter, s.intruder_drift / scenario.bed.diameter, 100.0 * s.kinetic_energy_drift,
+                "t = {:.4} s: averaging starts; over the transient's second half the lid moved {:.3} d, the intruder {:.3} d, F_seg {:+.2e} N (its standard error there {:.2e} N), the kinetic energy {:+.1} %: {}",
+                system.time(), s.lid_drift / scenario.bed.diameter, s.intruder_drift / scenario.bed.diameter, s.segregation_force_drift, s.segregation_force_stderr, 100.0 * s.kinetic_energy_drift,
                 if s.steady { "steady" } else { "NOT STEADY: the averaging window starts before steady state" }
             ))?;
             state.steady_state = Some(s);
@@ -101,6 +112,15 @@ pub fn run(
             return Err(e.into());
         }
         sample(scenario, state, system, run)?;
+        // Through the transient (the shear has started: h is set), at each profile snapshot.
+        let since_shear = system.step.saturating_sub(state.shear_start_step);
+        if system.step > state.shear_start_step
+            && system.step < state.averaging_start_step
+            && since_shear.is_multiple_of(state.profile_every)
+        {
+            follow_depth(scenario, state, system);
+            flow = forcing(scenario, state, system);
+        }
         let interrupted = control.interrupt.load(Ordering::Relaxed);
         let out_of_time = control.deadline.is_some_and(|d| Instant::now() >= d);
         let stop = out_of_time || control.stop_at_step.is_some_and(|s| system.step >= s);
@@ -156,11 +176,12 @@ pub fn run(
         coefficients: "jing2021".into(),
         steady_state_warning: steady.filter(|s| !s.steady).map(|s| {
             format!(
-                "NOT STEADY: the averaging window starts before steady state (lid drift {:.3e} m, intruder drift {:.3e} m, kinetic energy drift {:+.1} % over the transient's second half)",
-                s.lid_drift, s.intruder_drift, 100.0 * s.kinetic_energy_drift
+                "NOT STEADY: the averaging window starts before steady state (lid drift {:.3e} m, intruder drift {:.3e} m, F_seg drift {:+.3e} N against its standard error {:.3e} N, kinetic energy drift {:+.1} % over the transient's second half)",
+                s.lid_drift, s.intruder_drift, s.segregation_force_drift, s.segregation_force_stderr, 100.0 * s.kinetic_energy_drift
             )
         }),
         recorded: Some(state.recorder.counts()),
+        flow_depth: Some(state.depth),
     })?;
     let summary = analyze(run, &AnalysisOptions::default())?;
     for warning in &summary.warnings {

@@ -1,7 +1,11 @@
 //! The steady-state check when the averaging window opens: the drift of the lid height,
-//! the intruder height and the kinetic energy over the second half of the transient.
+//! the segregation force (of the intruder height without a tether) and the kinetic energy
+//! over the second half of the transient. The force's drift is judged against its own
+//! standard error over that half: a tethered intruder 0.2 d off at k = 100 N/m is 0.1 N,
+//! several times F_seg, and no length limit can know that.
 
 use crate::state::RunState;
+use segforce_analysis::mean_estimate;
 use segforce_model::fit::fit_line;
 use segforce_scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -13,11 +17,21 @@ pub struct SteadyState {
     pub lid_drift: f64,
     /// Change of the intruder height [m].
     pub intruder_drift: f64,
+    /// Change of the spring's F_seg [N] (NaN without a tether).
+    pub segregation_force_drift: f64,
+    /// Standard error of F_seg's mean over the same half [N], the scale its drift is
+    /// judged against (NaN without a tether).
+    pub segregation_force_stderr: f64,
     /// Relative change of the kinetic energy [-].
     pub kinetic_energy_drift: f64,
-    /// Limits used: 0.2 d for heights, 10 % for the kinetic energy.
+    /// Limits used: 0.2 d for the lid (and for the intruder without a tether), F_seg's drift
+    /// within [`FORCE_DRIFT_STDERRS`] of its standard errors, 10 % for the kinetic energy.
     pub steady: bool,
 }
+
+/// F_seg may drift over the transient's second half by this many of its standard errors
+/// there: more is a trend the noise does not explain.
+pub const FORCE_DRIFT_STDERRS: f64 = 2.0;
 
 /// The least-squares slope of a series times its span: its drift, insensitive to the
 /// fluctuations; NaN for fewer than three points.
@@ -56,13 +70,33 @@ pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
             .filter(|s| s.time >= from)
             .map(|s| (s.time, s.z)),
     );
+    let (segregation_force_drift, segregation_force_stderr) = if state.tether(scenario).is_some() {
+        let (t, force): (Vec<f64>, Vec<f64>) = state
+            .recorder
+            .intruder
+            .iter()
+            .filter(|s| s.time >= from && s.segregation_force.is_finite())
+            .map(|s| (s.time, s.segregation_force))
+            .unzip();
+        let interval = state.intruder_every as f64 * dt;
+        let stderr =
+            mean_estimate(&force, interval).map_or(f64::NAN, |e| e.stderr.max(e.block_stderr));
+        (drift(t.into_iter().zip(force)), stderr)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     let d = scenario.bed.diameter;
-    let steady = lid_drift.abs() < 0.2 * d
-        && intruder_drift.abs() < 0.2 * d
-        && kinetic_energy_drift.abs() < 0.1;
+    let intruder_steady = if segregation_force_stderr.is_finite() {
+        segregation_force_drift.abs() <= FORCE_DRIFT_STDERRS * segregation_force_stderr
+    } else {
+        intruder_drift.abs() < 0.2 * d
+    };
+    let steady = lid_drift.abs() < 0.2 * d && intruder_steady && kinetic_energy_drift.abs() < 0.1;
     SteadyState {
         lid_drift,
         intruder_drift,
+        segregation_force_drift,
+        segregation_force_stderr,
         kinetic_energy_drift,
         steady,
     }

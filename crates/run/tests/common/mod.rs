@@ -49,10 +49,16 @@ pub fn run(text: &str) -> Finished {
     }
 }
 
-/// The flow depth h the run measured when its shear started, as its log says [m].
+/// The flow depth h the run held through its averaging window, as its log says [m].
 pub fn flow_depth(f: &Finished) -> f64 {
     let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
-    let h = log.split("h = ").nth(1).unwrap().split(' ').next().unwrap();
+    let h = log
+        .split("flow depth h = ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap();
     h.parse::<f64>().unwrap() * f.scenario.bed.diameter
 }
 
