@@ -52,6 +52,32 @@ fn controlled_velocity_follows_the_imposed_profile() {
     }
 }
 
+/// The flow depth follows the sheared bed (docs/walls-and-flows.md): over the averaging
+/// window the lid's mean plane lies within 0.25 d of z_bottom + h and the intruder's mean
+/// height within 0.25 d of its anchor h/2, with and without gravity, over three seeds.
+#[test]
+fn lid_and_intruder_sit_where_the_flow_depth_puts_them() {
+    for gravity in [0.0, 9.81] {
+        let mut lid = OverSeeds::new("(lid's mean plane − h) / d");
+        let mut intruder = OverSeeds::new("(intruder's mean height − h/2) / d");
+        for seed in 1..=3 {
+            let f = run(&seeded(&controlled(0.0, gravity, 0.5, 0.3), seed));
+            let d = f.scenario.bed.diameter;
+            let info = f.run.read_run_info().unwrap();
+            let h = f.summary.flow_depth;
+            // The log says the h the summary reports (to its three decimals in d).
+            assert!((h - flow_depth(&f)).abs() < 1e-3 * d);
+            lid.values.push((f.summary.global.lid_height - h) / d);
+            intruder
+                .values
+                .push((f.summary.z_eq - info.bins.z_lo - 0.5 * h) / d);
+        }
+        eprintln!("g = {gravity} m/s²:");
+        lid.assert_within(0.0, 0.25);
+        intruder.assert_within(0.0, 0.25);
+    }
+}
+
 /// The lid holds P₀ (docs/walls-and-flows.md §4) within 1 % on average, whatever its mass
 /// and damping, which leave the segregation force unchanged (the difference over seeds is
 /// consistent with zero); and with g_z > 0 the pressure grows linearly with depth at
