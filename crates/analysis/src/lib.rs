@@ -26,4 +26,6 @@ pub use error::AnalysisError;
 pub use recorder::Recorder;
 pub use run_dir::{RunDir, RunInfo, SampleCounts};
 pub use statistics::{mean_estimate, MeanEstimate};
-pub use summary::{analyze, AnalysisOptions, Summary};
+pub use summary::{
+    analyze, AnalysisOptions, Summary, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
+};

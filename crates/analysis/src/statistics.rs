@@ -161,3 +161,13 @@ fn block_average(series: &[f64]) -> Blocking {
         plateau: plateau.is_some(),
     }
 }
+
+/// The least-squares slope of a series `(t, v)` times its span: its drift, insensitive to
+/// the fluctuations; NaN for fewer than three points.
+pub fn drift(series: impl Iterator<Item = (f64, f64)>) -> f64 {
+    let (t, v): (Vec<f64>, Vec<f64>) = series.unzip();
+    match (segforce_model::fit::fit_line(&t, &v), t.first(), t.last()) {
+        (Ok(fit), Some(first), Some(last)) => fit.slope * (last - first),
+        _ => f64::NAN,
+    }
+}

@@ -14,7 +14,7 @@ use serde::Serialize;
 use crate::averaging::{average_profiles, interpolate, AveragedProfile, Smoothing};
 use crate::recorder::Recorder;
 use crate::run_dir::{write_json, RunDir, RunInfo, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW};
-use crate::statistics::{mean_estimate, MeanEstimate};
+use crate::statistics::{drift, mean_estimate, MeanEstimate};
 use crate::table::{Column, Table};
 use crate::AnalysisError;
 
@@ -22,6 +22,11 @@ use crate::AnalysisError;
 const FEW_EFFECTIVE_SAMPLES: f64 = 20.0;
 /// Relative disagreement of the two error estimates worth a warning.
 const ERROR_ESTIMATES_DISAGREE: f64 = 0.3;
+/// A flow is steady while its lid drifts by less than this many bed diameters over a
+/// stretch of it (the transient's second half, the averaging window)...
+pub const STEADY_LID_DRIFT: f64 = 0.2;
+/// ... and its kinetic energy by less than this fraction of its mean.
+pub const STEADY_KINETIC_ENERGY_DRIFT: f64 = 0.1;
 /// Within this many bed diameters of the bed's edges a local value is flagged.
 const EDGE_DIAMETERS: f64 = 3.0;
 /// Standard errors by which `F_seg` must differ from the weight for a measured verdict.
@@ -66,7 +71,7 @@ pub struct SegregationForce {
     /// `F_seg / (m_i g_z)`; null when `g_z = 0`.
     pub ratio: f64,
     /// `rise`, `sink`, or `undecided` when `F_seg − m_i g_z` is within 2 standard errors
-    /// of zero.
+    /// of zero; `withheld` when the flow drifts through the window.
     pub verdict: &'static str,
 }
 
@@ -140,6 +145,11 @@ pub struct Window {
     pub end: f64,
     pub snapshots: usize,
     pub intruder_samples: usize,
+    /// The lid's drift over the window, the least-squares slope times its span [m]; null
+    /// without a lid.
+    pub lid_drift: f64,
+    /// The kinetic energy's drift over the window, relative to its mean [-].
+    pub kinetic_energy_drift: f64,
 }
 
 /// How the profiles were averaged.
@@ -254,7 +264,26 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let stderr = chosen.stderr.max(chosen.block_stderr);
     let weight = info.intruder_mass * info.gravity_z;
     let net = chosen.mean - weight;
-    let verdict = if net > VERDICT_SIGMAS * stderr {
+    // A flow still drifting through the window has no steady F_seg to judge.
+    let d = info.bed_diameter;
+    let lid_drift = lid.map_or(f64::NAN, |_| {
+        drift(global.iter().map(|g| (g.time, g.top_wall_height)))
+    });
+    let kinetic_energy_drift =
+        drift(global.iter().map(|g| (g.time, g.kinetic_energy))) / mean_of(|g| g.kinetic_energy);
+    let drifting = lid_drift.abs() >= STEADY_LID_DRIFT * d
+        || kinetic_energy_drift.abs() >= STEADY_KINETIC_ENERGY_DRIFT;
+    if drifting {
+        warnings.push(format!(
+            "NOT STEADY through the averaging window: the lid moved {:+.3} d, the kinetic \
+             energy {:+.1} %; F_seg's verdict is withheld",
+            lid_drift / d,
+            100.0 * kinetic_energy_drift
+        ));
+    }
+    let verdict = if drifting {
+        "withheld"
+    } else if net > VERDICT_SIGMAS * stderr {
         "rise"
     } else if net < -VERDICT_SIGMAS * stderr {
         "sink"
@@ -355,6 +384,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             end: samples.last().map_or(end, |s| s.time).min(end),
             snapshots: profiles.len(),
             intruder_samples: samples.len(),
+            lid_drift,
+            kinetic_energy_drift,
         },
         averaging: Averaging {
             raw_bin_width: info.bins.width,

@@ -11,7 +11,9 @@ use common::synthetic_profile;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use segforce_analysis::{analyze, mean_estimate, AnalysisOptions, Recorder, RunDir, RunInfo};
+use segforce_analysis::{
+    analyze, mean_estimate, AnalysisOptions, Recorder, RunDir, RunInfo, STEADY_KINETIC_ENERGY_DRIFT,
+};
 use segforce_model::{predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, R2_FIT};
 use segforce_samplers::{BinGrid, GlobalSample, IntruderSample, Tether, Vec3};
 
@@ -274,4 +276,29 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         "1/(m s)"
     );
     assert_eq!(report["intruder"]["csv_units"]["segregation_force"], "N");
+}
+
+/// A flow whose kinetic energy still rises by half through the window has no steady F_seg:
+/// the verdict is withheld, with a warning; the same run with a flat energy is judged.
+#[test]
+fn a_flow_drifting_through_the_window_has_its_verdict_withheld() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = RunDir::create(dir.path().join("run")).unwrap();
+    let info = info();
+    let mut recorder = recorder(&info);
+    run.write_run_info(&info).unwrap();
+    recorder.write_raw(&run).unwrap();
+    let steady = analyze(&run, &AnalysisOptions::default()).unwrap();
+    assert_ne!(steady.segregation_force.verdict, "withheld");
+    for g in &mut recorder.global {
+        g.kinetic_energy = 1e-3 * (1.0 + 0.5 * (g.time - info.steady_start).max(0.0) / 1.5);
+    }
+    recorder.write_raw(&run).unwrap();
+    let drifting = analyze(&run, &AnalysisOptions::default()).unwrap();
+    assert_eq!(drifting.segregation_force.verdict, "withheld");
+    assert!(drifting.window.kinetic_energy_drift > STEADY_KINETIC_ENERGY_DRIFT);
+    assert!(drifting
+        .warnings
+        .iter()
+        .any(|w| w.contains("NOT STEADY through the averaging window")));
 }

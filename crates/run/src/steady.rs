@@ -5,8 +5,8 @@
 //! several times F_seg, and no length limit can know that.
 
 use crate::state::RunState;
-use segforce_analysis::mean_estimate;
-use segforce_model::fit::fit_line;
+use segforce_analysis::statistics::drift;
+use segforce_analysis::{mean_estimate, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT};
 use segforce_scenario::Scenario;
 use serde::{Deserialize, Serialize};
 
@@ -32,16 +32,6 @@ pub struct SteadyState {
 /// F_seg may drift over the transient's second half by this many of its standard errors
 /// there: more is a trend the noise does not explain.
 pub const FORCE_DRIFT_STDERRS: f64 = 2.0;
-
-/// The least-squares slope of a series times its span: its drift, insensitive to the
-/// fluctuations; NaN for fewer than three points.
-fn drift(series: impl Iterator<Item = (f64, f64)>) -> f64 {
-    let (t, v): (Vec<f64>, Vec<f64>) = series.unzip();
-    match (fit_line(&t, &v), t.first(), t.last()) {
-        (Ok(fit), Some(first), Some(last)) => fit.slope * (last - first),
-        _ => f64::NAN,
-    }
-}
 
 /// The steady-state check over the second half of the transient.
 pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
@@ -89,9 +79,11 @@ pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
     let intruder_steady = if segregation_force_stderr.is_finite() {
         segregation_force_drift.abs() <= FORCE_DRIFT_STDERRS * segregation_force_stderr
     } else {
-        intruder_drift.abs() < 0.2 * d
+        intruder_drift.abs() < STEADY_LID_DRIFT * d
     };
-    let steady = lid_drift.abs() < 0.2 * d && intruder_steady && kinetic_energy_drift.abs() < 0.1;
+    let steady = lid_drift.abs() < STEADY_LID_DRIFT * d
+        && intruder_steady
+        && kinetic_energy_drift.abs() < STEADY_KINETIC_ENERGY_DRIFT;
     SteadyState {
         lid_drift,
         intruder_drift,
