@@ -219,6 +219,16 @@ impl BedBuilder {
     }
 }
 
+/// The cells next to cell `c` of a row of `n` periodic cells, `c` included, each once:
+/// the first of the returned count, all of them when the row is fewer than three cells long.
+fn around(c: usize, n: usize) -> ([usize; 3], usize) {
+    if n < 3 {
+        ([0, 1, 2], n)
+    } else {
+        ([(c + n - 1) % n, c, (c + 1) % n], 3)
+    }
+}
+
 /// The wall centres placed so far, by cell of a periodic grid in the x-y plane, to find
 /// those near a point without visiting all.
 struct WallGrid {
@@ -262,13 +272,6 @@ impl WallGrid {
     ) -> impl Iterator<Item = (f64, f64)> + 'a {
         let [nx, ny] = self.cells;
         let [ci, cj] = self.cell_of(at);
-        let around = |c: usize, n: usize| -> ([usize; 3], usize) {
-            if n < 3 {
-                ([0, 1, 2], n)
-            } else {
-                ([(c + n - 1) % n, c, (c + 1) % n], 3)
-            }
-        };
         let ((is, ni), (js, nj)) = (around(ci, nx), around(cj, ny));
         (0..nj)
             .flat_map(move |b| (0..ni).map(move |a| js[b] * nx + is[a]))
@@ -321,14 +324,6 @@ impl RandomFill {
     fn clear(&self, at: Vec3, radius: f64) -> bool {
         let [nx, ny] = self.cells;
         let [ci, cj, ck] = self.cell_of(at);
-        // Neighbouring cells, each once even when the box is fewer than three cells wide.
-        let around = |c: usize, n: usize| -> ([usize; 3], usize) {
-            if n < 3 {
-                ([0, 1, 2], n)
-            } else {
-                ([(c + n - 1) % n, c, (c + 1) % n], 3)
-            }
-        };
         let ((js, nj), (is, ni)) = (around(cj, ny), around(ci, nx));
         let layers = ck.saturating_sub(1)..=ck + 1;
         for k in layers {
