@@ -136,6 +136,8 @@ pub struct PredictionSummary {
     pub weight: f64,
     pub ratio: Option<f64>,
     pub verdict: Option<Verdict>,
+    /// The standard error of `total` [N], from the blocks' local values.
+    pub stderr: f64,
 }
 
 /// The time window used [s].
@@ -190,7 +192,12 @@ pub struct Summary {
     /// lid's mean plane over it); null for a run of an older version.
     pub flow_depth: f64,
     pub local: Local,
+    /// The standard error of each local value (`z_eq`'s is null: it is where they are
+    /// taken), from [`ERROR_BLOCKS`] consecutive blocks of the window's snapshots.
+    pub local_stderr: Local,
     pub force_scales: ForceScales,
+    /// Their standard errors, from the same blocks.
+    pub force_scales_stderr: ForceScales,
     /// With the coefficient set's forms f_g(R), f_k(R) (the default: the paper's, `jing2021`).
     pub prediction: PredictionSummary,
     /// For an R = 2 intruder, with the paper's fits to its R = 2 data alone
@@ -362,13 +369,35 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         }
     }
     let volume = intruder.volume(&bed);
-    let force_scales = ForceScales {
-        gravity: gravity_force_scale(local.pressure_gradient, volume),
-        kinematic: local.pressure / local.shear_rate * local.shear_rate_gradient * volume,
-    };
+    let force_scales = force_scales(&local, volume);
     let coefficients = read_coefficients(run.root(), &info.coefficients)?;
-    let (prediction, prediction_r2_fit) =
+    let (mut prediction, mut prediction_r2_fit) =
         prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
+    let errors = BlockErrors::of(&profiles, &|block: &[Profile]| {
+        let averaged = average_profiles(
+            block,
+            &options.smoothing,
+            info.bed_diameter,
+            info.bed_density,
+            lid,
+        )
+        .ok()?;
+        let local = local_values(&averaged, &bed, z_eq, &mut Vec::new());
+        let (main, r2) = self::prediction(
+            &coefficients,
+            &info,
+            &local,
+            bed,
+            &intruder,
+            &mut Vec::new(),
+        );
+        let scales = self::force_scales(&local, volume);
+        Some((local, scales, main.total, r2.map_or(f64::NAN, |p| p.total)))
+    });
+    prediction.stderr = errors.prediction;
+    if let Some(r2) = prediction_r2_fit.as_mut() {
+        r2.stderr = errors.prediction_r2_fit;
+    }
 
     let summary = Summary {
         segregation_force,
@@ -376,7 +405,9 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         z_eq,
         flow_depth: info.flow_depth.unwrap_or(f64::NAN),
         local,
+        local_stderr: errors.local,
         force_scales,
+        force_scales_stderr: errors.force_scales,
         prediction,
         prediction_r2_fit,
         window: Window {
@@ -575,6 +606,7 @@ fn prediction(
                 weight: f64::NAN,
                 ratio: None,
                 verdict: None,
+                stderr: f64::NAN,
             };
             (
                 none(info.coefficients.clone()),
@@ -595,6 +627,76 @@ fn summarize(coefficients: String, p: &Prediction) -> PredictionSummary {
         weight: p.weight,
         ratio: p.ratio,
         verdict: Some(p.verdict),
+        stderr: f64::NAN,
+    }
+}
+
+fn force_scales(local: &Local, volume: f64) -> ForceScales {
+    ForceScales {
+        gravity: gravity_force_scale(local.pressure_gradient, volume),
+        kinematic: local.pressure / local.shear_rate * local.shear_rate_gradient * volume,
+    }
+}
+
+/// The window's snapshots are cut into this many consecutive blocks for the errors of the
+/// local values: a block, a tenth of the window (0.2 s of the default 2 s), is far longer
+/// than the milliseconds over which a bin's stress decorrelates, so the blocks' values are
+/// close to independent and their spread over √blocks is the standard error.
+pub const ERROR_BLOCKS: usize = 10;
+
+/// Standard errors from the spread over [`ERROR_BLOCKS`] blocks; NaN where a block has
+/// fewer than two snapshots or its local flow gives no value.
+struct BlockErrors {
+    local: Local,
+    force_scales: ForceScales,
+    prediction: f64,
+    prediction_r2_fit: f64,
+}
+
+/// What one block gives: its local values, force scales and predicted totals.
+type BlockValues = (Local, ForceScales, f64, f64);
+
+impl BlockErrors {
+    fn of(profiles: &[Profile], evaluate: &dyn Fn(&[Profile]) -> Option<BlockValues>) -> Self {
+        let per_block = profiles.len() / ERROR_BLOCKS;
+        let blocks: Vec<BlockValues> = if per_block >= 2 {
+            profiles
+                .chunks_exact(per_block)
+                .take(ERROR_BLOCKS)
+                .filter_map(evaluate)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let stderr = |f: &dyn Fn(&BlockValues) -> f64| {
+            let values: Vec<f64> = blocks.iter().map(f).collect();
+            let n = values.len() as f64;
+            if values.len() < ERROR_BLOCKS {
+                return f64::NAN;
+            }
+            let mean = values.iter().sum::<f64>() / n;
+            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+        };
+        BlockErrors {
+            local: Local {
+                z_eq: f64::NAN,
+                pressure: stderr(&|b| b.0.pressure),
+                pressure_gradient: stderr(&|b| b.0.pressure_gradient),
+                shear_rate: stderr(&|b| b.0.shear_rate),
+                shear_rate_gradient: stderr(&|b| b.0.shear_rate_gradient),
+                shear_stress: stderr(&|b| b.0.shear_stress),
+                shear_stress_gradient: stderr(&|b| b.0.shear_stress_gradient),
+                packing_fraction: stderr(&|b| b.0.packing_fraction),
+                inertial_number: stderr(&|b| b.0.inertial_number),
+                friction: stderr(&|b| b.0.friction),
+            },
+            force_scales: ForceScales {
+                gravity: stderr(&|b| b.1.gravity),
+                kinematic: stderr(&|b| b.1.kinematic),
+            },
+            prediction: stderr(&|b| b.2),
+            prediction_r2_fit: stderr(&|b| b.3),
+        }
     }
 }
 

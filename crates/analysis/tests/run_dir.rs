@@ -184,6 +184,18 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         &Intruder::new(2.0, 1.0).unwrap(),
     );
     assert_eq!(summary.prediction.total, model.total);
+    // Every snapshot is the same closed form: the blocks agree, and every error is zero.
+    for e in [
+        summary.local_stderr.pressure,
+        summary.local_stderr.pressure_gradient,
+        summary.local_stderr.shear_rate,
+        summary.local_stderr.shear_rate_gradient,
+        summary.force_scales_stderr.gravity,
+        summary.force_scales_stderr.kinematic,
+        summary.prediction.stderr,
+    ] {
+        assert!(e.abs() < 1e-9, "{e}");
+    }
     // An R = 2 intruder is also predicted with the paper's R = 2 fits.
     let fits = summary.prediction_r2_fit.as_ref().unwrap();
     assert_eq!((fits.f_g, fits.f_k), R2_FIT);

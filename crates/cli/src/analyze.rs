@@ -137,13 +137,13 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
     );
     let p = &s.prediction;
     out += &format!(
-        "prediction    ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} N\n",
-        p.coefficients, p.gravity, p.kinematic, p.total
+        "prediction    ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} ± {:.2e} N\n",
+        p.coefficients, p.gravity, p.kinematic, p.total, p.stderr
     );
     if let Some(r2) = &s.prediction_r2_fit {
         out += &format!(
-            "              ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} N\n",
-            r2.coefficients, r2.gravity, r2.kinematic, r2.total
+            "              ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} ± {:.2e} N\n",
+            r2.coefficients, r2.gravity, r2.kinematic, r2.total, r2.stderr
         );
     }
     let predicted = p.verdict.map_or("none".to_string(), |v| v.to_string());
