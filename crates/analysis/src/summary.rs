@@ -6,7 +6,7 @@ use std::path::Path;
 use segforce_model::flow::gravity_force_scale;
 use segforce_model::{
     predict, predict_with_factors, Bed, Coefficients, Intruder, LocalConditions, LocalFlow,
-    Prediction, Verdict, JING2021, R2_FIT,
+    Prediction, Verdict, JING2021, R2_FIT, VERDICT_SIGMAS,
 };
 use segforce_samplers::{field_names, Profile};
 use serde::Serialize;
@@ -29,8 +29,6 @@ pub const STEADY_LID_DRIFT: f64 = 0.2;
 pub const STEADY_KINETIC_ENERGY_DRIFT: f64 = 0.1;
 /// Within this many bed diameters of the bed's edges a local value is flagged.
 const EDGE_DIAMETERS: f64 = 3.0;
-/// Standard errors by which `F_seg` must differ from the weight for a measured verdict.
-const VERDICT_SIGMAS: f64 = 2.0;
 
 /// What to average and how; the default is the steady window, the raw bins and the
 /// paper's five-bin moving average.
@@ -135,9 +133,42 @@ pub struct PredictionSummary {
     /// The model's `m_i g_z` [N] (nominal intruder mass).
     pub weight: f64,
     pub ratio: Option<f64>,
+    /// Rise or sink where `total − weight` is beyond 2 of `stderr` (the sign alone where
+    /// the blocks give no error), else undecided.
     pub verdict: Option<Verdict>,
     /// The standard error of `total` [N], from the blocks' local values.
     pub stderr: f64,
+    /// The measured `F_seg` less `total` [N].
+    pub difference: f64,
+    /// Its standard error, both errors in quadrature [N].
+    pub difference_stderr: f64,
+    /// `agrees` when `difference` is within 2 of `difference_stderr`, `differs` beyond,
+    /// `unknown` without an error on either side.
+    pub agreement: &'static str,
+}
+
+impl PredictionSummary {
+    /// Takes in the prediction's standard error and weighs it, and the measured force's,
+    /// in the verdict and the comparison.
+    fn weigh(&mut self, stderr: f64, measured: &SegregationForce) {
+        self.stderr = stderr;
+        if !self.total.is_finite() {
+            return;
+        }
+        self.verdict = Some(Verdict::of(
+            self.total - self.weight,
+            if stderr.is_finite() { stderr } else { 0.0 },
+        ));
+        self.difference = measured.mean - self.total;
+        self.difference_stderr = measured.stderr.hypot(stderr);
+        self.agreement = if !self.difference_stderr.is_finite() {
+            "unknown"
+        } else if self.difference.abs() <= VERDICT_SIGMAS * self.difference_stderr {
+            "agrees"
+        } else {
+            "differs"
+        };
+    }
 }
 
 /// The time window used [s].
@@ -373,16 +404,10 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let coefficients = read_coefficients(run.root(), &info.coefficients)?;
     let (mut prediction, mut prediction_r2_fit) =
         prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
-    let errors = BlockErrors::of(&profiles, &|block: &[Profile]| {
-        let averaged = average_profiles(
-            block,
-            &options.smoothing,
-            info.bed_diameter,
-            info.bed_density,
-            lid,
-        )
-        .ok()?;
-        let local = local_values(&averaged, &bed, z_eq, &mut Vec::new());
+    // The blocks keep the whole window's bed, so that each bin is in or out of all of them.
+    let blocks = block_profiles(&profiles, &options.smoothing, &info, averaged.bed_top);
+    let errors = BlockErrors::of(&blocks, &|block: &AveragedProfile| {
+        let local = local_values(block, &bed, z_eq, &mut Vec::new());
         let (main, r2) = self::prediction(
             &coefficients,
             &info,
@@ -392,11 +417,11 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             &mut Vec::new(),
         );
         let scales = self::force_scales(&local, volume);
-        Some((local, scales, main.total, r2.map_or(f64::NAN, |p| p.total)))
+        (local, scales, main.total, r2.map_or(f64::NAN, |p| p.total))
     });
-    prediction.stderr = errors.prediction;
+    prediction.weigh(errors.prediction, &segregation_force);
     if let Some(r2) = prediction_r2_fit.as_mut() {
-        r2.stderr = errors.prediction_r2_fit;
+        r2.weigh(errors.prediction_r2_fit, &segregation_force);
     }
 
     let summary = Summary {
@@ -434,7 +459,7 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     };
     // Written only once everything is computed: a refused analysis leaves the run's
     // previous profiles and summary as they were.
-    profile_table(&averaged).write_both(run.root(), PROFILES)?;
+    profile_table(&averaged, &blocks).write_both(run.root(), PROFILES)?;
     write_json(&run.summary_path(), &summary)?;
     Ok(summary)
 }
@@ -607,6 +632,9 @@ fn prediction(
                 ratio: None,
                 verdict: None,
                 stderr: f64::NAN,
+                difference: f64::NAN,
+                difference_stderr: f64::NAN,
+                agreement: "unknown",
             };
             (
                 none(info.coefficients.clone()),
@@ -628,6 +656,9 @@ fn summarize(coefficients: String, p: &Prediction) -> PredictionSummary {
         ratio: p.ratio,
         verdict: Some(p.verdict),
         stderr: f64::NAN,
+        difference: f64::NAN,
+        difference_stderr: f64::NAN,
+        agreement: "unknown",
     }
 }
 
@@ -644,8 +675,49 @@ fn force_scales(local: &Local, volume: f64) -> ForceScales {
 /// close to independent and their spread over √blocks is the standard error.
 pub const ERROR_BLOCKS: usize = 10;
 
-/// Standard errors from the spread over [`ERROR_BLOCKS`] blocks; NaN where a block has
-/// fewer than two snapshots or its local flow gives no value.
+/// The window's snapshots averaged in [`ERROR_BLOCKS`] consecutive blocks of equal length
+/// (the remainder left out), each smoothed and differentiated as the window is, within the
+/// window's bed (its top `bed_top` [m]); none when a block would hold fewer than two
+/// snapshots, and fewer than [`ERROR_BLOCKS`] when a block's bed is too thin to differentiate.
+fn block_profiles(
+    profiles: &[Profile],
+    smoothing: &Smoothing,
+    info: &RunInfo,
+    bed_top: f64,
+) -> Vec<AveragedProfile> {
+    let per_block = profiles.len() / ERROR_BLOCKS;
+    if per_block < 2 {
+        return Vec::new();
+    }
+    profiles
+        .chunks_exact(per_block)
+        .take(ERROR_BLOCKS)
+        .filter_map(|block| {
+            average_profiles(
+                block,
+                smoothing,
+                info.bed_diameter,
+                info.bed_density,
+                Some(bed_top),
+            )
+            .ok()
+        })
+        .collect()
+}
+
+/// The standard error of a mean from the values of the [`ERROR_BLOCKS`] blocks, their
+/// spread over √blocks; NaN with fewer blocks, or where a block's value is NaN.
+fn block_stderr(values: impl Iterator<Item = f64>) -> f64 {
+    let values: Vec<f64> = values.collect();
+    if values.len() < ERROR_BLOCKS {
+        return f64::NAN;
+    }
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
+}
+
+/// Standard errors of the values at `z_eq` from the spread over the blocks.
 struct BlockErrors {
     local: Local,
     force_scales: ForceScales,
@@ -657,26 +729,9 @@ struct BlockErrors {
 type BlockValues = (Local, ForceScales, f64, f64);
 
 impl BlockErrors {
-    fn of(profiles: &[Profile], evaluate: &dyn Fn(&[Profile]) -> Option<BlockValues>) -> Self {
-        let per_block = profiles.len() / ERROR_BLOCKS;
-        let blocks: Vec<BlockValues> = if per_block >= 2 {
-            profiles
-                .chunks_exact(per_block)
-                .take(ERROR_BLOCKS)
-                .filter_map(evaluate)
-                .collect()
-        } else {
-            Vec::new()
-        };
-        let stderr = |f: &dyn Fn(&BlockValues) -> f64| {
-            let values: Vec<f64> = blocks.iter().map(f).collect();
-            let n = values.len() as f64;
-            if values.len() < ERROR_BLOCKS {
-                return f64::NAN;
-            }
-            let mean = values.iter().sum::<f64>() / n;
-            (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt()
-        };
+    fn of(blocks: &[AveragedProfile], evaluate: &dyn Fn(&AveragedProfile) -> BlockValues) -> Self {
+        let values: Vec<BlockValues> = blocks.iter().map(evaluate).collect();
+        let stderr = |f: &dyn Fn(&BlockValues) -> f64| block_stderr(values.iter().map(f));
         BlockErrors {
             local: Local {
                 z_eq: f64::NAN,
@@ -700,7 +755,10 @@ impl BlockErrors {
     }
 }
 
-fn profile_table(averaged: &AveragedProfile) -> Table {
+/// The averaged profile's columns, and for the quantities the study plots (φ, u_x and the
+/// derived ones) their per-bin standard errors from the blocks (`<name>_stderr`, NaN where
+/// there are too few blocks or beyond the bed).
+fn profile_table(averaged: &AveragedProfile, blocks: &[AveragedProfile]) -> Table {
     let mut columns = vec![
         Column::float("z", "m", averaged.z.clone()),
         Column::integer(
@@ -716,25 +774,37 @@ fn profile_table(averaged: &AveragedProfile) -> Table {
             values.iter().map(|v| v[f]).collect(),
         ));
     }
-    for (name, unit, values) in [
-        ("pressure", "Pa", &averaged.pressure),
-        ("shear_stress", "Pa", &averaged.shear_stress),
-        ("shear_rate", "1/s", &averaged.shear_rate),
-        (
-            "shear_rate_gradient",
-            "1/(m s)",
-            &averaged.shear_rate_gradient,
-        ),
-        ("pressure_gradient", "Pa/m", &averaged.pressure_gradient),
-        (
-            "shear_stress_gradient",
-            "Pa/m",
-            &averaged.shear_stress_gradient,
-        ),
-        ("inertial_number", "1", &averaged.inertial_number),
-        ("friction", "1", &averaged.friction),
-    ] {
-        columns.push(Column::float(name, unit, values.clone()));
+    type Values = fn(&AveragedProfile) -> Vec<f64>;
+    let with_errors: [(&str, &str, Values); 10] = [
+        ("packing_fraction", "1", |p| {
+            p.fields.iter().map(|f| f.packing_fraction).collect()
+        }),
+        ("velocity_x", "m/s", |p| {
+            p.fields.iter().map(|f| f.velocity.x).collect()
+        }),
+        ("pressure", "Pa", |p| p.pressure.clone()),
+        ("shear_stress", "Pa", |p| p.shear_stress.clone()),
+        ("shear_rate", "1/s", |p| p.shear_rate.clone()),
+        ("shear_rate_gradient", "1/(m s)", |p| {
+            p.shear_rate_gradient.clone()
+        }),
+        ("pressure_gradient", "Pa/m", |p| p.pressure_gradient.clone()),
+        ("shear_stress_gradient", "Pa/m", |p| {
+            p.shear_stress_gradient.clone()
+        }),
+        ("inertial_number", "1", |p| p.inertial_number.clone()),
+        ("friction", "1", |p| p.friction.clone()),
+    ];
+    // The two fields are among the columns above already.
+    for (name, unit, values) in &with_errors[2..] {
+        columns.push(Column::float(*name, *unit, values(averaged)));
+    }
+    for (name, unit, values) in with_errors {
+        let per_block: Vec<Vec<f64>> = blocks.iter().map(values).collect();
+        let stderr = (0..averaged.z.len())
+            .map(|k| block_stderr(per_block.iter().map(|b| b[k])))
+            .collect();
+        columns.push(Column::float(format!("{name}_stderr"), unit, stderr));
     }
     Table { columns }
 }

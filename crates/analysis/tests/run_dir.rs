@@ -314,3 +314,70 @@ fn a_flow_drifting_through_the_window_has_its_verdict_withheld() {
         .iter()
         .any(|w| w.contains("NOT STEADY through the averaging window")));
 }
+
+/// The block errors of the local values and of each bin cover what they claim. Forty runs of
+/// the closed-form profiles above, each snapshot's pressure and velocity carrying independent
+/// noise (40 Pa, 2 mm/s per bin): the closed form is the truth, and the fraction of estimates
+/// within one reported standard error of it is that of a t-distribution with 9 degrees of
+/// freedom, 0.657; 160 local values give it to ±0.04 (one binomial standard deviation), the
+/// bins' many more, so ±0.11 is three of them.
+#[test]
+fn block_errors_cover_noise_of_known_size() {
+    let info = info();
+    let dir = tempfile::tempdir().unwrap();
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    let (mut within, mut total) = (0usize, 0usize);
+    let (mut bins_within, mut bins_total) = (0usize, 0usize);
+    for seed in 0..40 {
+        let run = RunDir::create(dir.path().join(format!("run{seed}"))).unwrap();
+        let mut recorder = recorder(&info);
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + seed);
+        for profile in &mut recorder.profiles {
+            for point in &mut profile.points {
+                point.stress_contact.0[2] += 40.0 * normal.sample(&mut rng);
+                point.velocity.x += 0.002 * normal.sample(&mut rng);
+            }
+        }
+        run.write_run_info(&info).unwrap();
+        recorder.write_raw(&run).unwrap();
+        let s = analyze(&run, &AnalysisOptions::default()).unwrap();
+        let (local, stderr, z_eq) = (&s.local, &s.local_stderr, s.z_eq);
+        for (value, error, truth) in [
+            (local.pressure, stderr.pressure, p(z_eq)),
+            (
+                local.pressure_gradient,
+                stderr.pressure_gradient,
+                PRESSURE_SLOPE,
+            ),
+            (local.shear_rate, stderr.shear_rate, 10.0 + CURVATURE * z_eq),
+            (
+                local.shear_rate_gradient,
+                stderr.shear_rate_gradient,
+                CURVATURE,
+            ),
+        ] {
+            assert!(error > 0.0, "noise gives an error");
+            total += 1;
+            within += usize::from((value - truth).abs() <= error);
+        }
+        let table = segforce_analysis::table::Table::read_csv(&run.csv_path("profiles")).unwrap();
+        let column = |name: &str| table.floats(name).unwrap();
+        let (z, pressure, error) = (column("z"), column("pressure"), column("pressure_stderr"));
+        // Away from the ends, where the smoothing is whole.
+        for k in 3..BINS - 3 {
+            bins_total += 1;
+            bins_within += usize::from((pressure[k] - p(z[k])).abs() <= error[k]);
+        }
+    }
+    for (what, within, total) in [
+        ("local values", within, total),
+        ("bins' pressure", bins_within, bins_total),
+    ] {
+        let coverage = within as f64 / total as f64;
+        eprintln!("{what}: {within} of {total} within one standard error ({coverage:.3})");
+        assert!(
+            (coverage - 0.657).abs() < 0.11,
+            "{what}: coverage {coverage:.3} of one standard error"
+        );
+    }
+}

@@ -148,8 +148,8 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
     }
     let predicted = p.verdict.map_or("none".to_string(), |v| v.to_string());
     out += &format!(
-        "verdict       measured {}, predicted {predicted}\n",
-        f.verdict
+        "verdict       measured {}, predicted {predicted}; measured - predicted {:+.3e} ± {:.2e} N: {}\n",
+        f.verdict, p.difference, p.difference_stderr, p.agreement
     );
     for warning in &s.warnings {
         out += &format!("warning: {warning}\n");

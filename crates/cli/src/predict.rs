@@ -13,7 +13,7 @@ use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, ValueEnum};
 use segforce_model::{
     parse_toml, predict, rise_sink_transitions, Bed, Coefficients, Intruder, LocalConditions,
-    LocalFlow, PaperFlow, Prediction, JING2021,
+    LocalFlow, LocalFlowErrors, PaperFlow, Prediction, JING2021,
 };
 use serde::Deserialize;
 use serde_json::json;
@@ -94,6 +94,19 @@ struct FlowFields {
     /// Bed particle density rho [kg/m^3] [default: 2500].
     #[arg(long, value_name = "KG_PER_M3", allow_negative_numbers = true)]
     bed_density: Option<f64>,
+    /// Standard error of p [Pa]: with the other errors, propagated to F_seg, whose verdict
+    /// is then undecided within 2 of its standard errors of the weight [default: 0].
+    #[arg(long, value_name = "PA", allow_negative_numbers = true)]
+    pressure_stderr: Option<f64>,
+    /// Standard error of dp/dz [Pa/m] [default: 0].
+    #[arg(long, value_name = "PA_PER_M", allow_negative_numbers = true)]
+    pressure_gradient_stderr: Option<f64>,
+    /// Standard error of the shear rate [1/s] [default: 0].
+    #[arg(long, value_name = "PER_S", allow_negative_numbers = true)]
+    shear_rate_stderr: Option<f64>,
+    /// Standard error of d(shear rate)/dz [1/(m s)] [default: 0].
+    #[arg(long, value_name = "PER_M_S", allow_negative_numbers = true)]
+    shear_rate_gradient_stderr: Option<f64>,
 }
 
 impl FlowFields {
@@ -109,7 +122,26 @@ impl FlowFields {
             gravity_z: self.gravity_z.or(base.gravity_z),
             bed_diameter: self.bed_diameter.or(base.bed_diameter),
             bed_density: self.bed_density.or(base.bed_density),
+            pressure_stderr: self.pressure_stderr.or(base.pressure_stderr),
+            pressure_gradient_stderr: self
+                .pressure_gradient_stderr
+                .or(base.pressure_gradient_stderr),
+            shear_rate_stderr: self.shear_rate_stderr.or(base.shear_rate_stderr),
+            shear_rate_gradient_stderr: self
+                .shear_rate_gradient_stderr
+                .or(base.shear_rate_gradient_stderr),
         }
+    }
+
+    /// The local flow's standard errors, zero where not given.
+    fn errors(&self) -> Result<LocalFlowErrors> {
+        Ok(LocalFlowErrors {
+            pressure: self.pressure_stderr.unwrap_or(0.0),
+            pressure_gradient: self.pressure_gradient_stderr.unwrap_or(0.0),
+            shear_rate: self.shear_rate_stderr.unwrap_or(0.0),
+            shear_rate_gradient: self.shear_rate_gradient_stderr.unwrap_or(0.0),
+        }
+        .checked()?)
     }
 
     /// The local conditions, from the merged fields and the defaults.
@@ -252,6 +284,7 @@ pub fn run(args: PredictArgs) -> Result<()> {
     };
     let fields = args.fields.or(base);
     let conditions = fields.conditions()?;
+    let errors = fields.errors()?;
     let density_ratio = fields.density_ratio();
     let mut out = io::stdout().lock();
     match args.sweep_r {
@@ -261,7 +294,11 @@ pub fn run(args: PredictArgs) -> Result<()> {
                 .iter()
                 .map(|&size_ratio| {
                     let intruder = Intruder::new(size_ratio, density_ratio)?;
-                    finite(predict(&coefficients, &conditions, &intruder))
+                    finite(predict(&coefficients, &conditions, &intruder).with_errors(
+                        &conditions,
+                        &intruder,
+                        &errors,
+                    ))
                 })
                 .collect::<Result<Vec<_>>>()?;
             let transitions =
@@ -288,10 +325,15 @@ pub fn run(args: PredictArgs) -> Result<()> {
         None => {
             let size_ratio = required(fields.size_ratio, "size_ratio")?;
             let intruder = Intruder::new(size_ratio, density_ratio)?;
-            let prediction = finite(predict(&coefficients, &conditions, &intruder))?;
+            let prediction = finite(predict(&coefficients, &conditions, &intruder).with_errors(
+                &conditions,
+                &intruder,
+                &errors,
+            ))?;
             if args.json {
                 let mut inputs = serde_json::to_value(conditions)?;
                 inputs["intruder"] = serde_json::to_value(intruder)?;
+                inputs["errors"] = serde_json::to_value(errors)?;
                 let mut report = serde_json::to_value(prediction)?;
                 report["inputs"] = inputs;
                 report["coefficients"] = json!(coefficients_name);
@@ -303,6 +345,7 @@ pub fn run(args: PredictArgs) -> Result<()> {
                     &coefficients_name,
                     &conditions,
                     &intruder,
+                    &errors,
                     &prediction,
                 )?;
             }
@@ -332,7 +375,7 @@ fn units() -> serde_json::Value {
         "shear_rate_gradient": "1/(m s)", "gravity_z": "m/s^2", "diameter": "m",
         "density": "kg/m^3", "size_ratio": "1", "density_ratio": "1", "f_g": "1", "f_k": "1",
         "gravity_scale": "N", "kinematic_scale": "N", "gravity": "N", "kinematic": "N",
-        "total": "N", "weight": "N", "ratio": "1",
+        "total": "N", "stderr": "N", "weight": "N", "ratio": "1",
     })
 }
 
@@ -341,11 +384,20 @@ fn write_table(
     coefficients_name: &str,
     conditions: &LocalConditions,
     intruder: &Intruder,
+    errors: &LocalFlowErrors,
     prediction: &Prediction,
 ) -> Result<()> {
     let flow = &conditions.flow;
     let row = |out: &mut dyn Write, name: &str, symbol: &str, value: &dyn Display, unit: &str| {
         writeln!(out, "{name:<22}{symbol:<34}{value:>12}  {unit}")
+    };
+    // `± σ` after a value whose error was given.
+    let with = |value: f64, stderr: f64| {
+        if stderr > 0.0 {
+            format!("{} ± {}", Sci(value), Sci(stderr))
+        } else {
+            Sci(value).to_string()
+        }
     };
     writeln!(
         out,
@@ -359,20 +411,32 @@ fn write_table(
         &intruder.density_ratio(),
         "",
     )?;
-    row(out, "pressure", "p", &flow.pressure(), "Pa")?;
+    row(
+        out,
+        "pressure",
+        "p",
+        &with(flow.pressure(), errors.pressure),
+        "Pa",
+    )?;
     row(
         out,
         "pressure gradient",
         "dp/dz",
-        &flow.pressure_gradient(),
+        &with(flow.pressure_gradient(), errors.pressure_gradient),
         "Pa/m",
     )?;
-    row(out, "shear rate", "gdot", &Sci(flow.shear_rate()), "1/s")?;
+    row(
+        out,
+        "shear rate",
+        "gdot",
+        &with(flow.shear_rate(), errors.shear_rate),
+        "1/s",
+    )?;
     row(
         out,
         "shear-rate gradient",
         "dgdot/dz",
-        &Sci(flow.shear_rate_gradient()),
+        &with(flow.shear_rate_gradient(), errors.shear_rate_gradient),
         "1/(m s)",
     )?;
     row(
@@ -411,7 +475,7 @@ fn write_table(
         out,
         "segregation force",
         "F_seg = F_g + F_k",
-        &Sci(prediction.total),
+        &with(prediction.total, prediction.stderr),
         "N",
     )?;
     row(
@@ -457,7 +521,7 @@ fn write_sweep_table(
     )?;
     writeln!(
         out,
-        "R,f_g,f_k,gravity_N,kinematic_N,total_N,weight_N,ratio,verdict"
+        "R,f_g,f_k,gravity_N,kinematic_N,total_N,total_stderr_N,weight_N,ratio,verdict"
     )?;
     for p in predictions {
         let ratio = p
@@ -465,13 +529,14 @@ fn write_sweep_table(
             .map_or_else(String::new, |ratio| Sci(ratio).to_string());
         writeln!(
             out,
-            "{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{}",
             Sci(p.size_ratio),
             Sci(p.f_g),
             Sci(p.f_k),
             Sci(p.gravity),
             Sci(p.kinematic),
             Sci(p.total),
+            Sci(p.stderr),
             Sci(p.weight),
             ratio,
             p.verdict

@@ -25,7 +25,7 @@ fn verdict(args: &[&str]) -> String {
     let text = stdout(&segforce(args));
     let verdicts: Vec<&str> = text
         .lines()
-        .filter(|line| ["rise", "sink", "balanced"].contains(line))
+        .filter(|line| ["rise", "sink", "balanced", "undecided"].contains(line))
         .collect();
     assert_eq!(verdicts.len(), 1, "one verdict line in:\n{text}");
     verdicts[0].to_owned()
@@ -50,6 +50,44 @@ fn rejected(args: &[&str]) -> String {
     assert_eq!(stderr.trim_end().lines().count(), 1, "one line: {stderr}");
     assert!(stderr.starts_with("error: "), "{stderr}");
     stderr
+}
+
+/// Errors on the inputs reach the force: a chute intruder of R = 1.1 rises by its sign, but
+/// not by more than two standard errors once dp/dz is known to 3000 Pa/m; the JSON holds
+/// the propagated error, and a flag overrides the same key of an --input file.
+#[test]
+fn errors_on_the_inputs_make_a_close_verdict_undecided() {
+    let chute = ["--example", "chute-24deg", "--size-ratio", "1.1"];
+    assert_eq!(verdict(&chute), "rise");
+    let uncertain = [&chute[..], &["--pressure-gradient-stderr", "3000"]].concat();
+    assert_eq!(verdict(&uncertain), "undecided");
+    let json: serde_json::Value =
+        serde_json::from_str(&stdout(&segforce(&[&uncertain[..], &["--json"]].concat()))).unwrap();
+    // f_g(1.1) V_i σ: only dp/dz has an error, and F_g is linear in it.
+    let expected =
+        json["f_g"].as_f64().unwrap() * json["gravity_scale"].as_f64().unwrap() / 13000.0 * 3000.0;
+    let stderr = json["stderr"].as_f64().unwrap();
+    assert!(
+        (stderr - expected).abs() < 1e-12 * expected,
+        "{stderr} vs {expected}"
+    );
+    assert_eq!(json["inputs"]["errors"]["pressure_gradient"], 3000.0);
+    let file = scratch("errors.toml");
+    std::fs::write(
+        &file,
+        "pressure = 1300.0\npressure_gradient = -13000.0\nshear_rate = 20.0\n\
+         shear_rate_gradient = 0.0\ngravity_z = 8.96\nsize_ratio = 1.1\n\
+         pressure_gradient_stderr = 3000.0\n",
+    )
+    .unwrap();
+    let file = file.to_str().unwrap();
+    assert_eq!(verdict(&["--input", file]), "undecided");
+    assert_eq!(
+        verdict(&["--input", file, "--pressure-gradient-stderr", "0"]),
+        "rise"
+    );
+    let negative = rejected(&[&chute[..], &["--shear-rate-stderr", "-1"]].concat());
+    assert!(negative.contains("shear_rate_stderr"), "{negative}");
 }
 
 #[test]
@@ -171,7 +209,7 @@ fn sweep_prints_one_row_per_size_ratio_and_the_chute_crossover() {
     let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
     assert_eq!(
         rows[0],
-        "R,f_g,f_k,gravity_N,kinematic_N,total_N,weight_N,ratio,verdict"
+        "R,f_g,f_k,gravity_N,kinematic_N,total_N,total_stderr_N,weight_N,ratio,verdict"
     );
     assert_eq!(rows.len() - 1, 79, "R = 0.2, 0.3, ..., 8");
     assert!(rows[1].starts_with("0.2,") && rows[79].starts_with("8,"));

@@ -72,6 +72,32 @@ impl LocalFlow {
     }
 }
 
+/// Standard errors of the four values of a [`LocalFlow`], in the same units; zero where one
+/// is not known. A measured local flow has them from the spread of its blocks of snapshots
+/// (docs/measurement.md); they are taken as independent when propagated.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct LocalFlowErrors {
+    /// Of `p` [Pa].
+    pub pressure: f64,
+    /// Of `∂p/∂z` [Pa/m].
+    pub pressure_gradient: f64,
+    /// Of `γ̇` [1/s].
+    pub shear_rate: f64,
+    /// Of `∂γ̇/∂z` [1/(m s)].
+    pub shear_rate_gradient: f64,
+}
+
+impl LocalFlowErrors {
+    /// `self` when every error is finite and ≥ 0, else the error naming the first that is not.
+    pub fn checked(self) -> Result<Self, ModelError> {
+        non_negative("pressure_stderr", self.pressure)?;
+        non_negative("pressure_gradient_stderr", self.pressure_gradient)?;
+        non_negative("shear_rate_stderr", self.shear_rate)?;
+        non_negative("shear_rate_gradient_stderr", self.shear_rate_gradient)?;
+        Ok(self)
+    }
+}
+
 /// The gravity force scale `-(∂p/∂z) V_i` [N], also usable where only `∂p/∂z` is known (the
 /// free-surface form needs no shear rate).
 pub fn gravity_force_scale(pressure_gradient: f64, volume: f64) -> f64 {

@@ -6,7 +6,11 @@ use serde::Serialize;
 
 use crate::coefficients::{Coefficients, GravityFactor, SizeRatioFactor};
 use crate::error::ModelError;
-use crate::flow::{gravity_force_scale, Bed, Intruder, LocalConditions};
+use crate::flow::{gravity_force_scale, Bed, Intruder, LocalConditions, LocalFlowErrors};
+
+/// Standard errors by which `F_seg` must differ from the weight for a rise or sink verdict
+/// (about a 5 % chance of a verdict where the true net force is zero).
+pub const VERDICT_SIGMAS: f64 = 2.0;
 
 /// Whether the segregation force beats the intruder's weight.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -18,6 +22,27 @@ pub enum Verdict {
     Sink,
     /// `F_seg = m_i g_z` exactly, e.g. no gravity and no gradients: nothing pushes it either way.
     Balanced,
+    /// `F_seg − m_i g_z` within [`VERDICT_SIGMAS`] standard errors of zero: the errors do
+    /// not decide.
+    Undecided,
+}
+
+impl Verdict {
+    /// The verdict on a net upward force `net = F_seg − m_i g_z` [N] known to `stderr` [N]:
+    /// rise or sink beyond [`VERDICT_SIGMAS`] standard errors, undecided within, balanced
+    /// when it is exactly zero with no error.
+    pub fn of(net: f64, stderr: f64) -> Verdict {
+        let margin = VERDICT_SIGMAS * stderr;
+        if net > margin {
+            Verdict::Rise
+        } else if net < -margin {
+            Verdict::Sink
+        } else if net == 0.0 && stderr == 0.0 {
+            Verdict::Balanced
+        } else {
+            Verdict::Undecided
+        }
+    }
 }
 
 impl fmt::Display for Verdict {
@@ -26,6 +51,7 @@ impl fmt::Display for Verdict {
             Verdict::Rise => "rise",
             Verdict::Sink => "sink",
             Verdict::Balanced => "balanced",
+            Verdict::Undecided => "undecided",
         })
     }
 }
@@ -53,7 +79,11 @@ pub struct Prediction {
     pub weight: f64,
     /// `F_seg / (m_i g_z)`; `None` when `g_z = 0`, where it is undefined.
     pub ratio: Option<f64>,
-    /// Rise above a ratio of 1, sink below; with `g_z = 0`, the sign of `F_seg`.
+    /// The standard error of `total` [N] propagated from the local flow's errors; 0 when
+    /// none were given.
+    pub stderr: f64,
+    /// Rise above a ratio of 1, sink below; with `g_z = 0`, the sign of `F_seg`; undecided
+    /// where `stderr` does not decide ([`Verdict::of`]).
     pub verdict: Verdict,
 }
 
@@ -61,6 +91,37 @@ impl Prediction {
     /// The net upward force `F_seg - m_i g_z` [N], whose sign is the verdict.
     pub fn net_force(&self) -> f64 {
         self.total - self.weight
+    }
+
+    /// This prediction with the standard error of `total` propagated from independent
+    /// errors of the local flow, to first order, and the verdict that error allows:
+    ///
+    /// `σ² = (f_g V_i σ_{∂p/∂z})² + (f_k V_i)² [(γ̇'/γ̇ σ_p)² + (p γ̇'/γ̇² σ_γ̇)² + (p/γ̇ σ_{γ̇'})²]`
+    ///
+    /// with `γ̇' = ∂γ̇/∂z`. Errors measured from the same snapshots are correlated; a run's
+    /// analysis takes the prediction's error from its blocks instead.
+    pub fn with_errors(
+        mut self,
+        conditions: &LocalConditions,
+        intruder: &Intruder,
+        errors: &LocalFlowErrors,
+    ) -> Prediction {
+        let volume = intruder.volume(&conditions.bed);
+        let flow = &conditions.flow;
+        let (p, rate, curvature) = (
+            flow.pressure(),
+            flow.shear_rate(),
+            flow.shear_rate_gradient(),
+        );
+        let gravity = self.f_g * volume * errors.pressure_gradient;
+        let kinematic = self.f_k
+            * volume
+            * (curvature / rate * errors.pressure)
+                .hypot(p * curvature / (rate * rate) * errors.shear_rate)
+                .hypot(p / rate * errors.shear_rate_gradient);
+        self.stderr = gravity.hypot(kinematic);
+        self.verdict = Verdict::of(self.net_force(), self.stderr);
+        self
     }
 }
 
@@ -100,14 +161,6 @@ pub fn predict_with_factors(
     let total = gravity + kinematic;
     let weight = intruder.mass(&conditions.bed) * conditions.gravity_z();
     let ratio = (weight > 0.0).then(|| total / weight);
-    let net = total - weight;
-    let verdict = if net > 0.0 {
-        Verdict::Rise
-    } else if net < 0.0 {
-        Verdict::Sink
-    } else {
-        Verdict::Balanced
-    };
     Prediction {
         size_ratio,
         f_g,
@@ -119,7 +172,8 @@ pub fn predict_with_factors(
         total,
         weight,
         ratio,
-        verdict,
+        stderr: 0.0,
+        verdict: Verdict::of(total - weight, 0.0),
     }
 }
 

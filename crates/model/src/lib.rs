@@ -32,8 +32,9 @@ pub use coefficients::{
     Coefficients, GravityFactor, KinematicFactor, SizeRatioFactor, JING2021, R2_FIT,
 };
 pub use error::{parse_toml, ModelError};
-pub use flow::{Bed, Intruder, LocalConditions, LocalFlow};
+pub use flow::{Bed, Intruder, LocalConditions, LocalFlow, LocalFlowErrors};
 pub use force::{
     free_surface_force, predict, predict_with_factors, rise_sink_transitions, Prediction, Verdict,
+    VERDICT_SIGMAS,
 };
 pub use rise_sink::PaperFlow;

@@ -4,7 +4,7 @@
 use proptest::prelude::*;
 use segforce_model::{
     free_surface_force, predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow,
-    ModelError, SizeRatioFactor, Verdict,
+    LocalFlowErrors, ModelError, SizeRatioFactor, Verdict,
 };
 
 fn coefficients() -> Coefficients {
@@ -147,6 +147,86 @@ fn balanced_when_nothing_acts() {
         &Intruder::new(2.0, 1.0).unwrap(),
     );
     assert_eq!(p.verdict, Verdict::Balanced);
+}
+
+/// The propagated error is the one of a first-order expansion: against central differences
+/// of the prediction in each input, added in quadrature.
+#[test]
+fn errors_propagate_to_the_force_as_first_order_differences_say() {
+    let c = coefficients();
+    let intruder = Intruder::new(2.0, 1.0).unwrap();
+    let inputs: [f64; 4] = [1500.0, -4000.0, 20.0, 350.0];
+    let sigmas = [30.0, 500.0, 0.8, 40.0];
+    let total = |x: [f64; 4]| {
+        let flow = LocalFlow::new(x[0], x[1], x[2], x[3]).unwrap();
+        predict(&c, &conditions(flow, 3.0), &intruder).total
+    };
+    let variance: f64 = (0..4)
+        .map(|i| {
+            let step = 1e-4 * inputs[i].abs();
+            let (mut up, mut down) = (inputs, inputs);
+            up[i] += step;
+            down[i] -= step;
+            ((total(up) - total(down)) / (2.0 * step) * sigmas[i]).powi(2)
+        })
+        .sum();
+    let flow = LocalFlow::new(inputs[0], inputs[1], inputs[2], inputs[3]).unwrap();
+    let errors = LocalFlowErrors {
+        pressure: sigmas[0],
+        pressure_gradient: sigmas[1],
+        shear_rate: sigmas[2],
+        shear_rate_gradient: sigmas[3],
+    };
+    let p = predict(&c, &conditions(flow, 3.0), &intruder).with_errors(
+        &conditions(flow, 3.0),
+        &intruder,
+        &errors,
+    );
+    assert!(
+        (p.stderr - variance.sqrt()).abs() < 1e-6 * p.stderr,
+        "propagated {} N, by differences {} N",
+        p.stderr,
+        variance.sqrt()
+    );
+    assert_eq!(
+        p.verdict,
+        Verdict::Rise,
+        "{} ± {} N",
+        p.net_force(),
+        p.stderr
+    );
+}
+
+/// A verdict needs the net force beyond two standard errors; no error leaves the sign.
+#[test]
+fn the_verdict_is_undecided_within_two_standard_errors() {
+    assert_eq!(Verdict::of(1.9, 1.0), Verdict::Undecided);
+    assert_eq!(Verdict::of(-1.9, 1.0), Verdict::Undecided);
+    assert_eq!(Verdict::of(2.1, 1.0), Verdict::Rise);
+    assert_eq!(Verdict::of(-2.1, 1.0), Verdict::Sink);
+    assert_eq!(Verdict::of(1e-12, 0.0), Verdict::Rise);
+    assert_eq!(Verdict::of(0.0, 0.0), Verdict::Balanced);
+    assert_eq!(Verdict::of(0.0, 1.0), Verdict::Undecided);
+    let none = predict(
+        &coefficients(),
+        &conditions(flow(-1.2e4, 0.0), 9.81),
+        &Intruder::new(2.0, 1.0).unwrap(),
+    );
+    let zero = none.with_errors(
+        &conditions(flow(-1.2e4, 0.0), 9.81),
+        &Intruder::new(2.0, 1.0).unwrap(),
+        &LocalFlowErrors::default(),
+    );
+    assert_eq!(zero, none, "zero errors change nothing");
+    let negative = LocalFlowErrors {
+        shear_rate: -1.0,
+        ..Default::default()
+    };
+    assert!(negative
+        .checked()
+        .unwrap_err()
+        .to_string()
+        .contains("shear_rate_stderr"));
 }
 
 /// Every invalid input names its field.
