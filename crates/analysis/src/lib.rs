@@ -24,8 +24,9 @@ pub mod table;
 pub use averaging::{AveragedProfile, Smoothing};
 pub use error::AnalysisError;
 pub use recorder::Recorder;
-pub use run_dir::{RunDir, RunInfo, SampleCounts};
+pub use run_dir::{IntruderInfo, RunDir, RunInfo, SampleCounts};
 pub use statistics::{mean_estimate, MeanEstimate};
 pub use summary::{
-    analyze, AnalysisOptions, Summary, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
+    analyze, AnalysisOptions, IntruderSummary, PooledForce, SegregationForce, Summary,
+    STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
 };

@@ -53,6 +53,10 @@ fn intruder_table(samples: &[IntruderSample]) -> Table {
     };
     Table {
         columns: vec![
+            Column::integer(
+                "intruder",
+                samples.iter().map(|s| i64::from(s.intruder)).collect(),
+            ),
             column("time", "s", |s| s.time),
             column("z", "m", |s| s.z),
             column("spring_force", "N", |s| s.spring_force),
@@ -68,7 +72,8 @@ fn read_intruder(run: &RunDir) -> Result<Vec<IntruderSample>, AnalysisError> {
     let path = run.csv_path(INTRUDER);
     let table = Table::read_csv(&path)?;
     let c = |name| table.require(name, &path);
-    let (time, z, spring, fx, fy, fz, segregation) = (
+    let (intruder, time, z, spring, fx, fy, fz, segregation) = (
+        c("intruder")?,
         c("time")?,
         c("z")?,
         c("spring_force")?,
@@ -77,8 +82,21 @@ fn read_intruder(run: &RunDir) -> Result<Vec<IntruderSample>, AnalysisError> {
         c("contact_force_z")?,
         c("segregation_force")?,
     );
+    if let Some(k) = (0..table.rows()).find(|&k| {
+        !(intruder[k].fract() == 0.0 && (0.0..=f64::from(u32::MAX)).contains(&intruder[k]))
+    }) {
+        return Err(AnalysisError::table(
+            &path,
+            format!(
+                "row {}: intruder = {} is not an intruder's number",
+                k + 1,
+                intruder[k]
+            ),
+        ));
+    }
     Ok((0..table.rows())
         .map(|k| IntruderSample {
+            intruder: intruder[k] as u32,
             time: time[k],
             z: z[k],
             spring_force: spring[k],

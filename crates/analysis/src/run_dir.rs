@@ -39,13 +39,8 @@ pub struct RunInfo {
     pub size_ratio: f64,
     /// Intruder density ratio `R_ρ = ρ_i/ρ`.
     pub density_ratio: f64,
-    /// Intruder's stable particle id.
-    pub intruder_id: u32,
-    /// Intruder mass `m_i` [kg] (as simulated, which a polydisperse bed's `d` need not give
-    /// exactly).
-    pub intruder_mass: f64,
-    /// The tether's stiffness `k` [N/m] and anchor `z_0` [m]; absent for a free intruder.
-    pub tether: Option<Tether>,
+    /// The intruders, in the order of their index in the intruder table.
+    pub intruders: Vec<IntruderInfo>,
     /// Gravity along −z, `g_z = g cos θ` [m/s²].
     pub gravity_z: f64,
     /// The bins of the raw profiles: lower edge, width and count (the z range).
@@ -74,10 +69,24 @@ pub struct RunInfo {
     pub flow_depth: Option<f64>,
 }
 
+/// One intruder of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IntruderInfo {
+    /// Its stable particle id.
+    pub id: u32,
+    /// Its mass `m_i` [kg] (as simulated, which a polydisperse bed's `d` need not give
+    /// exactly).
+    pub mass: f64,
+    /// Its tether height `z_0 / h` [-]: intruders of one height are pooled.
+    pub tether_height: f64,
+    /// The tether's stiffness `k` [N/m] and anchor `z_0` [m]; absent for a free intruder.
+    pub tether: Option<Tether>,
+}
+
 /// How many samples of each kind a run recorded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SampleCounts {
-    /// Rows of `intruder`.
+    /// Rows of `intruder` (one per intruder and sample time).
     pub intruder: usize,
     /// Snapshots in `profiles_raw` (each one row per bin).
     pub profiles: usize,

@@ -8,7 +8,7 @@ use segforce_model::{
     predict, predict_with_factors, Bed, Coefficients, Intruder, LocalConditions, LocalFlow,
     Prediction, Verdict, JING2021, R2_FIT, VERDICT_SIGMAS,
 };
-use segforce_samplers::{field_names, Profile};
+use segforce_samplers::{field_names, IntruderSample, Profile};
 use serde::Serialize;
 
 use crate::averaging::{average_profiles, interpolate, AveragedProfile, Smoothing};
@@ -215,13 +215,30 @@ pub struct GlobalMeans {
 /// Everything `summary.json` holds (SI units; NaN is written as null).
 #[derive(Clone, Debug, Serialize)]
 pub struct Summary {
+    /// One entry per intruder, in the order of their numbers in the intruder table.
+    pub intruders: Vec<IntruderSummary>,
+    /// For each tether height that holds two or more intruders, their pooled F_seg.
+    pub pooled: Vec<PooledForce>,
+    /// The flow depth h held through the averaging window [m] (`global.lid_height` is the
+    /// lid's mean plane over it); null for a run of an older version.
+    pub flow_depth: f64,
+    pub window: Window,
+    pub averaging: Averaging,
+    pub global: GlobalMeans,
+    pub warnings: Vec<String>,
+}
+
+/// What one intruder measured, and what the model predicts for it.
+#[derive(Clone, Debug, Serialize)]
+pub struct IntruderSummary {
+    /// Its number in the intruder table.
+    pub intruder: u32,
+    /// Its tether height `z₀ / h` [-].
+    pub tether_height: f64,
     pub segregation_force: SegregationForce,
     pub estimators: Estimators,
     /// `z_eq` [m], as in `local`.
     pub z_eq: f64,
-    /// The flow depth h held through the averaging window [m] (`global.lid_height` is the
-    /// lid's mean plane over it); null for a run of an older version.
-    pub flow_depth: f64,
     pub local: Local,
     /// The standard error of each local value (`z_eq`'s is null: it is where they are
     /// taken), from [`ERROR_BLOCKS`] consecutive blocks of the window's snapshots.
@@ -235,10 +252,20 @@ pub struct Summary {
     /// (`segforce_model::R2_FIT`); absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub prediction_r2_fit: Option<PredictionSummary>,
-    pub window: Window,
-    pub averaging: Averaging,
-    pub global: GlobalMeans,
-    pub warnings: Vec<String>,
+}
+
+/// The intruders of one tether height taken together: the mean of their F_seg series at
+/// each sample time, whose error (Zhang's and the blocking one, the larger reported) holds
+/// whatever correlation there is between them.
+#[derive(Clone, Debug, Serialize)]
+pub struct PooledForce {
+    /// `z₀ / h` [-].
+    pub tether_height: f64,
+    /// The intruders' numbers.
+    pub intruders: Vec<u32>,
+    /// Their mean `z_eq` [m].
+    pub z_eq: f64,
+    pub segregation_force: SegregationForce,
 }
 
 /// Reads the raw tables and `run_info.json` of `run`, writes `profiles.{csv,parquet}` and
@@ -276,32 +303,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         info.bed_density,
         lid,
     )?;
-
-    let samples: Vec<_> = recorder
-        .intruder
-        .iter()
-        .filter(|s| inside(s.time))
-        .collect();
-    let spring = info.tether.and_then(|_| {
-        let series: Vec<f64> = samples.iter().map(|s| s.segregation_force).collect();
-        mean_estimate(&series, info.intruder_interval)
-    });
-    let contact_series: Vec<f64> = samples.iter().map(|s| s.contact_force.z).collect();
-    let contact = mean_estimate(&contact_series, info.intruder_interval);
-    let (estimator, chosen) = match (spring, contact) {
-        (Some(s), _) => ("spring", s),
-        (None, Some(c)) => ("contact", c),
-        (None, None) => {
-            return Err(AnalysisError::Invalid(format!(
-                "the window {start}:{end} s holds {} intruder samples, too few for a mean",
-                samples.len()
-            )))
-        }
-    };
-    // The conservative error: the larger of the two estimates.
-    let stderr = chosen.stderr.max(chosen.block_stderr);
-    let weight = info.intruder_mass * info.gravity_z;
-    let net = chosen.mean - weight;
+    // The blocks keep the whole window's bed, so that each bin is in or out of all of them.
+    let blocks = block_profiles(&profiles, &options.smoothing, &info, averaged.bed_top);
     // A flow still drifting through the window has no steady F_seg to judge.
     let d = info.bed_diameter;
     let lid_drift = lid.map_or(f64::NAN, |_| {
@@ -319,127 +322,54 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             100.0 * kinetic_energy_drift
         ));
     }
-    let verdict = if drifting {
-        "withheld"
-    } else if net > VERDICT_SIGMAS * stderr {
-        "rise"
-    } else if net < -VERDICT_SIGMAS * stderr {
-        "sink"
-    } else {
-        "undecided"
-    };
-    if chosen.effective_samples < FEW_EFFECTIVE_SAMPLES {
-        warnings.push(format!(
-            "only {:.1} effective samples of F_seg: its error bar is itself uncertain; run longer",
-            chosen.effective_samples
-        ));
-    }
-    if !chosen.block_plateau {
-        warnings.push(
-            "the blocking estimate of the error found no plateau: the window is short against the correlation time".into(),
-        );
-    }
-    if (chosen.block_stderr - chosen.stderr).abs() > ERROR_ESTIMATES_DISAGREE * chosen.stderr {
-        warnings.push(format!(
-            "the two error estimates disagree: Zhang {:.3e} N, blocking {:.3e} N",
-            chosen.stderr, chosen.block_stderr
-        ));
-    }
-    let segregation_force = SegregationForce {
-        estimator,
-        mean: chosen.mean,
-        stderr,
-        zhang_stderr: chosen.stderr,
-        block_stderr: chosen.block_stderr,
-        naive_stderr: chosen.naive_stderr,
-        effective_samples: chosen.effective_samples,
-        correlation_time: chosen.correlation_time,
-        samples: chosen.samples,
-        weight,
-        ratio: if weight > 0.0 {
-            chosen.mean / weight
-        } else {
-            f64::NAN
-        },
-        verdict,
-    };
-
-    let z_eq = samples.iter().map(|s| s.z).sum::<f64>() / samples.len() as f64;
-    let intruder = Intruder::new(info.size_ratio, info.density_ratio)?;
-    let bed = Bed::new(info.bed_diameter, info.bed_density)?;
-    let local = local_values(&averaged, &bed, z_eq, &mut warnings);
-    let reference = (options.smoothing != Smoothing::default())
-        .then(|| {
-            average_profiles(
-                &profiles,
-                &Smoothing::default(),
-                info.bed_diameter,
-                info.bed_density,
-                lid,
-            )
-        })
-        .and_then(Result::ok);
-    if let Some(reference) = reference {
-        let base = local_values(&reference, &bed, z_eq, &mut Vec::new());
-        for (name, mine, theirs) in [
-            ("dp/dz", local.pressure_gradient, base.pressure_gradient),
-            (
-                "d(shear rate)/dz",
-                local.shear_rate_gradient,
-                base.shear_rate_gradient,
-            ),
-        ] {
-            if mine * theirs < 0.0 {
-                warnings.push(format!(
-                    "the smoothing ({}) gives {name} = {mine:.4e} at z_eq, of the other sign than \
-                     the default smoothing ({}), {theirs:.4e}: it is too wide for this profile",
-                    options.smoothing,
-                    Smoothing::default()
-                ));
-            }
-        }
-    }
-    let volume = intruder.volume(&bed);
-    let force_scales = force_scales(&local, volume);
     let coefficients = read_coefficients(run.root(), &info.coefficients)?;
-    let (mut prediction, mut prediction_r2_fit) =
-        prediction(&coefficients, &info, &local, bed, &intruder, &mut warnings);
-    // The blocks keep the whole window's bed, so that each bin is in or out of all of them.
-    let blocks = block_profiles(&profiles, &options.smoothing, &info, averaged.bed_top);
-    let errors = BlockErrors::of(&blocks, &|block: &AveragedProfile| {
-        let local = local_values(block, &bed, z_eq, &mut Vec::new());
-        let (main, r2) = self::prediction(
-            &coefficients,
-            &info,
-            &local,
-            bed,
-            &intruder,
-            &mut Vec::new(),
-        );
-        let scales = self::force_scales(&local, volume);
-        (local, scales, main.total, r2.map_or(f64::NAN, |p| p.total))
-    });
-    prediction.weigh(errors.prediction, &segregation_force);
-    if let Some(r2) = prediction_r2_fit.as_mut() {
-        r2.weigh(errors.prediction_r2_fit, &segregation_force);
+    let context = Context {
+        info: &info,
+        options,
+        profiles: &profiles,
+        lid,
+        averaged: &averaged,
+        blocks: &blocks,
+        coefficients: &coefficients,
+        drifting,
+    };
+    let samples: Vec<_> = recorder
+        .intruder
+        .iter()
+        .filter(|s| inside(s.time))
+        .collect();
+    let several = info.intruders.len() > 1;
+    let mut intruders = Vec::with_capacity(info.intruders.len());
+    let mut series_of = Vec::with_capacity(info.intruders.len());
+    for k in 0..info.intruders.len() {
+        let own: Vec<&IntruderSample> = samples
+            .iter()
+            .copied()
+            .filter(|s| s.intruder as usize == k)
+            .collect();
+        let mut own_warnings = Vec::new();
+        let (summary, series) = intruder_summary(&context, k, &own, &mut own_warnings)?;
+        warnings.extend(own_warnings.into_iter().map(|w| {
+            if several {
+                format!("intruder {k}: {w}")
+            } else {
+                w
+            }
+        }));
+        intruders.push(summary);
+        series_of.push(series);
     }
-
+    let pooled = pooled_forces(&context, &intruders, &series_of);
+    let per_intruder = samples.len() / info.intruders.len().max(1);
     let summary = Summary {
-        segregation_force,
-        estimators: Estimators { spring, contact },
-        z_eq,
+        intruders,
+        pooled,
         flow_depth: info.flow_depth.unwrap_or(f64::NAN),
-        local,
-        local_stderr: errors.local,
-        force_scales,
-        force_scales_stderr: errors.force_scales,
-        prediction,
-        prediction_r2_fit,
         window: Window {
             start: profiles.first().map_or(start, |p| p.time).max(start),
             end: samples.last().map_or(end, |s| s.time).min(end),
             snapshots: profiles.len(),
-            intruder_samples: samples.len(),
+            intruder_samples: per_intruder,
             lid_drift,
             kinetic_energy_drift,
         },
@@ -464,6 +394,224 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     Ok(summary)
 }
 
+/// What every intruder's analysis shares.
+struct Context<'a> {
+    info: &'a RunInfo,
+    options: &'a AnalysisOptions,
+    /// The window's snapshots, and the lid's mean plane over it [m].
+    profiles: &'a [Profile],
+    lid: Option<f64>,
+    averaged: &'a AveragedProfile,
+    blocks: &'a [AveragedProfile],
+    coefficients: &'a Coefficients,
+    /// The flow drifts through the window: verdicts are withheld.
+    drifting: bool,
+}
+
+/// F_seg's estimate of `series` with its conservative error, weight and verdict.
+fn segregation_force(
+    estimator: &'static str,
+    chosen: &MeanEstimate,
+    weight: f64,
+    drifting: bool,
+) -> SegregationForce {
+    // The conservative error: the larger of the two estimates.
+    let stderr = chosen.stderr.max(chosen.block_stderr);
+    let net = chosen.mean - weight;
+    let verdict = if drifting {
+        "withheld"
+    } else {
+        match Verdict::of(net, stderr) {
+            Verdict::Rise => "rise",
+            Verdict::Sink => "sink",
+            Verdict::Balanced | Verdict::Undecided => "undecided",
+        }
+    };
+    SegregationForce {
+        estimator,
+        mean: chosen.mean,
+        stderr,
+        zhang_stderr: chosen.stderr,
+        block_stderr: chosen.block_stderr,
+        naive_stderr: chosen.naive_stderr,
+        effective_samples: chosen.effective_samples,
+        correlation_time: chosen.correlation_time,
+        samples: chosen.samples,
+        weight,
+        ratio: if weight > 0.0 {
+            chosen.mean / weight
+        } else {
+            f64::NAN
+        },
+        verdict,
+    }
+}
+
+/// The summary of intruder `k` from its samples in the window, and the F_seg series its
+/// estimate used (for pooling).
+fn intruder_summary(
+    c: &Context,
+    k: usize,
+    samples: &[&IntruderSample],
+    warnings: &mut Vec<String>,
+) -> Result<(IntruderSummary, Vec<f64>), AnalysisError> {
+    let info = c.info;
+    let own = &info.intruders[k];
+    let spring_series: Vec<f64> = samples.iter().map(|s| s.segregation_force).collect();
+    let spring = own
+        .tether
+        .and_then(|_| mean_estimate(&spring_series, info.intruder_interval));
+    let contact_series: Vec<f64> = samples.iter().map(|s| s.contact_force.z).collect();
+    let contact = mean_estimate(&contact_series, info.intruder_interval);
+    let (estimator, chosen, series) = match (&spring, &contact) {
+        (Some(s), _) => ("spring", s, spring_series),
+        (None, Some(c)) => ("contact", c, contact_series),
+        (None, None) => {
+            return Err(AnalysisError::Invalid(format!(
+                "the window holds {} samples of intruder {k}, too few for a mean",
+                samples.len()
+            )))
+        }
+    };
+    let weight = own.mass * info.gravity_z;
+    let segregation_force = segregation_force(estimator, chosen, weight, c.drifting);
+    if chosen.effective_samples < FEW_EFFECTIVE_SAMPLES {
+        warnings.push(format!(
+            "only {:.1} effective samples of F_seg: its error bar is itself uncertain; run longer",
+            chosen.effective_samples
+        ));
+    }
+    if !chosen.block_plateau {
+        warnings.push(
+            "the blocking estimate of the error found no plateau: the window is short against the correlation time".into(),
+        );
+    }
+    if (chosen.block_stderr - chosen.stderr).abs() > ERROR_ESTIMATES_DISAGREE * chosen.stderr {
+        warnings.push(format!(
+            "the two error estimates disagree: Zhang {:.3e} N, blocking {:.3e} N",
+            chosen.stderr, chosen.block_stderr
+        ));
+    }
+
+    let z_eq = samples.iter().map(|s| s.z).sum::<f64>() / samples.len() as f64;
+    let intruder = Intruder::new(info.size_ratio, info.density_ratio)?;
+    let bed = Bed::new(info.bed_diameter, info.bed_density)?;
+    let local = local_values(c.averaged, &bed, z_eq, warnings);
+    if c.options.smoothing != Smoothing::default() {
+        smoothing_check(c, &bed, z_eq, &local, warnings);
+    }
+    let volume = intruder.volume(&bed);
+    let force_scales = force_scales(&local, volume);
+    let (mut prediction, mut prediction_r2_fit) =
+        prediction(c.coefficients, info, &local, bed, &intruder, warnings);
+    let errors = BlockErrors::of(c.blocks, &|block: &AveragedProfile| {
+        let local = local_values(block, &bed, z_eq, &mut Vec::new());
+        let (main, r2) = self::prediction(
+            c.coefficients,
+            info,
+            &local,
+            bed,
+            &intruder,
+            &mut Vec::new(),
+        );
+        let scales = self::force_scales(&local, volume);
+        (local, scales, main.total, r2.map_or(f64::NAN, |p| p.total))
+    });
+    prediction.weigh(errors.prediction, &segregation_force);
+    if let Some(r2) = prediction_r2_fit.as_mut() {
+        r2.weigh(errors.prediction_r2_fit, &segregation_force);
+    }
+    Ok((
+        IntruderSummary {
+            intruder: k as u32,
+            tether_height: own.tether_height,
+            segregation_force,
+            estimators: Estimators { spring, contact },
+            z_eq,
+            local,
+            local_stderr: errors.local,
+            force_scales,
+            force_scales_stderr: errors.force_scales,
+            prediction,
+            prediction_r2_fit,
+        },
+        series,
+    ))
+}
+
+/// Warns where a smoothing other than the default turns a gradient at `z_eq` to the other
+/// sign than the default gives: it is too wide for the profile.
+fn smoothing_check(c: &Context, bed: &Bed, z_eq: f64, local: &Local, warnings: &mut Vec<String>) {
+    let Ok(reference) = average_profiles(
+        c.profiles,
+        &Smoothing::default(),
+        c.info.bed_diameter,
+        c.info.bed_density,
+        c.lid,
+    ) else {
+        return;
+    };
+    let base = local_values(&reference, bed, z_eq, &mut Vec::new());
+    for (name, mine, theirs) in [
+        ("dp/dz", local.pressure_gradient, base.pressure_gradient),
+        (
+            "d(shear rate)/dz",
+            local.shear_rate_gradient,
+            base.shear_rate_gradient,
+        ),
+    ] {
+        if mine * theirs < 0.0 {
+            warnings.push(format!(
+                "the smoothing ({}) gives {name} = {mine:.4e} at z_eq, of the other sign than \
+                 the default smoothing ({}), {theirs:.4e}: it is too wide for this profile",
+                c.options.smoothing,
+                Smoothing::default()
+            ));
+        }
+    }
+}
+
+/// Pools the intruders of each tether height that holds two or more: the mean of their
+/// series at each sample time.
+fn pooled_forces(
+    c: &Context,
+    intruders: &[IntruderSummary],
+    series: &[Vec<f64>],
+) -> Vec<PooledForce> {
+    let mut heights: Vec<f64> = intruders.iter().map(|i| i.tether_height).collect();
+    heights.sort_by(f64::total_cmp);
+    heights.dedup();
+    heights
+        .into_iter()
+        .filter_map(|height| {
+            let members: Vec<usize> = (0..intruders.len())
+                .filter(|&k| intruders[k].tether_height == height)
+                .collect();
+            if members.len() < 2 {
+                return None;
+            }
+            let length = members.iter().map(|&k| series[k].len()).min()?;
+            let n = members.len() as f64;
+            let mean: Vec<f64> = (0..length)
+                .map(|t| members.iter().map(|&k| series[k][t]).sum::<f64>() / n)
+                .collect();
+            let estimate = mean_estimate(&mean, c.info.intruder_interval)?;
+            let weight = members
+                .iter()
+                .map(|&k| intruders[k].segregation_force.weight)
+                .sum::<f64>()
+                / n;
+            let estimator = intruders[members[0]].segregation_force.estimator;
+            Some(PooledForce {
+                tether_height: height,
+                intruders: members.iter().map(|&k| k as u32).collect(),
+                z_eq: members.iter().map(|&k| intruders[k].z_eq).sum::<f64>() / n,
+                segregation_force: segregation_force(estimator, &estimate, weight, c.drifting),
+            })
+        })
+        .collect()
+}
+
 /// Refuses raw tables that hold other sample counts than the run recorded.
 fn check_counts(run: &RunDir, info: &RunInfo, recorder: &Recorder) -> Result<(), AnalysisError> {
     if let Some(p) = recorder
@@ -479,6 +627,22 @@ fn check_counts(run: &RunDir, info: &RunInfo, recorder: &Recorder) -> Result<(),
                 p.time,
                 p.z.len(),
                 info.bins.count
+            ),
+        ));
+    }
+    if let Some(s) = recorder
+        .intruder
+        .iter()
+        .find(|s| s.intruder as usize >= info.intruders.len())
+    {
+        return Err(AnalysisError::table(
+            &run.csv_path(INTRUDER),
+            format!(
+                "a sample at t = {} s is of intruder {} where the run has {}: the table was \
+                 changed; restore it, or rerun",
+                s.time,
+                s.intruder,
+                info.intruders.len()
             ),
         ));
     }

@@ -12,7 +12,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use segforce_analysis::{
-    analyze, mean_estimate, AnalysisOptions, Recorder, RunDir, RunInfo, STEADY_KINETIC_ENERGY_DRIFT,
+    analyze, mean_estimate, AnalysisOptions, IntruderInfo, Recorder, RunDir, RunInfo,
+    STEADY_KINETIC_ENERGY_DRIFT,
 };
 use segforce_model::{predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, R2_FIT};
 use segforce_samplers::{BinGrid, GlobalSample, IntruderSample, Tether, Vec3};
@@ -40,12 +41,15 @@ fn info() -> RunInfo {
         bed_density: 2500.0,
         size_ratio: 2.0,
         density_ratio: 1.0,
-        intruder_id: 7,
-        intruder_mass: intruder.mass(&bed),
-        tether: Some(Tether {
-            stiffness: 100.0,
-            anchor: 0.1,
-        }),
+        intruders: vec![IntruderInfo {
+            id: 7,
+            mass: intruder.mass(&bed),
+            tether_height: 0.5,
+            tether: Some(Tether {
+                stiffness: 100.0,
+                anchor: 0.1,
+            }),
+        }],
         gravity_z: 9.81,
         bins: BinGrid::spanning(0.0, BINS as f64 * D, D).unwrap(),
         intruder_interval: 1e-3,
@@ -63,14 +67,15 @@ fn info() -> RunInfo {
 fn recorder(info: &RunInfo) -> Recorder {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let normal = Normal::new(0.0, 1.0).unwrap();
-    let tether = info.tether.unwrap();
-    let weight = info.intruder_mass * info.gravity_z;
+    let tether = info.intruders[0].tether.unwrap();
+    let weight = info.intruders[0].mass * info.gravity_z;
     let mut dz = 0.0;
     let intruder = (0..2000)
         .map(|t| {
             dz = 0.9 * dz + 2e-5 * normal.sample(&mut rng);
             let z = tether.anchor + 1e-4 + dz;
             IntruderSample {
+                intruder: 0,
                 time: t as f64 * info.intruder_interval,
                 z,
                 spring_force: tether.force(z),
@@ -146,7 +151,7 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         .collect();
     let series: Vec<f64> = window.iter().map(|s| s.segregation_force).collect();
     let expected = mean_estimate(&series, info.intruder_interval).unwrap();
-    let force = &summary.segregation_force;
+    let force = &summary.intruders[0].segregation_force;
     assert_eq!(force.estimator, "spring");
     assert_eq!(
         (force.mean, force.zhang_stderr, force.samples),
@@ -154,11 +159,11 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     );
     // The reported error is the conservative one.
     assert_eq!(force.stderr, expected.stderr.max(expected.block_stderr));
-    assert!(summary.estimators.contact.is_some());
+    assert!(summary.intruders[0].estimators.contact.is_some());
     let z_eq = window.iter().map(|s| s.z).sum::<f64>() / window.len() as f64;
-    assert!((summary.z_eq - z_eq).abs() < 1e-15);
+    assert!((summary.intruders[0].z_eq - z_eq).abs() < 1e-15);
     // Local values: the closed forms at z_eq (the 5-bin average shifts u by a constant).
-    let local = &summary.local;
+    let local = &summary.intruders[0].local;
     let close =
         |a: f64, b: f64, what: &str| assert!((a - b).abs() < 1e-9 * b.abs(), "{what}: {a} vs {b}");
     close(local.pressure, p(z_eq), "p");
@@ -183,29 +188,32 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         &conditions,
         &Intruder::new(2.0, 1.0).unwrap(),
     );
-    assert_eq!(summary.prediction.total, model.total);
+    assert_eq!(summary.intruders[0].prediction.total, model.total);
     // Every snapshot is the same closed form: the blocks agree, and every error is zero.
     for e in [
-        summary.local_stderr.pressure,
-        summary.local_stderr.pressure_gradient,
-        summary.local_stderr.shear_rate,
-        summary.local_stderr.shear_rate_gradient,
-        summary.force_scales_stderr.gravity,
-        summary.force_scales_stderr.kinematic,
-        summary.prediction.stderr,
+        summary.intruders[0].local_stderr.pressure,
+        summary.intruders[0].local_stderr.pressure_gradient,
+        summary.intruders[0].local_stderr.shear_rate,
+        summary.intruders[0].local_stderr.shear_rate_gradient,
+        summary.intruders[0].force_scales_stderr.gravity,
+        summary.intruders[0].force_scales_stderr.kinematic,
+        summary.intruders[0].prediction.stderr,
     ] {
         assert!(e.abs() < 1e-9, "{e}");
     }
     // An R = 2 intruder is also predicted with the paper's R = 2 fits.
-    let fits = summary.prediction_r2_fit.as_ref().unwrap();
+    let fits = summary.intruders[0].prediction_r2_fit.as_ref().unwrap();
     assert_eq!((fits.f_g, fits.f_k), R2_FIT);
     assert_eq!(
         fits.total,
         R2_FIT.0 * model.gravity_scale + R2_FIT.1 * model.kinematic_scale
     );
-    assert_eq!(summary.force_scales.gravity, model.gravity_scale);
+    assert_eq!(
+        summary.intruders[0].force_scales.gravity,
+        model.gravity_scale
+    );
     close(
-        summary.force_scales.kinematic,
+        summary.intruders[0].force_scales.kinematic,
         model.kinematic_scale,
         "kinematic scale",
     );
@@ -216,29 +224,36 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
 
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.summary_path()).unwrap()).unwrap();
+    // Each intruder's entry has the fields of a single-intruder summary; one intruder has
+    // nothing to pool.
     for key in [
-        "segregation_force.mean",
-        "segregation_force.stderr",
-        "segregation_force.effective_samples",
-        "segregation_force.correlation_time",
-        "segregation_force.block_stderr",
-        "local.pressure",
-        "local.pressure_gradient",
-        "local.shear_rate",
-        "local.shear_rate_gradient",
-        "local.inertial_number",
-        "local.friction",
-        "prediction.gravity",
-        "prediction.kinematic",
-        "prediction.total",
+        "intruders.0.segregation_force.mean",
+        "intruders.0.segregation_force.stderr",
+        "intruders.0.segregation_force.effective_samples",
+        "intruders.0.segregation_force.correlation_time",
+        "intruders.0.segregation_force.block_stderr",
+        "intruders.0.local.pressure",
+        "intruders.0.local.pressure_gradient",
+        "intruders.0.local.shear_rate",
+        "intruders.0.local.shear_rate_gradient",
+        "intruders.0.local.inertial_number",
+        "intruders.0.local.friction",
+        "intruders.0.prediction.gravity",
+        "intruders.0.prediction.kinematic",
+        "intruders.0.prediction.total",
+        "intruders.0.prediction.difference",
+        "intruders.0.z_eq",
         "window.start",
         "window.end",
-        "z_eq",
         "warnings",
     ] {
-        let value = key.split('.').fold(&json, |v, k| &v[k]);
+        let value = key.split('.').fold(&json, |v, k| match k.parse::<usize>() {
+            Ok(i) => &v[i],
+            Err(_) => &v[k],
+        });
         assert!(!value.is_null(), "summary.json lacks {key}");
     }
+    assert_eq!(json["pooled"], serde_json::json!([]));
     assert!(json["global"]["top_wall_pressure"].is_null());
 
     // Wider bins: only whole multiples of the raw width.
@@ -248,7 +263,7 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     };
     let coarse = analyze(&run, &twice).unwrap();
     close(
-        coarse.local.pressure_gradient,
+        coarse.intruders[0].local.pressure_gradient,
         PRESSURE_SLOPE,
         "dp/dz on 2d bins",
     );
@@ -301,13 +316,13 @@ fn a_flow_drifting_through_the_window_has_its_verdict_withheld() {
     run.write_run_info(&info).unwrap();
     recorder.write_raw(&run).unwrap();
     let steady = analyze(&run, &AnalysisOptions::default()).unwrap();
-    assert_ne!(steady.segregation_force.verdict, "withheld");
+    assert_ne!(steady.intruders[0].segregation_force.verdict, "withheld");
     for g in &mut recorder.global {
         g.kinetic_energy = 1e-3 * (1.0 + 0.5 * (g.time - info.steady_start).max(0.0) / 1.5);
     }
     recorder.write_raw(&run).unwrap();
     let drifting = analyze(&run, &AnalysisOptions::default()).unwrap();
-    assert_eq!(drifting.segregation_force.verdict, "withheld");
+    assert_eq!(drifting.intruders[0].segregation_force.verdict, "withheld");
     assert!(drifting.window.kinetic_energy_drift > STEADY_KINETIC_ENERGY_DRIFT);
     assert!(drifting
         .warnings
@@ -341,7 +356,11 @@ fn block_errors_cover_noise_of_known_size() {
         run.write_run_info(&info).unwrap();
         recorder.write_raw(&run).unwrap();
         let s = analyze(&run, &AnalysisOptions::default()).unwrap();
-        let (local, stderr, z_eq) = (&s.local, &s.local_stderr, s.z_eq);
+        let (local, stderr, z_eq) = (
+            &s.intruders[0].local,
+            &s.intruders[0].local_stderr,
+            s.intruders[0].z_eq,
+        );
         for (value, error, truth) in [
             (local.pressure, stderr.pressure, p(z_eq)),
             (
@@ -380,4 +399,68 @@ fn block_errors_cover_noise_of_known_size() {
             "{what}: coverage {coverage:.3} of one standard error"
         );
     }
+}
+
+/// Two intruders at one height whose forces share half their noise: the pooled F_seg's
+/// error holds that correlation. Over 100 runs the pooled mean lies within one reported
+/// error of the true F_seg about as often as a Gaussian's (0.68; ±0.14 is three binomial
+/// standard deviations), and the error is about √0.75 of one intruder's, not the 1/√2 that
+/// independent intruders would give.
+#[test]
+fn pooled_force_of_correlated_intruders_covers_the_truth() {
+    let mut info = info();
+    let mut second = info.intruders[0].clone();
+    second.id = 8;
+    info.intruders.push(second);
+    let tether = info.intruders[0].tether.unwrap();
+    let weight = info.intruders[0].mass * info.gravity_z;
+    let dir = tempfile::tempdir().unwrap();
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    let (mut within, mut ratios) = (0usize, Vec::new());
+    let truth = weight - tether.force(tether.anchor + 1e-4);
+    for seed in 0..100 {
+        let run = RunDir::create(dir.path().join(format!("run{seed}"))).unwrap();
+        let mut recorder = recorder(&info);
+        let mut rng = ChaCha8Rng::seed_from_u64(1000 + seed);
+        // AR(1) deviations of the height: one shared, one each.
+        let (mut shared, mut own) = (0.0, [0.0, 0.0]);
+        recorder.intruder = (0..2000)
+            .flat_map(|t| {
+                shared = 0.9 * shared + 1.4e-5 * normal.sample(&mut rng);
+                for o in &mut own {
+                    *o = 0.9 * *o + 1.4e-5 * normal.sample(&mut rng);
+                }
+                let time = t as f64 * info.intruder_interval;
+                let (shared, own) = (shared, own);
+                (0..2u32).map(move |k| {
+                    let z = tether.anchor + 1e-4 + shared + own[k as usize];
+                    IntruderSample {
+                        intruder: k,
+                        time,
+                        z,
+                        spring_force: tether.force(z),
+                        contact_force: Vec3::new(0.0, 0.0, weight - tether.force(z)),
+                        segregation_force: weight - tether.force(z),
+                    }
+                })
+            })
+            .collect();
+        run.write_run_info(&info).unwrap();
+        recorder.write_raw(&run).unwrap();
+        let s = analyze(&run, &AnalysisOptions::default()).unwrap();
+        assert_eq!(s.intruders.len(), 2);
+        assert_eq!(s.pooled.len(), 1);
+        let pooled = &s.pooled[0];
+        assert_eq!(pooled.intruders, vec![0, 1]);
+        let f = &pooled.segregation_force;
+        within += usize::from((f.mean - truth).abs() <= f.stderr);
+        let single = 0.5
+            * (s.intruders[0].segregation_force.stderr + s.intruders[1].segregation_force.stderr);
+        ratios.push(f.stderr / single);
+    }
+    let coverage = within as f64 / 100.0;
+    let ratio = ratios.iter().sum::<f64>() / ratios.len() as f64;
+    eprintln!("pooled: {within} of 100 within one error; error / one intruder's {ratio:.3}");
+    assert!((coverage - 0.68).abs() < 0.14, "coverage {coverage}");
+    assert!((ratio - 0.75f64.sqrt()).abs() < 0.06, "ratio {ratio}");
 }

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use anyhow::{ensure, Context, Result};
 use clap::Args;
 use segforce_analysis::statistics::MeanEstimate;
-use segforce_analysis::{analyze, AnalysisOptions, RunDir, Smoothing, Summary};
+use segforce_analysis::{analyze, AnalysisOptions, IntruderSummary, RunDir, Smoothing, Summary};
 use segforce_samplers::Kernel;
 
 /// Recompute F_seg, its error, the local flow at z_eq and the model's prediction from a
@@ -83,24 +83,10 @@ pub fn run(args: AnalyzeArgs) -> Result<()> {
     Ok(())
 }
 
-fn estimate_line(name: &str, e: &MeanEstimate) -> String {
-    format!(
-        "  {name:<9} {:+.4e} ± {:.2e} N   n_eff {:.1}, tau_int {:.2e} s, blocking ± {:.2e} N, naive ± {:.2e} N\n",
-        e.mean, e.stderr, e.effective_samples, e.correlation_time, e.block_stderr, e.naive_stderr
-    )
-}
-
-pub fn report(s: &Summary, run: &RunDir) -> String {
+/// One intruder's lines: F_seg and its estimators, the local flow, the force scales, the
+/// predictions and the verdicts.
+fn intruder_report(s: &IntruderSummary) -> String {
     let mut out = String::new();
-    let w = &s.window;
-    out += &format!(
-        "window        {:.4} to {:.4} s: {} profile snapshots, {} intruder samples\n",
-        w.start, w.end, w.snapshots, w.intruder_samples
-    );
-    out += &format!(
-        "profiles      bins {:.3e} m (raw {:.3e} m), {}\n",
-        s.averaging.bin_width, s.averaging.raw_bin_width, s.averaging.smoothing
-    );
     let f = &s.segregation_force;
     // Without gravity along z (a vertical silo) there is no weight to compare with.
     let ratio = if f.ratio.is_finite() {
@@ -151,6 +137,43 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
         "verdict       measured {}, predicted {predicted}; measured - predicted {:+.3e} ± {:.2e} N: {}\n",
         f.verdict, p.difference, p.difference_stderr, p.agreement
     );
+    out
+}
+
+fn estimate_line(name: &str, e: &MeanEstimate) -> String {
+    format!(
+        "  {name:<9} {:+.4e} ± {:.2e} N   n_eff {:.1}, tau_int {:.2e} s, blocking ± {:.2e} N, naive ± {:.2e} N\n",
+        e.mean, e.stderr, e.effective_samples, e.correlation_time, e.block_stderr, e.naive_stderr
+    )
+}
+
+pub fn report(s: &Summary, run: &RunDir) -> String {
+    let mut out = String::new();
+    let w = &s.window;
+    out += &format!(
+        "window        {:.4} to {:.4} s: {} profile snapshots, {} intruder samples\n",
+        w.start, w.end, w.snapshots, w.intruder_samples
+    );
+    out += &format!(
+        "profiles      bins {:.3e} m (raw {:.3e} m), {}\n",
+        s.averaging.bin_width, s.averaging.raw_bin_width, s.averaging.smoothing
+    );
+    for i in &s.intruders {
+        if s.intruders.len() > 1 {
+            out += &format!(
+                "intruder {}     tether height z0/h = {}\n",
+                i.intruder, i.tether_height
+            );
+        }
+        out += &intruder_report(i);
+    }
+    for p in &s.pooled {
+        let f = &p.segregation_force;
+        out += &format!(
+            "pooled        z0/h = {}, intruders {:?}: F_seg {:+.4e} ± {:.2e} N (n_eff {:.1}), z_eq {:.5} m, measured {}\n",
+            p.tether_height, p.intruders, f.mean, f.stderr, f.effective_samples, p.z_eq, f.verdict
+        );
+    }
     for warning in &s.warnings {
         out += &format!("warning: {warning}\n");
     }

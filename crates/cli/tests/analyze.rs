@@ -2,7 +2,7 @@
 
 use std::process::Command;
 
-use segforce_analysis::{Recorder, RunDir, RunInfo};
+use segforce_analysis::{IntruderInfo, Recorder, RunDir, RunInfo};
 use segforce_samplers::{
     BinGrid, GlobalSample, IntruderSample, PointFields, Profile, Tether, Vec3,
 };
@@ -23,9 +23,12 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         bed_density: 2500.0,
         size_ratio: 2.0,
         density_ratio: 1.0,
-        intruder_id: 0,
-        intruder_mass: mass,
-        tether: Some(tether),
+        intruders: vec![IntruderInfo {
+            id: 0,
+            mass,
+            tether_height: 0.5,
+            tether: Some(tether),
+        }],
         gravity_z: 9.81,
         bins: BinGrid::spanning(0.0, 20.0 * D, D).unwrap(),
         intruder_interval: 1e-3,
@@ -41,6 +44,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         .map(|t| {
             let z = tether.anchor + 1e-4 + 1e-5 * (0.37 * t as f64).sin();
             IntruderSample {
+                intruder: 0,
                 time: t as f64 * 1e-3,
                 z,
                 spring_force: tether.force(z),

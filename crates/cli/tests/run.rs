@@ -55,6 +55,31 @@ fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// Resumes the stopped run in `parts` to its end and checks that its tables, summary and
+/// resolved scenario are those of `whole`, a run that never stopped.
+fn resume_to_the_same_result(parts: &Path, whole: &Path) {
+    let out = segforce(&["run", "--resume", parts.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for file in [
+        "intruder.csv",
+        "global.csv",
+        "profiles_raw.csv",
+        "profiles.csv",
+        "summary.json",
+        "scenario.resolved.toml",
+    ] {
+        assert_eq!(
+            read(&whole.join(file)),
+            read(&parts.join(file)),
+            "{file} differs after resuming"
+        );
+    }
+}
+
 #[test]
 fn a_stopped_run_resumes_to_the_same_result() {
     let dir = tempfile::tempdir().unwrap();
@@ -112,26 +137,7 @@ fn a_stopped_run_resumes_to_the_same_result() {
             "stop message names the way on"
         );
     }
-    let out = segforce(&["run", "--resume", parts.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    for file in [
-        "intruder.csv",
-        "global.csv",
-        "profiles_raw.csv",
-        "profiles.csv",
-        "summary.json",
-        "scenario.resolved.toml",
-    ] {
-        assert_eq!(
-            read(&whole.join(file)),
-            read(&parts.join(file)),
-            "{file} differs after resuming"
-        );
-    }
+    resume_to_the_same_result(&parts, &whole);
     assert!(whole.join("snapshots/particles_000000.vtu").exists());
     // A second run into the same directory is refused rather than overwriting it.
     let out = segforce(&[
@@ -388,4 +394,72 @@ fn progress_goes_to_the_log_without_a_terminal() {
         .find(|l| l.starts_with("progress:"))
         .expect(&log);
     assert!(line.contains("steps/s") && line.contains("ETA"), "{line}");
+}
+
+/// `[intruder] count = 2`: two intruders, each tethered at mid-depth at its own x–y site
+/// (the lattice's 2 × 1 in a 16 d × 8 d box, 6 d apart surface to surface), sampled each,
+/// summarized each and pooled; a run stopped and resumed gives the same tables.
+#[test]
+fn several_intruders_are_placed_sampled_and_summarized_each() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("two.toml");
+    std::fs::write(
+        &scenario,
+        SCENARIO.replace("length = 10", "length = 16") + "[intruder]\ncount = 2\n",
+    )
+    .unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    let scenario = scenario.to_str().unwrap();
+    let out = segforce(&["run", scenario, "-o", whole.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("intruder 1") && stdout.contains("pooled"),
+        "{stdout}"
+    );
+    let info: serde_json::Value =
+        serde_json::from_str(&read(&whole.join("run_info.json"))).unwrap();
+    let intruders = info["intruders"].as_array().unwrap();
+    assert_eq!(intruders.len(), 2);
+    assert_ne!(intruders[0]["id"], intruders[1]["id"]);
+    assert_eq!(
+        intruders[0]["tether"]["anchor"],
+        intruders[1]["tether"]["anchor"]
+    );
+    let table = read(&whole.join("intruder.csv"));
+    let numbers: Vec<&str> = table.lines().skip(1).map(|l| &l[..2]).collect();
+    assert!(
+        numbers.chunks(2).all(|pair| pair == ["0,", "1,"]),
+        "rows alternate by intruder"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&whole.join("summary.json"))).unwrap();
+    let each = summary["intruders"].as_array().unwrap();
+    assert_eq!(each.len(), 2);
+    for (k, entry) in each.iter().enumerate() {
+        assert_eq!(entry["intruder"], k);
+        assert!(entry["segregation_force"]["mean"].is_f64());
+        assert!(entry["local"]["pressure"].is_f64());
+    }
+    assert_eq!(summary["pooled"][0]["intruders"], serde_json::json!([0, 1]));
+    // Stopped in the transient and resumed: the same tables.
+    let out = segforce(&[
+        "run",
+        scenario,
+        "-o",
+        parts.to_str().unwrap(),
+        "--stop-at-step",
+        "27000",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    resume_to_the_same_result(&parts, &whole);
 }

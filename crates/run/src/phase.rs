@@ -54,13 +54,13 @@ pub fn gravity(scenario: &Scenario, sheared: bool) -> Vec3 {
 pub fn forcing(scenario: &Scenario, state: &RunState, system: &System) -> FlowForcing {
     let shear_start = state.shear_start_step as f64 * scenario.time.time_step;
     let phase = Phase::at(state, system.step);
-    let tethers = state
-        .tether(scenario)
-        .map(|tether| TetheredIntruder {
-            id: state.intruder_id,
-            tether,
+    let tethers = (0..state.intruder_ids.len())
+        .filter_map(|k| {
+            state.tether(scenario, k).map(|tether| TetheredIntruder {
+                id: state.intruder_ids[k],
+                tether,
+            })
         })
-        .into_iter()
         .collect();
     let flow = physics(&scenario.flow);
     let d = scenario.bed.diameter;
@@ -133,12 +133,18 @@ fn current_depth(scenario: &Scenario, state: &RunState, system: &System) -> f64 
     }
 }
 
-/// Sets the flow depth h [m] and what follows from it: the tether's anchor z₀ and the
+/// Sets the flow depth h [m] and what follows from it: the tethers' anchors z₀ and the
 /// imposed profile as the neighbour list's reference flow (the lid's speed and the
 /// stabilizing force follow in [`forcing`]).
 fn set_depth(scenario: &Scenario, state: &mut RunState, system: &mut System, depth: f64) {
     state.depth = depth;
-    state.anchor = state.z_bottom + scenario.intruder.tether_height * depth;
+    for (anchor, height) in state
+        .anchors
+        .iter_mut()
+        .zip(&scenario.intruder.tether_heights)
+    {
+        *anchor = state.z_bottom + height * depth;
+    }
     if let Some((profile, _)) =
         physics(&scenario.flow).imposed_profile(depth, scenario.bed.diameter)
     {

@@ -7,7 +7,7 @@ use crate::sampling::sample;
 use crate::state::RunState;
 use crate::steady::steady_state;
 use crate::RunError;
-use segforce_analysis::{analyze, AnalysisOptions, RunDir, RunInfo, Summary};
+use segforce_analysis::{analyze, AnalysisOptions, IntruderInfo, RunDir, RunInfo, Summary};
 use segforce_engine::System;
 use segforce_scenario::{defaults, Scenario};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -64,11 +64,11 @@ pub fn run(
             log(
                 run,
                 &format!(
-                    "t = {:.4} s: shear starts, h = {:.2} d, z₀ = {:.2} d above the bottom wall; \
+                    "t = {:.4} s: shear starts, h = {:.2} d, z₀ = {} d above the bottom wall; \
                      the settled bed's kinetic energy is {settled:.1e} m g d per particle",
                     system.time(),
                     state.depth / scenario.bed.diameter,
-                    (state.anchor - state.z_bottom) / scenario.bed.diameter
+                    anchors(state, scenario.bed.diameter, 2)
                 ),
             )?;
             let span = defaults::sampling::PROFILE_SPAN * scenario.domain[2];
@@ -88,10 +88,10 @@ pub fn run(
                 run,
                 &format!(
                     "t = {:.4} s: flow depth h = {:.3} d held from here (it followed the bed \
-                     through the transient), z₀ = {:.3} d above the bottom wall",
+                     through the transient), z₀ = {} d above the bottom wall",
                     system.time(),
                     state.depth / d,
-                    (state.anchor - state.z_bottom) / d
+                    anchors(state, d, 3)
                 ),
             )?;
             let s = steady_state(scenario, state);
@@ -165,9 +165,17 @@ pub fn run(
         bed_density: scenario.bed.density,
         size_ratio: scenario.intruder.size_ratio,
         density_ratio: scenario.intruder.density_ratio,
-        intruder_id: state.intruder_id,
-        intruder_mass: system.particles.mass[system.particles.index_of(state.intruder_id).expect("intruder")],
-        tether: state.tether(scenario),
+        intruders: state
+            .intruder_ids
+            .iter()
+            .enumerate()
+            .map(|(k, &id)| IntruderInfo {
+                id,
+                mass: system.particles.mass[system.particles.index_of(id).expect("intruder")],
+                tether_height: scenario.intruder.tether_heights[k],
+                tether: state.tether(scenario, k),
+            })
+            .collect(),
         gravity_z: -scenario.flow.gravity()[2],
         bins: state.bins,
         intruder_interval: state.intruder_every as f64 * scenario.time.time_step,
@@ -196,4 +204,16 @@ pub fn run(
         ),
     )?;
     Ok(Outcome::Finished(Box::new(summary)))
+}
+
+/// The tethers' anchors above the bottom wall in bed diameters `d`, to `decimals`: one
+/// number, or the distinct ones separated by commas.
+fn anchors(state: &RunState, d: f64, decimals: usize) -> String {
+    let mut heights: Vec<String> = state
+        .anchors
+        .iter()
+        .map(|a| format!("{:.decimals$}", (a - state.z_bottom) / d))
+        .collect();
+    heights.dedup();
+    heights.join(", ")
 }

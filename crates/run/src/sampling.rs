@@ -35,14 +35,17 @@ pub fn sample(
     }
     state.wall_force_count += 1;
     if since.is_multiple_of(state.intruder_every) {
-        let tether = state.tether(scenario);
-        let s = sample_intruder(
-            system,
-            state.intruder_id,
-            tether.as_ref(),
-            ContactForce::Recorded,
-        )?;
-        state.recorder.intruder.push(s);
+        for (k, &id) in state.intruder_ids.iter().enumerate() {
+            let tether = state.tether(scenario, k);
+            let s = sample_intruder(
+                system,
+                k as u32,
+                id,
+                tether.as_ref(),
+                ContactForce::Recorded,
+            )?;
+            state.recorder.intruder.push(s);
+        }
     }
     if since.is_multiple_of(state.profile_every) {
         let mut global = sample_global(system, &walls)?;
@@ -70,7 +73,7 @@ pub fn sample(
         write_vtu(
             &run.snapshot_path(state.snapshots_written),
             system,
-            Some(state.intruder_id),
+            &state.intruder_ids,
             VtuEncoding::Base64,
         )?;
         state.snapshots_written += 1;

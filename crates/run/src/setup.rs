@@ -48,15 +48,21 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     let mut built = bed_builder(scenario).build()?;
     check_settling(scenario, built.z_top - built.z_bottom - h)?;
     let r = scenario.intruder.size_ratio;
-    let z_intruder =
-        built.z_bottom + scenario.intruder.tether_height * (built.z_top - built.z_bottom);
-    let intruder_id = built.insert_intruder(
-        Vec3::new(0.5 * lx, 0.5 * ly, z_intruder),
-        r * d,
-        scenario.intruder.density_ratio * scenario.bed.density,
-        0,
-        Vec3::new(lx, ly, 0.0),
-    );
+    let intruder_ids = scenario
+        .intruder
+        .placements(scenario.domain[0], scenario.domain[1])
+        .into_iter()
+        .map(|place| {
+            let z = built.z_bottom + place.tether_height * (built.z_top - built.z_bottom);
+            built.insert_intruder(
+                Vec3::new(place.x * d, place.y * d, z),
+                r * d,
+                scenario.intruder.density_ratio * scenario.bed.density,
+                0,
+                Vec3::new(lx, ly, 0.0),
+            )
+        })
+        .collect::<Vec<u32>>();
     let mut bodies = built.bodies;
     if let (Some(p0), Some(lid)) = (scenario.flow.overburden_pressure(), scenario.lid) {
         let area = lx * ly;
@@ -122,11 +128,11 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     )?;
     let state = RunState {
         scenario_fingerprint: crate::state::fingerprint(scenario),
-        intruder_id,
+        anchors: vec![f64::NAN; intruder_ids.len()],
+        intruder_ids,
         z_bottom: built.z_bottom,
         z_top_built: built.z_top,
         depth: f64::NAN,
-        anchor: f64::NAN,
         shear_start_step,
         averaging_start_step,
         end_step: averaging_start_step + steps(scenario.time.averaging, dt),

@@ -12,15 +12,17 @@ pub struct RunState {
     /// SHA-256 of the resolved scenario the run started with (hex): a resume under another
     /// is refused.
     pub scenario_fingerprint: String,
-    pub intruder_id: u32,
+    /// Each intruder's stable particle id, in the order of the scenario's placements.
+    pub intruder_ids: Vec<u32>,
     /// Height of the bottom wall plane [m].
     pub z_bottom: f64,
     /// Height of the top wall plane (or the top of the fill) when the bed was built [m].
     pub z_top_built: f64,
     /// Depth h measured when the shear started [m]; NaN before.
     pub depth: f64,
-    /// Tether anchor z₀ [m]; NaN before shear starts (the intruder settles with the bed).
-    pub anchor: f64,
+    /// Each intruder's tether anchor z₀ [m]; NaN before shear starts (the intruders settle
+    /// with the bed).
+    pub anchors: Vec<f64>,
     pub shear_start_step: u64,
     pub averaging_start_step: u64,
     pub end_step: u64,
@@ -49,12 +51,13 @@ pub fn fingerprint(scenario: &Scenario) -> String {
 }
 
 impl RunState {
-    /// The intruder's tether once the shear has started (the intruder settles with the bed
+    /// Intruder `k`'s tether once the shear has started (the intruders settle with the bed
     /// before), and where the scenario has one (k > 0).
-    pub fn tether(&self, scenario: &Scenario) -> Option<Tether> {
-        (!self.anchor.is_nan() && scenario.intruder.spring_stiffness > 0.0).then_some(Tether {
+    pub fn tether(&self, scenario: &Scenario, k: usize) -> Option<Tether> {
+        let anchor = self.anchors[k];
+        (!anchor.is_nan() && scenario.intruder.spring_stiffness > 0.0).then_some(Tether {
             stiffness: scenario.intruder.spring_stiffness,
-            anchor: self.anchor,
+            anchor,
         })
     }
 }

@@ -15,12 +15,13 @@ use serde::{Deserialize, Serialize};
 pub struct SteadyState {
     /// Change of the lid height [m] (zero without a lid).
     pub lid_drift: f64,
-    /// Change of the intruder height [m].
+    /// Change of the intruder height [m]; of several intruders, the one furthest from
+    /// steady.
     pub intruder_drift: f64,
-    /// Change of the spring's F_seg [N] (NaN without a tether).
+    /// Change of the spring's F_seg [N] (NaN without a tether), of the same intruder.
     pub segregation_force_drift: f64,
     /// Standard error of F_seg's mean over the same half [N], the scale its drift is
-    /// judged against (NaN without a tether).
+    /// judged against (NaN without a tether), of the same intruder.
     pub segregation_force_stderr: f64,
     /// Relative change of the kinetic energy [-].
     pub kinetic_energy_drift: f64,
@@ -52,35 +53,40 @@ pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
     };
     let mean_ke = global.iter().map(|g| g.kinetic_energy).sum::<f64>() / global.len().max(1) as f64;
     let kinetic_energy_drift = drift(global.iter().map(|g| (g.time, g.kinetic_energy))) / mean_ke;
-    let intruder_drift = drift(
-        state
-            .recorder
-            .intruder
-            .iter()
-            .filter(|s| s.time >= from)
-            .map(|s| (s.time, s.z)),
-    );
-    let (segregation_force_drift, segregation_force_stderr) = if state.tether(scenario).is_some() {
-        let (t, force): (Vec<f64>, Vec<f64>) = state
-            .recorder
-            .intruder
-            .iter()
-            .filter(|s| s.time >= from && s.segregation_force.is_finite())
-            .map(|s| (s.time, s.segregation_force))
-            .unzip();
-        let interval = state.intruder_every as f64 * dt;
-        let stderr =
-            mean_estimate(&force, interval).map_or(f64::NAN, |e| e.stderr.max(e.block_stderr));
-        (drift(t.into_iter().zip(force)), stderr)
-    } else {
-        (f64::NAN, f64::NAN)
-    };
     let d = scenario.bed.diameter;
-    let intruder_steady = if segregation_force_stderr.is_finite() {
-        segregation_force_drift.abs() <= FORCE_DRIFT_STDERRS * segregation_force_stderr
-    } else {
-        intruder_drift.abs() < STEADY_LID_DRIFT * d
-    };
+    // Each intruder's drifts, and how far they are from steady (1 at the limit).
+    let intruders = (0..state.intruder_ids.len()).map(|k| {
+        let samples = || {
+            state
+                .recorder
+                .intruder
+                .iter()
+                .filter(move |s| s.intruder as usize == k && s.time >= from)
+        };
+        let intruder_drift = drift(samples().map(|s| (s.time, s.z)));
+        let (force_drift, force_stderr) = if state.tether(scenario, k).is_some() {
+            let (t, force): (Vec<f64>, Vec<f64>) = samples()
+                .filter(|s| s.segregation_force.is_finite())
+                .map(|s| (s.time, s.segregation_force))
+                .unzip();
+            let interval = state.intruder_every as f64 * dt;
+            let stderr =
+                mean_estimate(&force, interval).map_or(f64::NAN, |e| e.stderr.max(e.block_stderr));
+            (drift(t.into_iter().zip(force)), stderr)
+        } else {
+            (f64::NAN, f64::NAN)
+        };
+        let distance = if force_stderr.is_finite() {
+            force_drift.abs() / (FORCE_DRIFT_STDERRS * force_stderr)
+        } else {
+            intruder_drift.abs() / (STEADY_LID_DRIFT * d)
+        };
+        (distance, intruder_drift, force_drift, force_stderr)
+    });
+    let (distance, intruder_drift, segregation_force_drift, segregation_force_stderr) = intruders
+        .max_by(|a, b| a.0.total_cmp(&b.0))
+        .unwrap_or((0.0, 0.0, f64::NAN, f64::NAN));
+    let intruder_steady = distance <= 1.0;
     let steady = lid_drift.abs() < STEADY_LID_DRIFT * d
         && intruder_steady
         && kinetic_energy_drift.abs() < STEADY_KINETIC_ENERGY_DRIFT;

@@ -70,7 +70,7 @@ fn lid_and_intruder_sit_where_the_flow_depth_puts_them() {
             lid.values.push((f.summary.global.lid_height - h) / d);
             intruder
                 .values
-                .push((f.summary.z_eq - info.bins.z_lo - 0.5 * h) / d);
+                .push((f.summary.intruders[0].z_eq - info.bins.z_lo - 0.5 * h) / d);
         }
         eprintln!("g = {gravity} m/s²:");
         lid.assert_within(0.0, 0.25);
@@ -107,9 +107,10 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
         held_other
             .values
             .push(other.summary.global.top_wall_pressure / p0);
-        force_change
-            .values
-            .push(other.summary.segregation_force.mean - f.summary.segregation_force.mean);
+        force_change.values.push(
+            other.summary.intruders[0].segregation_force.mean
+                - f.summary.intruders[0].segregation_force.mean,
+        );
         slope_ratio.values.push(pressure_slope_ratio(&f, gravity));
     }
     held.assert_within(1.0, 0.01);
@@ -145,7 +146,7 @@ fn pressure_slope_ratio(f: &Finished, gravity: f64) -> f64 {
         .map(|k| (mean[k][0] + mean[k][1]) / count[k])
         .collect();
     let phi: Vec<f64> = (0..bins).map(|k| mean[k][2] / count[k]).collect();
-    let (top, z_eq) = (top_of_bed(&z, &phi), f.summary.z_eq);
+    let (top, z_eq) = (top_of_bed(&z, &phi), f.summary.intruders[0].z_eq);
     // Two bed diameters from the bottom wall and the lid, and clear of the intruder.
     let fitted: Vec<usize> = (0..bins)
         .filter(|&k| z[k] > info.bins.z_lo + 2.0 * d && z[k] < top - 2.0 * d)
@@ -155,7 +156,7 @@ fn pressure_slope_ratio(f: &Finished, gravity: f64) -> f64 {
     // The box's xy-area [m²] (its sides are given in bed diameters).
     let area = f.scenario.domain[0] * d * f.scenario.domain[1] * d;
     // The tether's mean force on the bed over the window, from the intruder's own record.
-    let force = &f.summary.segregation_force;
+    let force = &f.summary.intruders[0].segregation_force;
     let spring = (force.mean - force.weight) / area;
     let below = |k: usize| f64::from(u8::from(z[k] < z_eq));
     let heights: Vec<f64> = fitted.iter().map(|&k| z[k]).collect();
@@ -292,7 +293,7 @@ fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
             let free: Vec<usize> = (0..p.len()).filter(|&i| p.is_free(i)).collect();
             let volume: f64 = free
                 .iter()
-                .filter(|&&i| p.id[i] != state.intruder_id)
+                .filter(|&&i| !state.intruder_ids.contains(&p.id[i]))
                 .map(|&i| 4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3))
                 .sum();
             // The bed's free spheres (the intruder took the place of a few) as the packing

@@ -38,6 +38,8 @@ pub enum ContactForce {
 /// One sample of the intruder.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct IntruderSample {
+    /// Which intruder of the run (0, 1, …, in the order of the scenario's placements).
+    pub intruder: u32,
     /// Simulated time [s].
     pub time: f64,
     /// Height of the intruder's centre `z_i` [m].
@@ -52,11 +54,13 @@ pub struct IntruderSample {
     pub segregation_force: f64,
 }
 
-/// Samples the intruder with stable id `id`, held by `tether` (or free in z with `None`).
+/// Samples intruder number `intruder` of the run, of stable id `id`, held by `tether` (or
+/// free in z with `None`).
 ///
 /// `g_z` is the system's gravity along −z and `m_i` the intruder's mass.
 pub fn sample_intruder(
     system: &System,
+    intruder: u32,
     id: u32,
     tether: Option<&Tether>,
     contact: ContactForce,
@@ -76,6 +80,7 @@ pub fn sample_intruder(
         None => (0.0, f64::NAN),
     };
     Ok(IntruderSample {
+        intruder,
         time: system.time(),
         z,
         spring_force,

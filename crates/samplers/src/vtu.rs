@@ -135,19 +135,19 @@ fn base64(bytes: &[u8]) -> String {
 
 /// Writes all particles of `system` to `path` (atomically), with point data `radius` [m],
 /// `velocity` [m/s], `angular_velocity` [rad/s], `force` [N] (contacts plus the flow's
-/// forces of the last step), `type` ([`ParticleType`]: 0 free, 1 wall, 2 the particle whose
-/// id is `intruder`) and the stable `id`. The time is stored as the field `TimeValue`.
+/// forces of the last step), `type` ([`ParticleType`]: 0 free, 1 wall, 2 the particles whose
+/// ids are in `intruders`) and the stable `id`. The time is stored as the field `TimeValue`.
 pub fn write_vtu(
     path: &Path,
     system: &System,
-    intruder: Option<u32>,
+    intruders: &[u32],
     encoding: VtuEncoding,
 ) -> Result<(), SamplerError> {
     let p = &system.particles;
     let n = p.len();
     let kind: Vec<i32> = (0..n)
         .map(|i| {
-            let kind = if Some(p.id[i]) == intruder {
+            let kind = if intruders.contains(&p.id[i]) {
                 ParticleType::Intruder
             } else if p.is_free(i) {
                 ParticleType::Free

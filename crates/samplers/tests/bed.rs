@@ -287,10 +287,11 @@ fn intruder_contact_force_balances_its_weight_at_rest() {
         stiffness: 100.0,
         anchor: p.position[i].z - 1e-4,
     };
-    let recorded = sample_intruder(s, id, Some(&tether), ContactForce::Recorded).unwrap();
+    let recorded = sample_intruder(s, 0, id, Some(&tether), ContactForce::Recorded).unwrap();
     // The last step ran without a forcing, so the engine's force is the contacts' alone.
     let net = sample_intruder(
         s,
+        0,
         id,
         Some(&tether),
         ContactForce::NetLessApplied(Vec3::ZERO),
@@ -303,7 +304,7 @@ fn intruder_contact_force_balances_its_weight_at_rest() {
     assert!((recorded.contact_force.z - weight).abs() < 0.01 * weight);
     assert!((recorded.spring_force + 100.0 * 1e-4).abs() < 1e-12);
     assert!((recorded.segregation_force - (100.0 * 1e-4 + weight)).abs() < 1e-12);
-    let free = sample_intruder(s, id, None, ContactForce::Recorded).unwrap();
+    let free = sample_intruder(s, 0, id, None, ContactForce::Recorded).unwrap();
     assert!(free.segregation_force.is_nan() && free.spring_force == 0.0);
-    assert!(sample_intruder(s, u32::MAX, None, ContactForce::Recorded).is_err());
+    assert!(sample_intruder(s, 0, u32::MAX, None, ContactForce::Recorded).is_err());
 }

@@ -41,7 +41,7 @@ fn vtk_reads_the_snapshot_in_both_encodings() {
     let dir = tempfile::tempdir().unwrap();
     for encoding in [VtuEncoding::Ascii, VtuEncoding::Base64] {
         let path = dir.path().join(format!("particles_{encoding:?}.vtu"));
-        write_vtu(&path, &system, Some(intruder), encoding).unwrap();
+        write_vtu(&path, &system, &[intruder], encoding).unwrap();
         let read = read_with_vtk(&path);
         let p = &system.particles;
         let n = p.len();

@@ -51,6 +51,12 @@ pub mod intruder {
     pub const SPRING_STIFFNESS: f64 = 100.0;
     /// z₀ / h [-] (a flow may choose another: the vertical silo's).
     pub const TETHER_HEIGHT: f64 = 0.5;
+    /// Intruders in one bed [-].
+    pub const COUNT: u64 = 1;
+    /// Most intruders in one bed [-].
+    pub const MAX_COUNT: u64 = 1000;
+    /// Least surface separation of two intruders, in bed diameters (docs/intruders.md).
+    pub const MIN_SEPARATION: f64 = 6.0;
 }
 
 /// `[time]` [s].

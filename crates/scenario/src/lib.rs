@@ -9,14 +9,15 @@
 
 pub mod defaults;
 pub mod flow;
+mod intruders;
 mod raw;
 mod resolve;
 
 pub use flow::{Chute, ControlledVelocity, Flow, FlowSpec, ProfileShape, WallDriven};
+pub use intruders::{IntruderSpec, Placement};
 pub use raw::{RawScenario, FORMAT_VERSION};
 pub use resolve::{
-    BedMaterial, Durations, EngineOptions, IntruderSpec, LidSpec, Sampling, Scenario,
-    TangentialScheme,
+    BedMaterial, Durations, EngineOptions, LidSpec, Sampling, Scenario, TangentialScheme,
 };
 
 use thiserror::Error;

@@ -116,6 +116,14 @@ pub struct RawIntruder {
     pub spring_stiffness: Option<f64>,
     /// Tether height z₀ / h above the bottom wall plane [-].
     pub tether_height: Option<f64>,
+    /// Intruders at `tether_height`, spread in x–y [-] (default 1).
+    pub count: Option<u64>,
+    /// One intruder at each of these heights z₀ / h [-], spread in x–y (instead of
+    /// `tether_height` and `count`).
+    pub tether_heights: Option<Vec<f64>>,
+    /// The least surface-to-surface distance between two intruders, periodic images
+    /// included, in bed diameters.
+    pub min_separation: Option<f64>,
 }
 
 /// `[time]`: the time step and the durations of the phases [s].

@@ -3,6 +3,7 @@
 use crate::defaults;
 use crate::flow::Flow;
 use crate::raw::*;
+use crate::IntruderSpec;
 use crate::{Number, ScenarioError};
 use serde::Serialize;
 
@@ -32,19 +33,6 @@ pub struct LidSpec {
     pub mass: f64,
     /// c / A once sheared [Pa s/m].
     pub damping: f64,
-}
-
-/// The intruder and its tether.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
-pub struct IntruderSpec {
-    /// R [-].
-    pub size_ratio: f64,
-    /// R_ρ [-].
-    pub density_ratio: f64,
-    /// k [N/m].
-    pub spring_stiffness: f64,
-    /// z₀ / h [-].
-    pub tether_height: f64,
 }
 
 /// Time step and phase durations [s].
@@ -242,30 +230,6 @@ impl RawScenario {
                 None
             }
         };
-        let i = &self.intruder;
-        let intruder = IntruderSpec {
-            size_ratio: positive(
-                "intruder.size_ratio",
-                i.size_ratio.unwrap_or(defaults::intruder::SIZE_RATIO),
-            )?,
-            density_ratio: positive(
-                "intruder.density_ratio",
-                i.density_ratio.unwrap_or(defaults::intruder::DENSITY_RATIO),
-            )?,
-            spring_stiffness: non_negative(
-                "intruder.spring_stiffness",
-                i.spring_stiffness
-                    .unwrap_or(defaults::intruder::SPRING_STIFFNESS),
-            )?,
-            tether_height: within(
-                "intruder.tether_height",
-                i.tether_height
-                    .unwrap_or(flow.spec().default_tether_height()),
-                0.0,
-                1.0,
-                "a fraction of the depth",
-            )?,
-        };
         let d = &self.domain;
         let domain = [
             positive(
@@ -275,39 +239,12 @@ impl RawScenario {
             positive("domain.width", d.width.unwrap_or(defaults::domain::WIDTH))?,
             positive("domain.depth", d.depth.unwrap_or(defaults::domain::DEPTH))?,
         ];
-        // Periodic images of the intruder must not meet, nor feel each other through one
-        // layer of bed: at least the intruder diameter plus four bed diameters.
-        let r = intruder.size_ratio.max(1.0);
-        for (k, name) in [(0, "domain.length"), (1, "domain.width")] {
-            if domain[k] < r + 4.0 || domain[k] < 6.0 {
-                return Err(ScenarioError::invalid(
-                    name,
-                    Number(domain[k]),
-                    format!("the box is too thin for an intruder of R = {}: it needs at least {} bed diameters", intruder.size_ratio, (r + 4.0).max(6.0)),
-                ));
-            }
-        }
-        // The intruder must fit between the walls with at least two bed layers either side.
-        let half = 0.5 * intruder.size_ratio;
-        let (below, above) = (
-            intruder.tether_height * domain[2] - half,
-            (1.0 - intruder.tether_height) * domain[2] - half,
-        );
-        if below < 2.0
-            || (flow.has_top_wall() && above < 2.0)
-            || (!flow.has_top_wall() && above < 0.0)
-        {
-            return Err(ScenarioError::invalid(
-                "intruder.tether_height",
-                Number(intruder.tether_height),
-                format!(
-                    "an intruder of R = {} tethered at z₀ = {:.1} d in a bed {} d deep does not fit with two bed layers between it and the walls",
-                    intruder.size_ratio,
-                    intruder.tether_height * domain[2],
-                    domain[2]
-                ),
-            ));
-        }
+        let intruder = crate::intruders::resolve(
+            &self.intruder,
+            flow.spec().default_tether_height(),
+            domain,
+            flow.has_top_wall(),
+        )?;
         let t = &self.time;
         let time = Durations {
             time_step: positive(
@@ -513,12 +450,7 @@ impl Scenario {
                 mass: self.lid.map(|l| l.mass),
                 damping: self.lid.map(|l| l.damping),
             },
-            intruder: RawIntruder {
-                size_ratio: Some(self.intruder.size_ratio),
-                density_ratio: Some(self.intruder.density_ratio),
-                spring_stiffness: Some(self.intruder.spring_stiffness),
-                tether_height: Some(self.intruder.tether_height),
-            },
+            intruder: crate::intruders::to_raw(&self.intruder),
             time: RawTime {
                 time_step: Some(self.time.time_step),
                 settling: Some(self.time.settling),

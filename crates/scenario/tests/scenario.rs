@@ -15,7 +15,7 @@ fn a_minimal_file_gets_the_papers_defaults_and_round_trips() {
         assert_eq!(parse(&s.to_toml()).unwrap(), s, "{flow}");
     }
     let silo = parse("version = 1\n[flow]\ntype = \"wall-driven\"\nangle = 90\n").unwrap();
-    assert_eq!(silo.intruder.tether_height, 0.25);
+    assert_eq!(silo.intruder.tether_heights, vec![0.25]);
     assert_eq!(silo.flow.gravity()[2], 0.0);
 }
 
@@ -129,4 +129,52 @@ fn quick_keeps_the_intruder_fitting() {
             "R = {r}"
         );
     }
+}
+
+/// Several intruders sit on the x–y lattice of largest periodic spacing, each at its
+/// height; the resolved form reads back to the same intruders.
+#[test]
+fn several_intruders_are_spread_in_x_and_y_and_round_trip() {
+    let four = parse("version = 1\n[intruder]\ncount = 4\n").unwrap();
+    let places = four.intruder.placements(30.0, 20.0);
+    let sites: Vec<(f64, f64, f64)> = places.iter().map(|p| (p.x, p.y, p.tether_height)).collect();
+    // 2 × 2 in a 30 d × 20 d box: spacing min(15, 10) = 10 d, the most any lattice gives.
+    assert_eq!(
+        sites,
+        vec![
+            (7.5, 5.0, 0.5),
+            (22.5, 5.0, 0.5),
+            (7.5, 15.0, 0.5),
+            (22.5, 15.0, 0.5)
+        ]
+    );
+    assert_eq!(
+        four.intruder.closest_approach(four.domain),
+        8.0,
+        "10 d less R = 2"
+    );
+    assert_eq!(parse(&four.to_toml()).unwrap(), four);
+    assert!(four.to_toml().contains("count = 4"));
+
+    let heights = parse("version = 1\n[intruder]\ntether_heights = [0.3, 0.5, 0.7]\n").unwrap();
+    let places = heights.intruder.placements(30.0, 20.0);
+    // 3 × 1 (spacing 10 d, no empty site) rather than 2 × 2 (also 10 d, one empty).
+    assert_eq!(
+        places.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>(),
+        vec![(5.0, 10.0), (15.0, 10.0), (25.0, 10.0)]
+    );
+    assert_eq!(
+        places.iter().map(|p| p.tether_height).collect::<Vec<_>>(),
+        vec![0.3, 0.5, 0.7]
+    );
+    assert_eq!(parse(&heights.to_toml()).unwrap(), heights);
+
+    let one = parse("version = 1\n").unwrap();
+    let middle = one.intruder.placements(15.0, 10.0);
+    assert_eq!((middle[0].x, middle[0].y), (7.5, 5.0));
+    assert_eq!(one.intruder.closest_approach(one.domain), f64::INFINITY);
+    // Closer than the default separation is refused, unless the user lowers it.
+    let close = "version = 1\n[domain]\nlength = 15\nwidth = 10\n[intruder]\ncount = 4\n";
+    assert!(error(close).contains("come within 3.00 d"));
+    assert!(parse(&format!("{close}min_separation = 2.5\n")).is_ok());
 }
