@@ -24,9 +24,9 @@ pub mod table;
 pub use averaging::{AveragedProfile, Smoothing};
 pub use error::AnalysisError;
 pub use recorder::Recorder;
-pub use run_dir::{IntruderInfo, RunDir, RunInfo, SampleCounts};
+pub use run_dir::{IntruderInfo, RunDir, RunInfo, SampleCounts, TargetOutcome};
 pub use statistics::{mean_estimate, MeanEstimate};
 pub use summary::{
-    analyze, AnalysisOptions, IntruderSummary, PooledForce, SegregationForce, Summary,
-    STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
+    analyze, pooled_series, AnalysisOptions, IntruderSummary, PooledForce, SegregationForce,
+    Summary, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
 };

@@ -67,6 +67,23 @@ pub struct RunInfo {
     /// the averaging window [m]; absent in run directories of older versions.
     #[serde(default)]
     pub flow_depth: Option<f64>,
+    /// For a run to a target error, how its averaging window ended.
+    #[serde(default)]
+    pub target: Option<TargetOutcome>,
+}
+
+/// How the averaging window of a run to a target error ended.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TargetOutcome {
+    /// The target for F_seg's standard error [N].
+    pub target_error: f64,
+    /// The largest standard error of F_seg (of each lone intruder, and of the pooled force
+    /// of each height with several) when the window ended [N].
+    pub error: f64,
+    /// Whether `error` met the target; else the longest window was reached.
+    pub met: bool,
+    /// The window's length [s].
+    pub averaging: f64,
 }
 
 /// One intruder of a run.

@@ -13,7 +13,9 @@ use serde::Serialize;
 
 use crate::averaging::{average_profiles, interpolate, AveragedProfile, Smoothing};
 use crate::recorder::Recorder;
-use crate::run_dir::{write_json, RunDir, RunInfo, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW};
+use crate::run_dir::{
+    write_json, RunDir, RunInfo, TargetOutcome, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW,
+};
 use crate::statistics::{drift, mean_estimate, MeanEstimate};
 use crate::table::{Column, Table};
 use crate::AnalysisError;
@@ -183,6 +185,9 @@ pub struct Window {
     pub lid_drift: f64,
     /// The kinetic energy's drift over the window, relative to its mean [-].
     pub kinetic_energy_drift: f64,
+    /// For a run to a target error: how its window ended; absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub target: Option<TargetOutcome>,
 }
 
 /// How the profiles were averaged.
@@ -372,6 +377,7 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             intruder_samples: per_intruder,
             lid_drift,
             kinetic_energy_drift,
+            target: info.target.clone(),
         },
         averaging: Averaging {
             raw_bin_width: info.bins.width,
@@ -571,6 +577,15 @@ fn smoothing_check(c: &Context, bed: &Bed, z_eq: f64, local: &Local, warnings: &
     }
 }
 
+/// The mean of several intruders' series at each sample time, as long as the shortest.
+pub fn pooled_series(series: &[&[f64]]) -> Vec<f64> {
+    let length = series.iter().map(|s| s.len()).min().unwrap_or(0);
+    let n = series.len() as f64;
+    (0..length)
+        .map(|t| series.iter().map(|s| s[t]).sum::<f64>() / n)
+        .collect()
+}
+
 /// Pools the intruders of each tether height that holds two or more: the mean of their
 /// series at each sample time.
 fn pooled_forces(
@@ -590,11 +605,8 @@ fn pooled_forces(
             if members.len() < 2 {
                 return None;
             }
-            let length = members.iter().map(|&k| series[k].len()).min()?;
             let n = members.len() as f64;
-            let mean: Vec<f64> = (0..length)
-                .map(|t| members.iter().map(|&k| series[k][t]).sum::<f64>() / n)
-                .collect();
+            let mean = pooled_series(&members.iter().map(|&k| &series[k][..]).collect::<Vec<_>>());
             let estimate = mean_estimate(&mean, c.info.intruder_interval)?;
             let weight = members
                 .iter()

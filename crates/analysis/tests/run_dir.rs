@@ -59,6 +59,7 @@ fn info() -> RunInfo {
         steady_state_warning: None,
         recorded: None,
         flow_depth: None,
+        target: None,
     }
 }
 

@@ -100,8 +100,14 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 .unwrap_or_else(|| fresh_run_dir(&PathBuf::from("runs").join(name)));
             let (run, system, state, lock) =
                 runner::start(&scenario, &dir, &args.limits.limits()).context(source)?;
+            let target = scenario.time.target_error.map_or(String::new(), |e| {
+                format!(
+                    " (up to {:.2} s to reach F_seg ± {e:.2e} N)",
+                    state.max_end_step as f64 * scenario.time.time_step
+                )
+            });
             eprintln!(
-                "{} flow, R = {}: {} particles, {:.2} s simulated in {}",
+                "{} flow, R = {}: {} particles, {:.2} s simulated{target} in {}",
                 scenario.flow.name(),
                 scenario.intruder.size_ratio,
                 system.particles.len(),
@@ -134,6 +140,8 @@ pub fn run(args: RunArgs) -> Result<Ended> {
     let mut progress = |p: Progress| {
         let elapsed = started.elapsed().as_secs_f64().max(1e-9);
         let rate = (p.step - start_step) as f64 / elapsed;
+        // A run to a target error moves its end on.
+        bar.set_length(p.end_step);
         bar.set_position(p.step);
         bar.set_message(format!(
             "{} t = {:.3} s, {:.0} steps/s",

@@ -38,6 +38,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         steady_state_warning: None,
         recorded: None,
         flow_depth: None,
+        target: None,
     })
     .unwrap();
     let intruder = (0..1000)

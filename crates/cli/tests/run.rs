@@ -463,3 +463,118 @@ fn several_intruders_are_placed_sampled_and_summarized_each() {
     );
     resume_to_the_same_result(&parts, &whole);
 }
+
+/// `time.target_error`: the window grows by a tenth of `averaging` at a time and ends at the
+/// first check whose F_seg error meets the target. A fixed 0.15 s window of the same run is
+/// the reference: its tables, cut at that check, are the target run's, and the errors of its
+/// prefixes say which check meets a target taken from them.
+#[test]
+fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
+    use segforce_analysis::{mean_estimate, Recorder, RunDir};
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: String| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path
+    };
+    let fixed = write(
+        "fixed.toml",
+        SCENARIO.replace("averaging = 0.05", "averaging = 0.15"),
+    );
+    let long = dir.path().join("long");
+    let out = segforce(&["run", fixed.to_str().unwrap(), "-o", long.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let reference = RunDir::new(&long);
+    let info = reference.read_run_info().unwrap();
+    let samples = Recorder::read_raw(&reference).unwrap().intruder;
+    let window: Vec<_> = samples
+        .iter()
+        .filter(|s| s.time >= info.steady_start)
+        .collect();
+    // The checks: after 0.05 s, then every 0.005 s (500 steps, 50 samples) up to 0.15 s.
+    let error_after = |samples: usize| {
+        let series: Vec<f64> = window[..samples]
+            .iter()
+            .map(|s| s.segregation_force)
+            .collect();
+        let e = mean_estimate(&series, info.intruder_interval).unwrap();
+        e.stderr.max(e.block_stderr)
+    };
+    let checks: Vec<usize> = (0..=20).map(|c| 501 + 50 * c).collect();
+    let errors: Vec<f64> = checks.iter().map(|&n| error_after(n)).collect();
+    let target = errors[12];
+    let first = errors.iter().position(|&e| e <= target).unwrap();
+    eprintln!("errors at the checks {errors:?}: target {target:.4e} N first met at check {first}");
+    let to_target = write(
+        "target.toml",
+        SCENARIO.replace(
+            "averaging = 0.05",
+            &format!("averaging = 0.05\ntarget_error = {target:e}\nmax_averaging = 0.15"),
+        ),
+    );
+    let short = dir.path().join("short");
+    let out = segforce(&[
+        "run",
+        to_target.to_str().unwrap(),
+        "-o",
+        short.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&short.join("summary.json"))).unwrap();
+    let outcome = &summary["window"]["target"];
+    assert_eq!(outcome["met"], true, "{outcome}");
+    let averaging = outcome["averaging"].as_f64().unwrap();
+    assert!(
+        (averaging - (0.05 + 0.005 * first as f64)).abs() < 1e-9,
+        "{averaging} s"
+    );
+    assert_eq!(outcome["error"].as_f64().unwrap(), errors[first]);
+    // The target run is the fixed run cut at that check.
+    let cut = |path: &Path, rows: usize| -> Vec<String> {
+        read(path).lines().take(rows).map(str::to_owned).collect()
+    };
+    let rows = read(&short.join("intruder.csv")).lines().count();
+    assert_eq!(
+        rows,
+        samples.len() - window.len() + checks[first] + 1,
+        "header and rows"
+    );
+    assert_eq!(
+        cut(&short.join("intruder.csv"), rows),
+        cut(&long.join("intruder.csv"), rows)
+    );
+    // Never met: the longest window, said so.
+    let never = write(
+        "never.toml",
+        SCENARIO.replace(
+            "averaging = 0.05",
+            "averaging = 0.05\ntarget_error = 1e-12\nmax_averaging = 0.06",
+        ),
+    );
+    let capped = dir.path().join("capped");
+    let out = segforce(&[
+        "run",
+        never.to_str().unwrap(),
+        "-o",
+        capped.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&capped.join("summary.json"))).unwrap();
+    assert_eq!(summary["window"]["target"]["met"], false);
+    assert!((summary["window"]["target"]["averaging"].as_f64().unwrap() - 0.06).abs() < 1e-9);
+    assert!(read(&capped.join("log.txt")).contains("has not met, at the longest window"));
+}

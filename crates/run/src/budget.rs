@@ -103,7 +103,7 @@ impl Cost {
 /// The cost of running `scenario`, from its box, durations and sampling intervals.
 pub fn cost(scenario: &Scenario) -> Cost {
     let particles = bed_builder(scenario).particle_estimate();
-    let sheared = scenario.time.transient + scenario.time.averaging;
+    let sheared = scenario.time.transient + scenario.time.max_averaging;
     let s = &scenario.sampling;
     let bins = defaults::sampling::PROFILE_SPAN * scenario.domain[2] / s.bin_width;
     // The intruder's seven columns; per snapshot each bin's fields, its height and time,

@@ -19,6 +19,7 @@ pub mod sampling;
 pub mod setup;
 pub mod state;
 pub mod steady;
+pub mod target;
 
 pub use budget::{cost, Cost, Limits};
 pub use files::{

@@ -6,6 +6,7 @@ use crate::phase::{self, follow_depth, forcing, settled_kinetic_energy, start_sh
 use crate::sampling::sample;
 use crate::state::RunState;
 use crate::steady::steady_state;
+use crate::target::extend_to_target;
 use crate::RunError;
 use segforce_analysis::{analyze, AnalysisOptions, IntruderInfo, RunDir, RunInfo, Summary};
 use segforce_engine::System;
@@ -57,7 +58,10 @@ pub fn run(
     let mut flow = forcing(scenario, state, system);
     let mut flow_phase = Phase::at(state, system.step);
     let _spinning = segforce_engine::SpinningWorkers::start();
-    while system.step < state.end_step {
+    loop {
+        if system.step >= state.end_step && !extend_to_target(scenario, state, system, run)? {
+            break;
+        }
         if system.step == state.shear_start_step && state.depth.is_nan() {
             let settled = settled_kinetic_energy(scenario, system);
             start_shear(scenario, state, system);
@@ -190,6 +194,7 @@ pub fn run(
         }),
         recorded: Some(state.recorder.counts()),
         flow_depth: Some(state.depth),
+        target: state.target.clone(),
     })?;
     let summary = analyze(run, &AnalysisOptions::default())?;
     for warning in &summary.warnings {

@@ -1,7 +1,7 @@
 //! The runner's state beside the engine's.
 
 use crate::steady::SteadyState;
-use segforce_analysis::Recorder;
+use segforce_analysis::{Recorder, TargetOutcome};
 use segforce_samplers::{BinGrid, Tether};
 use segforce_scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -25,7 +25,12 @@ pub struct RunState {
     pub anchors: Vec<f64>,
     pub shear_start_step: u64,
     pub averaging_start_step: u64,
+    /// The window's end so far: a run to a target error moves it on, up to `max_end_step`.
     pub end_step: u64,
+    /// The end of the longest window (`end_step` without a target error).
+    pub max_end_step: u64,
+    /// How a run to a target error ended its window; None before, or without a target.
+    pub target: Option<TargetOutcome>,
     /// Steps between samples.
     pub intruder_every: u64,
     pub profile_every: u64,

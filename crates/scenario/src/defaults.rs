@@ -66,6 +66,12 @@ pub mod time {
     pub const SHEAR_RAMP: f64 = 0.05;
     pub const TRANSIENT: f64 = 1.0;
     pub const AVERAGING: f64 = 2.0;
+    /// With a target error and no `max_averaging`, the window may grow to this many times
+    /// `averaging` [-].
+    pub const MAX_AVERAGING_FACTOR: f64 = 10.0;
+    /// A run to a target error checks its error this often, as a fraction of `averaging`
+    /// [-].
+    pub const TARGET_CHECK_FRACTION: f64 = 0.1;
     /// The most steps a run may take (settling, transient and averaging together): 1e9 steps
     /// of the study's bed are months of this machine.
     pub const MAX_STEPS: f64 = 1e9;

@@ -139,8 +139,12 @@ pub struct RawTime {
     pub shear_ramp: Option<f64>,
     /// Transient after shear starts, discarded [s].
     pub transient: Option<f64>,
-    /// Averaging window [s].
+    /// Averaging window [s]; with `target_error`, the least one.
     pub averaging: Option<f64>,
+    /// Extend the averaging window until F_seg's standard error is at most this [N].
+    pub target_error: Option<f64>,
+    /// The longest averaging window a run to `target_error` may take [s].
+    pub max_averaging: Option<f64>,
 }
 
 /// `[sampling]`: what is sampled and how often.

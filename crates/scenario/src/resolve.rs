@@ -42,7 +42,13 @@ pub struct Durations {
     pub settling: f64,
     pub shear_ramp: f64,
     pub transient: f64,
+    /// The averaging window; with a target error, the least one.
     pub averaging: f64,
+    /// F_seg's standard error [N] at which a run ends its averaging window, checked every
+    /// tenth of `averaging` once `averaging` has passed; None for a fixed window.
+    pub target_error: Option<f64>,
+    /// The longest averaging window (`averaging` without a target error).
+    pub max_averaging: f64,
 }
 
 /// Sampling intervals.
@@ -246,7 +252,7 @@ impl RawScenario {
             flow.has_top_wall(),
         )?;
         let t = &self.time;
-        let time = Durations {
+        let mut time = Durations {
             time_step: positive(
                 "time.time_step",
                 t.time_step.unwrap_or(defaults::time::TIME_STEP),
@@ -267,10 +273,40 @@ impl RawScenario {
                 "time.averaging",
                 t.averaging.unwrap_or(defaults::time::AVERAGING),
             )?,
+            target_error: t
+                .target_error
+                .map(|e| positive("time.target_error", e))
+                .transpose()?,
+            max_averaging: 0.0,
+        };
+        time.max_averaging = match (time.target_error, t.max_averaging) {
+            (None, Some(_)) => {
+                return Err(ScenarioError::invalid(
+                    "time.max_averaging",
+                    Number(t.max_averaging.unwrap_or_default()),
+                    "bounds a run to a target error: give time.target_error too",
+                ))
+            }
+            (None, None) => time.averaging,
+            (Some(_), None) => defaults::time::MAX_AVERAGING_FACTOR * time.averaging,
+            (Some(_), Some(max)) => {
+                let max = positive("time.max_averaging", max)?;
+                if max < time.averaging {
+                    return Err(ScenarioError::invalid(
+                        "time.max_averaging",
+                        Number(max),
+                        format!(
+                            "is shorter than time.averaging = {} s",
+                            Number(time.averaging)
+                        ),
+                    ));
+                }
+                max
+            }
         };
         // A run must end: refuse a time step or durations that imply more steps than any run
         // could take (a typing slip such as 1e-300 s or 1e12 s), before anything runs.
-        let steps = (time.settling + time.transient + time.averaging) / time.time_step;
+        let steps = (time.settling + time.transient + time.max_averaging) / time.time_step;
         if steps.is_nan() || steps > defaults::time::MAX_STEPS {
             return Err(ScenarioError::invalid(
                 "time.time_step",
@@ -278,7 +314,7 @@ impl RawScenario {
                 format!(
                     "the phases ({} s in all) would take {steps:.3e} steps, more than the {:.0e} \
                      a run may take",
-                    time.settling + time.transient + time.averaging,
+                    time.settling + time.transient + time.max_averaging,
                     defaults::time::MAX_STEPS
                 ),
             ));
@@ -457,6 +493,8 @@ impl Scenario {
                 shear_ramp: Some(self.time.shear_ramp),
                 transient: Some(self.time.transient),
                 averaging: Some(self.time.averaging),
+                target_error: self.time.target_error,
+                max_averaging: self.time.target_error.map(|_| self.time.max_averaging),
             },
             sampling: RawSampling {
                 intruder_interval: Some(self.sampling.intruder_interval),
@@ -504,6 +542,15 @@ impl Scenario {
         s.time.shear_ramp = self.time.shear_ramp.min(0.02);
         s.time.transient = self.time.transient.min(0.1);
         s.time.averaging = self.time.averaging.min(0.2);
+        s.time.max_averaging = s.time.averaging
+            * (self.time.max_averaging / self.time.averaging)
+                .min(defaults::time::MAX_AVERAGING_FACTOR);
+        // As many intruders as the small box holds apart.
+        while s.intruder.count() > 1
+            && s.intruder.closest_approach(s.domain) < s.intruder.min_separation
+        {
+            s.intruder.tether_heights.pop();
+        }
         s.sampling.profile_interval = self.sampling.profile_interval.min(0.01);
         s.sampling.snapshot_interval = if self.sampling.snapshot_interval > 0.0 {
             0.1
