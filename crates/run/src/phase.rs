@@ -197,3 +197,61 @@ pub fn follow_measured_flow(profile: &segforce_samplers::Profile, system: &mut S
         system.set_reference_flow(Some(ReferenceFlow { z, u }));
     }
 }
+
+/// The largest inertial number of a dense flow here: the top of the study's range
+/// (0.004 to 0.44, paper §2.3), rounded up.
+const DENSE_INERTIAL_NUMBER: f64 = 0.5;
+
+/// Why a bed between a lid at `overburden_pressure` P₀ [Pa] and the bottom wall cannot flow
+/// steadily as a dense flow, if it cannot: its weight along the flow per area `weight_x` [Pa]
+/// exceeds what friction at both walls can hold while the flow stays dense, μ P₀ at the lid
+/// and μ (P₀ + `weight_z`) at the bottom (`weight_z` its weight along −z per area), with μ the
+/// reference μ(I) (docs/model.md §6) at I = 0.5, 0.58. No dense shear profile balances it, and
+/// the bed accelerates.
+pub fn runaway(weight_x: f64, weight_z: f64, overburden_pressure: f64) -> Option<String> {
+    let mu = segforce_model::rheology::MuIRheology::default().friction(DENSE_INERTIAL_NUMBER);
+    let held = mu * (2.0 * overburden_pressure + weight_z);
+    (weight_x.abs() > held).then(|| {
+        format!(
+            "WARNING: the bed's weight along the flow, {:.2} kPa per area, is more than friction \
+             at both walls can hold at P0 = {overburden_pressure} Pa while the flow stays dense \
+             ({:.2} kPa at mu = {mu:.2}, the reference mu(I) at I = {DENSE_INERTIAL_NUMBER}): the \
+             bed will accelerate instead of reaching a steady state; lower the gravity along \
+             the flow or raise P0",
+            weight_x.abs() / 1e3,
+            held / 1e3
+        )
+    })
+}
+
+/// [`runaway`] for the run's bed, once the shear has started.
+pub fn runaway_warning(scenario: &Scenario, system: &System) -> Option<String> {
+    let p0 = scenario.flow.overburden_pressure()?;
+    let p = &system.particles;
+    let mass: f64 = (0..p.len())
+        .filter(|&i| p.is_free(i))
+        .map(|i| p.mass[i])
+        .sum();
+    let l = system.domain.hi - system.domain.lo;
+    let [gx, _, gz] = scenario.flow.gravity();
+    let per_area = mass / (l.x * l.y);
+    runaway(per_area * gx, per_area * -gz, p0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::runaway;
+
+    /// The vertical silo of 40 d at P0 = 1500 Pa (ρ φ h ≈ 280 kg/m², as built): at
+    /// g = 9.81 m/s² along the flow its weight (2.75 kPa) is more than μ 2 P0 = 1.75 kPa; at
+    /// 3 m/s² (0.84 kPa) it is not.
+    #[test]
+    fn a_silo_too_heavy_for_its_walls_is_named() {
+        let per_area = 280.0;
+        assert!(runaway(per_area * 9.81, 0.0, 1500.0).is_some_and(|w| w.contains("accelerate")));
+        assert!(runaway(per_area * 3.0, 0.0, 1500.0).is_none());
+        // Tilted, the bed's weight along z presses the bottom wall: 45° at 9.81 holds.
+        let g = 9.81 * std::f64::consts::FRAC_1_SQRT_2;
+        assert!(runaway(per_area * g, per_area * g, 1500.0).is_none());
+    }
+}

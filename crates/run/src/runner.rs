@@ -75,6 +75,9 @@ pub fn run(
                     anchors(state, scenario.bed.diameter, 2)
                 ),
             )?;
+            if let Some(warning) = phase::runaway_warning(scenario, system) {
+                log(run, &warning)?;
+            }
             let span = defaults::sampling::PROFILE_SPAN * scenario.domain[2];
             if state.depth > span * scenario.bed.diameter {
                 log(
