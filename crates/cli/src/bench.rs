@@ -38,6 +38,12 @@ pub struct BenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
+    /// Instead of the bench bed: from the checkpoint of this run (stopped part-way with
+    /// `segforce run --stop-at-step`), time --steps of the bare engine step and then of the
+    /// run's own loop (samplers, profiles, tether, lid, checkpoints), on the same state and
+    /// threads. The run directory is only read.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["particles", "tile_cache", "export_liggghts", "prepare_steps", "seed"])]
+    run: Option<PathBuf>,
     #[command(flatten)]
     limits: crate::limits::LimitArgs,
 }
@@ -70,6 +76,13 @@ fn check_export_folder(dir: &std::path::Path) -> Result<()> {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(dir) = &args.run {
+        let threads = crate::worker_threads(args.threads);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()?;
+        return pool.install(|| production(&args, dir, threads));
+    }
     if let Some(dir) = &args.export_liggghts {
         check_export_folder(dir)?;
     }
@@ -173,6 +186,34 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             Some(bytes) => println!("peak memory: {:.1} MiB", bytes as f64 / (1024.0 * 1024.0)),
             None => println!("peak memory: unknown on this system"),
         }
+    }
+    Ok(())
+}
+
+/// `--run RUN_DIR`: the run's loop against the engine's step, back to back.
+fn production(args: &BenchArgs, dir: &std::path::Path, threads: usize) -> Result<()> {
+    let t =
+        segforce_run::time_production(dir, &args.limits.limits(), args.warmup_steps, args.steps)
+            .with_context(|| format!("bench --run {}", dir.display()))?;
+    let ratio = t.production / t.engine;
+    if args.json {
+        let value = serde_json::json!({
+            "particles": t.particles, "from_step": t.from_step, "steps": t.steps,
+            "threads": threads, "engine_particle_steps_per_second": t.engine,
+            "production_particle_steps_per_second": t.production, "production_over_engine": ratio,
+        });
+        println!("{value}");
+    } else {
+        println!(
+            "run {}: {} particles from step {}, {threads} thread(s), {} steps each",
+            dir.display(),
+            t.particles,
+            t.from_step,
+            t.steps
+        );
+        println!("engine step alone: {:.4e} particle-steps/s", t.engine);
+        println!("the run's loop:    {:.4e} particle-steps/s", t.production);
+        println!("run loop / engine: {ratio:.3}");
     }
     Ok(())
 }

@@ -51,6 +51,18 @@ fn terminate(mut child: std::process::Child) -> Option<i32> {
     child.wait().unwrap().code()
 }
 
+/// Runs segforce with `args` and checks its exit status, showing its stderr otherwise.
+fn exits_with(args: &[&str], code: i32) -> Output {
+    let out = segforce(args);
+    assert_eq!(
+        out.status.code(),
+        Some(code),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
@@ -58,12 +70,7 @@ fn read(path: &Path) -> String {
 /// Resumes the stopped run in `parts` to its end and checks that its tables, summary and
 /// resolved scenario are those of `whole`, a run that never stopped.
 fn resume_to_the_same_result(parts: &Path, whole: &Path) {
-    let out = segforce(&["run", "--resume", parts.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    exits_with(&["run", "--resume", parts.to_str().unwrap()], 0);
     for file in [
         "intruder.csv",
         "global.csv",
@@ -87,18 +94,16 @@ fn a_stopped_run_resumes_to_the_same_result() {
     std::fs::write(&scenario, SCENARIO).unwrap();
     let whole = dir.path().join("whole");
     let parts = dir.path().join("parts");
-    let out = segforce(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "-o",
-        whole.to_str().unwrap(),
-        "--threads",
-        "2",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            whole.to_str().unwrap(),
+            "--threads",
+            "2",
+        ],
+        0,
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("F_seg"));
     // Stopped twice: in settling and in the averaging window.
@@ -260,27 +265,19 @@ fn a_run_directory_belongs_to_one_run() {
     );
 
     let timed = dir.path().join("timed");
-    let out = segforce(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "-o",
-        timed.to_str().unwrap(),
-        "--max-wall-time",
-        "0.5",
-    ]);
-    assert_eq!(
-        out.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            timed.to_str().unwrap(),
+            "--max-wall-time",
+            "0.5",
+        ],
+        3,
     );
     assert!(read(&timed.join("log.txt")).contains("at its wall-time limit"));
-    let out = segforce(&["run", "--resume", timed.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    exits_with(&["run", "--resume", timed.to_str().unwrap()], 0);
     assert!(timed.join("summary.json").exists());
 }
 
@@ -375,18 +372,16 @@ fn progress_goes_to_the_log_without_a_terminal() {
     let scenario = dir.path().join("s.toml");
     std::fs::write(&scenario, SCENARIO).unwrap();
     let run = dir.path().join("run");
-    let out = segforce(&[
-        "run",
-        scenario.to_str().unwrap(),
-        "-o",
-        run.to_str().unwrap(),
-        "--log-progress",
-        "0.2",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            run.to_str().unwrap(),
+            "--log-progress",
+            "0.2",
+        ],
+        0,
     );
     let log = read(&run.join("log.txt"));
     let line = log
@@ -410,12 +405,7 @@ fn several_intruders_are_placed_sampled_and_summarized_each() {
     .unwrap();
     let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
     let scenario = scenario.to_str().unwrap();
-    let out = segforce(&["run", scenario, "-o", whole.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = exits_with(&["run", scenario, "-o", whole.to_str().unwrap()], 0);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
         stdout.contains("intruder 1") && stdout.contains("pooled"),
@@ -447,19 +437,16 @@ fn several_intruders_are_placed_sampled_and_summarized_each() {
     }
     assert_eq!(summary["pooled"][0]["intruders"], serde_json::json!([0, 1]));
     // Stopped in the transient and resumed: the same tables.
-    let out = segforce(&[
-        "run",
-        scenario,
-        "-o",
-        parts.to_str().unwrap(),
-        "--stop-at-step",
-        "27000",
-    ]);
-    assert_eq!(
-        out.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    exits_with(
+        &[
+            "run",
+            scenario,
+            "-o",
+            parts.to_str().unwrap(),
+            "--stop-at-step",
+            "27000",
+        ],
+        3,
     );
     resume_to_the_same_result(&parts, &whole);
 }
@@ -482,11 +469,9 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
         SCENARIO.replace("averaging = 0.05", "averaging = 0.15"),
     );
     let long = dir.path().join("long");
-    let out = segforce(&["run", fixed.to_str().unwrap(), "-o", long.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    exits_with(
+        &["run", fixed.to_str().unwrap(), "-o", long.to_str().unwrap()],
+        0,
     );
     let reference = RunDir::new(&long);
     let info = reference.read_run_info().unwrap();
@@ -517,16 +502,14 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
         ),
     );
     let short = dir.path().join("short");
-    let out = segforce(&[
-        "run",
-        to_target.to_str().unwrap(),
-        "-o",
-        short.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    exits_with(
+        &[
+            "run",
+            to_target.to_str().unwrap(),
+            "-o",
+            short.to_str().unwrap(),
+        ],
+        0,
     );
     let summary: serde_json::Value =
         serde_json::from_str(&read(&short.join("summary.json"))).unwrap();
@@ -561,20 +544,86 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
         ),
     );
     let capped = dir.path().join("capped");
-    let out = segforce(&[
-        "run",
-        never.to_str().unwrap(),
-        "-o",
-        capped.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    exits_with(
+        &[
+            "run",
+            never.to_str().unwrap(),
+            "-o",
+            capped.to_str().unwrap(),
+        ],
+        0,
     );
     let summary: serde_json::Value =
         serde_json::from_str(&read(&capped.join("summary.json"))).unwrap();
     assert_eq!(summary["window"]["target"]["met"], false);
     assert!((summary["window"]["target"]["averaging"].as_f64().unwrap() - 0.06).abs() < 1e-9);
     assert!(read(&capped.join("log.txt")).contains("has not met, at the longest window"));
+}
+
+/// `bench --run RUN_DIR` times the engine's step and the run's own loop from a stopped run's
+/// checkpoint, on a scratch copy: the run directory is left byte for byte as it was, and a
+/// checkpoint too near the run's end is refused with the numbers.
+#[test]
+fn bench_times_a_stopped_runs_loop_without_touching_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let stopped = dir.path().join("stopped");
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            stopped.to_str().unwrap(),
+            "--stop-at-step",
+            "27000",
+        ],
+        3,
+    );
+    let snapshot = |root: &Path| -> Vec<(String, Vec<u8>)> {
+        let mut files: Vec<_> = std::fs::read_dir(root)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.is_file())
+            .map(|p| (p.display().to_string(), std::fs::read(&p).unwrap()))
+            .collect();
+        files.sort();
+        files
+    };
+    let before = snapshot(&stopped);
+    let out = exits_with(
+        &[
+            "bench",
+            "--run",
+            stopped.to_str().unwrap(),
+            "--steps",
+            "1000",
+            "--warmup-steps",
+            "200",
+            "--json",
+        ],
+        0,
+    );
+    let timing: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(timing["from_step"], 27000);
+    for key in [
+        "engine_particle_steps_per_second",
+        "production_particle_steps_per_second",
+    ] {
+        assert!(timing[key].as_f64().unwrap() > 0.0, "{key}: {timing}");
+    }
+    assert_eq!(snapshot(&stopped), before, "the run directory is only read");
+    let out = segforce(&[
+        "bench",
+        "--run",
+        stopped.to_str().unwrap(),
+        "--steps",
+        "10000",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("at step 27000, 6000 steps from the run's end"),
+        "{stderr}"
+    );
 }

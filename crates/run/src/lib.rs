@@ -14,6 +14,7 @@
 pub mod budget;
 pub mod files;
 pub mod phase;
+pub mod production;
 pub mod runner;
 pub mod sampling;
 pub mod setup;
@@ -26,6 +27,7 @@ pub use files::{
     checkpoint_path, is_free, log, resume, start, RunLock, CHECKPOINT_FILE, LOCK_FILE, LOG_FILE,
     SCENARIO_FILE,
 };
+pub use production::{time_production, ProductionTiming};
 pub use runner::{run, Outcome, Progress, RunControl};
 pub use setup::build;
 pub use state::RunState;

@@ -21,11 +21,8 @@ pub enum SamplerError {
     #[error("{0}")]
     Invalid(String),
 
-    /// Writing a file failed.
-    #[error("{path}: {source}")]
-    Io {
-        path: String,
-        #[source]
-        source: std::io::Error,
-    },
+    /// Writing a file failed. The cause is part of the message, not of the error chain,
+    /// so that a one-line report names it once.
+    #[error("{path}: {cause}")]
+    Io { path: String, cause: std::io::Error },
 }

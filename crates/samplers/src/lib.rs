@@ -100,9 +100,9 @@ fn sphere_volume(radius: f64) -> f64 {
 /// Writes `bytes` to `path` atomically: into a temporary file in the same directory, flushed
 /// to disk, then renamed over `path`, so that a reader (or a crash) never sees half a file.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), SamplerError> {
-    let io = |source| SamplerError::Io {
+    let io = |cause| SamplerError::Io {
         path: path.display().to_string(),
-        source,
+        cause,
     };
     let name = path
         .file_name()

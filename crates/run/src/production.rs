@@ -1,0 +1,121 @@
+//! Timing the production loop of a run against the bare engine step on the same state:
+//! how much the samplers, the profiles, the tether, the lid and the checkpoints cost.
+
+use crate::files::{resume, CHECKPOINT_FILE, SCENARIO_FILE};
+use crate::phase::forcing;
+use crate::runner::{run, Outcome, RunControl};
+use crate::{Limits, RunError};
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+use std::time::Instant;
+
+/// Particle-steps per second of the two loops over the same steps.
+#[derive(Clone, Copy, Debug)]
+pub struct ProductionTiming {
+    pub particles: usize,
+    /// The step the run's checkpoint holds, where both start.
+    pub from_step: u64,
+    /// Steps timed in each.
+    pub steps: u64,
+    /// The engine's step alone, with the run's forcing [particle-steps/s].
+    pub engine: f64,
+    /// The run's loop: samples, profiles, checkpoints every `checkpoint_interval`
+    /// [particle-steps/s].
+    pub production: f64,
+}
+
+/// Steps between the runner's progress calls, which mark the production loop's timed part.
+const PROGRESS_EVERY: u64 = 200;
+
+/// Times `steps` steps after `warmup` untimed ones, first of the bare engine and then of the
+/// run's own loop, both from the checkpoint of the (stopped) run in `dir`, on a scratch copy:
+/// `dir` is only read. Both are rounded up to whole multiples of 200 steps; the run's loop
+/// is timed between its progress reports, over 200 steps fewer.
+pub fn time_production(
+    dir: &Path,
+    limits: &Limits,
+    warmup: u64,
+    steps: u64,
+) -> Result<ProductionTiming, RunError> {
+    let round = |n: u64| n.div_ceil(PROGRESS_EVERY).max(1) * PROGRESS_EVERY;
+    let (warmup, steps) = (round(warmup), round(steps));
+    let scratch = tempfile::tempdir().map_err(|e| {
+        RunError::Invalid(format!("cannot make a scratch folder for the timing: {e}"))
+    })?;
+    for name in [CHECKPOINT_FILE, SCENARIO_FILE] {
+        let from = dir.join(name);
+        if !from.exists() {
+            return Err(RunError::Invalid(format!(
+                "{} holds no {name}: time a run stopped part-way (`segforce run --stop-at-step`)",
+                dir.display()
+            )));
+        }
+        std::fs::copy(&from, scratch.path().join(name))
+            .map_err(|e| RunError::Invalid(format!("cannot copy {}: {e}", from.display())))?;
+    }
+    // The run's loop writes its snapshots there.
+    std::fs::create_dir(scratch.path().join("snapshots")).map_err(|e| {
+        RunError::Invalid(format!("cannot make a scratch folder for the timing: {e}"))
+    })?;
+    let (scenario, run_dir, mut system, mut state, _lock) = resume(scratch.path(), limits)?;
+    let from_step = system.step;
+    let end = from_step + warmup + steps;
+    if end > state.end_step {
+        return Err(RunError::Invalid(format!(
+            "the checkpoint in {} is at step {from_step}, {} steps from the run's end: fewer \
+             than the {} to warm up and time; stop the run earlier",
+            dir.display(),
+            state.end_step - from_step,
+            warmup + steps
+        )));
+    }
+    let particles = system.particles.len();
+    let rate = |seconds: f64| (particles as u64 * steps) as f64 / seconds;
+
+    let mut engine = system.clone();
+    let mut flow = forcing(&scenario, &state, &engine);
+    engine.run(warmup, &mut flow)?;
+    let started = Instant::now();
+    engine.run(steps, &mut flow)?;
+    let engine_rate = rate(started.elapsed().as_secs_f64());
+
+    // The runner reports progress at whole multiples of 200 steps; the stop comes first.
+    let mark = (from_step + warmup).next_multiple_of(PROGRESS_EVERY);
+    let last = (end - 1) / PROGRESS_EVERY * PROGRESS_EVERY;
+    let (mut marked, mut ended) = (None, None);
+    let mut progress = |p: crate::runner::Progress| {
+        if p.step == mark {
+            marked = Some(Instant::now());
+        }
+        if p.step == last {
+            ended = Some(Instant::now());
+        }
+    };
+    let interrupt = AtomicBool::new(false);
+    let outcome = run(
+        &scenario,
+        &run_dir,
+        &mut system,
+        &mut state,
+        RunControl {
+            interrupt: &interrupt,
+            stop_at_step: Some(end),
+            deadline: None,
+            progress: &mut progress,
+        },
+    )?;
+    let (Outcome::Stopped { .. }, Some(marked), Some(ended)) = (outcome, marked, ended) else {
+        return Err(RunError::Invalid(
+            "the run ended before its timed steps were done".into(),
+        ));
+    };
+    let production =
+        (particles as u64 * (last - mark)) as f64 / ended.duration_since(marked).as_secs_f64();
+    Ok(ProductionTiming {
+        particles,
+        from_step,
+        steps,
+        engine: engine_rate,
+        production,
+    })
+}
