@@ -192,6 +192,52 @@ fn last_bed_bin(mean: &[[f64; FIELD_COUNT]], z: &[f64], dz: f64, top: Option<f64
     last.unwrap_or(0)
 }
 
+/// The time average of snapshots of one bin grid, accumulated one snapshot at a time in the
+/// order given: each snapshot's values divided by the known count `snapshots` and added, so
+/// that a stream gives the bits a slice does.
+#[derive(Clone, Debug)]
+pub struct TimeMean {
+    z: Vec<f64>,
+    first_time: f64,
+    snapshots: usize,
+    added: usize,
+    mean: Vec<[f64; FIELD_COUNT]>,
+}
+
+impl TimeMean {
+    /// An empty mean of `snapshots` snapshots to come.
+    pub fn new(snapshots: usize) -> Self {
+        TimeMean {
+            z: Vec::new(),
+            first_time: f64::NAN,
+            snapshots,
+            added: 0,
+            mean: Vec::new(),
+        }
+    }
+
+    /// Adds one snapshot; its heights must be the first one's.
+    pub fn add(&mut self, profile: &Profile) -> Result<(), AnalysisError> {
+        if self.added == 0 {
+            self.z = profile.z.clone();
+            self.first_time = profile.time;
+            self.mean = vec![[0.0; FIELD_COUNT]; profile.z.len()];
+        } else if profile.z != self.z {
+            return Err(AnalysisError::Invalid(format!(
+                "the snapshot at t = {} s has other heights than the first",
+                profile.time
+            )));
+        }
+        for (m, point) in self.mean.iter_mut().zip(&profile.points) {
+            for (a, b) in m.iter_mut().zip(point.to_values()) {
+                *a += b / self.snapshots as f64;
+            }
+        }
+        self.added += 1;
+        Ok(())
+    }
+}
+
 /// Averages `profiles` (same heights, uniformly spaced, at least 3) over time, smooths in z
 /// and derives the columns above, for a bed of diameter `d` [m] and density `ρ` [kg/m³]
 /// whose top is the lid's mean plane `top` [m] (None: a free surface, found from the
@@ -204,10 +250,28 @@ pub fn average_profiles(
     bed_density: f64,
     top: Option<f64>,
 ) -> Result<AveragedProfile, AnalysisError> {
-    let first = profiles
-        .first()
-        .ok_or_else(|| AnalysisError::Invalid("no profile snapshot in the window".into()))?;
-    let z = first.z.clone();
+    let mut mean = TimeMean::new(profiles.len());
+    for profile in profiles {
+        mean.add(profile)?;
+    }
+    derive(&mean, smoothing, bed_diameter, bed_density, top)
+}
+
+/// [`average_profiles`] of the snapshots accumulated in `mean`.
+pub fn derive(
+    mean: &TimeMean,
+    smoothing: &Smoothing,
+    bed_diameter: f64,
+    bed_density: f64,
+    top: Option<f64>,
+) -> Result<AveragedProfile, AnalysisError> {
+    if mean.added == 0 {
+        return Err(AnalysisError::Invalid(
+            "no profile snapshot in the window".into(),
+        ));
+    }
+    debug_assert_eq!(mean.added, mean.snapshots, "a mean of every snapshot it expects");
+    let z = mean.z.clone();
     let n = z.len();
     if n < 3 {
         return Err(AnalysisError::Invalid(format!(
@@ -221,21 +285,9 @@ pub fn average_profiles(
             "profile heights are not uniformly spaced".into(),
         ));
     }
-    if let Some(p) = profiles.iter().find(|p| p.z != z) {
-        return Err(AnalysisError::Invalid(format!(
-            "the snapshot at t = {} s has other heights than the first",
-            p.time
-        )));
-    }
-    let mut mean = vec![[0.0; FIELD_COUNT]; n];
-    for profile in profiles {
-        for (m, point) in mean.iter_mut().zip(&profile.points) {
-            for (a, b) in m.iter_mut().zip(point.to_values()) {
-                *a += b / profiles.len() as f64;
-            }
-        }
-    }
-    let hi = last_bed_bin(&mean, &z, dz, top);
+    let mean_snapshots = mean.added;
+    let mean = &mean.mean;
+    let hi = last_bed_bin(mean, &z, dz, top);
     let bed = hi + 1;
     if bed < 3 {
         return Err(AnalysisError::Invalid(format!(
@@ -293,7 +345,7 @@ pub fn average_profiles(
         shear_stress_gradient,
         inertial_number,
         friction,
-        snapshots: profiles.len(),
+        snapshots: mean_snapshots,
         edge_bins: half_width.saturating_add(2),
     })
 }

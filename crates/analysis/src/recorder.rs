@@ -39,11 +39,20 @@ impl Recorder {
 
     /// Reads the raw tables back from the CSV files of `run`.
     pub fn read_raw(run: &RunDir) -> Result<Recorder, AnalysisError> {
-        Ok(Recorder {
-            intruder: read_intruder(run)?,
-            profiles: read_profiles(run)?,
-            global: read_global(run)?,
-        })
+        let mut recorder = Recorder::default();
+        each_intruder_sample(run, |s| {
+            recorder.intruder.push(s);
+            Ok(())
+        })?;
+        each_profile(run, |p| {
+            recorder.profiles.push(p);
+            Ok(())
+        })?;
+        each_global_sample(run, |g| {
+            recorder.global.push(g);
+            Ok(())
+        })?;
+        Ok(recorder)
     }
 }
 
@@ -68,42 +77,43 @@ fn intruder_table(samples: &[IntruderSample]) -> Table {
     }
 }
 
-fn read_intruder(run: &RunDir) -> Result<Vec<IntruderSample>, AnalysisError> {
+/// Streams the intruder table's samples, in order, to `each`; returns how many there are.
+pub fn each_intruder_sample(
+    run: &RunDir,
+    mut each: impl FnMut(IntruderSample) -> Result<(), AnalysisError>,
+) -> Result<usize, AnalysisError> {
     let path = run.csv_path(INTRUDER);
-    let table = Table::read_csv(&path)?;
-    let c = |name| table.require(name, &path);
-    let (intruder, time, z, spring, fx, fy, fz, segregation) = (
-        c("intruder")?,
-        c("time")?,
-        c("z")?,
-        c("spring_force")?,
-        c("contact_force_x")?,
-        c("contact_force_y")?,
-        c("contact_force_z")?,
-        c("segregation_force")?,
-    );
-    if let Some(k) = (0..table.rows()).find(|&k| {
-        !(intruder[k].fract() == 0.0 && (0.0..=f64::from(u32::MAX)).contains(&intruder[k]))
-    }) {
-        return Err(AnalysisError::table(
-            &path,
-            format!(
-                "row {}: intruder = {} is not an intruder's number",
-                k + 1,
-                intruder[k]
-            ),
-        ));
-    }
-    Ok((0..table.rows())
-        .map(|k| IntruderSample {
-            intruder: intruder[k] as u32,
-            time: time[k],
-            z: z[k],
-            spring_force: spring[k],
-            contact_force: Vec3::new(fx[k], fy[k], fz[k]),
-            segregation_force: segregation[k],
-        })
-        .collect())
+    let mut row = 0;
+    Table::for_each_row(
+        &path,
+        &[
+            "intruder",
+            "time",
+            "z",
+            "spring_force",
+            "contact_force_x",
+            "contact_force_y",
+            "contact_force_z",
+            "segregation_force",
+        ],
+        |v| {
+            row += 1;
+            if !(v[0].fract() == 0.0 && (0.0..=f64::from(u32::MAX)).contains(&v[0])) {
+                return Err(AnalysisError::table(
+                    &path,
+                    format!("row {row}: intruder = {} is not an intruder's number", v[0]),
+                ));
+            }
+            each(IntruderSample {
+                intruder: v[0] as u32,
+                time: v[1],
+                z: v[2],
+                spring_force: v[3],
+                contact_force: Vec3::new(v[4], v[5], v[6]),
+                segregation_force: v[7],
+            })
+        },
+    )
 }
 
 fn global_table(samples: &[GlobalSample]) -> Table {
@@ -125,28 +135,32 @@ fn global_table(samples: &[GlobalSample]) -> Table {
     }
 }
 
-fn read_global(run: &RunDir) -> Result<Vec<GlobalSample>, AnalysisError> {
-    let path = run.csv_path(GLOBAL);
-    let table = Table::read_csv(&path)?;
-    let c = |name| table.require(name, &path);
-    let (time, energy, contacts, bottom, height, top) = (
-        c("time")?,
-        c("kinetic_energy")?,
-        c("contacts")?,
-        c("bottom_wall_pressure")?,
-        c("top_wall_height")?,
-        c("top_wall_pressure")?,
-    );
-    Ok((0..table.rows())
-        .map(|k| GlobalSample {
-            time: time[k],
-            kinetic_energy: energy[k],
-            contacts: contacts[k] as u64,
-            bottom_wall_pressure: bottom[k],
-            top_wall_height: height[k],
-            top_wall_pressure: top[k],
-        })
-        .collect())
+/// Streams the global table's samples, in order, to `each`; returns how many there are.
+pub fn each_global_sample(
+    run: &RunDir,
+    mut each: impl FnMut(GlobalSample) -> Result<(), AnalysisError>,
+) -> Result<usize, AnalysisError> {
+    Table::for_each_row(
+        &run.csv_path(GLOBAL),
+        &[
+            "time",
+            "kinetic_energy",
+            "contacts",
+            "bottom_wall_pressure",
+            "top_wall_height",
+            "top_wall_pressure",
+        ],
+        |v| {
+            each(GlobalSample {
+                time: v[0],
+                kinetic_energy: v[1],
+                contacts: v[2] as u64,
+                bottom_wall_pressure: v[3],
+                top_wall_height: v[4],
+                top_wall_pressure: v[5],
+            })
+        },
+    )
 }
 
 /// Long format: one row per snapshot and height.
@@ -173,28 +187,39 @@ fn profile_table(profiles: &[Profile]) -> Table {
     Table { columns }
 }
 
-fn read_profiles(run: &RunDir) -> Result<Vec<Profile>, AnalysisError> {
-    let path = run.csv_path(PROFILES_RAW);
-    let table = Table::read_csv(&path)?;
-    let snapshot = table.require("snapshot", &path)?;
-    let time = table.require("time", &path)?;
-    let z = table.require("z", &path)?;
-    let fields = field_names()
-        .iter()
-        .map(|(name, _)| table.require(name, &path))
-        .collect::<Result<Vec<_>, _>>()?;
-    let mut profiles: Vec<Profile> = Vec::new();
-    for row in 0..table.rows() {
-        if row == 0 || snapshot[row] != snapshot[row - 1] {
-            profiles.push(Profile {
-                time: time[row],
-                ..Default::default()
-            });
+/// Streams the raw profile table's snapshots, in order and one at a time, to `each`;
+/// returns how many there are.
+pub fn each_profile(
+    run: &RunDir,
+    mut each: impl FnMut(Profile) -> Result<(), AnalysisError>,
+) -> Result<usize, AnalysisError> {
+    let names = field_names();
+    let mut columns = vec!["snapshot", "time", "z"];
+    columns.extend(names.iter().map(|(name, _)| name.as_str()));
+    let mut current: Option<(f64, Profile)> = None;
+    let mut snapshots = 0;
+    Table::for_each_row(&run.csv_path(PROFILES_RAW), &columns, |v| {
+        if current.as_ref().is_some_and(|(snapshot, _)| *snapshot != v[0]) {
+            let (_, done) = current.take().expect("checked above");
+            each(done)?;
         }
-        let profile = profiles.last_mut().expect("pushed above");
-        let values: [f64; FIELD_COUNT] = std::array::from_fn(|f| fields[f][row]);
-        profile.z.push(z[row]);
+        let (_, profile) = current.get_or_insert_with(|| {
+            snapshots += 1;
+            (
+                v[0],
+                Profile {
+                    time: v[1],
+                    ..Default::default()
+                },
+            )
+        });
+        let values: [f64; FIELD_COUNT] = std::array::from_fn(|f| v[3 + f]);
+        profile.z.push(v[2]);
         profile.points.push(PointFields::from_values(&values));
+        Ok(())
+    })?;
+    if let Some((_, last)) = current {
+        each(last)?;
     }
-    Ok(profiles)
+    Ok(snapshots)
 }

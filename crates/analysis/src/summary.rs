@@ -8,13 +8,14 @@ use segforce_model::{
     predict, predict_with_factors, Bed, Coefficients, Intruder, LocalConditions, LocalFlow,
     Prediction, Verdict, JING2021, R2_FIT, VERDICT_SIGMAS,
 };
-use segforce_samplers::{field_names, IntruderSample, Profile};
+use segforce_samplers::{field_names, GlobalSample, IntruderSample};
 use serde::Serialize;
 
-use crate::averaging::{average_profiles, interpolate, AveragedProfile, Smoothing};
-use crate::recorder::Recorder;
+use crate::averaging::{interpolate, AveragedProfile, Smoothing};
+use crate::averaging::{derive, TimeMean};
+use crate::recorder::{each_global_sample, each_intruder_sample, each_profile};
 use crate::run_dir::{
-    write_json, RunDir, RunInfo, TargetOutcome, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW,
+    write_json, RunDir, RunInfo, SampleCounts, TargetOutcome, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW,
 };
 use crate::statistics::{drift, mean_estimate, MeanEstimate};
 use crate::table::{Column, Table};
@@ -277,8 +278,6 @@ pub struct PooledForce {
 /// `summary.json` there, and returns the summary.
 pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, AnalysisError> {
     let info = run.read_run_info()?;
-    let recorder = Recorder::read_raw(run)?;
-    check_counts(run, &info, &recorder)?;
     let mut warnings: Vec<String> = info.steady_state_warning.iter().cloned().collect();
     let (start, end) = options.window.unwrap_or((info.steady_start, f64::INFINITY));
     if end <= start || start.is_nan() || end.is_nan() {
@@ -287,29 +286,111 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         )));
     }
     let inside = |t: f64| t >= start && t <= end;
-
     let factor = coarsening_factor(&info, options.bin_width)?;
-    let profiles: Vec<Profile> = recorder
-        .profiles
-        .iter()
-        .filter(|p| inside(p.time))
-        .map(|p| p.coarsen(factor))
-        .collect();
-    let global: Vec<_> = recorder.global.iter().filter(|g| inside(g.time)).collect();
-    let mean_of = |f: fn(&segforce_samplers::GlobalSample) -> f64| {
-        global.iter().map(|g| f(g)).sum::<f64>() / global.len() as f64
+
+    // The tables are streamed: every row is counted, the window's samples kept, and the
+    // window's snapshots averaged as they pass (the whole window and its blocks), so that a
+    // run of any length is analysed in the memory of its window's intruder series.
+    let mut samples: Vec<IntruderSample> = Vec::new();
+    let intruder_rows = each_intruder_sample(run, |s| {
+        if s.intruder as usize >= info.intruders.len() {
+            return Err(AnalysisError::table(
+                &run.csv_path(INTRUDER),
+                format!(
+                    "a sample at t = {} s is of intruder {} where the run has {}: the table \
+                     was changed; restore it, or rerun",
+                    s.time,
+                    s.intruder,
+                    info.intruders.len()
+                ),
+            ));
+        }
+        if inside(s.time) {
+            samples.push(s);
+        }
+        Ok(())
+    })?;
+    let mut global: Vec<GlobalSample> = Vec::new();
+    let global_rows = each_global_sample(run, |g| {
+        if inside(g.time) {
+            global.push(g);
+        }
+        Ok(())
+    })?;
+    let mut in_window = 0;
+    let snapshots = each_profile(run, |p| {
+        if p.z.len() != info.bins.count {
+            return Err(AnalysisError::table(
+                &run.csv_path(PROFILES_RAW),
+                format!(
+                    "the snapshot at t = {} s holds {} bins where the run has {}: the table \
+                     was cut short or changed; restore it, or rerun",
+                    p.time,
+                    p.z.len(),
+                    info.bins.count
+                ),
+            ));
+        }
+        in_window += usize::from(inside(p.time));
+        Ok(())
+    })?;
+    check_counts(
+        run,
+        &info,
+        SampleCounts {
+            intruder: intruder_rows,
+            profiles: snapshots,
+            global: global_rows,
+        },
+    )?;
+    let per_block = in_window / ERROR_BLOCKS;
+    let mut whole = TimeMean::new(in_window);
+    let mut block_means: Vec<TimeMean> = if per_block >= 2 {
+        (0..ERROR_BLOCKS).map(|_| TimeMean::new(per_block)).collect()
+    } else {
+        Vec::new()
+    };
+    let (mut index, mut first_time) = (0, None);
+    each_profile(run, |p| {
+        if !inside(p.time) {
+            return Ok(());
+        }
+        let p = p.coarsen(factor);
+        whole.add(&p)?;
+        if let Some(block) = block_means.get_mut(index / per_block.max(1)) {
+            block.add(&p)?;
+        }
+        first_time.get_or_insert(p.time);
+        index += 1;
+        Ok(())
+    })?;
+    let mean_of = |f: fn(&GlobalSample) -> f64| {
+        global.iter().map(f).sum::<f64>() / global.len() as f64
     };
     // The lid's mean plane over the window bounds the bed (NaN without a lid).
     let lid = Some(mean_of(|g| g.top_wall_height)).filter(|h| h.is_finite());
-    let averaged = average_profiles(
-        &profiles,
+    let averaged = derive(
+        &whole,
         &options.smoothing,
         info.bed_diameter,
         info.bed_density,
         lid,
     )?;
-    // The blocks keep the whole window's bed, so that each bin is in or out of all of them.
-    let blocks = block_profiles(&profiles, &options.smoothing, &info, averaged.bed_top);
+    // The blocks keep the whole window's bed, so that each bin is in or out of all of them
+    // (a block whose bed is too thin to differentiate is left out, and the errors are NaN).
+    let blocks: Vec<AveragedProfile> = block_means
+        .iter()
+        .filter_map(|block| {
+            derive(
+                block,
+                &options.smoothing,
+                info.bed_diameter,
+                info.bed_density,
+                Some(averaged.bed_top),
+            )
+            .ok()
+        })
+        .collect();
     // A flow still drifting through the window has no steady F_seg to judge.
     let d = info.bed_diameter;
     let lid_drift = lid.map_or(f64::NAN, |_| {
@@ -331,25 +412,19 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let context = Context {
         info: &info,
         options,
-        profiles: &profiles,
+        mean: &whole,
         lid,
         averaged: &averaged,
         blocks: &blocks,
         coefficients: &coefficients,
         drifting,
     };
-    let samples: Vec<_> = recorder
-        .intruder
-        .iter()
-        .filter(|s| inside(s.time))
-        .collect();
     let several = info.intruders.len() > 1;
     let mut intruders = Vec::with_capacity(info.intruders.len());
     let mut series_of = Vec::with_capacity(info.intruders.len());
     for k in 0..info.intruders.len() {
         let own: Vec<&IntruderSample> = samples
             .iter()
-            .copied()
             .filter(|s| s.intruder as usize == k)
             .collect();
         let mut own_warnings = Vec::new();
@@ -371,9 +446,9 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         pooled,
         flow_depth: info.flow_depth.unwrap_or(f64::NAN),
         window: Window {
-            start: profiles.first().map_or(start, |p| p.time).max(start),
+            start: first_time.map_or(start, |t: f64| t.max(start)),
             end: samples.last().map_or(end, |s| s.time).min(end),
-            snapshots: profiles.len(),
+            snapshots: in_window,
             intruder_samples: per_intruder,
             lid_drift,
             kinetic_energy_drift,
@@ -404,8 +479,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
 struct Context<'a> {
     info: &'a RunInfo,
     options: &'a AnalysisOptions,
-    /// The window's snapshots, and the lid's mean plane over it [m].
-    profiles: &'a [Profile],
+    /// The window's snapshots averaged, and the lid's mean plane over it [m].
+    mean: &'a TimeMean,
     lid: Option<f64>,
     averaged: &'a AveragedProfile,
     blocks: &'a [AveragedProfile],
@@ -548,8 +623,8 @@ fn intruder_summary(
 /// Warns where a smoothing other than the default turns a gradient at `z_eq` to the other
 /// sign than the default gives: it is too wide for the profile.
 fn smoothing_check(c: &Context, bed: &Bed, z_eq: f64, local: &Local, warnings: &mut Vec<String>) {
-    let Ok(reference) = average_profiles(
-        c.profiles,
+    let Ok(reference) = derive(
+        c.mean,
         &Smoothing::default(),
         c.info.bed_diameter,
         c.info.bed_density,
@@ -625,43 +700,10 @@ fn pooled_forces(
 }
 
 /// Refuses raw tables that hold other sample counts than the run recorded.
-fn check_counts(run: &RunDir, info: &RunInfo, recorder: &Recorder) -> Result<(), AnalysisError> {
-    if let Some(p) = recorder
-        .profiles
-        .iter()
-        .find(|p| p.z.len() != info.bins.count)
-    {
-        return Err(AnalysisError::table(
-            &run.csv_path(PROFILES_RAW),
-            format!(
-                "the snapshot at t = {} s holds {} bins where the run has {}: the table was \
-                 cut short or changed; restore it, or rerun",
-                p.time,
-                p.z.len(),
-                info.bins.count
-            ),
-        ));
-    }
-    if let Some(s) = recorder
-        .intruder
-        .iter()
-        .find(|s| s.intruder as usize >= info.intruders.len())
-    {
-        return Err(AnalysisError::table(
-            &run.csv_path(INTRUDER),
-            format!(
-                "a sample at t = {} s is of intruder {} where the run has {}: the table was \
-                 changed; restore it, or rerun",
-                s.time,
-                s.intruder,
-                info.intruders.len()
-            ),
-        ));
-    }
+fn check_counts(run: &RunDir, info: &RunInfo, found: SampleCounts) -> Result<(), AnalysisError> {
     let Some(recorded) = info.recorded else {
         return Ok(());
     };
-    let found = recorder.counts();
     for (stem, what, found, recorded) in [
         (INTRUDER, "samples", found.intruder, recorded.intruder),
         (PROFILES_RAW, "snapshots", found.profiles, recorded.profiles),
@@ -850,36 +892,6 @@ fn force_scales(local: &Local, volume: f64) -> ForceScales {
 /// than the milliseconds over which a bin's stress decorrelates, so the blocks' values are
 /// close to independent and their spread over √blocks is the standard error.
 pub const ERROR_BLOCKS: usize = 10;
-
-/// The window's snapshots averaged in [`ERROR_BLOCKS`] consecutive blocks of equal length
-/// (the remainder left out), each smoothed and differentiated as the window is, within the
-/// window's bed (its top `bed_top` [m]); none when a block would hold fewer than two
-/// snapshots, and fewer than [`ERROR_BLOCKS`] when a block's bed is too thin to differentiate.
-fn block_profiles(
-    profiles: &[Profile],
-    smoothing: &Smoothing,
-    info: &RunInfo,
-    bed_top: f64,
-) -> Vec<AveragedProfile> {
-    let per_block = profiles.len() / ERROR_BLOCKS;
-    if per_block < 2 {
-        return Vec::new();
-    }
-    profiles
-        .chunks_exact(per_block)
-        .take(ERROR_BLOCKS)
-        .filter_map(|block| {
-            average_profiles(
-                block,
-                smoothing,
-                info.bed_diameter,
-                info.bed_density,
-                Some(bed_top),
-            )
-            .ok()
-        })
-        .collect()
-}
 
 /// The standard error of a mean from the values of the [`ERROR_BLOCKS`] blocks, their
 /// spread over √blocks; NaN with fewer blocks, or where a block's value is NaN.

@@ -196,6 +196,74 @@ impl Table {
         Ok(Table { columns })
     }
 
+    /// Reads the CSV at `path` row by row, checked as [`Table::read_csv`] checks it (every
+    /// row ends in a newline, every cell asked for is a number, errors name the file's line),
+    /// and hands `row` the values of the columns `names`, in that order: a table of any
+    /// length is read in the memory of one row. Returns the number of rows.
+    pub fn for_each_row(
+        path: &Path,
+        names: &[&str],
+        mut row: impl FnMut(&[f64]) -> Result<(), AnalysisError>,
+    ) -> Result<usize, AnalysisError> {
+        use std::io::{Read, Seek, SeekFrom};
+        let open = || std::fs::File::open(path).map_err(|e| AnalysisError::io(path, e));
+        let mut file = open()?;
+        let length = file
+            .seek(SeekFrom::End(0))
+            .map_err(|e| AnalysisError::io(path, e))?;
+        let mut last = [0u8];
+        if length > 0 {
+            file.seek(SeekFrom::End(-1))
+                .and_then(|_| file.read_exact(&mut last))
+                .map_err(|e| AnalysisError::io(path, e))?;
+        }
+        if last[0] != b'\n' {
+            let mut lines = 1;
+            for byte in std::io::BufReader::new(open()?).bytes() {
+                lines += usize::from(byte.map_err(|e| AnalysisError::io(path, e))? == b'\n');
+            }
+            return Err(AnalysisError::table(
+                path,
+                format!("line {lines} ends without a newline: the file was cut short"),
+            ));
+        }
+        let mut reader = csv::Reader::from_reader(std::io::BufReader::new(open()?));
+        let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
+        let headers: Vec<String> = reader
+            .headers()
+            .map_err(fail)?
+            .iter()
+            .map(|h| h.split_once(" [").map_or(h, |(name, _)| name).to_string())
+            .collect();
+        let columns = names
+            .iter()
+            .map(|&name| {
+                headers
+                    .iter()
+                    .position(|h| h == name)
+                    .ok_or_else(|| AnalysisError::table(path, format!("no column '{name}'")))
+            })
+            .collect::<Result<Vec<usize>, _>>()?;
+        let mut record = csv::StringRecord::new();
+        let mut values = vec![0.0; names.len()];
+        let mut rows = 0;
+        while reader.read_record(&mut record).map_err(fail)? {
+            let line = record.position().map_or(0, |p| p.line());
+            for ((value, &column), name) in values.iter_mut().zip(&columns).zip(names) {
+                let cell = &record[column];
+                *value = cell.parse().map_err(|_| {
+                    AnalysisError::table(
+                        path,
+                        format!("line {line}, column '{name}': '{cell}' is not a number"),
+                    )
+                })?;
+            }
+            row(&values)?;
+            rows += 1;
+        }
+        Ok(rows)
+    }
+
     /// Writes the table as Parquet (atomically), units in the key-value metadata `units`.
     pub fn write_parquet(&self, path: &Path) -> Result<(), AnalysisError> {
         self.check();
