@@ -270,7 +270,10 @@ pub fn derive(
             "no profile snapshot in the window".into(),
         ));
     }
-    debug_assert_eq!(mean.added, mean.snapshots, "a mean of every snapshot it expects");
+    debug_assert_eq!(
+        mean.added, mean.snapshots,
+        "a mean of every snapshot it expects"
+    );
     let z = mean.z.clone();
     let n = z.len();
     if n < 3 {

@@ -23,7 +23,7 @@ pub mod table;
 
 pub use averaging::{AveragedProfile, Smoothing};
 pub use error::AnalysisError;
-pub use recorder::Recorder;
+pub use recorder::{each_global_sample, each_intruder_sample, each_profile, OnDisk, Recorder};
 pub use run_dir::{IntruderInfo, RunDir, RunInfo, SampleCounts, TargetOutcome};
 pub use statistics::{mean_estimate, MeanEstimate};
 pub use summary::{

@@ -1,5 +1,6 @@
-//! The samples of a run, kept in memory by the runner (and in its checkpoints) and written
-//! as the raw tables of the run directory.
+//! The samples of a run: the runner keeps those since its last checkpoint and appends them
+//! to the raw tables of the run directory, whose lengths its checkpoints record; tests and
+//! tools write a whole recorder at once.
 
 use segforce_samplers::{
     field_names, GlobalSample, IntruderSample, PointFields, Profile, Vec3, FIELD_COUNT,
@@ -10,14 +11,28 @@ use crate::run_dir::{RunDir, SampleCounts, GLOBAL, INTRUDER, PROFILES_RAW};
 use crate::table::{Column, Table};
 use crate::AnalysisError;
 
-/// Every sample of a run so far. Serializable, so that the runner can put it in its
-/// checkpoint payload and a restarted run continues the same tables.
+/// Samples not yet in the run's tables, and what the tables hold already. Serializable, so
+/// that the runner can put it in its checkpoint payload and a restarted run continues the
+/// same tables.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Recorder {
     pub intruder: Vec<IntruderSample>,
     pub profiles: Vec<Profile>,
     pub global: Vec<GlobalSample>,
+    /// What [`Recorder::append`] has written to the CSV tables so far.
+    pub on_disk: OnDisk,
 }
+
+/// Rows and bytes of the raw CSV tables that [`Recorder::append`] wrote.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct OnDisk {
+    pub counts: SampleCounts,
+    /// Bytes of `intruder.csv`, `global.csv` and `profiles_raw.csv`.
+    pub bytes: [u64; 3],
+}
+
+/// The raw tables, in the order of [`OnDisk::bytes`].
+const RAW_TABLES: [&str; 3] = [INTRUDER, GLOBAL, PROFILES_RAW];
 
 impl Recorder {
     /// Writes (or rewrites) `intruder`, `global` and `profiles_raw` as CSV and Parquet,
@@ -25,16 +40,86 @@ impl Recorder {
     pub fn write_raw(&self, run: &RunDir) -> Result<(), AnalysisError> {
         intruder_table(&self.intruder).write_both(run.root(), INTRUDER)?;
         global_table(&self.global).write_both(run.root(), GLOBAL)?;
-        profile_table(&self.profiles).write_both(run.root(), PROFILES_RAW)
+        profile_table(&self.profiles, 0).write_both(run.root(), PROFILES_RAW)
     }
 
-    /// How many samples of each kind are recorded.
+    /// How many samples of each kind are recorded, in the tables and pending.
     pub fn counts(&self) -> SampleCounts {
+        let on_disk = self.on_disk.counts;
         SampleCounts {
-            intruder: self.intruder.len(),
-            profiles: self.profiles.len(),
-            global: self.global.len(),
+            intruder: on_disk.intruder + self.intruder.len(),
+            profiles: on_disk.profiles + self.profiles.len(),
+            global: on_disk.global + self.global.len(),
         }
+    }
+
+    /// Appends the pending samples to the run's CSV tables (the first call creates them,
+    /// with their headers), flushed to disk, and forgets them: a run keeps in memory only
+    /// what it sampled since its last checkpoint.
+    pub fn append(&mut self, run: &RunDir) -> Result<(), AnalysisError> {
+        let tables = [
+            intruder_table(&self.intruder),
+            global_table(&self.global),
+            profile_table(&self.profiles, self.on_disk.counts.profiles),
+        ];
+        for (k, table) in tables.iter().enumerate() {
+            self.on_disk.bytes[k] =
+                table.append_csv(&run.csv_path(RAW_TABLES[k]), self.on_disk.bytes[k])?;
+        }
+        self.on_disk.counts = self.counts();
+        self.intruder.clear();
+        self.profiles.clear();
+        self.global.clear();
+        Ok(())
+    }
+
+    /// Refuses a run whose CSV tables are shorter than this recorder says they are (cut or
+    /// removed since its checkpoint); changes nothing.
+    pub fn check_tables(&self, run: &RunDir) -> Result<(), AnalysisError> {
+        for (k, stem) in RAW_TABLES.iter().enumerate() {
+            let path = run.csv_path(stem);
+            let recorded = self.on_disk.bytes[k];
+            let found = std::fs::metadata(&path).map_or(0, |m| m.len());
+            if found < recorded {
+                return Err(AnalysisError::table(
+                    &path,
+                    format!(
+                        "holds {found} bytes where the checkpoint recorded {recorded}: the \
+                         table was cut short or removed; restore it, or start a new run"
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// Cuts the run's CSV tables back to the lengths this recorder says they had: rows
+    /// appended after the checkpoint it came from, by a run stopped before its next one, are
+    /// appended again, the same. Checks them first ([`Recorder::check_tables`]).
+    pub fn reopen(&self, run: &RunDir) -> Result<(), AnalysisError> {
+        self.check_tables(run)?;
+        for (k, stem) in RAW_TABLES.iter().enumerate() {
+            let path = run.csv_path(stem);
+            if self.on_disk.bytes[k] > 0 {
+                std::fs::OpenOptions::new()
+                    .write(true)
+                    .open(&path)
+                    .and_then(|f| f.set_len(self.on_disk.bytes[k]))
+                    .map_err(|e| AnalysisError::io(&path, e))?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the Parquet twin of each raw CSV table, read back in chunks.
+    pub fn write_parquet(run: &RunDir) -> Result<(), AnalysisError> {
+        for stem in RAW_TABLES {
+            Table::csv_to_parquet(
+                &run.csv_path(stem),
+                &run.root().join(format!("{stem}.parquet")),
+            )?;
+        }
+        Ok(())
     }
 
     /// Reads the raw tables back from the CSV files of `run`.
@@ -163,13 +248,13 @@ pub fn each_global_sample(
     )
 }
 
-/// Long format: one row per snapshot and height.
-fn profile_table(profiles: &[Profile]) -> Table {
+/// Long format: one row per snapshot and height, the snapshots numbered from `first`.
+fn profile_table(profiles: &[Profile], first: usize) -> Table {
     let rows = || {
         profiles
             .iter()
             .enumerate()
-            .flat_map(|(s, p)| (0..p.z.len()).map(move |k| (s, p, k)))
+            .flat_map(move |(s, p)| (0..p.z.len()).map(move |k| (first + s, p, k)))
     };
     let mut columns = vec![
         Column::integer("snapshot", rows().map(|(s, _, _)| s as i64).collect()),
@@ -199,7 +284,10 @@ pub fn each_profile(
     let mut current: Option<(f64, Profile)> = None;
     let mut snapshots = 0;
     Table::for_each_row(&run.csv_path(PROFILES_RAW), &columns, |v| {
-        if current.as_ref().is_some_and(|(snapshot, _)| *snapshot != v[0]) {
+        if current
+            .as_ref()
+            .is_some_and(|(snapshot, _)| *snapshot != v[0])
+        {
             let (_, done) = current.take().expect("checked above");
             each(done)?;
         }

@@ -101,7 +101,7 @@ pub struct IntruderInfo {
 }
 
 /// How many samples of each kind a run recorded.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SampleCounts {
     /// Rows of `intruder` (one per intruder and sample time).
     pub intruder: usize,

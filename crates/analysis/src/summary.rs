@@ -11,11 +11,12 @@ use segforce_model::{
 use segforce_samplers::{field_names, GlobalSample, IntruderSample};
 use serde::Serialize;
 
-use crate::averaging::{interpolate, AveragedProfile, Smoothing};
 use crate::averaging::{derive, TimeMean};
+use crate::averaging::{interpolate, AveragedProfile, Smoothing};
 use crate::recorder::{each_global_sample, each_intruder_sample, each_profile};
 use crate::run_dir::{
-    write_json, RunDir, RunInfo, SampleCounts, TargetOutcome, GLOBAL, INTRUDER, PROFILES, PROFILES_RAW,
+    write_json, RunDir, RunInfo, SampleCounts, TargetOutcome, GLOBAL, INTRUDER, PROFILES,
+    PROFILES_RAW,
 };
 use crate::statistics::{drift, mean_estimate, MeanEstimate};
 use crate::table::{Column, Table};
@@ -346,7 +347,9 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let per_block = in_window / ERROR_BLOCKS;
     let mut whole = TimeMean::new(in_window);
     let mut block_means: Vec<TimeMean> = if per_block >= 2 {
-        (0..ERROR_BLOCKS).map(|_| TimeMean::new(per_block)).collect()
+        (0..ERROR_BLOCKS)
+            .map(|_| TimeMean::new(per_block))
+            .collect()
     } else {
         Vec::new()
     };
@@ -364,9 +367,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         index += 1;
         Ok(())
     })?;
-    let mean_of = |f: fn(&GlobalSample) -> f64| {
-        global.iter().map(f).sum::<f64>() / global.len() as f64
-    };
+    let mean_of =
+        |f: fn(&GlobalSample) -> f64| global.iter().map(f).sum::<f64>() / global.len() as f64;
     // The lid's mean plane over the window bounds the bed (NaN without a lid).
     let lid = Some(mean_of(|g| g.top_wall_height)).filter(|h| h.is_finite());
     let averaged = derive(

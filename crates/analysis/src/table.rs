@@ -116,17 +116,104 @@ impl Table {
             .write_record(self.columns.iter().map(Column::header))
             .map_err(fail)?;
         for row in 0..self.rows() {
-            writer
-                .write_record(self.columns.iter().map(|c| match &c.values {
-                    Values::Float(v) => format!("{:e}", v[row]),
-                    Values::Integer(v) => v[row].to_string(),
-                }))
-                .map_err(fail)?;
+            writer.write_record(self.row_cells(row)).map_err(fail)?;
         }
         let bytes = writer
             .into_inner()
             .map_err(|e| AnalysisError::table(path, e.to_string()))?;
         Ok(write_atomically(path, &bytes)?)
+    }
+
+    /// Appends the rows to the CSV at `path`, which holds `at` bytes written before (0: the
+    /// file is created, or emptied, and begins with the header), flushed to disk; returns its
+    /// new length. The rows are written as [`Table::write_csv`] writes them.
+    pub fn append_csv(&self, path: &Path, at: u64) -> Result<u64, AnalysisError> {
+        use std::io::Write;
+        self.check();
+        let io = |e| AnalysisError::io(path, e);
+        let file = if at == 0 {
+            std::fs::File::create(path)
+        } else {
+            std::fs::OpenOptions::new().append(true).open(path)
+        }
+        .map_err(io)?;
+        let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
+        let mut writer = csv::Writer::from_writer(std::io::BufWriter::new(&file));
+        if at == 0 {
+            writer
+                .write_record(self.columns.iter().map(Column::header))
+                .map_err(fail)?;
+        }
+        for row in 0..self.rows() {
+            writer.write_record(self.row_cells(row)).map_err(fail)?;
+        }
+        writer
+            .into_inner()
+            .map_err(|e| AnalysisError::table(path, e.to_string()))?
+            .flush()
+            .map_err(io)?;
+        file.sync_data().map_err(io)?;
+        Ok(file.metadata().map_err(io)?.len())
+    }
+
+    /// Row `row`'s cells as CSV writes them: floats in the shortest form that reads back to
+    /// the same bits.
+    fn row_cells(&self, row: usize) -> impl Iterator<Item = String> + '_ {
+        self.columns.iter().map(move |c| match &c.values {
+            Values::Float(v) => format!("{:e}", v[row]),
+            Values::Integer(v) => v[row].to_string(),
+        })
+    }
+
+    /// Writes the Parquet twin of the CSV at `csv` (atomically), read in chunks of
+    /// [`PARQUET_ROW_GROUP`] rows, one row group each: unitless columns are integers.
+    pub fn csv_to_parquet(csv: &Path, parquet: &Path) -> Result<(), AnalysisError> {
+        let mut reader =
+            csv::Reader::from_path(csv).map_err(|e| AnalysisError::table(csv, e.to_string()))?;
+        let headers: Vec<(String, String)> = reader
+            .headers()
+            .map_err(|e| AnalysisError::table(csv, e.to_string()))?
+            .iter()
+            .map(|h| match h.split_once(" [") {
+                Some((name, unit)) => (name.to_string(), unit.trim_end_matches(']').to_string()),
+                None => (h.to_string(), String::new()),
+            })
+            .collect();
+        drop(reader);
+        let names: Vec<&str> = headers.iter().map(|(name, _)| name.as_str()).collect();
+        let empty = || Table {
+            columns: headers
+                .iter()
+                .map(|(name, unit)| Column {
+                    name: name.clone(),
+                    unit: unit.clone(),
+                    values: if unit.is_empty() {
+                        Values::Integer(Vec::new())
+                    } else {
+                        Values::Float(Vec::new())
+                    },
+                })
+                .collect(),
+        };
+        let mut writer = ParquetWriter::new(parquet, &empty())?;
+        let mut chunk = empty();
+        Table::for_each_row(csv, &names, |values| {
+            for (column, &value) in chunk.columns.iter_mut().zip(values) {
+                match &mut column.values {
+                    Values::Float(v) => v.push(value),
+                    Values::Integer(v) => v.push(value as i64),
+                }
+            }
+            if chunk.rows() == PARQUET_ROW_GROUP {
+                writer.write_group(&chunk)?;
+                chunk = empty();
+            }
+            Ok(())
+        })?;
+        if chunk.rows() > 0 || writer.groups == 0 {
+            writer.write_group(&chunk)?;
+        }
+        writer.finish()
     }
 
     /// Reads a CSV written by [`Table::write_csv`]; columns whose every cell is an integer
@@ -266,12 +353,48 @@ impl Table {
 
     /// Writes the table as Parquet (atomically), units in the key-value metadata `units`.
     pub fn write_parquet(&self, path: &Path) -> Result<(), AnalysisError> {
-        self.check();
+        let mut writer = ParquetWriter::new(path, self)?;
+        writer.write_group(self)?;
+        writer.finish()
+    }
+
+    /// Writes `STEM.csv` and `STEM.parquet` in `dir`.
+    pub fn write_both(&self, dir: &Path, stem: &str) -> Result<(), AnalysisError> {
+        self.write_csv(&dir.join(format!("{stem}.csv")))?;
+        self.write_parquet(&dir.join(format!("{stem}.parquet")))
+    }
+}
+
+/// Rows per row group of a Parquet file written from a CSV.
+pub const PARQUET_ROW_GROUP: usize = 65_536;
+
+/// A Parquet file written one row group at a time into memory-light chunks, then renamed
+/// into place: the columns of the table it was made for, their units in the key-value
+/// metadata `units`.
+struct ParquetWriter {
+    path: std::path::PathBuf,
+    temporary: std::path::PathBuf,
+    /// None once finished.
+    writer: Option<SerializedFileWriter<std::fs::File>>,
+    groups: usize,
+}
+
+impl Drop for ParquetWriter {
+    /// A file not finished (an error on the way) leaves no temporary behind.
+    fn drop(&mut self) {
+        if self.writer.is_some() {
+            let _ = std::fs::remove_file(&self.temporary);
+        }
+    }
+}
+
+impl ParquetWriter {
+    fn new(path: &Path, like: &Table) -> Result<Self, AnalysisError> {
         let fail = |source| AnalysisError::Parquet {
             path: path.display().to_string(),
             source,
         };
-        let fields = self
+        let fields = like
             .columns
             .iter()
             .map(|c| {
@@ -290,7 +413,7 @@ impl Table {
             .with_fields(fields)
             .build()
             .map_err(fail)?;
-        let units: BTreeMap<&str, &str> = self
+        let units: BTreeMap<&str, &str> = like
             .columns
             .iter()
             .map(|c| (c.name.as_str(), c.unit.as_str()))
@@ -299,11 +422,32 @@ impl Table {
         let properties = WriterProperties::builder()
             .set_key_value_metadata(Some(vec![KeyValue::new("units".to_string(), units)]))
             .build();
-        let mut writer =
-            SerializedFileWriter::new(Vec::new(), Arc::new(schema), Arc::new(properties))
-                .map_err(fail)?;
+        let name = path
+            .file_name()
+            .map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
+        let temporary = path.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+        let file =
+            std::fs::File::create(&temporary).map_err(|e| AnalysisError::io(&temporary, e))?;
+        let writer = SerializedFileWriter::new(file, Arc::new(schema), Arc::new(properties))
+            .map_err(fail)?;
+        Ok(ParquetWriter {
+            path: path.to_path_buf(),
+            temporary,
+            writer: Some(writer),
+            groups: 0,
+        })
+    }
+
+    fn write_group(&mut self, table: &Table) -> Result<(), AnalysisError> {
+        table.check();
+        let path = self.path.display().to_string();
+        let fail = |source| AnalysisError::Parquet {
+            path: path.clone(),
+            source,
+        };
+        let writer = self.writer.as_mut().expect("not finished");
         let mut group = writer.next_row_group().map_err(fail)?;
-        let mut columns = self.columns.iter();
+        let mut columns = table.columns.iter();
         while let Some(mut column) = group.next_column().map_err(fail)? {
             let values = &columns.next().expect("one writer per column").values;
             match (column.untyped(), values) {
@@ -318,13 +462,19 @@ impl Table {
             column.close().map_err(fail)?;
         }
         group.close().map_err(fail)?;
-        let bytes = writer.into_inner().map_err(fail)?;
-        Ok(write_atomically(path, &bytes)?)
+        self.groups += 1;
+        Ok(())
     }
 
-    /// Writes `STEM.csv` and `STEM.parquet` in `dir`.
-    pub fn write_both(&self, dir: &Path, stem: &str) -> Result<(), AnalysisError> {
-        self.write_csv(&dir.join(format!("{stem}.csv")))?;
-        self.write_parquet(&dir.join(format!("{stem}.parquet")))
+    fn finish(mut self) -> Result<(), AnalysisError> {
+        let fail = |source| AnalysisError::Parquet {
+            path: self.path.display().to_string(),
+            source,
+        };
+        let writer = self.writer.take().expect("not finished");
+        let file = writer.into_inner().map_err(fail)?;
+        file.sync_all()
+            .map_err(|e| AnalysisError::io(&self.temporary, e))?;
+        std::fs::rename(&self.temporary, &self.path).map_err(|e| AnalysisError::io(&self.path, e))
     }
 }

@@ -106,6 +106,7 @@ fn recorder(info: &RunInfo) -> Recorder {
         intruder,
         profiles,
         global,
+        ..Default::default()
     }
 }
 

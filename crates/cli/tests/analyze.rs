@@ -90,6 +90,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         intruder,
         profiles,
         global,
+        ..Default::default()
     }
     .write_raw(&run)
     .unwrap();

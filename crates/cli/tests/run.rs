@@ -627,3 +627,43 @@ fn bench_times_a_stopped_runs_loop_without_touching_it() {
         "{stderr}"
     );
 }
+
+/// The raw tables are appended, and a checkpoint records their lengths: rows a run wrote
+/// after its last checkpoint (it was killed before the next) are cut off on resume and
+/// written again, the same; a table cut shorter than the checkpoint recorded is refused.
+#[test]
+fn a_resume_cuts_the_tables_back_to_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let scenario = scenario.to_str().unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    exits_with(&["run", scenario, "-o", whole.to_str().unwrap()], 0);
+    let parts_arg = parts.to_str().unwrap();
+    exits_with(
+        &["run", scenario, "-o", parts_arg, "--stop-at-step", "27000"],
+        3,
+    );
+    let table = parts.join("intruder.csv");
+    let recorded = std::fs::read(&table).unwrap();
+    let mut longer = recorded.clone();
+    longer.extend_from_slice(b"0,9.9e-1,1e-2,0e0,0e0,0e0,0e0,0e0\n");
+    std::fs::write(&table, &longer).unwrap();
+    resume_to_the_same_result(&parts, &whole);
+
+    let cut = dir.path().join("cut");
+    let cut_arg = cut.to_str().unwrap();
+    exits_with(
+        &["run", scenario, "-o", cut_arg, "--stop-at-step", "27000"],
+        3,
+    );
+    let table = cut.join("global.csv");
+    let text = std::fs::read(&table).unwrap();
+    std::fs::write(&table, &text[..text.len() / 2]).unwrap();
+    let out = exits_with(&["run", "--resume", cut_arg], 2);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("global.csv") && stderr.contains("where the checkpoint recorded"),
+        "{stderr}"
+    );
+}

@@ -71,12 +71,18 @@ pub fn log(run: &RunDir, line: &str) -> Result<(), RunError> {
     writeln!(file, "{line}").map_err(io(&path))
 }
 
-/// Writes the checkpoint and the raw tables recorded so far.
-pub(crate) fn checkpoint(run: &RunDir, system: &System, state: &RunState) -> Result<(), RunError> {
+/// Appends the samples since the last checkpoint to the raw tables, then writes the
+/// checkpoint, which records the tables' lengths: a run stopped between the two appends
+/// those rows again, the same, when it resumes.
+pub(crate) fn checkpoint(
+    run: &RunDir,
+    system: &System,
+    state: &mut RunState,
+) -> Result<(), RunError> {
+    state.recorder.append(run)?;
     let payload =
         bincode::serialize(state).map_err(|e| RunError::Invalid(format!("checkpoint: {e}")))?;
     write_checkpoint(&checkpoint_path(run.root()), system, &payload)?;
-    state.recorder.write_raw(run)?;
     Ok(())
 }
 
@@ -104,7 +110,7 @@ pub fn start(
     }
     // Build first, after the estimate: a scenario that cannot run leaves no directory behind.
     limits.check(&cost(scenario))?;
-    let (system, state, report) = build(scenario)?;
+    let (system, mut state, report) = build(scenario)?;
     let run = RunDir::create(dir)?;
     let held = lock(dir)?;
     // Another run may have started here while this one was being built: with the lock
@@ -147,7 +153,7 @@ pub fn start(
         &run,
         &format!("tangential scheme: {:?}", scenario.engine.tangential_scheme),
     )?;
-    checkpoint(&run, &system, &state)?;
+    checkpoint(&run, &system, &mut state)?;
     Ok((run, system, state, held))
 }
 
@@ -196,11 +202,14 @@ pub fn resume(
             dir.display()
         )));
     }
+    state.recorder.check_tables(&run)?;
     let held = match early {
         Some(held) => held,
         None => lock(dir)?,
     };
-    Ok((scenario, run, system, state, held.hold()?))
+    let held = held.hold()?;
+    state.recorder.reopen(&run)?;
+    Ok((scenario, run, system, state, held))
 }
 
 /// Where a run directory's checkpoint lives.

@@ -5,6 +5,7 @@ use crate::files::{resume, CHECKPOINT_FILE, SCENARIO_FILE};
 use crate::phase::forcing;
 use crate::runner::{run, Outcome, RunControl};
 use crate::{Limits, RunError};
+use segforce_analysis::run_dir::{GLOBAL, INTRUDER, PROFILES_RAW};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
@@ -42,7 +43,12 @@ pub fn time_production(
     let scratch = tempfile::tempdir().map_err(|e| {
         RunError::Invalid(format!("cannot make a scratch folder for the timing: {e}"))
     })?;
-    for name in [CHECKPOINT_FILE, SCENARIO_FILE] {
+    // The checkpoint, the scenario, and the raw tables it continues.
+    let tables = [INTRUDER, GLOBAL, PROFILES_RAW].map(|stem| format!("{stem}.csv"));
+    for name in [CHECKPOINT_FILE, SCENARIO_FILE]
+        .into_iter()
+        .chain(tables.iter().map(String::as_str))
+    {
         let from = dir.join(name);
         if !from.exists() {
             return Err(RunError::Invalid(format!(

@@ -8,7 +8,9 @@ use crate::state::RunState;
 use crate::steady::steady_state;
 use crate::target::extend_to_target;
 use crate::RunError;
-use segforce_analysis::{analyze, AnalysisOptions, IntruderInfo, RunDir, RunInfo, Summary};
+use segforce_analysis::{
+    analyze, AnalysisOptions, IntruderInfo, Recorder, RunDir, RunInfo, Summary,
+};
 use segforce_engine::System;
 use segforce_scenario::{defaults, Scenario};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -101,7 +103,9 @@ pub fn run(
                     anchors(state, d, 3)
                 ),
             )?;
-            let s = steady_state(scenario, state);
+            // The transient's samples are read back from the tables.
+            state.recorder.append(run)?;
+            let s = steady_state(scenario, state, run)?;
             log(run, &format!(
                 "t = {:.4} s: averaging starts; over the transient's second half the lid moved {:.3} d, the intruder {:.3} d, F_seg {:+.2e} N (its standard error there {:.2e} N), the kinetic energy {:+.1} %: {}",
                 system.time(), s.lid_drift / scenario.bed.diameter, s.intruder_drift / scenario.bed.diameter, s.segregation_force_drift, s.segregation_force_stderr, 100.0 * s.kinetic_energy_drift,
@@ -115,7 +119,8 @@ pub fn run(
         }
         if let Err(e) = system.step(&mut flow) {
             log(run, &format!("stopped: {e}; the last checkpoint is kept"))?;
-            state.recorder.write_raw(run)?;
+            state.recorder.append(run)?;
+            Recorder::write_parquet(run)?;
             return Err(e.into());
         }
         sample(scenario, state, system, run)?;
@@ -166,6 +171,7 @@ pub fn run(
     if system.step > started_at || !run.summary_path().exists() {
         checkpoint(run, system, state)?;
     }
+    Recorder::write_parquet(run)?;
     let steady = state.steady_state.clone();
     run.write_run_info(&RunInfo {
         bed_diameter: scenario.bed.diameter,

@@ -5,8 +5,12 @@
 //! several times F_seg, and no length limit can know that.
 
 use crate::state::RunState;
+use crate::RunError;
 use segforce_analysis::statistics::drift;
-use segforce_analysis::{mean_estimate, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT};
+use segforce_analysis::{
+    each_global_sample, each_intruder_sample, mean_estimate, RunDir, STEADY_KINETIC_ENERGY_DRIFT,
+    STEADY_LID_DRIFT,
+};
 use segforce_scenario::Scenario;
 use serde::{Deserialize, Serialize};
 
@@ -34,18 +38,31 @@ pub struct SteadyState {
 /// there: more is a trend the noise does not explain.
 pub const FORCE_DRIFT_STDERRS: f64 = 2.0;
 
-/// The steady-state check over the second half of the transient.
-pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
+/// The steady-state check over the second half of the transient, from the samples the run's
+/// tables hold (appended up to now).
+pub fn steady_state(
+    scenario: &Scenario,
+    state: &RunState,
+    run: &RunDir,
+) -> Result<SteadyState, RunError> {
     let dt = scenario.time.time_step;
     let from = (state.shear_start_step + (state.averaging_start_step - state.shear_start_step) / 2)
         as f64
         * dt;
-    let global: Vec<_> = state
-        .recorder
-        .global
-        .iter()
-        .filter(|g| g.time >= from)
-        .collect();
+    let mut global = Vec::new();
+    each_global_sample(run, |g| {
+        if g.time >= from {
+            global.push(g);
+        }
+        Ok(())
+    })?;
+    let mut recent = Vec::new();
+    each_intruder_sample(run, |s| {
+        if s.time >= from {
+            recent.push(s);
+        }
+        Ok(())
+    })?;
     let lid_drift = if scenario.flow.has_top_wall() {
         drift(global.iter().map(|g| (g.time, g.top_wall_height)))
     } else {
@@ -56,13 +73,7 @@ pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
     let d = scenario.bed.diameter;
     // Each intruder's drifts, and how far they are from steady (1 at the limit).
     let intruders = (0..state.intruder_ids.len()).map(|k| {
-        let samples = || {
-            state
-                .recorder
-                .intruder
-                .iter()
-                .filter(move |s| s.intruder as usize == k && s.time >= from)
-        };
+        let samples = || recent.iter().filter(move |s| s.intruder as usize == k);
         let intruder_drift = drift(samples().map(|s| (s.time, s.z)));
         let (force_drift, force_stderr) = if state.tether(scenario, k).is_some() {
             let (t, force): (Vec<f64>, Vec<f64>) = samples()
@@ -90,12 +101,12 @@ pub fn steady_state(scenario: &Scenario, state: &RunState) -> SteadyState {
     let steady = lid_drift.abs() < STEADY_LID_DRIFT * d
         && intruder_steady
         && kinetic_energy_drift.abs() < STEADY_KINETIC_ENERGY_DRIFT;
-    SteadyState {
+    Ok(SteadyState {
         lid_drift,
         intruder_drift,
         segregation_force_drift,
         segregation_force_stderr,
         kinetic_energy_drift,
         steady,
-    }
+    })
 }
