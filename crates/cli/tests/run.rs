@@ -535,6 +535,21 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
         cut(&short.join("intruder.csv"), rows),
         cut(&long.join("intruder.csv"), rows)
     );
+    // Stopped after the first check and resumed: the window's series is read back from the
+    // table, and the run ends at the same check.
+    let parts = dir.path().join("parts");
+    exits_with(
+        &[
+            "run",
+            to_target.to_str().unwrap(),
+            "-o",
+            parts.to_str().unwrap(),
+            "--stop-at-step",
+            "33700",
+        ],
+        3,
+    );
+    resume_to_the_same_result(&parts, &short);
     // Never met: the longest window, said so.
     let never = write(
         "never.toml",

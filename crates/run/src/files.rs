@@ -181,7 +181,7 @@ pub fn resume(
     let scenario = segforce_scenario::parse(&text)?;
     limits.check(&cost(&scenario))?;
     let (system, payload) = read_checkpoint(&checkpoint_path(dir))?;
-    let state: RunState = bincode::deserialize(&payload).map_err(|e| {
+    let mut state: RunState = bincode::deserialize(&payload).map_err(|e| {
         RunError::Invalid(format!(
             "{}: not a run checkpoint ({e})",
             checkpoint_path(dir).display()
@@ -209,6 +209,7 @@ pub fn resume(
     };
     let held = held.hold()?;
     state.recorder.reopen(&run)?;
+    state.read_window_forces(&scenario, &run)?;
     Ok((scenario, run, system, state, held))
 }
 

@@ -44,6 +44,10 @@ pub fn sample(
                 tether.as_ref(),
                 ContactForce::Recorded,
             )?;
+            if scenario.time.target_error.is_some() && step >= state.averaging_start_step {
+                let force = state.force_sample(scenario, k, &s);
+                state.window_forces[k].push(force);
+            }
             state.recorder.intruder.push(s);
         }
     }

@@ -129,6 +129,7 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
     let state = RunState {
         scenario_fingerprint: crate::state::fingerprint(scenario),
         anchors: vec![f64::NAN; intruder_ids.len()],
+        window_forces: vec![Vec::new(); intruder_ids.len()],
         intruder_ids,
         z_bottom: built.z_bottom,
         z_top_built: built.z_top,

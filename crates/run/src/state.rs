@@ -1,7 +1,9 @@
 //! The runner's state beside the engine's.
 
 use crate::steady::SteadyState;
-use segforce_analysis::{Recorder, TargetOutcome};
+use crate::RunError;
+use segforce_analysis::{each_intruder_sample, Recorder, RunDir, TargetOutcome};
+use segforce_samplers::IntruderSample;
 use segforce_samplers::{BinGrid, Tether};
 use segforce_scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -44,6 +46,11 @@ pub struct RunState {
     /// The steady-state check made when averaging started.
     pub steady_state: Option<SteadyState>,
     pub recorder: Recorder,
+    /// For a run to a target error, each intruder's F_seg series through the window so far
+    /// (the spring's, or the contact force without a tether): not saved, but read back
+    /// from the intruder table on resume.
+    #[serde(skip)]
+    pub window_forces: Vec<Vec<f64>>,
 }
 
 /// The SHA-256 (hex) of `scenario`'s resolved form.
@@ -64,5 +71,40 @@ impl RunState {
             stiffness: scenario.intruder.spring_stiffness,
             anchor,
         })
+    }
+}
+
+impl RunState {
+    /// The F_seg sample of intruder `k` that a run to a target error judges.
+    pub fn force_sample(&self, scenario: &Scenario, k: usize, sample: &IntruderSample) -> f64 {
+        if self.tether(scenario, k).is_some() {
+            sample.segregation_force
+        } else {
+            sample.contact_force.z
+        }
+    }
+
+    /// Fills [`RunState::window_forces`] from the run's intruder table, for a run to a
+    /// target error resumed in its window.
+    pub fn read_window_forces(
+        &mut self,
+        scenario: &Scenario,
+        run: &RunDir,
+    ) -> Result<(), RunError> {
+        self.window_forces = vec![Vec::new(); self.intruder_ids.len()];
+        if scenario.time.target_error.is_none() {
+            return Ok(());
+        }
+        let from = self.averaging_start_step as f64 * scenario.time.time_step;
+        let mut forces = std::mem::take(&mut self.window_forces);
+        each_intruder_sample(run, |s| {
+            let k = s.intruder as usize;
+            if s.time >= from && k < forces.len() {
+                forces[k].push(self.force_sample(scenario, k, &s));
+            }
+            Ok(())
+        })?;
+        self.window_forces = forces;
+        Ok(())
     }
 }

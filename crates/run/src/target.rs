@@ -6,43 +6,21 @@ use crate::files::log;
 use crate::setup::steps;
 use crate::state::RunState;
 use crate::RunError;
-use segforce_analysis::{
-    each_intruder_sample, mean_estimate, pooled_series, RunDir, TargetOutcome,
-};
+use segforce_analysis::{mean_estimate, pooled_series, RunDir, TargetOutcome};
 use segforce_engine::System;
 use segforce_scenario::{defaults, Scenario};
 
 /// The largest standard error of F_seg over the window so far [N]: of each lone intruder,
 /// and of the pooled force of each tether height with several (the larger of Zhang's and
-/// the blocking error, as the summary reports); NaN while a series is too short. The
-/// window's samples are read back from the intruder table, appended up to now.
-pub fn largest_force_error(
-    scenario: &Scenario,
-    state: &RunState,
-    run: &RunDir,
-) -> Result<f64, RunError> {
-    let from = state.averaging_start_step as f64 * scenario.time.time_step;
+/// the blocking error, as the summary reports); NaN while a series is too short.
+pub fn largest_force_error(scenario: &Scenario, state: &RunState) -> f64 {
     let heights = &scenario.intruder.tether_heights;
-    let tethered: Vec<bool> = (0..heights.len())
-        .map(|k| state.tether(scenario, k).is_some())
-        .collect();
-    let mut series: Vec<Vec<f64>> = vec![Vec::new(); heights.len()];
-    each_intruder_sample(run, |s| {
-        let k = s.intruder as usize;
-        if s.time >= from && k < series.len() {
-            series[k].push(if tethered[k] {
-                s.segregation_force
-            } else {
-                s.contact_force.z
-            });
-        }
-        Ok(())
-    })?;
+    let series = &state.window_forces;
     let interval = state.intruder_every as f64 * scenario.time.time_step;
     let mut distinct = heights.clone();
     distinct.sort_by(f64::total_cmp);
     distinct.dedup();
-    Ok(distinct
+    distinct
         .iter()
         .map(|&height| {
             let members: Vec<&[f64]> = (0..heights.len())
@@ -55,7 +33,7 @@ pub fn largest_force_error(
         .fold(
             0.0,
             |worst: f64, e| if e.is_nan() { e } else { worst.max(e) },
-        ))
+        )
 }
 
 /// At the end of the window so far: whether the run goes on (the window is extended by a
@@ -73,8 +51,7 @@ pub fn extend_to_target(
     if state.target.is_some() {
         return Ok(false);
     }
-    state.recorder.append(run)?;
-    let error = largest_force_error(scenario, state, run)?;
+    let error = largest_force_error(scenario, state);
     let met = error <= target_error;
     let dt = scenario.time.time_step;
     if met || state.end_step >= state.max_end_step {
