@@ -9,8 +9,10 @@
 //! - [`analyze`]: raw tables → `profiles.{csv,parquet}` and `summary.json`.
 //!
 //! The runner's side, in order: [`RunDir::create`], [`RunDir::write_run_info`], push the
-//! samplers' results into a [`Recorder`] (checkpoint it with the run), call
-//! [`Recorder::write_raw`] to flush, and finally [`analyze`]. `segforce analyze` calls
+//! samplers' results into a [`Recorder`], call [`Recorder::append`] at each checkpoint (the
+//! checkpoint keeps the recorder, which records the tables' lengths; [`Recorder::reopen`] on
+//! resume), [`Recorder::write_parquet`] at the end, and finally [`analyze`]. Tests and tools
+//! write a whole recorder at once with [`Recorder::write_raw`]. `segforce analyze` calls
 //! [`analyze`] again on saved data with other options.
 
 pub mod averaging;

@@ -35,8 +35,9 @@ pub struct OnDisk {
 const RAW_TABLES: [&str; 3] = [INTRUDER, GLOBAL, PROFILES_RAW];
 
 impl Recorder {
-    /// Writes (or rewrites) `intruder`, `global` and `profiles_raw` as CSV and Parquet,
-    /// each file atomically: a flush at any time leaves complete tables.
+    /// Writes (or rewrites) the recorder's samples, all of them, as the run's `intruder`,
+    /// `global` and `profiles_raw` CSV and Parquet tables, each file atomically: for tests
+    /// and tools that hold a whole run in memory (the runner appends instead).
     pub fn write_raw(&self, run: &RunDir) -> Result<(), AnalysisError> {
         intruder_table(&self.intruder).write_both(run.root(), INTRUDER)?;
         global_table(&self.global).write_both(run.root(), GLOBAL)?;

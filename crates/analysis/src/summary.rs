@@ -411,11 +411,21 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         ));
     }
     let coefficients = read_coefficients(run.root(), &info.coefficients)?;
+    let reference = (options.smoothing != Smoothing::default())
+        .then(|| {
+            derive(
+                &whole,
+                &Smoothing::default(),
+                info.bed_diameter,
+                info.bed_density,
+                lid,
+            )
+        })
+        .and_then(Result::ok);
     let context = Context {
         info: &info,
         options,
-        mean: &whole,
-        lid,
+        reference: reference.as_ref(),
         averaged: &averaged,
         blocks: &blocks,
         coefficients: &coefficients,
@@ -481,9 +491,9 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
 struct Context<'a> {
     info: &'a RunInfo,
     options: &'a AnalysisOptions,
-    /// The window's snapshots averaged, and the lid's mean plane over it [m].
-    mean: &'a TimeMean,
-    lid: Option<f64>,
+    /// The window averaged with the default smoothing, where another was asked for: the
+    /// reference of the smoothing check.
+    reference: Option<&'a AveragedProfile>,
     averaged: &'a AveragedProfile,
     blocks: &'a [AveragedProfile],
     coefficients: &'a Coefficients,
@@ -580,8 +590,8 @@ fn intruder_summary(
     let intruder = Intruder::new(info.size_ratio, info.density_ratio)?;
     let bed = Bed::new(info.bed_diameter, info.bed_density)?;
     let local = local_values(c.averaged, &bed, z_eq, warnings);
-    if c.options.smoothing != Smoothing::default() {
-        smoothing_check(c, &bed, z_eq, &local, warnings);
+    if let Some(reference) = c.reference {
+        smoothing_check(c, reference, &bed, z_eq, &local, warnings);
     }
     let volume = intruder.volume(&bed);
     let force_scales = force_scales(&local, volume);
@@ -624,17 +634,15 @@ fn intruder_summary(
 
 /// Warns where a smoothing other than the default turns a gradient at `z_eq` to the other
 /// sign than the default gives: it is too wide for the profile.
-fn smoothing_check(c: &Context, bed: &Bed, z_eq: f64, local: &Local, warnings: &mut Vec<String>) {
-    let Ok(reference) = derive(
-        c.mean,
-        &Smoothing::default(),
-        c.info.bed_diameter,
-        c.info.bed_density,
-        c.lid,
-    ) else {
-        return;
-    };
-    let base = local_values(&reference, bed, z_eq, &mut Vec::new());
+fn smoothing_check(
+    c: &Context,
+    reference: &AveragedProfile,
+    bed: &Bed,
+    z_eq: f64,
+    local: &Local,
+    warnings: &mut Vec<String>,
+) {
+    let base = local_values(reference, bed, z_eq, &mut Vec::new());
     for (name, mine, theirs) in [
         ("dp/dz", local.pressure_gradient, base.pressure_gradient),
         (
