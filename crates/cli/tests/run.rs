@@ -245,6 +245,18 @@ fn a_run_directory_belongs_to_one_run() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
     assert_eq!(terminate(child), Some(3));
 
+    // A run still building or writing its first checkpoint holds the lock before the
+    // checkpoint exists: a resume names it as in use, not as holding no checkpoint.
+    let starting = dir.path().join("starting");
+    std::fs::create_dir(&starting).unwrap();
+    let lock = std::fs::File::create(starting.join("run.lock")).unwrap();
+    lock.try_lock().unwrap();
+    let out = segforce(&["run", "--resume", starting.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("in use by another segforce run"), "{err}");
+    drop(lock);
+
     let mine = dir.path().join("mine");
     std::fs::create_dir(&mine).unwrap();
     std::fs::write(mine.join("summary.json"), "my own notes").unwrap();

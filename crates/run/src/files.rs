@@ -162,19 +162,20 @@ pub fn resume(
     dir: &Path,
     limits: &Limits,
 ) -> Result<(Scenario, RunDir, System, RunState, RunLock), RunError> {
+    // A directory in use is refused at once, before its files are read: a run that is still
+    // writing its first checkpoint holds the lock already. A missing lock file is created
+    // only once every check has passed, so that a refused resume leaves nothing behind.
+    let early = if dir.join(LOCK_FILE).exists() {
+        Some(lock(dir)?)
+    } else {
+        None
+    };
     if !checkpoint_path(dir).exists() {
         return Err(RunError::Invalid(format!(
             "{} holds no run checkpoint to resume",
             dir.display()
         )));
     }
-    // A directory in use is refused at once; a missing lock file is created only once
-    // every check has passed, so that a refused resume leaves nothing behind.
-    let early = if dir.join(LOCK_FILE).exists() {
-        Some(lock(dir)?)
-    } else {
-        None
-    };
     let run = RunDir::new(dir);
     let path = dir.join(SCENARIO_FILE);
     let text = std::fs::read_to_string(&path).map_err(io(&path))?;
