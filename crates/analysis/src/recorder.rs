@@ -1,6 +1,6 @@
-//! The samples of a run: the runner keeps those since its last checkpoint and appends them
-//! to the raw tables of the run directory, whose lengths its checkpoints record; tests and
-//! tools write a whole recorder at once.
+//! The samples of a run: the runner keeps those it has not yet appended to the raw tables of
+//! the run directory, whose lengths its checkpoints record; tests and tools write a whole
+//! recorder at once.
 
 use segforce_samplers::{
     field_names, GlobalSample, IntruderSample, PointFields, Profile, Vec3, FIELD_COUNT,
@@ -54,9 +54,22 @@ impl Recorder {
         }
     }
 
+    /// Bytes of memory the pending samples hold, near enough: the runner appends them once
+    /// this passes a bound, so that what it keeps does not grow with its wall time.
+    pub fn pending_bytes(&self) -> usize {
+        let profile = |p: &Profile| {
+            std::mem::size_of::<Profile>()
+                + p.z.len() * (std::mem::size_of::<f64>() + std::mem::size_of::<PointFields>())
+        };
+        self.intruder.len() * std::mem::size_of::<IntruderSample>()
+            + self.global.len() * std::mem::size_of::<GlobalSample>()
+            + self.profiles.iter().map(profile).sum::<usize>()
+    }
+
     /// Appends the pending samples to the run's CSV tables (the first call creates them,
     /// with their headers), flushed to disk, and forgets them: a run keeps in memory only
-    /// what it sampled since its last checkpoint.
+    /// what it sampled since it last appended (at each checkpoint, and whenever the pending
+    /// samples pass a bound).
     pub fn append(&mut self, run: &RunDir) -> Result<(), AnalysisError> {
         let tables = [
             intruder_table(&self.intruder),

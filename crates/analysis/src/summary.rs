@@ -18,7 +18,7 @@ use crate::run_dir::{
     write_json, RunDir, RunInfo, SampleCounts, TargetOutcome, GLOBAL, INTRUDER, PROFILES,
     PROFILES_RAW,
 };
-use crate::statistics::{drift, mean_estimate, MeanEstimate};
+use crate::statistics::{LineDrift, MeanEstimate, MeanEstimator};
 use crate::table::{Column, Table};
 use crate::AnalysisError;
 
@@ -273,6 +273,10 @@ pub struct PooledForce {
     /// Their mean `z_eq` [m].
     pub z_eq: f64,
     pub segregation_force: SegregationForce,
+    /// How many independent intruders the pooled error is worth, `mean_k(σ_k²) / σ²` with
+    /// `σ_k` each member's error and `σ` the pooled one [-]: the member count where their
+    /// forces are independent, fewer where they are correlated.
+    pub equivalent_intruders: f64,
 }
 
 /// Reads the raw tables and `run_info.json` of `run`, writes `profiles.{csv,parquet}` and
@@ -289,10 +293,12 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     let inside = |t: f64| t >= start && t <= end;
     let factor = coarsening_factor(&info, options.bin_width)?;
 
-    // The tables are streamed: every row is counted, the window's samples kept, and the
-    // window's snapshots averaged as they pass (the whole window and its blocks), so that a
-    // run of any length is analysed in the memory of its window's intruder series.
-    let mut samples: Vec<IntruderSample> = Vec::new();
+    // The tables are streamed: every row is counted, the window's F_seg series estimated
+    // over passes through the intruder table, and the window's snapshots averaged as they
+    // pass (the whole window and its blocks), so that a run of any length is analysed in
+    // memory that does not grow with it.
+    let mut series = WindowSeries::new(&info);
+    let mut last_time = None;
     let intruder_rows = each_intruder_sample(run, |s| {
         if s.intruder as usize >= info.intruders.len() {
             return Err(AnalysisError::table(
@@ -307,14 +313,32 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             ));
         }
         if inside(s.time) {
-            samples.push(s);
+            series.add(&s);
+            last_time = Some(s.time);
         }
         Ok(())
     })?;
-    let mut global: Vec<GlobalSample> = Vec::new();
+    series.end_pass();
+    while series.wants_pass() {
+        each_intruder_sample(run, |s| {
+            if inside(s.time) {
+                series.add(&s);
+            }
+            Ok(())
+        })?;
+        series.end_pass();
+    }
+    // The global series in two passes: sums and the drifts' means, then the drifts.
+    let mut global = GlobalWindow::default();
     let global_rows = each_global_sample(run, |g| {
         if inside(g.time) {
-            global.push(g);
+            global.add(0, &g);
+        }
+        Ok(())
+    })?;
+    each_global_sample(run, |g| {
+        if inside(g.time) {
+            global.add(1, &g);
         }
         Ok(())
     })?;
@@ -367,10 +391,9 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         index += 1;
         Ok(())
     })?;
-    let mean_of =
-        |f: fn(&GlobalSample) -> f64| global.iter().map(f).sum::<f64>() / global.len() as f64;
+    let mean_of = |k: usize| global.sums[k] / global.count as f64;
     // The lid's mean plane over the window bounds the bed (NaN without a lid).
-    let lid = Some(mean_of(|g| g.top_wall_height)).filter(|h| h.is_finite());
+    let lid = Some(mean_of(LID)).filter(|h| h.is_finite());
     let averaged = derive(
         &whole,
         &options.smoothing,
@@ -395,11 +418,8 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
         .collect();
     // A flow still drifting through the window has no steady F_seg to judge.
     let d = info.bed_diameter;
-    let lid_drift = lid.map_or(f64::NAN, |_| {
-        drift(global.iter().map(|g| (g.time, g.top_wall_height)))
-    });
-    let kinetic_energy_drift =
-        drift(global.iter().map(|g| (g.time, g.kinetic_energy))) / mean_of(|g| g.kinetic_energy);
+    let lid_drift = lid.map_or(f64::NAN, |_| global.lid.drift());
+    let kinetic_energy_drift = global.kinetic_energy.drift() / mean_of(KINETIC_ENERGY);
     let drifting = lid_drift.abs() >= STEADY_LID_DRIFT * d
         || kinetic_energy_drift.abs() >= STEADY_KINETIC_ENERGY_DRIFT;
     if drifting {
@@ -433,14 +453,15 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     };
     let several = info.intruders.len() > 1;
     let mut intruders = Vec::with_capacity(info.intruders.len());
-    let mut series_of = Vec::with_capacity(info.intruders.len());
-    for k in 0..info.intruders.len() {
-        let own: Vec<&IntruderSample> = samples
-            .iter()
-            .filter(|s| s.intruder as usize == k)
-            .collect();
+    let per_intruder = series.intruders.first().map_or(0, |s| s.count);
+    let WindowSeries {
+        intruders: own_series,
+        pools,
+        ..
+    } = series;
+    for (k, own) in own_series.into_iter().enumerate() {
         let mut own_warnings = Vec::new();
-        let (summary, series) = intruder_summary(&context, k, &own, &mut own_warnings)?;
+        let summary = intruder_summary(&context, k, own, &mut own_warnings)?;
         warnings.extend(own_warnings.into_iter().map(|w| {
             if several {
                 format!("intruder {k}: {w}")
@@ -449,17 +470,15 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             }
         }));
         intruders.push(summary);
-        series_of.push(series);
     }
-    let pooled = pooled_forces(&context, &intruders, &series_of);
-    let per_intruder = samples.len() / info.intruders.len().max(1);
+    let pooled = pooled_forces(&context, &intruders, pools);
     let summary = Summary {
         intruders,
         pooled,
         flow_depth: info.flow_depth.unwrap_or(f64::NAN),
         window: Window {
             start: first_time.map_or(start, |t: f64| t.max(start)),
-            end: samples.last().map_or(end, |s| s.time).min(end),
+            end: last_time.map_or(end, |t: f64| t.min(end)),
             snapshots: in_window,
             intruder_samples: per_intruder,
             lid_drift,
@@ -473,9 +492,9 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
             edge_bins: averaged.edge_bins,
         },
         global: GlobalMeans {
-            top_wall_pressure: mean_of(|g| g.top_wall_pressure),
-            bottom_wall_pressure: mean_of(|g| g.bottom_wall_pressure),
-            kinetic_energy: mean_of(|g| g.kinetic_energy),
+            top_wall_pressure: mean_of(TOP_WALL_PRESSURE),
+            bottom_wall_pressure: mean_of(BOTTOM_WALL_PRESSURE),
+            kinetic_energy: mean_of(KINETIC_ENERGY),
             lid_height: lid.map_or(f64::NAN, |h| h - info.bins.z_lo),
         },
         warnings,
@@ -540,29 +559,189 @@ fn segregation_force(
     }
 }
 
-/// The summary of intruder `k` from its samples in the window, and the F_seg series its
-/// estimate used (for pooling).
+/// The global series over the window, read in two passes: the sums of the lid's height,
+/// the kinetic energy and the wall pressures, in the table's order, and the drifts of the
+/// first two.
+#[derive(Default)]
+struct GlobalWindow {
+    count: usize,
+    sums: [f64; 4],
+    lid: LineDrift,
+    kinetic_energy: LineDrift,
+}
+
+/// The indices of [`GlobalWindow::sums`].
+const LID: usize = 0;
+const KINETIC_ENERGY: usize = 1;
+const TOP_WALL_PRESSURE: usize = 2;
+const BOTTOM_WALL_PRESSURE: usize = 3;
+
+impl GlobalWindow {
+    fn add(&mut self, pass: usize, g: &GlobalSample) {
+        if pass == 0 {
+            if self.count == 0 {
+                self.sums = [-0.0; 4];
+            }
+            self.count += 1;
+            let values = [
+                g.top_wall_height,
+                g.kinetic_energy,
+                g.top_wall_pressure,
+                g.bottom_wall_pressure,
+            ];
+            for (sum, v) in self.sums.iter_mut().zip(values) {
+                *sum += v;
+            }
+        }
+        self.lid.add(pass, g.time, g.top_wall_height);
+        self.kinetic_energy.add(pass, g.time, g.kinetic_energy);
+    }
+}
+
+/// The window's F_seg series, estimated as the intruder table passes: each intruder's two
+/// (the spring's F_seg and the vertical contact force) and, for each tether height that
+/// holds two or more intruders, the mean of theirs at each sample time.
+struct WindowSeries {
+    intruders: Vec<OwnSeries>,
+    pools: Vec<Pool>,
+    /// Passes through the table ended so far.
+    passes: usize,
+}
+
+/// One intruder's series in the window.
+struct OwnSeries {
+    /// The spring's F_seg [N]; `None` for an intruder without a tether.
+    spring: Option<MeanEstimator>,
+    /// The vertical contact force [N].
+    contact: MeanEstimator,
+    /// Σ z [m] over the first pass, in the samples' order.
+    z_sum: f64,
+    count: usize,
+}
+
+/// The intruders of one tether height taken together.
+struct Pool {
+    tether_height: f64,
+    members: Vec<usize>,
+    spring: MeanEstimator,
+    contact: MeanEstimator,
+    /// Σ of the members' two forces at the current sample time so far, and how many.
+    partial: (f64, f64, usize),
+}
+
+impl WindowSeries {
+    fn new(info: &RunInfo) -> WindowSeries {
+        let intruders = info
+            .intruders
+            .iter()
+            .map(|own| OwnSeries {
+                spring: own.tether.map(|_| MeanEstimator::new()),
+                contact: MeanEstimator::new(),
+                z_sum: -0.0,
+                count: 0,
+            })
+            .collect();
+        let mut heights: Vec<f64> = info.intruders.iter().map(|i| i.tether_height).collect();
+        heights.sort_by(f64::total_cmp);
+        heights.dedup();
+        let pools = heights
+            .into_iter()
+            .filter_map(|height| {
+                let members: Vec<usize> = (0..info.intruders.len())
+                    .filter(|&k| info.intruders[k].tether_height == height)
+                    .collect();
+                (members.len() >= 2).then(|| Pool {
+                    tether_height: height,
+                    members,
+                    spring: MeanEstimator::new(),
+                    contact: MeanEstimator::new(),
+                    partial: (-0.0, -0.0, 0),
+                })
+            })
+            .collect();
+        WindowSeries {
+            intruders,
+            pools,
+            passes: 0,
+        }
+    }
+
+    fn estimators(&mut self) -> impl Iterator<Item = &mut MeanEstimator> {
+        self.intruders
+            .iter_mut()
+            .flat_map(|own| own.spring.iter_mut().chain([&mut own.contact]))
+            .chain(
+                self.pools
+                    .iter_mut()
+                    .flat_map(|pool| [&mut pool.spring, &mut pool.contact]),
+            )
+            .filter(|e| e.wants_pass())
+    }
+
+    fn wants_pass(&mut self) -> bool {
+        self.estimators().next().is_some()
+    }
+
+    /// The next sample in the window, the samples of one time in the intruders' order.
+    fn add(&mut self, s: &IntruderSample) {
+        let k = s.intruder as usize;
+        let (spring, contact) = (s.segregation_force, s.contact_force.z);
+        let first = self.passes == 0;
+        let own = &mut self.intruders[k];
+        if let Some(e) = own.spring.as_mut().filter(|e| e.wants_pass()) {
+            e.add(spring);
+        }
+        if own.contact.wants_pass() {
+            own.contact.add(contact);
+        }
+        if first {
+            own.z_sum += s.z;
+            own.count += 1;
+        }
+        for pool in self.pools.iter_mut().filter(|p| p.members.contains(&k)) {
+            pool.partial.0 += spring;
+            pool.partial.1 += contact;
+            pool.partial.2 += 1;
+            if pool.partial.2 == pool.members.len() {
+                let n = pool.members.len() as f64;
+                for (e, sum) in [
+                    (&mut pool.spring, pool.partial.0),
+                    (&mut pool.contact, pool.partial.1),
+                ] {
+                    if e.wants_pass() {
+                        e.add(sum / n);
+                    }
+                }
+                pool.partial = (-0.0, -0.0, 0);
+            }
+        }
+    }
+
+    fn end_pass(&mut self) {
+        self.estimators().for_each(MeanEstimator::end_pass);
+        self.passes += 1;
+    }
+}
+
+/// The summary of intruder `k` from its series in the window.
 fn intruder_summary(
     c: &Context,
     k: usize,
-    samples: &[&IntruderSample],
+    own_series: OwnSeries,
     warnings: &mut Vec<String>,
-) -> Result<(IntruderSummary, Vec<f64>), AnalysisError> {
+) -> Result<IntruderSummary, AnalysisError> {
     let info = c.info;
     let own = &info.intruders[k];
-    let spring_series: Vec<f64> = samples.iter().map(|s| s.segregation_force).collect();
-    let spring = own
-        .tether
-        .and_then(|_| mean_estimate(&spring_series, info.intruder_interval));
-    let contact_series: Vec<f64> = samples.iter().map(|s| s.contact_force.z).collect();
-    let contact = mean_estimate(&contact_series, info.intruder_interval);
-    let (estimator, chosen, series) = match (&spring, &contact) {
-        (Some(s), _) => ("spring", s, spring_series),
-        (None, Some(c)) => ("contact", c, contact_series),
+    let interval = info.intruder_interval;
+    let n = own_series.count;
+    let spring = own_series.spring.and_then(|e| e.finish(interval));
+    let contact = own_series.contact.finish(interval);
+    let (estimator, chosen) = match (&spring, &contact) {
+        (Some(s), _) => ("spring", s),
+        (None, Some(c)) => ("contact", c),
         (None, None) => {
             return Err(AnalysisError::Invalid(format!(
-                "the window holds {} samples of intruder {k}, too few for a mean",
-                samples.len()
+                "the window holds {n} samples of intruder {k}, too few for a mean"
             )))
         }
     };
@@ -586,7 +765,7 @@ fn intruder_summary(
         ));
     }
 
-    let z_eq = samples.iter().map(|s| s.z).sum::<f64>() / samples.len() as f64;
+    let z_eq = own_series.z_sum / n as f64;
     let intruder = Intruder::new(info.size_ratio, info.density_ratio)?;
     let bed = Bed::new(info.bed_diameter, info.bed_density)?;
     let local = local_values(c.averaged, &bed, z_eq, warnings);
@@ -614,22 +793,19 @@ fn intruder_summary(
     if let Some(r2) = prediction_r2_fit.as_mut() {
         r2.weigh(errors.prediction_r2_fit, &segregation_force);
     }
-    Ok((
-        IntruderSummary {
-            intruder: k as u32,
-            tether_height: own.tether_height,
-            segregation_force,
-            estimators: Estimators { spring, contact },
-            z_eq,
-            local,
-            local_stderr: errors.local,
-            force_scales,
-            force_scales_stderr: errors.force_scales,
-            prediction,
-            prediction_r2_fit,
-        },
-        series,
-    ))
+    Ok(IntruderSummary {
+        intruder: k as u32,
+        tether_height: own.tether_height,
+        segregation_force,
+        estimators: Estimators { spring, contact },
+        z_eq,
+        local,
+        local_stderr: errors.local,
+        force_scales,
+        force_scales_stderr: errors.force_scales,
+        prediction,
+        prediction_r2_fit,
+    })
 }
 
 /// Warns where a smoothing other than the default turns a gradient at `z_eq` to the other
@@ -672,38 +848,37 @@ pub fn pooled_series(series: &[&[f64]]) -> Vec<f64> {
 }
 
 /// Pools the intruders of each tether height that holds two or more: the mean of their
-/// series at each sample time.
-fn pooled_forces(
-    c: &Context,
-    intruders: &[IntruderSummary],
-    series: &[Vec<f64>],
-) -> Vec<PooledForce> {
-    let mut heights: Vec<f64> = intruders.iter().map(|i| i.tether_height).collect();
-    heights.sort_by(f64::total_cmp);
-    heights.dedup();
-    heights
+/// series at each sample time, of the estimator their first member's F_seg took.
+fn pooled_forces(c: &Context, intruders: &[IntruderSummary], pools: Vec<Pool>) -> Vec<PooledForce> {
+    pools
         .into_iter()
-        .filter_map(|height| {
-            let members: Vec<usize> = (0..intruders.len())
-                .filter(|&k| intruders[k].tether_height == height)
-                .collect();
-            if members.len() < 2 {
-                return None;
-            }
+        .filter_map(|pool| {
+            let members = pool.members;
             let n = members.len() as f64;
-            let mean = pooled_series(&members.iter().map(|&k| &series[k][..]).collect::<Vec<_>>());
-            let estimate = mean_estimate(&mean, c.info.intruder_interval)?;
+            let estimator = intruders[members[0]].segregation_force.estimator;
+            let series = if estimator == "spring" {
+                pool.spring
+            } else {
+                pool.contact
+            };
+            let estimate = series.finish(c.info.intruder_interval)?;
             let weight = members
                 .iter()
                 .map(|&k| intruders[k].segregation_force.weight)
                 .sum::<f64>()
                 / n;
-            let estimator = intruders[members[0]].segregation_force.estimator;
+            let force = segregation_force(estimator, &estimate, weight, c.drifting);
+            let own_variance = members
+                .iter()
+                .map(|&k| intruders[k].segregation_force.stderr.powi(2))
+                .sum::<f64>()
+                / n;
             Some(PooledForce {
-                tether_height: height,
+                tether_height: pool.tether_height,
                 intruders: members.iter().map(|&k| k as u32).collect(),
                 z_eq: members.iter().map(|&k| intruders[k].z_eq).sum::<f64>() / n,
-                segregation_force: segregation_force(estimator, &estimate, weight, c.drifting),
+                equivalent_intruders: own_variance / force.stderr.powi(2),
+                segregation_force: force,
             })
         })
         .collect()

@@ -2,8 +2,9 @@
 //! (units in the file's key-value metadata under `units`, a JSON object column → unit),
 //! and read back from CSV.
 //!
-//! The Parquet files are plain: one row group, required DOUBLE and INT64 columns, no
-//! compression (the crate is built without codecs), which every Parquet reader opens.
+//! The Parquet files are plain: required DOUBLE and INT64 columns, no compression (the crate
+//! is built without codecs), which every Parquet reader opens; one row group for a table
+//! written whole, row groups of 1 MiB of values for one converted from its CSV.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -166,7 +167,7 @@ impl Table {
     }
 
     /// Writes the Parquet twin of the CSV at `csv` (atomically), read in chunks of
-    /// [`PARQUET_ROW_GROUP`] rows, one row group each: unitless columns are integers.
+    /// [`PARQUET_ROW_GROUP_VALUES`] values, one row group each: unitless columns are integers.
     pub fn csv_to_parquet(csv: &Path, parquet: &Path) -> Result<(), AnalysisError> {
         let mut reader =
             csv::Reader::from_path(csv).map_err(|e| AnalysisError::table(csv, e.to_string()))?;
@@ -196,6 +197,7 @@ impl Table {
                 .collect(),
         };
         let mut writer = ParquetWriter::new(parquet, &empty())?;
+        let group_rows = (PARQUET_ROW_GROUP_VALUES / headers.len().max(1)).max(1);
         let mut chunk = empty();
         Table::for_each_row(csv, &names, |values| {
             for (column, &value) in chunk.columns.iter_mut().zip(values) {
@@ -204,7 +206,7 @@ impl Table {
                     Values::Integer(v) => v.push(value as i64),
                 }
             }
-            if chunk.rows() == PARQUET_ROW_GROUP {
+            if chunk.rows() == group_rows {
                 writer.write_group(&chunk)?;
                 chunk = empty();
             }
@@ -365,8 +367,9 @@ impl Table {
     }
 }
 
-/// Rows per row group of a Parquet file written from a CSV.
-pub const PARQUET_ROW_GROUP: usize = 65_536;
+/// Values (8 bytes each) per row group of a Parquet file written from a CSV: 1 MiB a group,
+/// whatever the table's width, which is what converting a table holds in memory.
+pub const PARQUET_ROW_GROUP_VALUES: usize = 1 << 17;
 
 /// A Parquet file written one row group at a time into memory-light chunks, then renamed
 /// into place: the columns of the table it was made for, their units in the key-value

@@ -90,3 +90,104 @@ fn independent_samples_have_one_effective_sample_each() {
         (2.5, 0.0, 0)
     );
 }
+
+/// The estimator reads its series in passes, holding none of it, and takes further passes
+/// where Zhang's cut-off lies beyond the lags of the first ones: its sums are those of the
+/// formulas written out over the whole series, in the same order, so the results are the
+/// same to the bit. At a = 0.9995 the cut-off lies beyond 4,096 lags: three passes take them.
+#[test]
+fn the_estimate_in_passes_is_the_direct_sums_to_the_bit() {
+    for (a, n) in [(0.9995, 60_000), (0.9, 5_000), (0.0, 7)] {
+        let x = ar1(a, n, 3);
+        let e = mean_estimate(&x, 1.0).unwrap();
+        let nf = n as f64;
+        let mean = x.iter().sum::<f64>() / nf;
+        let d: Vec<f64> = x.iter().map(|v| v - mean).collect();
+        let c0 = d.iter().map(|v| v * v).sum::<f64>() / nf;
+        let (mut weighted, mut lags) = (0.0, 0);
+        for k in 1..n - 1 {
+            let ck = (0..n - k).map(|t| d[t] * d[t + k]).sum::<f64>() / nf;
+            if ck / c0 < 2.0 / nf.sqrt() {
+                break;
+            }
+            weighted += (1.0 - k as f64 / nf) * (ck / c0);
+            lags = k;
+        }
+        let stderr = (c0 * nf / (nf - 1.0) / nf * (1.0 + 2.0 * weighted)).sqrt();
+        assert_eq!((e.mean, e.stderr, e.lags), (mean, stderr, lags), "a = {a}");
+        if a > 0.999 {
+            assert!(
+                lags > 2 * 2048,
+                "the cut-off lies beyond the first passes' lags"
+            );
+        }
+        // Blocking: the levels' standard errors, the reported one among them.
+        let (mut blocks, mut levels) = (x.clone(), Vec::new());
+        while blocks.len() >= 2 {
+            let m = blocks.len() as f64;
+            let level_mean = blocks.iter().sum::<f64>() / m;
+            let c = blocks.iter().map(|v| (v - level_mean).powi(2)).sum::<f64>() / m;
+            levels.push((c / (m - 1.0)).sqrt());
+            blocks = blocks
+                .chunks_exact(2)
+                .map(|p| 0.5 * (p[0] + p[1]))
+                .collect();
+        }
+        let level = e.block_size.trailing_zeros() as usize;
+        assert_eq!(e.block_stderr, levels[level], "a = {a}");
+    }
+}
+
+/// The steady-state check's drift limit flags a steady series at most about 5 % of the time
+/// (AR(1) noise as long as the transient's second half of a run: 5,000 samples, n_eff ≈ 25),
+/// and a series that drifts by four times the limit's noise nearly always. Each drift is
+/// judged against the limit from the error of the mean of its noise about the fitted line,
+/// as the run does.
+#[test]
+fn the_drift_limit_flags_steady_noise_one_time_in_twenty_and_a_trend_nearly_always() {
+    use segforce_analysis::statistics::{drift_limit, LineDrift};
+    let (runs, n) = (400, 5000);
+    // The error of the mean of this noise, about: σ sqrt(g/n) with g = (1 + a)/(1 − a).
+    let typical = (1.0 / (1.0 - 0.99f64.powi(2)) * 199.0 / n as f64).sqrt();
+    let trend = 4.0 * 1.96 * 12f64.sqrt() * typical;
+    let (mut steady, mut drifting, mut at_two_errors) = (0, 0, 0);
+    for seed in 0..runs {
+        let x = ar1(0.99, n, 5000 + seed);
+        let flagged = |ramp: f64| {
+            let v: Vec<f64> = (0..n).map(|t| x[t] + ramp * t as f64 / n as f64).collect();
+            let mut line = LineDrift::new();
+            for pass in 0..2 {
+                v.iter()
+                    .enumerate()
+                    .for_each(|(t, &v)| line.add(pass, t as f64, v));
+            }
+            let noise: Vec<f64> = (0..n).map(|t| line.residual(t as f64, v[t])).collect();
+            let e = mean_estimate(&noise, 1.0).unwrap();
+            let stderr = e.stderr.max(e.block_stderr);
+            let drift = line.drift().abs();
+            (
+                drift > drift_limit(stderr, e.effective_samples, 1),
+                drift > 2.0 * stderr,
+            )
+        };
+        let (flag, two) = flagged(0.0);
+        steady += usize::from(flag);
+        at_two_errors += usize::from(two);
+        drifting += usize::from(flagged(trend).0);
+    }
+    let rate = |k: usize| k as f64 / runs as f64;
+    eprintln!(
+        "flagged {:.3} of steady series (at two errors of the mean, as before: {:.3}), {:.3} \
+         of drifting ones",
+        rate(steady),
+        rate(at_two_errors),
+        rate(drifting)
+    );
+    // 5 % plus three binomial spreads of the rate over 400 runs (0.011 each).
+    assert!(rate(steady) <= 0.083, "false alarms {}", rate(steady));
+    assert!(
+        rate(drifting) >= 0.9,
+        "missed trends {}",
+        1.0 - rate(drifting)
+    );
+}

@@ -694,3 +694,43 @@ fn a_resume_cuts_the_tables_back_to_its_checkpoint() {
         "{stderr}"
     );
 }
+
+/// The samples a run holds are appended to its tables whenever they pass a bound (1 MiB),
+/// between checkpoints too, so that its memory does not grow with its wall time. Here fine
+/// profiles (200 bins every 1e-3 s) pass it in the transient, before any append of the run's
+/// own; the run is killed (no checkpoint since its start) and resumed to the same tables.
+#[test]
+fn samples_past_the_memory_bound_are_appended_between_checkpoints() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    let fine = SCENARIO.replace(
+        "profile_interval = 0.005",
+        "profile_interval = 0.001\nbin_width = 0.1",
+    );
+    std::fs::write(&scenario, fine).unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            whole.to_str().unwrap(),
+        ],
+        0,
+    );
+    let mut child = spawn_until(&scenario, &parts, "shear starts");
+    let table = parts.join("profiles_raw.csv");
+    let started = std::time::Instant::now();
+    while !table.exists() {
+        assert!(started.elapsed().as_secs() < 120, "no table was appended");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    let log = read(&parts.join("log.txt"));
+    child.kill().unwrap();
+    child.wait().unwrap();
+    assert!(
+        !log.contains("held from here"),
+        "the table was appended in the transient, before the window's own append: {log}"
+    );
+    resume_to_the_same_result(&parts, &whole);
+}

@@ -13,6 +13,10 @@ use segforce_samplers::{
 };
 use segforce_scenario::Scenario;
 
+/// The most memory the samples not yet in the tables may hold before they are appended,
+/// between checkpoints [bytes]: a run's memory then does not grow with its wall time.
+const PENDING_BYTES: usize = 1 << 20;
+
 /// Samples due after the step just done.
 pub fn sample(
     scenario: &Scenario,
@@ -72,6 +76,11 @@ pub fn sample(
             follow_measured_flow(&profile, system);
         }
         state.recorder.profiles.push(profile);
+        // Rows appended between checkpoints are cut back and written again, the same, by a
+        // resume from the last one (`Recorder::reopen`).
+        if state.recorder.pending_bytes() >= PENDING_BYTES {
+            state.recorder.append(run)?;
+        }
     }
     if state.snapshot_every > 0 && since.is_multiple_of(state.snapshot_every) {
         write_vtu(

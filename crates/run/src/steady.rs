@@ -1,15 +1,14 @@
 //! The steady-state check when the averaging window opens: the drift of the lid height,
 //! the segregation force (of the intruder height without a tether) and the kinetic energy
-//! over the second half of the transient. The force's drift is judged against its own
-//! standard error over that half: a tethered intruder 0.2 d off at k = 100 N/m is 0.1 N,
+//! over the second half of the transient. The force's drift is judged against the noise of
+//! its own mean over that half: a tethered intruder 0.2 d off at k = 100 N/m is 0.1 N,
 //! several times F_seg, and no length limit can know that.
 
 use crate::state::RunState;
 use crate::RunError;
-use segforce_analysis::statistics::drift;
+use segforce_analysis::statistics::{drift_limit, LineDrift, MeanEstimator};
 use segforce_analysis::{
-    each_global_sample, each_intruder_sample, mean_estimate, RunDir, STEADY_KINETIC_ENERGY_DRIFT,
-    STEADY_LID_DRIFT,
+    each_global_sample, each_intruder_sample, RunDir, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
 };
 use segforce_scenario::Scenario;
 use serde::{Deserialize, Serialize};
@@ -24,19 +23,18 @@ pub struct SteadyState {
     pub intruder_drift: f64,
     /// Change of the spring's F_seg [N] (NaN without a tether), of the same intruder.
     pub segregation_force_drift: f64,
-    /// Standard error of F_seg's mean over the same half [N], the scale its drift is
-    /// judged against (NaN without a tether), of the same intruder.
+    /// Standard error of the mean of F_seg's noise about its fitted line over the same half
+    /// [N], the scale its drift is judged against (NaN without a tether), of the same
+    /// intruder.
     pub segregation_force_stderr: f64,
     /// Relative change of the kinetic energy [-].
     pub kinetic_energy_drift: f64,
     /// Limits used: 0.2 d for the lid (and for the intruder without a tether), F_seg's drift
-    /// within [`FORCE_DRIFT_STDERRS`] of its standard errors, 10 % for the kinetic energy.
+    /// within the noise of a steady F_seg (`statistics::drift_limit`: 1.96 √12 of its
+    /// standard errors for one intruder, more for several, so that a steady flow is flagged
+    /// 5 % of the time), 10 % for the kinetic energy.
     pub steady: bool,
 }
-
-/// F_seg may drift over the transient's second half by this many of its standard errors
-/// there: more is a trend the noise does not explain.
-pub const FORCE_DRIFT_STDERRS: f64 = 2.0;
 
 /// The steady-state check over the second half of the transient, from the samples the run's
 /// tables hold (appended up to now).
@@ -49,46 +47,80 @@ pub fn steady_state(
     let from = (state.shear_start_step + (state.averaging_start_step - state.shear_start_step) / 2)
         as f64
         * dt;
-    let mut global = Vec::new();
-    each_global_sample(run, |g| {
-        if g.time >= from {
-            global.push(g);
-        }
-        Ok(())
-    })?;
-    let mut recent = Vec::new();
-    each_intruder_sample(run, |s| {
-        if s.time >= from {
-            recent.push(s);
-        }
-        Ok(())
-    })?;
+    // Two passes through the global table and as many through the intruder table as the
+    // force's error needs: nothing of either is held.
+    let (mut lid, mut kinetic_energy, mut ke_sum, mut ke_count) =
+        (LineDrift::new(), LineDrift::new(), -0.0, 0usize);
+    for pass in 0..2 {
+        each_global_sample(run, |g| {
+            if g.time >= from {
+                lid.add(pass, g.time, g.top_wall_height);
+                kinetic_energy.add(pass, g.time, g.kinetic_energy);
+                if pass == 0 {
+                    ke_sum += g.kinetic_energy;
+                    ke_count += 1;
+                }
+            }
+            Ok(())
+        })?;
+    }
     let lid_drift = if scenario.flow.has_top_wall() {
-        drift(global.iter().map(|g| (g.time, g.top_wall_height)))
+        lid.drift()
     } else {
         0.0
     };
-    let mean_ke = global.iter().map(|g| g.kinetic_energy).sum::<f64>() / global.len().max(1) as f64;
-    let kinetic_energy_drift = drift(global.iter().map(|g| (g.time, g.kinetic_energy))) / mean_ke;
+    let kinetic_energy_drift = kinetic_energy.drift() / (ke_sum / ke_count.max(1) as f64);
+    let tethered: Vec<bool> = (0..state.intruder_ids.len())
+        .map(|k| state.tether(scenario, k).is_some())
+        .collect();
+    // Each intruder's height drift, and its F_seg's drift and error (finite samples).
+    let mut height = vec![LineDrift::new(); tethered.len()];
+    let mut force = vec![LineDrift::new(); tethered.len()];
+    // F_seg's noise about its fitted line, whose mean's error the drift is judged against.
+    let mut force_noise = vec![MeanEstimator::new(); tethered.len()];
+    let mut pass = 0;
+    while pass < 2 || force_noise.iter().any(MeanEstimator::wants_pass) {
+        each_intruder_sample(run, |s| {
+            let k = s.intruder as usize;
+            if s.time < from || k >= tethered.len() {
+                return Ok(());
+            }
+            if pass < 2 {
+                height[k].add(pass, s.time, s.z);
+            }
+            if tethered[k] && s.segregation_force.is_finite() {
+                if pass < 2 {
+                    force[k].add(pass, s.time, s.segregation_force);
+                } else if force_noise[k].wants_pass() {
+                    force_noise[k].add(force[k].residual(s.time, s.segregation_force));
+                }
+            }
+            Ok(())
+        })?;
+        if pass >= 2 {
+            force_noise
+                .iter_mut()
+                .filter(|e| e.wants_pass())
+                .for_each(MeanEstimator::end_pass);
+        }
+        pass += 1;
+    }
+    let interval = state.intruder_every as f64 * dt;
     let d = scenario.bed.diameter;
+    let tests = tethered.iter().filter(|&&t| t).count();
     // Each intruder's drifts, and how far they are from steady (1 at the limit).
-    let intruders = (0..state.intruder_ids.len()).map(|k| {
-        let samples = || recent.iter().filter(move |s| s.intruder as usize == k);
-        let intruder_drift = drift(samples().map(|s| (s.time, s.z)));
-        let (force_drift, force_stderr) = if state.tether(scenario, k).is_some() {
-            let (t, force): (Vec<f64>, Vec<f64>) = samples()
-                .filter(|s| s.segregation_force.is_finite())
-                .map(|s| (s.time, s.segregation_force))
-                .unzip();
-            let interval = state.intruder_every as f64 * dt;
-            let stderr =
-                mean_estimate(&force, interval).map_or(f64::NAN, |e| e.stderr.max(e.block_stderr));
-            (drift(t.into_iter().zip(force)), stderr)
-        } else {
-            (f64::NAN, f64::NAN)
+    let intruders = force_noise.into_iter().enumerate().map(|(k, noise)| {
+        let intruder_drift = height[k].drift();
+        let (force_drift, force_stderr, limit) = match noise.finish(interval) {
+            Some(e) if tethered[k] => {
+                let stderr = e.stderr.max(e.block_stderr);
+                let limit = drift_limit(stderr, e.effective_samples, tests);
+                (force[k].drift(), stderr, limit)
+            }
+            _ => (f64::NAN, f64::NAN, f64::NAN),
         };
-        let distance = if force_stderr.is_finite() {
-            force_drift.abs() / (FORCE_DRIFT_STDERRS * force_stderr)
+        let distance = if limit.is_finite() {
+            force_drift.abs() / limit
         } else {
             intruder_drift.abs() / (STEADY_LID_DRIFT * d)
         };

@@ -56,7 +56,7 @@ pub mod intruder {
     /// Most intruders in one bed [-].
     pub const MAX_COUNT: u64 = 1000;
     /// Least surface separation of two intruders, in bed diameters (docs/intruders.md).
-    pub const MIN_SEPARATION: f64 = 6.0;
+    pub const MIN_SEPARATION: f64 = 3.0;
 }
 
 /// `[time]` [s].

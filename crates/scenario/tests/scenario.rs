@@ -174,7 +174,9 @@ fn several_intruders_are_spread_in_x_and_y_and_round_trip() {
     assert_eq!((middle[0].x, middle[0].y), (7.5, 5.0));
     assert_eq!(one.intruder.closest_approach(one.domain), f64::INFINITY);
     // Closer than the default separation is refused, unless the user lowers it.
-    let close = "version = 1\n[domain]\nlength = 15\nwidth = 10\n[intruder]\ncount = 4\n";
-    assert!(error(close).contains("come within 3.00 d"));
-    assert!(parse(&format!("{close}min_separation = 2.5\n")).is_ok());
+    let close = "version = 1\n[domain]\nlength = 15\nwidth = 10\n[intruder]\ncount = 8\n";
+    assert!(error(close).contains("come within 1.75 d"));
+    assert!(parse(&format!("{close}min_separation = 1.5\n")).is_ok());
+    // Four sit 3 d apart, the default's least separation.
+    assert!(parse(&close.replace("count = 8", "count = 4")).is_ok());
 }
