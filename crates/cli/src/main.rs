@@ -4,7 +4,8 @@
 //! Exit codes: 0 on success; 2 on any error (bad input, unreadable or unwritable files), the
 //! same code clap uses for usage errors, so a script needs to check only one; 3 for a run
 //! stopped on request (a signal or `--stop-at-step`) with its checkpoint written, which
-//! `segforce run --resume` continues.
+//! `segforce run --resume` continues; 4 for a campaign some of whose cases failed or stopped
+//! (the others ran).
 
 use std::io;
 use std::process::ExitCode;
@@ -13,6 +14,7 @@ use clap::{Parser, Subcommand};
 
 mod analyze;
 mod bench;
+mod campaign;
 mod limits;
 mod plot;
 mod predict;
@@ -41,10 +43,16 @@ enum Command {
     /// directory's saved tables.
     #[command(allow_negative_numbers = true)]
     Analyze(analyze::AnalyzeArgs),
+    /// Many runs of one base scenario, the keys to vary in a campaign file: run them here,
+    /// N at a time, and gather their results into one table.
+    #[command(allow_negative_numbers = true)]
+    Campaign(campaign::CampaignArgs),
 }
 
 /// Exit status of a run stopped on request, resumable.
 const STOPPED: u8 = 3;
+/// Exit status of a campaign some of whose cases failed or were stopped.
+const FAILED_CASES: u8 = 4;
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -59,6 +67,13 @@ fn main() -> ExitCode {
         Command::Predict(args) => predict::run(args).map(|()| ExitCode::SUCCESS),
         Command::Bench(args) => bench::run(args).map(|()| ExitCode::SUCCESS),
         Command::Analyze(args) => analyze::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Campaign(args) => campaign::run(args).map(|all| {
+            if all {
+                ExitCode::SUCCESS
+            } else {
+                ExitCode::from(FAILED_CASES)
+            }
+        }),
     };
     match outcome {
         Ok(code) => code,
@@ -79,7 +94,7 @@ fn usage_error(error: clap::Error) -> ExitCode {
     match error.kind() {
         ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => error.exit(),
         ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand => {
-            eprintln!("error: a command is needed: run, predict, bench or analyze (see 'segforce --help')");
+            eprintln!("error: a command is needed: run, predict, bench, analyze or campaign (see 'segforce --help')");
         }
         _ => {
             // clap's message runs up to a blank line, its lists indented below it; tips and
@@ -99,7 +114,9 @@ fn usage_error(error: clap::Error) -> ExitCode {
             let subcommand = std::env::args_os()
                 .nth(1)
                 .and_then(|a| a.into_string().ok())
-                .filter(|a| ["run", "predict", "bench", "analyze"].contains(&a.as_str()))
+                .filter(|a| {
+                    ["run", "predict", "bench", "analyze", "campaign"].contains(&a.as_str())
+                })
                 .map_or(String::new(), |a| format!(" {a}"));
             eprintln!(
                 "{}{tips} (see 'segforce{subcommand} --help')",

@@ -30,6 +30,10 @@ pub struct RunArgs {
     /// Smoke run: a small domain and short phases (the scenario otherwise unchanged).
     #[arg(long)]
     quick: bool,
+    /// Set a scenario key, as the file would (`--set flow.overburden_pressure=2500`,
+    /// `--set seed=3`); repeatable, applied in order, checked as the file is.
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = key_value, conflicts_with = "resume")]
+    overrides: Vec<(String, String)>,
     /// Worker threads [default: the scenario's, else all cores].
     #[arg(long, value_parser = crate::thread_count)]
     threads: Option<usize>,
@@ -85,10 +89,23 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 ),
                 None => (DEFAULT_SCENARIO.to_string(), "default".to_string()),
             };
-            let source = args
+            let mut source = args
                 .scenario
                 .as_ref()
                 .map_or("the built-in scenario".into(), |p| p.display().to_string());
+            let mut text = text;
+            for (key, value) in &args.overrides {
+                text = segforce_scenario::with_override(&text, key, value)
+                    .with_context(|| format!("--set {key}={value}"))?;
+            }
+            if !args.overrides.is_empty() {
+                let set: Vec<String> = args
+                    .overrides
+                    .iter()
+                    .map(|(k, v)| format!("{k}={v}"))
+                    .collect();
+                source = format!("{source} with --set {}", set.join(" "));
+            }
             let mut scenario: Scenario =
                 segforce_scenario::parse(&text).with_context(|| source.clone())?;
             if args.quick {
@@ -224,5 +241,17 @@ fn positive_seconds(text: &str) -> Result<f64, String> {
         Ok(s) if s > 0.0 && s.is_finite() && s < 1e9 => Ok(s),
         Ok(s) => Err(format!("{s} s: must be positive and below 1e9 s")),
         Err(e) => Err(format!("{text}: {e}")),
+    }
+}
+
+/// `KEY=VALUE` of `--set`.
+fn key_value(text: &str) -> Result<(String, String), String> {
+    match text.split_once('=') {
+        Some((key, value)) if !key.trim().is_empty() => {
+            Ok((key.trim().to_string(), value.trim().to_string()))
+        }
+        _ => Err(format!(
+            "`{text}` is not KEY=VALUE (e.g. flow.overburden_pressure=2500)"
+        )),
     }
 }

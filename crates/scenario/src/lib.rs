@@ -71,6 +71,43 @@ pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
     raw.resolve()
 }
 
+/// The scenario text `text` with the key `key` (dotted: `flow.overburden_pressure`, `seed`)
+/// set to `value`, a TOML value (`1000`, `"chute"`, `[0.3, 0.5]`; a bare word is taken as a
+/// string). The text is checked only when it is parsed: an unknown key or a wrong value is
+/// refused there as in a file, naming it.
+pub fn with_override(text: &str, key: &str, value: &str) -> Result<String, ScenarioError> {
+    let mut table: toml::Table =
+        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text)))?;
+    let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").expect("the key just parsed"),
+        Err(_) => toml::Value::String(value.to_string()),
+    };
+    let path: Vec<&str> = key.split('.').collect();
+    if path.iter().any(|part| part.is_empty()) {
+        return Err(ScenarioError::invalid(
+            key,
+            &value,
+            "not a scenario key: name it as in the file, `table.field` (e.g. `flow.gravity`)",
+        ));
+    }
+    let (last, tables) = path.split_last().expect("split gives one part at least");
+    let mut here = &mut table;
+    for (depth, part) in tables.iter().enumerate() {
+        let entry = here
+            .entry(part.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        here = entry.as_table_mut().ok_or_else(|| {
+            ScenarioError::invalid(
+                key,
+                &value,
+                format!("`{}` is a value, not a table", path[..=depth].join(".")),
+            )
+        })?;
+    }
+    here.insert(last.to_string(), value);
+    Ok(toml::to_string(&table).expect("a TOML table writes"))
+}
+
 /// toml's message (which names the key) with its line, on one line.
 fn one_line(e: &toml::de::Error, text: &str) -> String {
     let message = e.message().trim().replace('\n', " ");

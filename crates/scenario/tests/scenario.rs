@@ -180,3 +180,38 @@ fn several_intruders_are_spread_in_x_and_y_and_round_trip() {
     // Four sit 3 d apart, the default's least separation.
     assert!(parse(&close.replace("count = 8", "count = 4")).is_ok());
 }
+
+/// `with_override` sets a dotted key to a TOML value, and the scenario's own checks judge
+/// the result as they judge a file.
+#[test]
+fn an_override_sets_a_key_with_the_checks_of_the_file() {
+    use segforce_scenario::with_override;
+    let base = "version = 1\n[flow]\noverburden_pressure = 1000.0\n";
+    let set = |key: &str, value: &str| with_override(base, key, value).and_then(|t| parse(&t));
+    let s = set("flow.overburden_pressure", "2500").unwrap();
+    assert_eq!(s.flow.overburden_pressure(), Some(2500.0));
+    assert_eq!(set("seed", "9").unwrap().seed, 9);
+    let tilted = set("intruder.tether_heights", "[0.3, 0.7]").unwrap();
+    assert_eq!(tilted.intruder.tether_heights, vec![0.3, 0.7]);
+    let chute = with_override(base, "flow.type", "chute").unwrap();
+    let chute = with_override(&chute, "flow.overburden_pressure", "0").unwrap();
+    assert!(parse(&chute)
+        .unwrap_err()
+        .to_string()
+        .contains("overburden_pressure"));
+    let negative = set("flow.overburden_pressure", "-5")
+        .unwrap_err()
+        .to_string();
+    assert!(negative.contains("flow.overburden_pressure") && negative.contains("-5"));
+    assert!(set("flow.overburdn_pressure", "5")
+        .unwrap_err()
+        .to_string()
+        .contains("overburdn_pressure"));
+    assert!(set("flow.", "5")
+        .unwrap_err()
+        .to_string()
+        .contains("not a scenario key"));
+    assert!(set("flow.overburden_pressure.x", "5").is_err_and(|e| e
+        .to_string()
+        .contains("`flow.overburden_pressure` is a value, not a table")));
+}

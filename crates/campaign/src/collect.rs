@@ -1,0 +1,150 @@
+//! One table of a campaign's finished cases: a row per intruder of each.
+
+use crate::plan::{CampaignError, Case, CaseState, CASES_FILE};
+use segforce_analysis::table::{Column, Table};
+use serde_json::Value;
+use std::path::Path;
+
+/// The table `collect` writes in the campaign directory, as CSV and Parquet.
+pub const COLLECTED: &str = "results";
+
+/// What a row takes from an intruder's entry of `summary.json`: its path there, its column
+/// and unit.
+const FIELDS: [(&str, &str, &str); 12] = [
+    ("tether_height", "tether_height", ""),
+    ("z_eq", "z_eq", "m"),
+    ("segregation_force.mean", "segregation_force", "N"),
+    ("segregation_force.stderr", "segregation_force_stderr", "N"),
+    ("segregation_force.weight", "weight", "N"),
+    (
+        "segregation_force.effective_samples",
+        "effective_samples",
+        "",
+    ),
+    ("force_scales.gravity", "gravity_force_scale", "N"),
+    ("force_scales.kinematic", "kinematic_force_scale", "N"),
+    ("prediction.f_g", "f_g", ""),
+    ("prediction.f_k", "f_k", ""),
+    ("prediction.total", "predicted_force", "N"),
+    ("prediction.stderr", "predicted_force_stderr", "N"),
+];
+
+/// The local values at `z_eq` a row takes, each with its error: name and unit.
+const LOCAL: [(&str, &str); 7] = [
+    ("pressure", "Pa"),
+    ("pressure_gradient", "Pa/m"),
+    ("shear_rate", "1/s"),
+    ("shear_rate_gradient", "1/(s m)"),
+    ("packing_fraction", ""),
+    ("inertial_number", ""),
+    ("friction", ""),
+];
+
+/// Every column a row takes from an intruder's entry: [`FIELDS`], then each of [`LOCAL`]
+/// and its error.
+fn fields() -> Vec<(String, String, &'static str)> {
+    let mut all: Vec<(String, String, &str)> = FIELDS
+        .iter()
+        .map(|&(at, name, unit)| (at.to_string(), name.to_string(), unit))
+        .collect();
+    for (name, unit) in LOCAL {
+        all.push((format!("local.{name}"), name.to_string(), unit));
+        all.push((
+            format!("local_stderr.{name}"),
+            format!("{name}_stderr"),
+            unit,
+        ));
+    }
+    all
+}
+
+/// Gathers every finished case of the campaign in `dir` into `results.{csv,parquet}` there:
+/// the case's number in `cases.json`, its numeric parameters (by key; a text parameter
+/// such as `flow.type` is in `cases.json` only), the intruder, and [`fields`]. Returns the
+/// rows and the cases left out (not finished).
+pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
+    let path = dir.join(CASES_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|source| CampaignError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    let cases: Vec<Case> = serde_json::from_str(&text).map_err(|e| CampaignError::File {
+        path: path.clone(),
+        reason: format!("not a campaign's list of cases: {e}"),
+    })?;
+    let keys: Vec<String> = cases
+        .first()
+        .map(|c| c.parameters.iter().map(|(k, _)| k.clone()).collect())
+        .unwrap_or_default();
+    let numeric: Vec<usize> = (0..keys.len())
+        .filter(|&i| {
+            cases
+                .iter()
+                .all(|c| c.parameters[i].1.parse::<f64>().is_ok())
+        })
+        .collect();
+    let (mut case_column, mut intruder_column) = (Vec::new(), Vec::new());
+    let mut parameters = vec![Vec::new(); numeric.len()];
+    let wanted = fields();
+    let mut fields = vec![Vec::new(); wanted.len()];
+    let mut left_out = Vec::new();
+    for (number, case) in cases.iter().enumerate() {
+        if case.state(dir) != CaseState::Done {
+            left_out.push(case.name.clone());
+            continue;
+        }
+        let summary_path = case.dir(dir).join("summary.json");
+        let summary: Value = std::fs::read_to_string(&summary_path)
+            .map_err(|source| CampaignError::Io {
+                path: summary_path.clone(),
+                source,
+            })
+            .and_then(|t| {
+                serde_json::from_str(&t).map_err(|e| CampaignError::File {
+                    path: summary_path.clone(),
+                    reason: format!("not a run summary: {e}"),
+                })
+            })?;
+        let intruders = summary["intruders"]
+            .as_array()
+            .ok_or_else(|| CampaignError::File {
+                path: summary_path.clone(),
+                reason: "has no `intruders`: written by another segforce version; rerun \
+                         `segforce analyze` on the case"
+                    .into(),
+            })?;
+        for (k, intruder) in intruders.iter().enumerate() {
+            case_column.push(number as i64);
+            intruder_column.push(k as i64);
+            for (column, &i) in parameters.iter_mut().zip(&numeric) {
+                column.push(
+                    case.parameters[i]
+                        .1
+                        .parse::<f64>()
+                        .expect("checked numeric"),
+                );
+            }
+            for (column, (at, _, _)) in fields.iter_mut().zip(&wanted) {
+                let value = at
+                    .split('.')
+                    .fold(intruder, |v, part| &v[part])
+                    .as_f64()
+                    .unwrap_or(f64::NAN);
+                column.push(value);
+            }
+        }
+    }
+    let rows = case_column.len();
+    let mut columns = vec![
+        Column::integer("case", case_column),
+        Column::integer("intruder", intruder_column),
+    ];
+    for (column, &i) in parameters.into_iter().zip(&numeric) {
+        columns.push(Column::float(keys[i].clone(), "", column));
+    }
+    for (column, (_, name, unit)) in fields.into_iter().zip(wanted) {
+        columns.push(Column::float(name, unit, column));
+    }
+    Table { columns }.write_both(dir, COLLECTED)?;
+    Ok((rows, left_out))
+}

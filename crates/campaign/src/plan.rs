@@ -1,0 +1,285 @@
+//! The campaign file, its cases and where each stands.
+
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The list of a campaign's cases in its directory: names and parameters, for `collect`.
+pub const CASES_FILE: &str = "cases.json";
+
+/// A campaign that cannot run: the file, or the case, the key and the reason.
+#[derive(Debug, Error)]
+pub enum CampaignError {
+    #[error("{path}: {reason}")]
+    File { path: PathBuf, reason: String },
+    #[error("case `{case}`: {reason}")]
+    Case { case: String, reason: String },
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error(transparent)]
+    Analysis(#[from] segforce_analysis::AnalysisError),
+    #[error(transparent)]
+    Write(#[from] segforce_samplers::SamplerError),
+}
+
+/// What the file says.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCampaign {
+    version: u32,
+    base: Option<PathBuf>,
+    scenario: Option<toml::Table>,
+    replicas: Option<u32>,
+    #[serde(default)]
+    vary: toml::Table,
+    #[serde(default)]
+    zip: toml::Table,
+}
+
+/// One case: its name (its parameters), the parameters and its scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Case {
+    pub name: String,
+    /// `(key, value)` in the campaign file's order, `seed` last where there are replicas;
+    /// values as TOML writes them.
+    pub parameters: Vec<(String, String)>,
+    /// The base scenario with the parameters set.
+    #[serde(skip)]
+    pub scenario: String,
+}
+
+/// A campaign: its cases, each checked.
+#[derive(Debug)]
+pub struct Campaign {
+    pub cases: Vec<Case>,
+}
+
+/// Where a case stands, from its run directory.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CaseState {
+    /// No run directory yet.
+    Pending,
+    /// A checkpoint and no summary: stopped, or running (its lock says which).
+    Resumable,
+    Done,
+}
+
+impl Case {
+    pub fn dir(&self, campaign_dir: &Path) -> PathBuf {
+        campaign_dir.join(&self.name)
+    }
+
+    pub fn state(&self, campaign_dir: &Path) -> CaseState {
+        let dir = self.dir(campaign_dir);
+        if dir.join("summary.json").exists() && dir.join("run_info.json").exists() {
+            CaseState::Done
+        } else if dir.join("checkpoint.bin").exists() {
+            CaseState::Resumable
+        } else {
+            CaseState::Pending
+        }
+    }
+}
+
+impl Campaign {
+    /// Reads the campaign file at `path` and expands and checks every case: one bad case
+    /// refuses the campaign, naming the case, the key and the reason.
+    pub fn load(path: &Path) -> Result<Campaign, CampaignError> {
+        let file = |reason: String| CampaignError::File {
+            path: path.to_path_buf(),
+            reason,
+        };
+        let text = std::fs::read_to_string(path).map_err(|source| CampaignError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let raw: RawCampaign =
+            toml::from_str(&text).map_err(|e| file(e.message().trim().replace('\n', " ")))?;
+        if raw.version != 1 {
+            return Err(file(format!(
+                "version = {}: this segforce reads campaign files of version 1",
+                raw.version
+            )));
+        }
+        let base =
+            match (&raw.base, raw.scenario) {
+                (Some(base), None) => {
+                    let base = path.parent().unwrap_or(Path::new(".")).join(base);
+                    std::fs::read_to_string(&base)
+                        .map_err(|e| file(format!("base = {}: {e}", base.display())))?
+                }
+                (None, Some(table)) => toml::to_string(&table).expect("a TOML table writes"),
+                _ => return Err(file(
+                    "give the base scenario either as `base = \"FILE\"` or as a [scenario] table, \
+                     not both or neither"
+                        .into(),
+                )),
+            };
+        let base_seed = segforce_scenario::parse(&base)
+            .map_err(|e| file(format!("the base scenario: {e}")))?
+            .seed;
+        let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
+        for (key, value) in &raw.vary {
+            let values = values(key, value).map_err(file)?;
+            axes.push(values.into_iter().map(|v| vec![(key.clone(), v)]).collect());
+        }
+        if !raw.zip.is_empty() {
+            let lists: Vec<(String, Vec<toml::Value>)> = raw
+                .zip
+                .iter()
+                .map(|(key, value)| values(key, value).map(|v| (key.clone(), v)))
+                .collect::<Result<_, _>>()
+                .map_err(file)?;
+            let length = lists[0].1.len();
+            if let Some((key, list)) = lists.iter().find(|(_, list)| list.len() != length) {
+                return Err(file(format!(
+                    "[zip] lists advance together and must be as long: `{}` has {length}, `{key}` {}",
+                    lists[0].0,
+                    list.len()
+                )));
+            }
+            axes.push(
+                (0..length)
+                    .map(|i| {
+                        lists
+                            .iter()
+                            .map(|(k, l)| (k.clone(), l[i].clone()))
+                            .collect()
+                    })
+                    .collect(),
+            );
+        }
+        if let Some(replicas) = raw.replicas {
+            if replicas == 0 {
+                return Err(file("replicas = 0: at least one".into()));
+            }
+            axes.push(
+                (0..u64::from(replicas))
+                    .map(|r| {
+                        vec![(
+                            "seed".to_string(),
+                            toml::Value::Integer((base_seed + r) as i64),
+                        )]
+                    })
+                    .collect(),
+            );
+        }
+        let mut combinations: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+        for axis in &axes {
+            combinations = combinations
+                .iter()
+                .flat_map(|done| {
+                    axis.iter().map(move |next| {
+                        let mut all = done.clone();
+                        all.extend(next.iter().cloned());
+                        all
+                    })
+                })
+                .collect();
+        }
+        let cases = combinations
+            .into_iter()
+            .map(|parameters| case(&base, parameters))
+            .collect::<Result<Vec<_>, _>>()?;
+        let mut names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(pair) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(file(format!(
+                "two cases are both named `{}`: a value is listed twice",
+                pair[0]
+            )));
+        }
+        Ok(Campaign { cases })
+    }
+
+    /// Writes the list of cases into the campaign directory (atomically).
+    pub fn write_cases(&self, dir: &Path) -> Result<(), CampaignError> {
+        std::fs::create_dir_all(dir).map_err(|source| CampaignError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let text = serde_json::to_string_pretty(&self.cases).expect("cases serialize");
+        segforce_samplers::write_atomically(&dir.join(CASES_FILE), text.as_bytes())?;
+        Ok(())
+    }
+}
+
+/// The values of one key: a list, a range `{ from, to, step }` (both ends included, within a
+/// millionth of a step), or a single value.
+fn values(key: &str, value: &toml::Value) -> Result<Vec<toml::Value>, String> {
+    match value {
+        toml::Value::Array(list) if !list.is_empty() => Ok(list.clone()),
+        toml::Value::Array(_) => Err(format!("`{key}`: an empty list of values")),
+        toml::Value::Table(range) => {
+            let number = |name: &str| {
+                range
+                    .get(name)
+                    .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+                    .ok_or_else(|| {
+                        format!("`{key}`: a range is {{ from = A, to = B, step = S }}, numbers")
+                    })
+            };
+            let (from, to, step) = (number("from")?, number("to")?, number("step")?);
+            if range.len() != 3
+                || step.is_nan()
+                || step <= 0.0
+                || to < from
+                || !from.is_finite()
+                || !to.is_finite()
+            {
+                return Err(format!(
+                    "`{key}`: a range runs from `from` up to `to` in steps `step` > 0"
+                ));
+            }
+            let count = ((to - from) / step + 1e-6).floor() as usize + 1;
+            if count > 100_000 {
+                return Err(format!("`{key}`: {count} values; at most 100,000"));
+            }
+            Ok((0..count)
+                .map(|i| toml::Value::Float(from + i as f64 * step))
+                .collect())
+        }
+        single => Ok(vec![single.clone()]),
+    }
+}
+
+fn case(base: &str, parameters: Vec<(String, toml::Value)>) -> Result<Case, CampaignError> {
+    let short = |key: &str| key.rsplit('.').next().unwrap_or(key).to_string();
+    let shown: Vec<(String, String)> = parameters
+        .iter()
+        .map(|(k, v)| (k.clone(), v.to_string().trim_matches('"').to_string()))
+        .collect();
+    let name = if shown.is_empty() {
+        "base".to_string()
+    } else {
+        shown
+            .iter()
+            .map(|(k, v)| format!("{}={v}", short(k)))
+            .collect::<Vec<_>>()
+            .join("_")
+    };
+    let refuse = |reason: String| CampaignError::Case {
+        case: name.clone(),
+        reason,
+    };
+    if name.contains('/') || name.len() > 200 {
+        return Err(refuse(
+            "its name (its parameters) is not a usable folder name: no `/`, at most 200 characters"
+                .into(),
+        ));
+    }
+    let mut scenario = base.to_string();
+    for (key, value) in &parameters {
+        scenario = segforce_scenario::with_override(&scenario, key, &value.to_string())
+            .map_err(|e| refuse(e.to_string()))?;
+    }
+    segforce_scenario::parse(&scenario).map_err(|e| refuse(e.to_string()))?;
+    Ok(Case {
+        name,
+        parameters: shown,
+        scenario,
+    })
+}
