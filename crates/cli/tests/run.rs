@@ -697,16 +697,21 @@ fn a_resume_cuts_the_tables_back_to_its_checkpoint() {
 
 /// The samples a run holds are appended to its tables whenever they pass a bound (1 MiB),
 /// between checkpoints too, so that its memory does not grow with its wall time. Here fine
-/// profiles (200 bins every 1e-3 s) pass it in the transient, before any append of the run's
-/// own; the run is killed (no checkpoint since its start) and resumed to the same tables.
+/// profiles (200 bins every 1e-3 s) pass it in the transient, before the append at the
+/// window's start; the run is killed (no checkpoint since its start) and resumed to the same
+/// tables.
 #[test]
 fn samples_past_the_memory_bound_are_appended_between_checkpoints() {
     let dir = tempfile::tempdir().unwrap();
     let scenario = dir.path().join("s.toml");
-    let fine = SCENARIO.replace(
-        "profile_interval = 0.005",
-        "profile_interval = 0.001\nbin_width = 0.1",
-    );
+    // A transient of 0.1 s: the first append (about 0.03 s after the shear starts) comes seconds of wall
+    // time before the window's own.
+    let fine = SCENARIO
+        .replace(
+            "profile_interval = 0.005",
+            "profile_interval = 0.001\nbin_width = 0.1",
+        )
+        .replace("transient = 0.03", "transient = 0.1");
     std::fs::write(&scenario, fine).unwrap();
     let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
     exits_with(
