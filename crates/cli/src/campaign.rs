@@ -115,10 +115,15 @@ fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
                 segforce_samplers::write_atomically(&scenario, case.scenario.as_bytes())?;
                 command.arg(&scenario).arg("-o").arg(&run_dir);
             }
+            // Into a file, not a pipe: a pipe nobody reads until the case ends could fill
+            // and stall it.
+            let stderr_path = scenarios.join(format!("{}.stderr", case.name));
+            let stderr = std::fs::File::create(&stderr_path)
+                .with_context(|| format!("creating {}", stderr_path.display()))?;
             let child = command
                 .args(["--threads", &threads.to_string()])
                 .stdout(Stdio::null())
-                .stderr(Stdio::piped())
+                .stderr(stderr)
                 .spawn()
                 .with_context(|| format!("starting case `{}`", case.name))?;
             running.push(Running { case: k, child });
@@ -133,11 +138,8 @@ fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
                 None => still.push(r),
                 Some(status) => {
                     let name = &campaign.cases[r.case].name;
-                    let mut stderr = String::new();
-                    if let Some(mut pipe) = r.child.stderr.take() {
-                        use std::io::Read as _;
-                        pipe.read_to_string(&mut stderr).ok();
-                    }
+                    let stderr = std::fs::read_to_string(scenarios.join(format!("{name}.stderr")))
+                        .unwrap_or_default();
                     match status.code() {
                         Some(0) => done += 1,
                         Some(3) => {
