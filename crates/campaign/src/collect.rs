@@ -1,6 +1,6 @@
 //! One table of a campaign's finished cases: a row per intruder of each.
 
-use crate::plan::{CampaignError, Case, CaseState, CASES_FILE};
+use crate::plan::{read_cases, CampaignError, CaseState};
 use segforce_analysis::table::{Column, Table};
 use serde_json::Value;
 use std::path::Path;
@@ -63,15 +63,7 @@ fn fields() -> Vec<(String, String, &'static str)> {
 /// such as `flow.type` is in `cases.json` only), the intruder, and [`fields`]. Returns the
 /// rows and the cases left out (not finished).
 pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
-    let path = dir.join(CASES_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|source| CampaignError::Io {
-        path: path.clone(),
-        source,
-    })?;
-    let cases: Vec<Case> = serde_json::from_str(&text).map_err(|e| CampaignError::File {
-        path: path.clone(),
-        reason: format!("not a campaign's list of cases: {e}"),
-    })?;
+    let cases = read_cases(dir)?;
     let keys: Vec<String> = cases
         .first()
         .map(|c| c.parameters.iter().map(|(k, _)| k.clone()).collect())

@@ -19,6 +19,7 @@
 
 mod collect;
 mod plan;
+pub mod slurm;
 
 pub use collect::{collect, COLLECTED};
-pub use plan::{Campaign, CampaignError, Case, CaseState, CASES_FILE};
+pub use plan::{read_cases, Campaign, CampaignError, Case, CaseState, CASES_FILE, CASE_FILES};

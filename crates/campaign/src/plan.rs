@@ -57,31 +57,98 @@ pub struct Campaign {
     pub cases: Vec<Case>,
 }
 
-/// Where a case stands, from its run directory.
+/// Where a case stands, from its run directory and the campaign's record of its last run.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum CaseState {
     /// No run directory yet.
     Pending,
-    /// A checkpoint and no summary: stopped, or running (its lock says which).
+    /// A segforce process holds its run directory's lock now.
+    Running,
+    /// Its last run ended in an error ([`Case::failure`] says which).
+    Failed,
+    /// A checkpoint and no summary: stopped part-way, `--resume` continues it.
     Resumable,
     Done,
 }
+
+impl CaseState {
+    /// Whether a campaign still has this case to run (a running case is someone's already).
+    pub fn unfinished(self) -> bool {
+        matches!(
+            self,
+            CaseState::Pending | CaseState::Failed | CaseState::Resumable
+        )
+    }
+}
+
+/// The folder of a campaign directory that holds each case's scenario, the standard error of
+/// its runs and the exit status of its last.
+pub const CASE_FILES: &str = "scenarios";
 
 impl Case {
     pub fn dir(&self, campaign_dir: &Path) -> PathBuf {
         campaign_dir.join(&self.name)
     }
 
+    /// `scenarios/<case>.<extension>` in the campaign directory.
+    pub fn file(&self, campaign_dir: &Path, extension: &str) -> PathBuf {
+        campaign_dir
+            .join(CASE_FILES)
+            .join(format!("{}.{extension}", self.name))
+    }
+
     pub fn state(&self, campaign_dir: &Path) -> CaseState {
         let dir = self.dir(campaign_dir);
         if dir.join("summary.json").exists() && dir.join("run_info.json").exists() {
             CaseState::Done
+        } else if is_locked(&dir.join("run.lock")) {
+            CaseState::Running
+        } else if self.failure(campaign_dir).is_some() {
+            CaseState::Failed
         } else if dir.join("checkpoint.bin").exists() {
             CaseState::Resumable
         } else {
             CaseState::Pending
         }
     }
+
+    /// How the case's last run failed: its exit status and the last line of its log (or of
+    /// its standard error); `None` if it did not, or has not run.
+    pub fn failure(&self, campaign_dir: &Path) -> Option<String> {
+        let status = std::fs::read_to_string(self.file(campaign_dir, "exit")).ok()?;
+        let status = status.trim();
+        if status == "0" || status == "3" {
+            return None;
+        }
+        let lines = |path: PathBuf| std::fs::read_to_string(path).unwrap_or_default();
+        let stderr = lines(self.file(campaign_dir, "stderr"));
+        let log = lines(self.dir(campaign_dir).join("log.txt"));
+        // segforce's own one-line error first; else what the run logged last.
+        let line = stderr
+            .lines()
+            .rev()
+            .find(|l| l.starts_with("error:"))
+            .or_else(|| {
+                log.lines()
+                    .chain(stderr.lines())
+                    .rev()
+                    .find(|l| !l.trim().is_empty() && !l.starts_with("progress:"))
+            })
+            .unwrap_or("");
+        Some(format!("exit status {status}: {line}"))
+    }
+}
+
+/// Whether another process holds the advisory lock of the file at `path` (a run's
+/// `run.lock`); a missing file is not locked. Only a shared probe: it takes nothing a run
+/// could be refused for, and lets go at once.
+fn is_locked(path: &Path) -> bool {
+    std::fs::File::open(path).is_ok_and(|file| {
+        matches!(
+            file.try_lock_shared(),
+            Err(std::fs::TryLockError::WouldBlock)
+        )
+    })
 }
 
 impl Campaign {
@@ -205,6 +272,20 @@ impl Campaign {
         segforce_samplers::write_atomically(&dir.join(CASES_FILE), text.as_bytes())?;
         Ok(())
     }
+}
+
+/// The cases of the campaign in `dir`, from its `cases.json` (their scenarios are in
+/// `scenarios/`).
+pub fn read_cases(dir: &Path) -> Result<Vec<Case>, CampaignError> {
+    let path = dir.join(CASES_FILE);
+    let text = std::fs::read_to_string(&path).map_err(|source| CampaignError::Io {
+        path: path.clone(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| CampaignError::File {
+        path,
+        reason: format!("not a campaign's list of cases: {e}"),
+    })
 }
 
 /// The values of one key: a list, a range `{ from, to, step }` (both ends included, within a

@@ -43,8 +43,8 @@ enum Command {
     /// directory's saved tables.
     #[command(allow_negative_numbers = true)]
     Analyze(analyze::AnalyzeArgs),
-    /// Many runs of one base scenario, the keys to vary in a campaign file: run them here,
-    /// N at a time, and gather their results into one table.
+    /// Many runs of one base scenario, the keys to vary in a campaign file: run them here
+    /// N at a time or on a Slurm cluster, follow them, and gather one table.
     #[command(allow_negative_numbers = true)]
     Campaign(campaign::CampaignArgs),
 }
@@ -52,7 +52,7 @@ enum Command {
 /// Exit status of a run stopped on request, resumable.
 const STOPPED: u8 = 3;
 /// Exit status of a campaign some of whose cases failed or were stopped.
-const FAILED_CASES: u8 = 4;
+pub(crate) const FAILED_CASES: u8 = 4;
 
 fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
@@ -67,13 +67,7 @@ fn main() -> ExitCode {
         Command::Predict(args) => predict::run(args).map(|()| ExitCode::SUCCESS),
         Command::Bench(args) => bench::run(args).map(|()| ExitCode::SUCCESS),
         Command::Analyze(args) => analyze::run(args).map(|()| ExitCode::SUCCESS),
-        Command::Campaign(args) => campaign::run(args).map(|all| {
-            if all {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::from(FAILED_CASES)
-            }
-        }),
+        Command::Campaign(args) => campaign::run(args),
     };
     match outcome {
         Ok(code) => code,

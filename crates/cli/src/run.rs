@@ -236,7 +236,7 @@ fn print_result(summary: &segforce_analysis::Summary, run: &RunDir) {
 }
 
 /// A wall-clock limit in seconds: positive and finite.
-fn positive_seconds(text: &str) -> Result<f64, String> {
+pub(crate) fn positive_seconds(text: &str) -> Result<f64, String> {
     match text.parse::<f64>() {
         Ok(s) if s > 0.0 && s.is_finite() && s < 1e9 => Ok(s),
         Ok(s) => Err(format!("{s} s: must be positive and below 1e9 s")),

@@ -36,6 +36,9 @@ impl RunLock {
     }
 }
 
+/// Tries to take a run directory's lock this many times, 20 ms apart.
+const LOCK_ATTEMPTS: u32 = 10;
+
 /// Takes the lock of the run directory `dir`, or says which process holds it.
 fn lock(dir: &Path) -> Result<RunLock, RunError> {
     let path = dir.join(LOCK_FILE);
@@ -46,7 +49,19 @@ fn lock(dir: &Path) -> Result<RunLock, RunError> {
         .write(true)
         .open(&path)
         .map_err(io(&path))?;
-    match file.try_lock() {
+    // `segforce campaign status` probes the lock for a moment: a run that meets the probe
+    // tries again before it calls the directory taken.
+    let mut attempt = 0;
+    let taken = loop {
+        match file.try_lock() {
+            Err(std::fs::TryLockError::WouldBlock) if attempt < LOCK_ATTEMPTS => {
+                attempt += 1;
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            taken => break taken,
+        }
+    };
+    match taken {
         Ok(()) => Ok(RunLock { file, path }),
         Err(std::fs::TryLockError::WouldBlock) => {
             let holder = std::fs::read_to_string(&path).unwrap_or_default();
