@@ -10,8 +10,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 
-use parquet::basic::{Repetition, Type as PhysicalType};
+use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
 use parquet::column::writer::ColumnWriter;
+use parquet::data_type::ByteArray;
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::file::writer::SerializedFileWriter;
@@ -25,6 +26,8 @@ use crate::AnalysisError;
 pub enum Values {
     Float(Vec<f64>),
     Integer(Vec<i64>),
+    /// A label (a flow's type): UTF-8 strings in Parquet.
+    Text(Vec<String>),
 }
 
 impl Values {
@@ -32,6 +35,7 @@ impl Values {
         match self {
             Values::Float(v) => v.len(),
             Values::Integer(v) => v.len(),
+            Values::Text(v) => v.len(),
         }
     }
 }
@@ -61,6 +65,14 @@ impl Column {
         }
     }
 
+    pub fn text(name: impl Into<String>, values: Vec<String>) -> Self {
+        Column {
+            name: name.into(),
+            unit: String::new(),
+            values: Values::Text(values),
+        }
+    }
+
     /// The CSV header cell: `name [unit]`, or `name` for a unitless count.
     fn header(&self) -> String {
         if self.unit.is_empty() {
@@ -82,14 +94,27 @@ impl Table {
         self.columns.first().map_or(0, |c| c.values.len())
     }
 
-    /// The float values of column `name` (an integer column is converted).
+    /// The float values of column `name` (an integer column is converted; a text column
+    /// has none).
     pub fn floats(&self, name: &str) -> Option<Vec<f64>> {
         self.columns
             .iter()
             .find(|c| c.name == name)
-            .map(|c| match &c.values {
-                Values::Float(v) => v.clone(),
-                Values::Integer(v) => v.iter().map(|&x| x as f64).collect(),
+            .and_then(|c| match &c.values {
+                Values::Float(v) => Some(v.clone()),
+                Values::Integer(v) => Some(v.iter().map(|&x| x as f64).collect()),
+                Values::Text(_) => None,
+            })
+    }
+
+    /// The labels of the text column `name`.
+    pub fn texts(&self, name: &str) -> Option<&[String]> {
+        self.columns
+            .iter()
+            .find(|c| c.name == name)
+            .and_then(|c| match &c.values {
+                Values::Text(v) => Some(v.as_slice()),
+                _ => None,
             })
     }
 
@@ -163,6 +188,7 @@ impl Table {
         self.columns.iter().map(move |c| match &c.values {
             Values::Float(v) => format!("{:e}", v[row]),
             Values::Integer(v) => v[row].to_string(),
+            Values::Text(v) => v[row].clone(),
         })
     }
 
@@ -204,6 +230,7 @@ impl Table {
                 match &mut column.values {
                     Values::Float(v) => v.push(value),
                     Values::Integer(v) => v.push(value as i64),
+                    Values::Text(_) => unreachable!("a converted table has numbers only"),
                 }
             }
             if chunk.rows() == group_rows {
@@ -259,8 +286,12 @@ impl Table {
                     .is_empty()
                     .then(|| cells.iter().map(|c| c.parse().ok()).collect())
                     .flatten();
+                let is_text = unit.is_empty()
+                    && integers.is_none()
+                    && cells.iter().any(|c| c.parse::<f64>().is_err());
                 let values = match integers {
                     Some(v) => Values::Integer(v),
+                    None if is_text => Values::Text(cells),
                     None => Values::Float(
                         cells
                             .iter()
@@ -401,12 +432,14 @@ impl ParquetWriter {
             .columns
             .iter()
             .map(|c| {
-                let physical = match c.values {
-                    Values::Float(_) => PhysicalType::DOUBLE,
-                    Values::Integer(_) => PhysicalType::INT64,
+                let (physical, logical) = match c.values {
+                    Values::Float(_) => (PhysicalType::DOUBLE, None),
+                    Values::Integer(_) => (PhysicalType::INT64, None),
+                    Values::Text(_) => (PhysicalType::BYTE_ARRAY, Some(LogicalType::String)),
                 };
                 Type::primitive_type_builder(&c.name, physical)
                     .with_repetition(Repetition::REQUIRED)
+                    .with_logical_type(logical)
                     .build()
                     .map(Arc::new)
             })
@@ -459,6 +492,10 @@ impl ParquetWriter {
                 }
                 (ColumnWriter::Int64ColumnWriter(w), Values::Integer(v)) => {
                     w.write_batch(v, None, None).map_err(fail)?;
+                }
+                (ColumnWriter::ByteArrayColumnWriter(w), Values::Text(v)) => {
+                    let v: Vec<ByteArray> = v.iter().map(|t| ByteArray::from(t.as_str())).collect();
+                    w.write_batch(&v, None, None).map_err(fail)?;
                 }
                 _ => unreachable!("the schema follows the columns' types"),
             }

@@ -2,6 +2,8 @@
 
 use crate::plan::{read_cases, CampaignError, CaseState};
 use segforce_analysis::table::{Column, Table};
+use segforce_analysis::RunDir;
+use segforce_run::SCENARIO_FILE;
 use serde_json::Value;
 use std::path::Path;
 
@@ -10,8 +12,8 @@ pub const COLLECTED: &str = "results";
 
 /// What a row takes from an intruder's entry of `summary.json`: its path there, its column
 /// and unit.
-const FIELDS: [(&str, &str, &str); 12] = [
-    ("tether_height", "tether_height", ""),
+const FIELDS: [(&str, &str, &str); 14] = [
+    ("tether_height", "tether_height", "1"),
     ("z_eq", "z_eq", "m"),
     ("segregation_force.mean", "segregation_force", "N"),
     ("segregation_force.stderr", "segregation_force_stderr", "N"),
@@ -19,14 +21,36 @@ const FIELDS: [(&str, &str, &str); 12] = [
     (
         "segregation_force.effective_samples",
         "effective_samples",
-        "",
+        "1",
     ),
     ("force_scales.gravity", "gravity_force_scale", "N"),
     ("force_scales.kinematic", "kinematic_force_scale", "N"),
-    ("prediction.f_g", "f_g", ""),
-    ("prediction.f_k", "f_k", ""),
+    (
+        "force_scales_stderr.gravity",
+        "gravity_force_scale_stderr",
+        "N",
+    ),
+    (
+        "force_scales_stderr.kinematic",
+        "kinematic_force_scale_stderr",
+        "N",
+    ),
+    ("prediction.f_g", "f_g", "1"),
+    ("prediction.f_k", "f_k", "1"),
     ("prediction.total", "predicted_force", "N"),
     ("prediction.stderr", "predicted_force_stderr", "N"),
+];
+
+/// What a row takes from the run's own record (`run_info.json`): the intruder's size and
+/// density ratios, gravity along −z, the bed's diameter, the intruder's volume
+/// `V_i = π d_i³/6` and its mass as simulated.
+const RUN: [(&str, &str); 6] = [
+    ("size_ratio", "1"),
+    ("density_ratio", "1"),
+    ("gravity_z", "m/s^2"),
+    ("bed_diameter", "m"),
+    ("intruder_volume", "m^3"),
+    ("intruder_mass", "kg"),
 ];
 
 /// The local values at `z_eq` a row takes, each with its error: name and unit.
@@ -35,9 +59,9 @@ const LOCAL: [(&str, &str); 7] = [
     ("pressure_gradient", "Pa/m"),
     ("shear_rate", "1/s"),
     ("shear_rate_gradient", "1/(s m)"),
-    ("packing_fraction", ""),
-    ("inertial_number", ""),
-    ("friction", ""),
+    ("packing_fraction", "1"),
+    ("inertial_number", "1"),
+    ("friction", "1"),
 ];
 
 /// Every column a row takes from an intruder's entry: [`FIELDS`], then each of [`LOCAL`]
@@ -76,6 +100,8 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         })
         .collect();
     let (mut case_column, mut intruder_column) = (Vec::new(), Vec::new());
+    let mut flow = Vec::new();
+    let mut run_columns = vec![Vec::new(); RUN.len()];
     let mut parameters = vec![Vec::new(); numeric.len()];
     let wanted = fields();
     let mut fields = vec![Vec::new(); wanted.len()];
@@ -105,9 +131,38 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
                          `segforce analyze` on the case"
                     .into(),
             })?;
+        let run = RunDir::new(case.dir(dir));
+        let info = run.read_run_info()?;
+        let scenario_path = run.root().join(SCENARIO_FILE);
+        let flow_type = std::fs::read_to_string(&scenario_path)
+            .map_err(|source| CampaignError::Io {
+                path: scenario_path.clone(),
+                source,
+            })
+            .and_then(|text| {
+                segforce_scenario::parse(&text).map_err(|e| CampaignError::File {
+                    path: scenario_path.clone(),
+                    reason: e.to_string(),
+                })
+            })?
+            .flow
+            .name();
         for (k, intruder) in intruders.iter().enumerate() {
             case_column.push(number as i64);
             intruder_column.push(k as i64);
+            flow.push(flow_type.to_string());
+            let mass = info.intruders.get(k).map_or(f64::NAN, |i| i.mass);
+            let diameter = info.size_ratio * info.bed_diameter;
+            for (column, value) in run_columns.iter_mut().zip([
+                info.size_ratio,
+                info.density_ratio,
+                info.gravity_z,
+                info.bed_diameter,
+                std::f64::consts::PI / 6.0 * diameter.powi(3),
+                mass,
+            ]) {
+                column.push(value);
+            }
             for (column, &i) in parameters.iter_mut().zip(&numeric) {
                 column.push(
                     case.parameters[i]
@@ -133,6 +188,10 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
     ];
     for (column, &i) in parameters.into_iter().zip(&numeric) {
         columns.push(Column::float(keys[i].clone(), "", column));
+    }
+    columns.push(Column::text("flow", flow));
+    for (column, (name, unit)) in run_columns.into_iter().zip(RUN) {
+        columns.push(Column::float(name, unit, column));
     }
     for (column, (_, name, unit)) in fields.into_iter().zip(wanted) {
         columns.push(Column::float(name, unit, column));

@@ -18,6 +18,7 @@
 //! Every case is resolved and checked before anything runs ([`Campaign::load`]).
 
 mod collect;
+pub mod fits;
 mod plan;
 pub mod slurm;
 

@@ -1,5 +1,6 @@
 //! The campaign file, its cases and where each stands.
 
+use segforce_run::{CHECKPOINT_FILE, LOCK_FILE, LOG_FILE};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -101,11 +102,11 @@ impl Case {
         let dir = self.dir(campaign_dir);
         if dir.join("summary.json").exists() && dir.join("run_info.json").exists() {
             CaseState::Done
-        } else if is_locked(&dir.join("run.lock")) {
+        } else if is_locked(&dir.join(LOCK_FILE)) {
             CaseState::Running
         } else if self.failure(campaign_dir).is_some() {
             CaseState::Failed
-        } else if dir.join("checkpoint.bin").exists() {
+        } else if dir.join(CHECKPOINT_FILE).exists() {
             CaseState::Resumable
         } else {
             CaseState::Pending
@@ -122,7 +123,7 @@ impl Case {
         }
         let lines = |path: PathBuf| std::fs::read_to_string(path).unwrap_or_default();
         let stderr = lines(self.file(campaign_dir, "stderr"));
-        let log = lines(self.dir(campaign_dir).join("log.txt"));
+        let log = lines(self.dir(campaign_dir).join(LOG_FILE));
         // segforce's own one-line error first; else what the run logged last.
         let line = stderr
             .lines()

@@ -15,6 +15,7 @@ use clap::{Parser, Subcommand};
 mod analyze;
 mod bench;
 mod campaign;
+mod fit;
 mod limits;
 mod plot;
 mod predict;
@@ -47,6 +48,9 @@ enum Command {
     /// N at a time or on a Slurm cluster, follow them, and gather one table.
     #[command(allow_negative_numbers = true)]
     Campaign(campaign::CampaignArgs),
+    /// The paper's fits of a campaign's table: f_k (fig. 4b), f_g (fig. 5b), both per size
+    /// ratio, their forms across R (fig. 8), predicted against measured (fig. 6a).
+    Fit(fit::FitArgs),
 }
 
 /// Exit status of a run stopped on request, resumable.
@@ -68,6 +72,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => bench::run(args).map(|()| ExitCode::SUCCESS),
         Command::Analyze(args) => analyze::run(args).map(|()| ExitCode::SUCCESS),
         Command::Campaign(args) => campaign::run(args),
+        Command::Fit(args) => fit::run(args).map(|()| ExitCode::SUCCESS),
     };
     match outcome {
         Ok(code) => code,

@@ -3,6 +3,8 @@
 //! - [`fit_proportional`]: a line through the origin, `y = a x`, as in the paper's figs. 4b and
 //!   5b (`F_seg` against a force scale, slope 0.57 or 2.28);
 //! - [`fit_line`]: ordinary least squares with an intercept, to test that an intercept is zero;
+//! - [`fit_force_scales`]: `F_seg = Σ a_j S_j` through the origin, with errors on the force
+//!   scales `S_j` as well as on `F_seg` (the campaign fits of figs. 4, 5b and 8);
 //! - [`fit_factor`]: nonlinear weighted least squares of the `f_g(R)` or `f_k(R)` form to
 //!   `(R, value, uncertainty)` data, as in fig. 9.
 //!
@@ -119,6 +121,120 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Result<LinearFit, ModelError> {
         intercept_error: residual_std * (1.0 / n + x_mean * x_mean / sxx).sqrt(),
         residual_std,
     })
+}
+
+/// One measured force and the force scales it is fitted against, each with its standard
+/// error [N].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ForcePoint<const K: usize> {
+    pub force: f64,
+    pub force_error: f64,
+    pub scales: [f64; K],
+    pub scale_errors: [f64; K],
+}
+
+/// Result of fitting `F = Σ_j a_j S_j` through the origin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleFit<const K: usize> {
+    /// The coefficients `a_j` (dimensionless).
+    pub coefficients: [f64; K],
+    /// Their covariance `(Xᵀ W X)⁻¹`, the weights `W` taken as absolute.
+    pub covariance: [[f64; K]; K],
+    /// `χ² = Σ (F - Σ a_j S_j)² / σ_eff²` at the solution.
+    pub chi_squared: f64,
+    /// Points minus coefficients.
+    pub degrees_of_freedom: usize,
+}
+
+impl<const K: usize> ScaleFit<K> {
+    pub fn standard_errors(&self) -> [f64; K] {
+        std::array::from_fn(|j| self.covariance[j][j].sqrt())
+    }
+
+    pub fn reduced_chi_squared(&self) -> f64 {
+        self.chi_squared / self.degrees_of_freedom as f64
+    }
+}
+
+/// Fits `F = Σ_j a_j S_j` (no intercept) by weighted least squares, where the scales carry
+/// errors too: each point's variance is the effective variance
+/// `σ_eff² = σ_F² + Σ_j a_j² σ_{S_j}²` (Orear, Am. J. Phys. 50, 912, 1982), and the fit is
+/// repeated with the new `a_j` until they change by less than 1e-12 of themselves. With
+/// errorless scales it is the ordinary weighted fit in one pass.
+pub fn fit_force_scales<const K: usize>(
+    points: &[ForcePoint<K>],
+) -> Result<ScaleFit<K>, ModelError> {
+    if points.len() <= K {
+        return Err(ModelError::FitData(format!(
+            "{} points for {K} coefficient(s), at least {} are needed",
+            points.len(),
+            K + 1
+        )));
+    }
+    for p in points {
+        let values = p.scales.iter().chain(&p.scale_errors).chain([&p.force]);
+        if values.clone().any(|v| !v.is_finite()) {
+            return Err(ModelError::FitData("a value is NaN or infinite".into()));
+        }
+        if !(p.force_error.is_finite() && p.force_error > 0.0)
+            || p.scale_errors.iter().any(|e| *e < 0.0)
+        {
+            return Err(ModelError::FitData(
+                "an uncertainty is not a positive number".into(),
+            ));
+        }
+    }
+    let variance = |p: &ForcePoint<K>, a: &[f64; K]| {
+        p.force_error.powi(2)
+            + (0..K)
+                .map(|j| (a[j] * p.scale_errors[j]).powi(2))
+                .sum::<f64>()
+    };
+    let mut coefficients = [0.0; K];
+    for _ in 0..100 {
+        let mut normal = nalgebra::DMatrix::<f64>::zeros(K, K);
+        let mut right = nalgebra::DVector::<f64>::zeros(K);
+        for p in points {
+            let w = variance(p, &coefficients).recip();
+            for j in 0..K {
+                right[j] += w * p.scales[j] * p.force;
+                for l in 0..K {
+                    normal[(j, l)] += w * p.scales[j] * p.scales[l];
+                }
+            }
+        }
+        let inverse = normal.try_inverse().ok_or_else(|| {
+            ModelError::FitData(
+                "the force scales do not determine every coefficient (they are zero, or \
+                 proportional to one another)"
+                    .into(),
+            )
+        })?;
+        let solution = &inverse * right;
+        let next: [f64; K] = std::array::from_fn(|j| solution[j]);
+        let converged =
+            (0..K).all(|j| (next[j] - coefficients[j]).abs() <= 1e-12 * next[j].abs().max(1e-300));
+        coefficients = next;
+        // The covariance and χ² at the final coefficients' weights.
+        let chi_squared = points
+            .iter()
+            .map(|p| {
+                let model: f64 = (0..K).map(|j| coefficients[j] * p.scales[j]).sum();
+                (p.force - model).powi(2) / variance(p, &coefficients)
+            })
+            .sum();
+        if converged {
+            return Ok(ScaleFit {
+                coefficients,
+                covariance: std::array::from_fn(|j| std::array::from_fn(|l| inverse[(j, l)])),
+                chi_squared,
+                degrees_of_freedom: points.len() - K,
+            });
+        }
+    }
+    Err(ModelError::FitFailed(
+        "the effective-variance iteration did not settle in 100 passes".into(),
+    ))
 }
 
 /// Same length, at least `min_points`, all finite, uncertainties > 0.

@@ -4,7 +4,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use segforce_model::fit::{fit_factor, fit_line, fit_proportional, FactorSample};
+use segforce_model::fit::{
+    fit_factor, fit_force_scales, fit_line, fit_proportional, FactorSample, ForcePoint,
+};
 use segforce_model::{GravityFactor, KinematicFactor, ModelError, SizeRatioFactor};
 
 const SEEDS: u64 = 300;
@@ -227,6 +229,93 @@ fn fits_reject_data_that_cannot_determine_them() {
     let start = GravityFactor::new(1.43, 0.92, 3.55, 2.94).unwrap();
     assert!(matches!(
         fit_factor(&four, &start),
+        Err(ModelError::FitData(_))
+    ));
+}
+
+#[test]
+fn the_force_scale_fit_without_scale_errors_is_the_weighted_proportional_fit() {
+    let x: Vec<f64> = (1..=12).map(|i| 0.004 * i as f64 - 0.02).collect();
+    let sigma: Vec<f64> = x.iter().map(|xi| 0.002 + 0.1 * xi.abs()).collect();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let y: Vec<f64> = x
+        .iter()
+        .zip(&sigma)
+        .map(|(xi, s)| 0.57 * xi + noise(&mut rng, *s))
+        .collect();
+    let points: Vec<ForcePoint<1>> = (0..x.len())
+        .map(|i| ForcePoint {
+            force: y[i],
+            force_error: sigma[i],
+            scales: [x[i]],
+            scale_errors: [0.0],
+        })
+        .collect();
+    let fit = fit_force_scales(&points).unwrap();
+    let reference = fit_proportional(&x, &y, Some(&sigma)).unwrap();
+    assert!((fit.coefficients[0] - reference.slope).abs() < 1e-12 * reference.slope.abs());
+    assert!((fit.standard_errors()[0] - reference.slope_error).abs() < 1e-12);
+    let chi = reference.reduced_chi_squared.unwrap();
+    assert!((fit.reduced_chi_squared() - chi).abs() < 1e-9 * chi);
+}
+
+/// Both scales noisy as well as the force, in the proportions of the study's runs: the two
+/// coefficients come back within their errors as often as the errors say, and χ² per
+/// degree of freedom stays near 1 because the scales' errors enter the weights.
+#[test]
+fn the_two_scale_fit_with_errors_on_every_axis_covers_its_coefficients() {
+    let (f_g, f_k) = (2.28, 0.57);
+    let trials = SEEDS as usize;
+    let (mut hits_g, mut hits_k, mut chi_sum) = (0, 0, 0.0);
+    for seed in 0..SEEDS {
+        let mut rng = ChaCha8Rng::seed_from_u64(9000 + seed);
+        let points: Vec<ForcePoint<2>> = (0..40)
+            .map(|i| {
+                let gravity = 0.002 * (i % 4) as f64;
+                let kinematic = 0.001 * (i as f64 - 20.0);
+                let scale_errors = [0.3e-3, 0.8e-3];
+                let force_error = 2e-3;
+                ForcePoint {
+                    force: f_g * gravity + f_k * kinematic + noise(&mut rng, force_error),
+                    force_error,
+                    scales: [
+                        gravity + noise(&mut rng, scale_errors[0]),
+                        kinematic + noise(&mut rng, scale_errors[1]),
+                    ],
+                    scale_errors,
+                }
+            })
+            .collect();
+        let fit = fit_force_scales(&points).unwrap();
+        let errors = fit.standard_errors();
+        hits_g += usize::from((fit.coefficients[0] - f_g).abs() < errors[0]);
+        hits_k += usize::from((fit.coefficients[1] - f_k).abs() < errors[1]);
+        chi_sum += fit.reduced_chi_squared();
+    }
+    assert_one_sigma_coverage(hits_g, trials, "f_g of the two-scale fit");
+    assert_one_sigma_coverage(hits_k, trials, "f_k of the two-scale fit");
+    let chi_mean = chi_sum / trials as f64;
+    assert!((chi_mean - 1.0).abs() < 0.1, "mean reduced chi2 {chi_mean}");
+}
+
+#[test]
+fn the_force_scale_fit_refuses_what_cannot_determine_it() {
+    let point = |force, scales: [f64; 2]| ForcePoint {
+        force,
+        force_error: 1e-3,
+        scales,
+        scale_errors: [0.0; 2],
+    };
+    // The gravity scale zero everywhere (g_z = 0 runs): f_g is undetermined.
+    let flat: Vec<_> = (0..5)
+        .map(|i| point(0.01 * i as f64, [0.0, 0.01 * i as f64]))
+        .collect();
+    assert!(matches!(
+        fit_force_scales(&flat),
+        Err(ModelError::FitData(_))
+    ));
+    assert!(matches!(
+        fit_force_scales(&flat[..2]),
         Err(ModelError::FitData(_))
     ));
 }

@@ -1,0 +1,500 @@
+//! The paper's fits of a campaign's table (`results.csv`, a row per intruder):
+//!
+//! - per size ratio R, the kinematic slope `f_k`: `F_seg` against `(p/γ̇)(∂γ̇/∂z) V_i` of the
+//!   rows with `g_z = 0`, a line through the origin (fig. 4b);
+//! - per R, the gravity slope `f_g`: `F_seg − f_k F_k` against `−(∂p/∂z) V_i` of the rows with
+//!   `g_z > 0` (fig. 5b), with the `f_k` just fitted;
+//! - per R, both at once, `F_seg = f_g F_g + f_k F_k` on every row of that R: the values the
+//!   forms across R are fitted to;
+//! - the paper's forms `f_g(R)` (eq. 3.4) and `f_k(R)` (eq. 3.5) fitted across R (fig. 8);
+//! - the model's prediction against the measurement, with an error statistic (fig. 6a).
+//!
+//! Every fit weights each point by its error. The force scales come from local values that
+//! carry errors too: they enter as effective variances (see
+//! [`segforce_model::fit::fit_force_scales`]), and `f_k`'s error enters the gravity fit's
+//! ordinate. A line's intercept is fitted beside its slope through the origin, to show
+//! whether the data pass through it.
+
+use crate::plan::CampaignError;
+use segforce_analysis::table::Table;
+use segforce_model::fit::{fit_factor, fit_force_scales, FactorSample, ForcePoint, ScaleFit};
+use segforce_model::{Coefficients, SizeRatioFactor};
+use serde::Serialize;
+use std::path::Path;
+
+/// What the fits say of the force scales' errors, in the JSON they write.
+pub const SCALE_ERRORS: &str = "each point is weighted by its effective variance \
+    sigma_F^2 + sum_j a_j^2 sigma_Sj^2 (Orear 1982), iterated to convergence: the force \
+    scales' errors come from the local values' block errors at z_eq; in the gravity fit, \
+    F_k's error and f_k's enter the ordinate's";
+
+/// One row of the table: a measured intruder and its local flow.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    pub case: i64,
+    pub flow: String,
+    pub size_ratio: f64,
+    pub gravity_z: f64,
+    pub force: f64,
+    pub force_error: f64,
+    pub gravity_scale: f64,
+    pub gravity_scale_error: f64,
+    pub kinematic_scale: f64,
+    pub kinematic_scale_error: f64,
+    pub predicted: f64,
+    pub predicted_error: f64,
+    pub inertial_number: f64,
+    pub friction: f64,
+    pub weight: f64,
+}
+
+/// Reads the rows of a table `segforce campaign collect` wrote.
+pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
+    let table = Table::read_csv(path)?;
+    let column = |name: &str| table.require(name, path);
+    let (case, size_ratio, gravity_z) =
+        (column("case")?, column("size_ratio")?, column("gravity_z")?);
+    let (force, force_error) = (
+        column("segregation_force")?,
+        column("segregation_force_stderr")?,
+    );
+    let (gravity_scale, gravity_scale_error) = (
+        column("gravity_force_scale")?,
+        column("gravity_force_scale_stderr")?,
+    );
+    let (kinematic_scale, kinematic_scale_error) = (
+        column("kinematic_force_scale")?,
+        column("kinematic_force_scale_stderr")?,
+    );
+    let (predicted, predicted_error) = (
+        column("predicted_force")?,
+        column("predicted_force_stderr")?,
+    );
+    let (inertial_number, friction, weight) = (
+        column("inertial_number")?,
+        column("friction")?,
+        column("weight")?,
+    );
+    let flow = table.texts("flow").map(<[String]>::to_vec);
+    Ok((0..table.rows())
+        .map(|i| Row {
+            case: case[i] as i64,
+            flow: flow.as_ref().map_or_else(String::new, |f| f[i].clone()),
+            size_ratio: size_ratio[i],
+            gravity_z: gravity_z[i],
+            force: force[i],
+            force_error: force_error[i],
+            gravity_scale: gravity_scale[i],
+            gravity_scale_error: gravity_scale_error[i],
+            kinematic_scale: kinematic_scale[i],
+            kinematic_scale_error: kinematic_scale_error[i],
+            predicted: predicted[i],
+            predicted_error: predicted_error[i],
+            inertial_number: inertial_number[i],
+            friction: friction[i],
+            weight: weight[i],
+        })
+        .collect())
+}
+
+/// A slope through the origin, and the same line fitted with an intercept.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Slope {
+    pub slope: f64,
+    /// From the points' errors alone.
+    pub stderr: f64,
+    /// Scaled by `sqrt(χ²/dof)`: what the scatter about the line implies.
+    pub stderr_from_scatter: f64,
+    pub reduced_chi_squared: f64,
+    pub points: usize,
+    /// The intercept of the line fitted with one [N], and its error: zero within it when
+    /// the data pass through the origin.
+    pub intercept: Option<f64>,
+    pub intercept_stderr: Option<f64>,
+}
+
+/// `f_g` and `f_k` fitted together on every row of one size ratio.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Combined {
+    pub f_g: f64,
+    pub f_g_stderr: f64,
+    pub f_k: f64,
+    pub f_k_stderr: f64,
+    /// The correlation of the two estimates.
+    pub correlation: f64,
+    pub reduced_chi_squared: f64,
+    pub points: usize,
+}
+
+/// The fits of one size ratio.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SizeRatioFits {
+    pub size_ratio: f64,
+    pub rows: usize,
+    /// Fig. 4b: the rows with `g_z = 0`.
+    pub kinematic: Option<Slope>,
+    /// Fig. 5b: the rows with `g_z > 0`, less `f_k F_k`.
+    pub gravity: Option<Slope>,
+    pub combined: Option<Combined>,
+    /// Why a fit above is missing.
+    pub notes: Vec<String>,
+}
+
+/// A form fitted across R: its parameters by name with their errors.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Form {
+    pub parameters: Vec<(String, f64, f64)>,
+    pub reduced_chi_squared: f64,
+    pub size_ratios: usize,
+}
+
+/// Predicted against measured (fig. 6a).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PredictionCheck {
+    pub points: usize,
+    /// `Σ (m − p)² / (σ_m² + σ_p²) / n`: near 1 when the model predicts within the errors.
+    pub chi_squared_per_point: f64,
+    /// The fraction of points whose difference is within twice its error.
+    pub within_two_sigma: f64,
+    /// `sqrt(mean (m − p)²)` [N].
+    pub rms_difference: f64,
+    /// `1 − Σ (m − p)² / Σ (m − m̄)²`: the share of the measured spread the model explains.
+    pub coefficient_of_determination: f64,
+    /// Measured against predicted, through the origin: 1 for a perfect prediction.
+    pub slope: Slope,
+}
+
+/// Everything `segforce fit` finds.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Fits {
+    pub table: String,
+    pub rows: usize,
+    pub scale_errors: &'static str,
+    pub size_ratios: Vec<SizeRatioFits>,
+    /// Eq. (3.4) across R, from the combined `f_g` of each R.
+    pub f_g_form: Option<Form>,
+    /// Eq. (3.5) across R, from the combined `f_k` of each R.
+    pub f_k_form: Option<Form>,
+    pub prediction: Option<PredictionCheck>,
+    pub notes: Vec<String>,
+}
+
+/// Rows whose force is measured (finite, with a positive error).
+fn measured(row: &Row) -> bool {
+    row.force.is_finite() && row.force_error.is_finite() && row.force_error > 0.0
+}
+
+fn slope_of(points: &[ForcePoint<1>]) -> Result<Slope, String> {
+    let fit = fit_force_scales(points).map_err(|e| e.to_string())?;
+    let with_intercept: Option<ScaleFit<2>> = fit_force_scales(
+        &points
+            .iter()
+            .map(|p| ForcePoint {
+                force: p.force,
+                force_error: p.force_error,
+                scales: [p.scales[0], 1.0],
+                scale_errors: [p.scale_errors[0], 0.0],
+            })
+            .collect::<Vec<_>>(),
+    )
+    .ok();
+    let stderr = fit.standard_errors()[0];
+    Ok(Slope {
+        slope: fit.coefficients[0],
+        stderr,
+        stderr_from_scatter: stderr * fit.reduced_chi_squared().sqrt(),
+        reduced_chi_squared: fit.reduced_chi_squared(),
+        points: points.len(),
+        intercept: with_intercept.map(|f| f.coefficients[1]),
+        intercept_stderr: with_intercept.map(|f| f.standard_errors()[1]),
+    })
+}
+
+/// The fits of `rows` (read from `table`).
+pub fn fit(table: &str, rows: &[Row]) -> Fits {
+    let usable: Vec<&Row> = rows.iter().filter(|r| measured(r)).collect();
+    let mut notes = Vec::new();
+    if usable.len() < rows.len() {
+        notes.push(format!(
+            "{} row(s) without a measured F_seg (NaN or no error) are left out",
+            rows.len() - usable.len()
+        ));
+    }
+    let mut ratios: Vec<f64> = usable.iter().map(|r| r.size_ratio).collect();
+    ratios.sort_by(f64::total_cmp);
+    ratios.dedup_by(|a, b| (*a - *b).abs() <= 1e-9 * b.abs());
+    let size_ratios: Vec<SizeRatioFits> = ratios
+        .iter()
+        .map(|&r| {
+            let of_r: Vec<&Row> = usable
+                .iter()
+                .copied()
+                .filter(|row| (row.size_ratio - r).abs() <= 1e-9 * r.abs())
+                .collect();
+            size_ratio_fits(r, &of_r)
+        })
+        .collect();
+    let samples = |pick: fn(&Combined) -> (f64, f64)| -> Vec<FactorSample> {
+        size_ratios
+            .iter()
+            .filter_map(|s| {
+                s.combined.as_ref().map(|c| {
+                    let (value, uncertainty) = pick(c);
+                    FactorSample {
+                        size_ratio: s.size_ratio,
+                        value,
+                        uncertainty,
+                    }
+                })
+            })
+            .collect()
+    };
+    let paper = Coefficients::jing2021();
+    let f_g_form = form(
+        &samples(|c| (c.f_g, c.f_g_stderr)),
+        &paper.f_g,
+        "f_g(R)",
+        &mut notes,
+    );
+    let f_k_form = form(
+        &samples(|c| (c.f_k, c.f_k_stderr)),
+        &paper.f_k,
+        "f_k(R)",
+        &mut notes,
+    );
+    let prediction = prediction_check(&usable, &mut notes);
+    Fits {
+        table: table.to_string(),
+        rows: rows.len(),
+        scale_errors: SCALE_ERRORS,
+        size_ratios,
+        f_g_form,
+        f_k_form,
+        prediction,
+        notes,
+    }
+}
+
+fn size_ratio_fits(size_ratio: f64, rows: &[&Row]) -> SizeRatioFits {
+    let mut fits = SizeRatioFits {
+        size_ratio,
+        rows: rows.len(),
+        ..SizeRatioFits::default()
+    };
+    let no_gravity: Vec<ForcePoint<1>> = rows
+        .iter()
+        .filter(|r| r.gravity_z == 0.0)
+        .map(|r| ForcePoint {
+            force: r.force,
+            force_error: r.force_error,
+            scales: [r.kinematic_scale],
+            scale_errors: [r.kinematic_scale_error],
+        })
+        .collect();
+    match slope_of(&no_gravity) {
+        Ok(slope) => fits.kinematic = Some(slope),
+        Err(e) => fits
+            .notes
+            .push(format!("f_k from the g_z = 0 rows (fig. 4): {e}")),
+    }
+    if let Some(kinematic) = &fits.kinematic {
+        let (f_k, f_k_error) = (kinematic.slope, kinematic.stderr);
+        let with_gravity: Vec<ForcePoint<1>> = rows
+            .iter()
+            .filter(|r| r.gravity_z > 0.0)
+            .map(|r| ForcePoint {
+                force: r.force - f_k * r.kinematic_scale,
+                force_error: (r.force_error.powi(2)
+                    + (f_k * r.kinematic_scale_error).powi(2)
+                    + (r.kinematic_scale * f_k_error).powi(2))
+                .sqrt(),
+                scales: [r.gravity_scale],
+                scale_errors: [r.gravity_scale_error],
+            })
+            .collect();
+        match slope_of(&with_gravity) {
+            Ok(slope) => fits.gravity = Some(slope),
+            Err(e) => fits
+                .notes
+                .push(format!("f_g from the g_z > 0 rows (fig. 5b): {e}")),
+        }
+    } else {
+        fits.notes
+            .push("f_g from the g_z > 0 rows (fig. 5b): needs the g_z = 0 rows' f_k".into());
+    }
+    let all: Vec<ForcePoint<2>> = rows
+        .iter()
+        .map(|r| ForcePoint {
+            force: r.force,
+            force_error: r.force_error,
+            scales: [r.gravity_scale, r.kinematic_scale],
+            scale_errors: [r.gravity_scale_error, r.kinematic_scale_error],
+        })
+        .collect();
+    match fit_force_scales(&all) {
+        Ok(fit) => {
+            let errors = fit.standard_errors();
+            fits.combined = Some(Combined {
+                f_g: fit.coefficients[0],
+                f_g_stderr: errors[0],
+                f_k: fit.coefficients[1],
+                f_k_stderr: errors[1],
+                correlation: fit.covariance[0][1] / (errors[0] * errors[1]),
+                reduced_chi_squared: fit.reduced_chi_squared(),
+                points: all.len(),
+            });
+        }
+        Err(e) => fits.notes.push(format!("f_g and f_k together: {e}")),
+    }
+    fits
+}
+
+fn form<F: SizeRatioFactor>(
+    samples: &[FactorSample],
+    initial: &F,
+    name: &str,
+    notes: &mut Vec<String>,
+) -> Option<Form> {
+    match fit_factor(samples, initial) {
+        Ok(fit) => Some(Form {
+            parameters: F::PARAMETER_NAMES
+                .iter()
+                .zip(fit.factor.parameters())
+                .zip(fit.standard_errors)
+                .map(|((name, value), error)| (name.to_string(), value, error))
+                .collect(),
+            reduced_chi_squared: fit.reduced_chi_squared(),
+            size_ratios: samples.len(),
+        }),
+        Err(e) => {
+            notes.push(format!(
+                "{name} across R (fig. 8): {e} ({} size ratio(s) with f_g and f_k)",
+                samples.len()
+            ));
+            None
+        }
+    }
+}
+
+fn prediction_check(rows: &[&Row], notes: &mut Vec<String>) -> Option<PredictionCheck> {
+    let rows: Vec<&&Row> = rows
+        .iter()
+        .filter(|r| r.predicted.is_finite() && r.predicted_error.is_finite())
+        .collect();
+    let points: Vec<ForcePoint<1>> = rows
+        .iter()
+        .map(|r| ForcePoint {
+            force: r.force,
+            force_error: r.force_error,
+            scales: [r.predicted],
+            scale_errors: [r.predicted_error],
+        })
+        .collect();
+    let slope = match slope_of(&points) {
+        Ok(slope) => slope,
+        Err(e) => {
+            notes.push(format!("predicted against measured (fig. 6a): {e}"));
+            return None;
+        }
+    };
+    let n = rows.len() as f64;
+    let chi: f64 = rows
+        .iter()
+        .map(|r| {
+            (r.force - r.predicted).powi(2) / (r.force_error.powi(2) + r.predicted_error.powi(2))
+        })
+        .sum();
+    let within = rows
+        .iter()
+        .filter(|r| {
+            (r.force - r.predicted).abs()
+                <= 2.0 * (r.force_error.powi(2) + r.predicted_error.powi(2)).sqrt()
+        })
+        .count();
+    let residual: f64 = rows.iter().map(|r| (r.force - r.predicted).powi(2)).sum();
+    let mean = rows.iter().map(|r| r.force).sum::<f64>() / n;
+    let spread: f64 = rows.iter().map(|r| (r.force - mean).powi(2)).sum();
+    Some(PredictionCheck {
+        points: rows.len(),
+        chi_squared_per_point: chi / n,
+        within_two_sigma: within as f64 / n,
+        rms_difference: (residual / n).sqrt(),
+        coefficient_of_determination: 1.0 - residual / spread,
+        slope,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(size_ratio: f64, gravity_z: f64, gravity: f64, kinematic: f64, noise: f64) -> Row {
+        let force = 2.28 * gravity + 0.57 * kinematic + noise;
+        Row {
+            case: 0,
+            flow: "controlled-velocity".into(),
+            size_ratio,
+            gravity_z,
+            force,
+            force_error: 1e-3,
+            gravity_scale: gravity,
+            gravity_scale_error: 1e-5,
+            kinematic_scale: kinematic,
+            kinematic_scale_error: 1e-5,
+            predicted: 2.3 * gravity + 0.6 * kinematic,
+            predicted_error: 1e-4,
+            inertial_number: 0.1,
+            friction: 0.4,
+            weight: 0.01,
+        }
+    }
+
+    /// A sweep like the paper's for R = 2 and a lone R = 3 row: the R = 2 slopes come back
+    /// from their rows, R = 3 says why it has none, and the forms across R say they need
+    /// five size ratios.
+    #[test]
+    fn each_fit_takes_its_rows_and_says_why_it_cannot() {
+        let noise = [
+            0.4e-3, -0.7e-3, 0.2e-3, 0.9e-3, -0.3e-3, -0.5e-3, 0.6e-3, -0.1e-3,
+        ];
+        let mut rows = Vec::new();
+        for (i, &n) in noise.iter().enumerate() {
+            let kinematic = 0.004 * (i as f64 - 3.5);
+            rows.push(row(2.0, 0.0, 0.0, kinematic, n));
+            rows.push(row(2.0, 9.81, 0.007 + 0.001 * i as f64, kinematic, -n));
+        }
+        rows.push(row(3.0, 9.81, 0.02, 0.01, 0.0));
+        let fits = fit("t.csv", &rows);
+        let r2 = &fits.size_ratios[0];
+        let kinematic = r2.kinematic.as_ref().unwrap();
+        assert_eq!(kinematic.points, 8);
+        assert!(
+            (kinematic.slope - 0.57).abs() < 3.0 * kinematic.stderr,
+            "{kinematic:?}"
+        );
+        let gravity = r2.gravity.as_ref().unwrap();
+        assert!(
+            (gravity.slope - 2.28).abs() < 3.0 * gravity.stderr,
+            "{gravity:?}"
+        );
+        assert!(gravity.intercept.unwrap().abs() < 3.0 * gravity.intercept_stderr.unwrap());
+        let combined = r2.combined.as_ref().unwrap();
+        assert_eq!(combined.points, 16);
+        let r3 = &fits.size_ratios[1];
+        assert!(r3.kinematic.is_none() && r3.combined.is_none());
+        assert!(
+            r3.notes.iter().any(|n| n.contains("fig. 4")),
+            "{:?}",
+            r3.notes
+        );
+        assert!(fits.f_g_form.is_none());
+        assert!(
+            fits.notes.iter().any(|n| n.contains("at least 5")),
+            "{:?}",
+            fits.notes
+        );
+        let check = fits.prediction.unwrap();
+        assert_eq!(check.points, 17);
+        assert!(check.slope.slope > 0.9 && check.slope.slope < 1.1);
+    }
+}
