@@ -15,8 +15,10 @@ use clap::{Parser, Subcommand};
 mod analyze;
 mod bench;
 mod campaign;
+mod figures;
 mod fit;
 mod limits;
+mod paper_figures;
 mod plot;
 mod predict;
 mod run;
@@ -51,6 +53,9 @@ enum Command {
     /// The paper's fits of a campaign's table: f_k (fig. 4b), f_g (fig. 5b), both per size
     /// ratio, their forms across R (fig. 8), predicted against measured (fig. 6a).
     Fit(fit::FitArgs),
+    /// The paper's figures as PNG and SVG: a run's depth profiles and F_seg(t), or a
+    /// campaign table's figs. 4b, 5b, 6a, 8, 10 and μ(I); beside each, the CSV it plots.
+    Plot(paper_figures::PlotArgs),
 }
 
 /// Exit status of a run stopped on request, resumable.
@@ -73,6 +78,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(args).map(|()| ExitCode::SUCCESS),
         Command::Campaign(args) => campaign::run(args),
         Command::Fit(args) => fit::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Plot(args) => paper_figures::run(args).map(|()| ExitCode::SUCCESS),
     };
     match outcome {
         Ok(code) => code,

@@ -44,6 +44,21 @@ pub fn ratio_against_size_ratio(
     if !(hi - lo).is_finite() {
         bail!("--plot: F_seg/(m_i g_z) spans {lo:e} to {hi:e}, too wide a range to draw");
     }
+    save(path, &RatioPlot { points, title })
+}
+
+/// Something drawn on a drawing area of any backend.
+pub trait Draw {
+    /// Its size in pixels.
+    fn size(&self) -> (u32, u32);
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Draws `drawing` into `path`, PNG or SVG by its extension.
+pub fn save(path: &Path, drawing: &impl Draw) -> Result<()> {
     register_font()?;
     let extension = path
         .extension()
@@ -57,27 +72,36 @@ pub fn ratio_against_size_ratio(
             .map_or("plot".into(), |n| n.to_string_lossy()),
         extension.as_deref().unwrap_or("")
     ));
+    let size = drawing.size();
     let drawn = match extension.as_deref() {
-        Some("png") => draw(
-            BitMapBackend::new(&partial, SIZE).into_drawing_area(),
-            &points,
-            title,
-        ),
-        Some("svg") => draw(
-            SVGBackend::new(&partial, SIZE).into_drawing_area(),
-            &points,
-            title,
-        ),
-        _ => bail!(
-            "--plot {}: the file name must end in .png or .svg",
-            path.display()
-        ),
+        Some("png") => drawing.draw(BitMapBackend::new(&partial, size).into_drawing_area()),
+        Some("svg") => drawing.draw(SVGBackend::new(&partial, size).into_drawing_area()),
+        _ => bail!("{}: the file name must end in .png or .svg", path.display()),
     }
     .and_then(|()| std::fs::rename(&partial, path).map_err(anyhow::Error::from));
     if drawn.is_err() {
         let _ = std::fs::remove_file(&partial);
     }
     drawn.with_context(|| format!("cannot draw {}", path.display()))
+}
+
+/// Fig. 10's curve.
+struct RatioPlot<'a> {
+    points: Vec<(f64, f64)>,
+    title: &'a str,
+}
+
+impl Draw for RatioPlot<'_> {
+    fn size(&self) -> (u32, u32) {
+        SIZE
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, &self.points, self.title)
+    }
 }
 
 fn draw<DB: DrawingBackend>(
@@ -139,7 +163,7 @@ where
     Ok(())
 }
 
-fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
+pub fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
         (lo.min(v), hi.max(v))
     })

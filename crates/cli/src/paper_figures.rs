@@ -1,0 +1,548 @@
+//! `segforce plot PATH`: the paper's figure types, from a run directory (its depth profiles,
+//! fig. 3a–e, and its F_seg(t)) or from a campaign's table (figs. 4b, 5b, 6a, 8, 10 and the
+//! local μ(I) against the reference curve).
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use plotters::style::{RGBColor, BLACK, BLUE, RED};
+use segforce_analysis::table::Table;
+use segforce_campaign::fits::{self, Fits, Row};
+use segforce_model::rheology::MuIRheology;
+use segforce_model::{Coefficients, SizeRatioFactor};
+use std::path::{Path, PathBuf};
+
+use crate::figures::{write_figure, write_panels, Band, Curve, Figure, Panels, Point, Series};
+
+#[derive(Args)]
+pub struct PlotArgs {
+    /// A run directory, or a campaign's table (`results.csv`) or directory.
+    path: PathBuf,
+    /// Where the figures go [default: figures/ in the run or campaign directory].
+    #[arg(short, long, value_name = "DIR")]
+    output: Option<PathBuf>,
+    /// The image format(s).
+    #[arg(long, value_enum, default_value_t = Format::Both)]
+    format: Format,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    Png,
+    Svg,
+    Both,
+}
+
+const ORANGE: RGBColor = RGBColor(230, 120, 20);
+const GREY: RGBColor = RGBColor(110, 110, 110);
+const INERTIAL_NUMBER: &str = "inertial number I";
+
+pub fn run(args: PlotArgs) -> Result<()> {
+    let formats: &[&str] = match args.format {
+        Format::Png => &["png"],
+        Format::Svg => &["svg"],
+        Format::Both => &["png", "svg"],
+    };
+    let is_run =
+        args.path.join("summary.json").exists() && args.path.join("run_info.json").exists();
+    let home = if args.path.is_dir() {
+        args.path.clone()
+    } else {
+        args.path
+            .parent()
+            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+    };
+    let out = args.output.unwrap_or_else(|| home.join("figures"));
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    let written = if is_run {
+        run_figures(&args.path, &out, formats)?
+    } else {
+        let table = crate::fit::table_path(&args.path);
+        if !table.exists() {
+            bail!(
+                "{}: neither a run directory (summary.json, run_info.json) nor a campaign's \
+                 table (run `segforce campaign collect` first)",
+                args.path.display()
+            );
+        }
+        table_figures(&table, &out, formats)?
+    };
+    for path in written {
+        println!("{}", path.display());
+    }
+    Ok(())
+}
+
+fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
+    let rows = fits::read_rows(table)?;
+    let fits = fits::fit(&table.display().to_string(), &rows);
+    let mut written = Vec::new();
+    let mut figure = |name: &str, figure: Option<Figure>| -> Result<()> {
+        if let Some(figure) = figure {
+            written.extend(write_figure(&out.join(name), &figure, formats)?);
+        }
+        Ok(())
+    };
+    figure("fig4b-kinematic", kinematic_figure(&rows, &fits))?;
+    figure("fig5b-gravity", gravity_figure(&rows, &fits))?;
+    figure("fig6a-predicted", Some(prediction_figure(&rows)))?;
+    figure("mu-of-i", Some(friction_figure(&rows)))?;
+    figure("fig10-rise-sink", rise_sink_figure(&rows))?;
+    if let Some(panels) = size_ratio_panels(&fits) {
+        written.extend(write_panels(
+            &out.join("fig8-size-ratio"),
+            &panels,
+            formats,
+        )?);
+    }
+    Ok(written)
+}
+
+fn measured(rows: &[Row]) -> impl Iterator<Item = &Row> {
+    rows.iter()
+        .filter(|r| r.force.is_finite() && r.force_error > 0.0)
+}
+
+/// A line `y = slope x` over the x range of `xs`.
+fn line_through_origin(xs: impl Iterator<Item = f64>, slope: f64) -> Vec<(f64, f64)> {
+    let (lo, hi) = crate::plot::bounds(xs.chain([0.0]));
+    vec![(lo, slope * lo), (hi, slope * hi)]
+}
+
+fn same_ratio(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * b.abs()
+}
+
+/// Fig. 4b: F_seg against the kinematic force scale at g_z = 0, the fitted f_k of each R.
+fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
+    let points: Vec<&Row> = measured(rows).filter(|r| r.gravity_z == 0.0).collect();
+    if points.is_empty() {
+        return None;
+    }
+    let curves = fits
+        .size_ratios
+        .iter()
+        .filter_map(|s| {
+            s.kinematic.as_ref().map(|k| Curve {
+                label: format!(
+                    "R = {}: f_k = {:.3} ± {:.3}",
+                    s.size_ratio, k.slope, k.stderr
+                ),
+                xy: line_through_origin(
+                    points
+                        .iter()
+                        .filter(|r| same_ratio(r.size_ratio, s.size_ratio))
+                        .map(|r| r.kinematic_scale),
+                    k.slope,
+                ),
+                colour: BLACK,
+                dashed: false,
+            })
+        })
+        .collect();
+    Some(Figure {
+        title: "F_seg against the kinematic force scale, g_z = 0 (fig. 4b)".into(),
+        x_label: "(p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
+        y_label: "F_seg [N]".into(),
+        series: vec![Series {
+            label: "measured".into(),
+            points: points
+                .iter()
+                .map(|r| {
+                    Point::new(r.kinematic_scale, r.force)
+                        .errors(r.kinematic_scale_error, r.force_error)
+                        .coloured(r.inertial_number)
+                })
+                .collect(),
+            colour: BLUE,
+            hollow: false,
+            dots: false,
+        }],
+        curves,
+        bands: Vec::new(),
+        colour_label: Some(INERTIAL_NUMBER.into()),
+    })
+}
+
+/// Fig. 5b: F_seg − f_k F_k against the gravity force scale at g_z > 0, the fitted f_g.
+fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
+    let f_k = |r: &Row| {
+        fits.size_ratios
+            .iter()
+            .find(|s| same_ratio(s.size_ratio, r.size_ratio))
+            .and_then(|s| s.kinematic.as_ref())
+            .map(|k| (k.slope, k.stderr))
+    };
+    let points: Vec<Point> = measured(rows)
+        .filter(|r| r.gravity_z > 0.0)
+        .filter_map(|r| {
+            let (slope, slope_error) = f_k(r)?;
+            let error = (r.force_error.powi(2)
+                + (slope * r.kinematic_scale_error).powi(2)
+                + (r.kinematic_scale * slope_error).powi(2))
+            .sqrt();
+            Some(
+                Point::new(r.gravity_scale, r.force - slope * r.kinematic_scale)
+                    .errors(r.gravity_scale_error, error)
+                    .coloured(r.inertial_number),
+            )
+        })
+        .collect();
+    if points.is_empty() {
+        return None;
+    }
+    let curves = fits
+        .size_ratios
+        .iter()
+        .filter_map(|s| {
+            s.gravity.as_ref().map(|g| Curve {
+                label: format!(
+                    "R = {}: f_g = {:.3} ± {:.3}",
+                    s.size_ratio, g.slope, g.stderr
+                ),
+                xy: line_through_origin(points.iter().map(|p| p.x), g.slope),
+                colour: BLACK,
+                dashed: false,
+            })
+        })
+        .collect();
+    Some(Figure {
+        title: "F_seg − f_k F_k against the gravity force scale (fig. 5b)".into(),
+        x_label: "−(∂p/∂z) V_i [N]".into(),
+        y_label: "F_seg − f_k (p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
+        series: vec![Series {
+            label: "measured".into(),
+            points,
+            colour: BLUE,
+            hollow: false,
+            dots: false,
+        }],
+        curves,
+        bands: Vec::new(),
+        colour_label: Some(INERTIAL_NUMBER.into()),
+    })
+}
+
+/// Fig. 6a: measured against predicted, the line of perfect agreement.
+fn prediction_figure(rows: &[Row]) -> Figure {
+    let rows: Vec<&Row> = measured(rows).filter(|r| r.predicted.is_finite()).collect();
+    Figure {
+        title: "Measured against predicted F_seg (fig. 6a)".into(),
+        x_label: "predicted F_seg [N]".into(),
+        y_label: "measured F_seg [N]".into(),
+        series: vec![Series {
+            label: "runs".into(),
+            points: rows
+                .iter()
+                .map(|r| {
+                    Point::new(r.predicted, r.force)
+                        .errors(r.predicted_error, r.force_error)
+                        .coloured(r.inertial_number)
+                })
+                .collect(),
+            colour: BLUE,
+            hollow: false,
+            dots: false,
+        }],
+        curves: vec![Curve {
+            label: "measured = predicted".into(),
+            xy: line_through_origin(rows.iter().flat_map(|r| [r.predicted, r.force]), 1.0),
+            colour: BLACK,
+            dashed: false,
+        }],
+        bands: Vec::new(),
+        colour_label: Some(INERTIAL_NUMBER.into()),
+    }
+}
+
+/// The local μ(I) at z_eq against the simple-shear reference curve.
+fn friction_figure(rows: &[Row]) -> Figure {
+    let reference = MuIRheology::default();
+    let points: Vec<Point> = rows
+        .iter()
+        .filter(|r| r.inertial_number.is_finite() && r.friction.is_finite())
+        .map(|r| Point::new(r.inertial_number, r.friction))
+        .collect();
+    let (_, hi) = crate::plot::bounds(points.iter().map(|p| p.x).chain([0.5]));
+    let curve = (1..=200)
+        .map(|k| {
+            let i = hi * 1.05 * k as f64 / 200.0;
+            (i, reference.friction(i))
+        })
+        .collect();
+    Figure {
+        title: "Local friction against inertial number at z_eq".into(),
+        x_label: "I".into(),
+        y_label: "μ = τ/p".into(),
+        series: vec![Series {
+            label: "runs".into(),
+            points,
+            colour: BLUE,
+            hollow: false,
+            dots: false,
+        }],
+        curves: vec![Curve {
+            label: "reference μ(I), simple shear".into(),
+            xy: curve,
+            colour: BLACK,
+            dashed: false,
+        }],
+        bands: Vec::new(),
+        colour_label: None,
+    }
+}
+
+/// Fig. 10: F_seg/(m_i g_z) against R, measured and predicted, with the line of rise and
+/// sink.
+fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
+    let rows: Vec<&Row> = measured(rows)
+        .filter(|r| r.gravity_z > 0.0 && r.weight > 0.0)
+        .collect();
+    if rows.is_empty() {
+        return None;
+    }
+    let (lo, hi) = crate::plot::bounds(rows.iter().map(|r| r.size_ratio));
+    let span = (hi - lo).max(0.5);
+    Some(Figure {
+        title: "Segregation force over the intruder's weight (fig. 10)".into(),
+        x_label: "size ratio R = d_i/d".into(),
+        y_label: "F_seg / (m_i g_z)".into(),
+        series: vec![
+            Series {
+                label: "measured".into(),
+                points: rows
+                    .iter()
+                    .map(|r| {
+                        Point::new(r.size_ratio, r.force / r.weight)
+                            .errors(0.0, r.force_error / r.weight)
+                    })
+                    .collect(),
+                colour: BLUE,
+                hollow: false,
+                dots: false,
+            },
+            Series {
+                label: "predicted (scaling law, local flow of each run)".into(),
+                points: rows
+                    .iter()
+                    .filter(|r| r.predicted.is_finite())
+                    .map(|r| {
+                        Point::new(r.size_ratio, r.predicted / r.weight)
+                            .errors(0.0, r.predicted_error / r.weight)
+                    })
+                    .collect(),
+                colour: ORANGE,
+                hollow: true,
+                dots: false,
+            },
+        ],
+        curves: vec![Curve {
+            label: "F_seg = m_i g_z: rise above, sink below".into(),
+            xy: vec![(lo - 0.1 * span, 1.0), (hi + 0.1 * span, 1.0)],
+            colour: BLACK,
+            dashed: true,
+        }],
+        bands: Vec::new(),
+        colour_label: None,
+    })
+}
+
+/// Fig. 8: f_g and f_k of each size ratio with the fitted forms and the paper's.
+fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
+    let combined: Vec<_> = fits
+        .size_ratios
+        .iter()
+        .filter_map(|s| s.combined.as_ref().map(|c| (s.size_ratio, c)))
+        .collect();
+    if combined.is_empty() {
+        return None;
+    }
+    let paper = Coefficients::jing2021();
+    let (lo, hi) = crate::plot::bounds(combined.iter().map(|c| c.0).chain([0.5, 4.0]));
+    let rs: Vec<f64> = (0..=200)
+        .map(|k| lo + (hi - lo) * k as f64 / 200.0)
+        .collect();
+    let curve_of = |label: &str, f: &dyn Fn(f64) -> f64, colour, dashed| Curve {
+        label: label.into(),
+        xy: rs.iter().map(|&r| (r, f(r))).collect(),
+        colour,
+        dashed,
+    };
+    let panel = |name: &str,
+                 value: fn(&segforce_campaign::fits::Combined) -> (f64, f64),
+                 paper_form: &dyn Fn(f64) -> f64,
+                 fitted: Option<Curve>| {
+        let mut curves = vec![curve_of("Jing et al. (2021)", paper_form, GREY, true)];
+        curves.extend(fitted);
+        Figure {
+            title: format!("{name}(R)"),
+            x_label: "R = d_i/d".into(),
+            y_label: name.into(),
+            series: vec![Series {
+                label: "fitted per size ratio".into(),
+                points: combined
+                    .iter()
+                    .map(|(r, c)| {
+                        let (v, e) = value(c);
+                        Point::new(*r, v).errors(0.0, e)
+                    })
+                    .collect(),
+                colour: BLUE,
+                hollow: false,
+                dots: false,
+            }],
+            curves,
+            bands: Vec::new(),
+            colour_label: None,
+        }
+    };
+    let fitted = |form: &Option<fits::Form>, evaluate: fn(&[f64; 4], f64) -> f64| {
+        form.as_ref().map(|form| {
+            let parameters: [f64; 4] = std::array::from_fn(|k| form.parameters[k].1);
+            curve_of("fitted form", &|r| evaluate(&parameters, r), RED, false)
+        })
+    };
+    Some(Panels {
+        title: "The size-ratio factors (fig. 8)".into(),
+        figures: vec![
+            panel(
+                "f_g",
+                |c| (c.f_g, c.f_g_stderr),
+                &|r| paper.f_g.value(r),
+                fitted(&fits.f_g_form, segforce_model::GravityFactor::evaluate),
+            ),
+            panel(
+                "f_k",
+                |c| (c.f_k, c.f_k_stderr),
+                &|r| paper.f_k.value(r),
+                fitted(&fits.f_k_form, segforce_model::KinematicFactor::evaluate),
+            ),
+        ],
+        columns: 2,
+    })
+}
+
+/// A run's figures: its depth profiles (fig. 3a–e) and each tethered intruder's F_seg(t).
+fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
+    let run = segforce_analysis::RunDir::new(dir);
+    let profiles_path = run.csv_path("profiles");
+    let profiles = Table::read_csv(&profiles_path)?;
+    let column = |name: &str| profiles.require(name, &profiles_path);
+    let z = column("z")?;
+    let in_bed = column("in_bed")?;
+    let panel = |title: &str, name: &str, unit: &str| -> Result<Figure> {
+        let values = column(name)?;
+        let errors = profiles.floats(&format!("{name}_stderr"));
+        let points = (0..z.len())
+            .filter(|&i| in_bed[i] > 0.0 && values[i].is_finite())
+            .map(|i| Point::new(values[i], z[i]).errors(errors.as_ref().map_or(0.0, |e| e[i]), 0.0))
+            .collect();
+        Ok(Figure {
+            title: title.into(),
+            x_label: format!("{title} [{unit}]"),
+            y_label: "z [m]".into(),
+            series: vec![Series {
+                label: name.into(),
+                points,
+                colour: BLUE,
+                hollow: false,
+                dots: false,
+            }],
+            ..Figure::default()
+        })
+    };
+    let panels = Panels {
+        title: format!("Depth profiles of {} (fig. 3a–e)", dir.display()),
+        figures: vec![
+            panel("u", "velocity_x", "m/s")?,
+            panel("γ̇", "shear_rate", "1/s")?,
+            panel("∂γ̇/∂z", "shear_rate_gradient", "1/(m s)")?,
+            panel("p", "pressure", "Pa")?,
+            panel("τ", "shear_stress", "Pa")?,
+            panel("φ", "packing_fraction", "1")?,
+        ],
+        columns: 3,
+    };
+    let mut written = write_panels(&out.join("profiles"), &panels, formats)?;
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(run.summary_path())
+            .with_context(|| format!("reading {}", run.summary_path().display()))?,
+    )
+    .with_context(|| format!("reading {}", run.summary_path().display()))?;
+    let start = summary["window"]["start"]
+        .as_f64()
+        .unwrap_or(f64::NEG_INFINITY);
+    let intruders = summary["intruders"].as_array().cloned().unwrap_or_default();
+    for entry in intruders {
+        let Some(k) = entry["intruder"].as_u64() else {
+            continue;
+        };
+        let inefficiency = entry["estimators"]["spring"]["statistical_inefficiency"]
+            .as_f64()
+            .unwrap_or(1.0);
+        if let Some(figure) = force_series(&run.csv_path("intruder"), k, start, inefficiency)? {
+            written.extend(write_figure(
+                &out.join(format!("force-series-{k}")),
+                &figure,
+                formats,
+            )?);
+        }
+    }
+    Ok(written)
+}
+
+/// F_seg(t) of intruder `k` over the averaging window, its running mean and the band of
+/// one standard error of that mean, `s sqrt(g/n)` with `g` the statistical inefficiency
+/// the analysis found.
+fn force_series(path: &Path, k: u64, start: f64, inefficiency: f64) -> Result<Option<Figure>> {
+    let mut samples = Vec::new();
+    Table::for_each_row(path, &["intruder", "time", "segregation_force"], |row| {
+        if row[0] as u64 == k && row[1] >= start && row[2].is_finite() {
+            samples.push((row[1], row[2]));
+        }
+        Ok(())
+    })?;
+    if samples.len() < 2 {
+        return Ok(None);
+    }
+    let n = samples.len() as f64;
+    let mean = samples.iter().map(|s| s.1).sum::<f64>() / n;
+    let sd = (samples.iter().map(|s| (s.1 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let every = samples.len().div_ceil(2000);
+    let (mut running, mut band, mut sum) = (Vec::new(), Vec::new(), 0.0);
+    for (i, &(t, f)) in samples.iter().enumerate() {
+        sum += f;
+        if i % every == 0 || i + 1 == samples.len() {
+            let m = sum / (i + 1) as f64;
+            let error = sd * (inefficiency.max(1.0) / (i + 1) as f64).sqrt();
+            running.push((t, m));
+            band.push((t, m - error, m + error));
+        }
+    }
+    Ok(Some(Figure {
+        title: format!("F_seg(t) of intruder {k} over the averaging window"),
+        x_label: "t [s]".into(),
+        y_label: "F_seg [N]".into(),
+        series: vec![Series {
+            label: format!("samples (every {every})"),
+            points: samples
+                .iter()
+                .step_by(every)
+                .map(|&(t, f)| Point::new(t, f))
+                .collect(),
+            colour: RGBColor(120, 120, 190),
+            hollow: false,
+            dots: true,
+        }],
+        curves: vec![Curve {
+            label: format!("running mean: {mean:.4e} N at the end"),
+            xy: running,
+            colour: RED,
+            dashed: false,
+        }],
+        bands: vec![Band {
+            label: "± one standard error of the running mean".into(),
+            xs: band,
+        }],
+        colour_label: None,
+    }))
+}
