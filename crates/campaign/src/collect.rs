@@ -1,6 +1,6 @@
 //! One table of a campaign's finished cases: a row per intruder of each.
 
-use crate::plan::{read_cases, CampaignError, CaseState};
+use crate::plan::{read_cases, CampaignError, Case, CaseState};
 use segforce_analysis::table::{Column, Table};
 use segforce_analysis::RunDir;
 use segforce_run::SCENARIO_FILE;
@@ -40,6 +40,14 @@ const FIELDS: [(&str, &str, &str); 14] = [
     ("prediction.total", "predicted_force", "N"),
     ("prediction.stderr", "predicted_force_stderr", "N"),
 ];
+
+/// The value case `case` gives `key`, if it sets it.
+fn value<'a>(case: &'a Case, key: &str) -> Option<&'a str> {
+    case.parameters
+        .iter()
+        .find(|(k, _)| k == key)
+        .map(|(_, v)| v.as_str())
+}
 
 /// What a row takes from the run's own record (`run_info.json`): the intruder's size and
 /// density ratios, gravity along −z, the bed's diameter, the intruder's volume
@@ -88,15 +96,22 @@ fn fields() -> Vec<(String, String, &'static str)> {
 /// rows and the cases left out (not finished).
 pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
     let cases = read_cases(dir)?;
-    let keys: Vec<String> = cases
-        .first()
-        .map(|c| c.parameters.iter().map(|(k, _)| k.clone()).collect())
-        .unwrap_or_default();
+    // Every key some case sets (the parts of a campaign set different ones), in the order
+    // first met; a case without one has NaN there.
+    let mut keys: Vec<String> = Vec::new();
+    for case in &cases {
+        for (key, _) in &case.parameters {
+            if !keys.contains(key) {
+                keys.push(key.clone());
+            }
+        }
+    }
     let numeric: Vec<usize> = (0..keys.len())
         .filter(|&i| {
             cases
                 .iter()
-                .all(|c| c.parameters[i].1.parse::<f64>().is_ok())
+                .filter_map(|c| value(c, &keys[i]))
+                .all(|v| v.parse::<f64>().is_ok())
         })
         .collect();
     let (mut case_column, mut intruder_column) = (Vec::new(), Vec::new());
@@ -165,10 +180,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
             }
             for (column, &i) in parameters.iter_mut().zip(&numeric) {
                 column.push(
-                    case.parameters[i]
-                        .1
-                        .parse::<f64>()
-                        .expect("checked numeric"),
+                    value(case, &keys[i]).map_or(f64::NAN, |v| v.parse().expect("checked numeric")),
                 );
             }
             for (column, (at, _, _)) in fields.iter_mut().zip(&wanted) {

@@ -7,6 +7,8 @@
 //! version = 1
 //! base = "../scenarios/controlled-velocity.toml"   # relative to this file; or [scenario]
 //! replicas = 3                  # each case with seeds seed, seed + 1, seed + 2
+//! [set]                         # keys every case shares, changed from the base's
+//! "flow.gravity" = 0.0
 //! [vary]                        # every combination of these (a cartesian product)
 //! "flow.normalized_curvature" = [-2, 0, 2]
 //! "flow.overburden_pressure" = { from = 500, to = 2500, step = 1000 }

@@ -26,7 +26,8 @@ pub enum CampaignError {
     Write(#[from] segforce_samplers::SamplerError),
 }
 
-/// What the file says.
+/// What the file says: one base scenario and its keys to vary, or `[[part]]`s of them (a
+/// study across flow geometries in one campaign).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCampaign {
@@ -34,6 +35,27 @@ struct RawCampaign {
     base: Option<PathBuf>,
     scenario: Option<toml::Table>,
     replicas: Option<u32>,
+    #[serde(default)]
+    set: toml::Table,
+    #[serde(default)]
+    vary: toml::Table,
+    #[serde(default)]
+    zip: toml::Table,
+    #[serde(default)]
+    part: Vec<RawPart>,
+}
+
+/// A base scenario and its keys to vary.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawPart {
+    /// A part's name, which begins its cases' names.
+    name: Option<String>,
+    base: Option<PathBuf>,
+    scenario: Option<toml::Table>,
+    replicas: Option<u32>,
+    #[serde(default)]
+    set: toml::Table,
     #[serde(default)]
     vary: toml::Table,
     #[serde(default)]
@@ -172,86 +194,44 @@ impl Campaign {
                 raw.version
             )));
         }
-        let base =
-            match (&raw.base, raw.scenario) {
-                (Some(base), None) => {
-                    let base = path.parent().unwrap_or(Path::new(".")).join(base);
-                    std::fs::read_to_string(&base)
-                        .map_err(|e| file(format!("base = {}: {e}", base.display())))?
-                }
-                (None, Some(table)) => toml::to_string(&table).expect("a TOML table writes"),
-                _ => return Err(file(
-                    "give the base scenario either as `base = \"FILE\"` or as a [scenario] table, \
-                     not both or neither"
+        let single = raw.base.is_some()
+            || raw.scenario.is_some()
+            || raw.replicas.is_some()
+            || !raw.set.is_empty()
+            || !raw.vary.is_empty()
+            || !raw.zip.is_empty();
+        let parts = match (single, raw.part.is_empty()) {
+            (_, true) => vec![RawPart {
+                name: None,
+                base: raw.base,
+                scenario: raw.scenario,
+                replicas: raw.replicas,
+                set: raw.set,
+                vary: raw.vary,
+                zip: raw.zip,
+            }],
+            (false, false) => raw.part,
+            (true, false) => {
+                return Err(file(
+                    "with [[part]]s, each part has its base and keys; nothing else but \
+                     `version` at the top"
                         .into(),
-                )),
-            };
-        let base_seed = segforce_scenario::parse(&base)
-            .map_err(|e| file(format!("the base scenario: {e}")))?
-            .seed;
-        let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
-        for (key, value) in &raw.vary {
-            let values = values(key, value).map_err(file)?;
-            axes.push(values.into_iter().map(|v| vec![(key.clone(), v)]).collect());
-        }
-        if !raw.zip.is_empty() {
-            let lists: Vec<(String, Vec<toml::Value>)> = raw
-                .zip
-                .iter()
-                .map(|(key, value)| values(key, value).map(|v| (key.clone(), v)))
-                .collect::<Result<_, _>>()
-                .map_err(file)?;
-            let length = lists[0].1.len();
-            if let Some((key, list)) = lists.iter().find(|(_, list)| list.len() != length) {
-                return Err(file(format!(
-                    "[zip] lists advance together and must be as long: `{}` has {length}, `{key}` {}",
-                    lists[0].0,
-                    list.len()
-                )));
+                ))
             }
-            axes.push(
-                (0..length)
-                    .map(|i| {
-                        lists
-                            .iter()
-                            .map(|(k, l)| (k.clone(), l[i].clone()))
-                            .collect()
-                    })
-                    .collect(),
-            );
-        }
-        if let Some(replicas) = raw.replicas {
-            if replicas == 0 {
-                return Err(file("replicas = 0: at least one".into()));
+        };
+        let mut cases = Vec::new();
+        for part in &parts {
+            if parts.len() > 1 && part.name.is_none() {
+                return Err(file("every [[part]] needs a `name`, which begins its cases' names".into()));
             }
-            axes.push(
-                (0..u64::from(replicas))
-                    .map(|r| {
-                        vec![(
-                            "seed".to_string(),
-                            toml::Value::Integer((base_seed + r) as i64),
-                        )]
-                    })
-                    .collect(),
-            );
+            cases.extend(expand(path, part).map_err(|e| match (e, &part.name) {
+                (CampaignError::File { path, reason }, Some(name)) => CampaignError::File {
+                    path,
+                    reason: format!("part `{name}`: {reason}"),
+                },
+                (e, _) => e,
+            })?);
         }
-        let mut combinations: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
-        for axis in &axes {
-            combinations = combinations
-                .iter()
-                .flat_map(|done| {
-                    axis.iter().map(move |next| {
-                        let mut all = done.clone();
-                        all.extend(next.iter().cloned());
-                        all
-                    })
-                })
-                .collect();
-        }
-        let cases = combinations
-            .into_iter()
-            .map(|parameters| case(&base, parameters))
-            .collect::<Result<Vec<_>, _>>()?;
         let mut names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
         names.sort_unstable();
         if let Some(pair) = names.windows(2).find(|w| w[0] == w[1]) {
@@ -328,20 +308,120 @@ fn values(key: &str, value: &toml::Value) -> Result<Vec<toml::Value>, String> {
     }
 }
 
-fn case(base: &str, parameters: Vec<(String, toml::Value)>) -> Result<Case, CampaignError> {
+/// The cases of one part of a campaign file at `path`.
+fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
+    let file = |reason: String| CampaignError::File {
+        path: path.to_path_buf(),
+        reason,
+    };
+        let base =
+            match (&part.base, &part.scenario) {
+                (Some(base), None) => {
+                    let base = path.parent().unwrap_or(Path::new(".")).join(base);
+                    std::fs::read_to_string(&base)
+                        .map_err(|e| file(format!("base = {}: {e}", base.display())))?
+                }
+                (None, Some(table)) => toml::to_string(table).expect("a TOML table writes"),
+                _ => return Err(file(
+                    "give the base scenario either as `base = \"FILE\"` or as a [scenario] table, \
+                     not both or neither"
+                        .into(),
+                )),
+            };
+        // `[set]`: keys every case shares, changed from the base file's.
+        let mut base = base;
+        for (key, value) in &part.set {
+            base = segforce_scenario::with_override(&base, key, &value.to_string())
+                .map_err(|e| file(format!("[set] {key}: {e}")))?;
+        }
+        let base_seed = segforce_scenario::parse(&base)
+            .map_err(|e| file(format!("the base scenario: {e}")))?
+            .seed;
+        let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
+        for (key, value) in &part.vary {
+            let values = values(key, value).map_err(file)?;
+            axes.push(values.into_iter().map(|v| vec![(key.clone(), v)]).collect());
+        }
+        if !part.zip.is_empty() {
+            let lists: Vec<(String, Vec<toml::Value>)> = part
+                .zip
+                .iter()
+                .map(|(key, value)| values(key, value).map(|v| (key.clone(), v)))
+                .collect::<Result<_, _>>()
+                .map_err(file)?;
+            let length = lists[0].1.len();
+            if let Some((key, list)) = lists.iter().find(|(_, list)| list.len() != length) {
+                return Err(file(format!(
+                    "[zip] lists advance together and must be as long: `{}` has {length}, `{key}` {}",
+                    lists[0].0,
+                    list.len()
+                )));
+            }
+            axes.push(
+                (0..length)
+                    .map(|i| {
+                        lists
+                            .iter()
+                            .map(|(k, l)| (k.clone(), l[i].clone()))
+                            .collect()
+                    })
+                    .collect(),
+            );
+        }
+        if let Some(replicas) = part.replicas {
+            if replicas == 0 {
+                return Err(file("replicas = 0: at least one".into()));
+            }
+            axes.push(
+                (0..u64::from(replicas))
+                    .map(|r| {
+                        vec![(
+                            "seed".to_string(),
+                            toml::Value::Integer((base_seed + r) as i64),
+                        )]
+                    })
+                    .collect(),
+            );
+        }
+        let mut combinations: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+        for axis in &axes {
+            combinations = combinations
+                .iter()
+                .flat_map(|done| {
+                    axis.iter().map(move |next| {
+                        let mut all = done.clone();
+                        all.extend(next.iter().cloned());
+                        all
+                    })
+                })
+                .collect();
+        }
+        combinations
+            .into_iter()
+            .map(|parameters| case(&base, part.name.as_deref(), parameters))
+            .collect::<Result<Vec<_>, _>>()
+}
+
+fn case(
+    base: &str,
+    part: Option<&str>,
+    parameters: Vec<(String, toml::Value)>,
+) -> Result<Case, CampaignError> {
     let short = |key: &str| key.rsplit('.').next().unwrap_or(key).to_string();
     let shown: Vec<(String, String)> = parameters
         .iter()
         .map(|(k, v)| (k.clone(), v.to_string().trim_matches('"').to_string()))
         .collect();
-    let name = if shown.is_empty() {
-        "base".to_string()
-    } else {
-        shown
-            .iter()
-            .map(|(k, v)| format!("{}={v}", short(k)))
-            .collect::<Vec<_>>()
-            .join("_")
+    let name = shown
+        .iter()
+        .map(|(k, v)| format!("{}={v}", short(k)))
+        .collect::<Vec<_>>()
+        .join("_");
+    let name = match (part, name.is_empty()) {
+        (Some(part), true) => part.to_string(),
+        (Some(part), false) => format!("{part}_{name}"),
+        (None, true) => "base".to_string(),
+        (None, false) => name,
     };
     let refuse = |reason: String| CampaignError::Case {
         case: name.clone(),

@@ -226,6 +226,7 @@ fn run_case(
         CaseState::Running => bail!("case `{}` is running already", case.name),
         _ => {}
     }
+    clear_unstarted(&run_dir)?;
     let exe = std::env::current_exe().context("finding the segforce executable")?;
     let mut command = Command::new(exe);
     command.arg("run");
@@ -274,11 +275,13 @@ fn run_case(
         }
         if signalled.load(Ordering::Relaxed) && !passed_on {
             passed_on = true;
-            // The run stops at a checkpoint on SIGTERM; `kill` is POSIX, and spares a
-            // dependency for this one call.
-            let _ = Command::new("kill")
-                .args(["-TERM", &child.id().to_string()])
-                .status();
+            // The run stops at a checkpoint on SIGTERM.
+            if let Ok(pid) = libc::pid_t::try_from(child.id()) {
+                // SAFETY: kill(2) on our own child's (positive) pid touches no memory.
+                unsafe {
+                    libc::kill(pid, libc::SIGTERM);
+                }
+            }
         }
         std::thread::sleep(Duration::from_millis(100));
     };
@@ -287,6 +290,45 @@ fn run_case(
     let code = status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1));
     segforce_samplers::write_atomically(&exit_path, format!("{code}\n").as_bytes())?;
     Ok(code)
+}
+
+/// Empties a run directory that a run killed before its first checkpoint left: nothing in
+/// it but what `segforce run` writes before that checkpoint (which the case's scenario
+/// writes again). A directory with anything else is left to fail, named, as a user's.
+fn clear_unstarted(run_dir: &Path) -> Result<()> {
+    if run_dir.join(segforce_run::CHECKPOINT_FILE).exists() || !run_dir.exists() {
+        return Ok(());
+    }
+    let written_first = [
+        segforce_run::LOCK_FILE,
+        segforce_run::SCENARIO_FILE,
+        segforce_run::LOG_FILE,
+        "snapshots",
+    ];
+    let entries: Vec<_> = std::fs::read_dir(run_dir)
+        .with_context(|| format!("reading {}", run_dir.display()))?
+        .collect::<Result<_, _>>()?;
+    let ours = entries.iter().all(|e| {
+        let name = e.file_name();
+        written_first.iter().any(|w| name == *w)
+            && (name != "snapshots" || segforce_run::is_free(&e.path()))
+    });
+    if ours {
+        for entry in entries {
+            let path = entry.path();
+            if path.is_dir() {
+                std::fs::remove_dir(&path)
+            } else {
+                std::fs::remove_file(&path)
+            }
+            .with_context(|| format!("clearing {}", path.display()))?;
+        }
+        eprintln!(
+            "{}: a run stopped before its first checkpoint; starting it again",
+            run_dir.display()
+        );
+    }
+    Ok(())
 }
 
 /// A case being run: its `campaign case` process and its index.

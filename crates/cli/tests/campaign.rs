@@ -188,3 +188,212 @@ fn run_set_overrides_a_scenario_key() {
     );
     assert!(!here.join("bad").exists());
 }
+
+/// The campaign the CI runs: `campaigns/smoke.toml`, six tiny cases.
+const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../campaigns/smoke.toml");
+
+fn ok(out: &Output) -> String {
+    let text = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(out.status.success(), "{text}");
+    text
+}
+
+/// What `fit` and `plot` make of a collected campaign, checked against its table: the fits
+/// name every fit of the smoke campaign, each figure is a PNG with pixels drawn, and the
+/// points fig. 6a plots are the table's (predicted, measured) pairs.
+fn fit_and_plot(here: &Path, dir: &str) {
+    let out = segforce(here, &["fit", dir]);
+    let text = ok(&out);
+    assert!(text.contains("R = 2 (6 rows)") && text.contains("fig. 6a"), "{text}");
+    let fits: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(here.join(dir).join("fits.json")).unwrap())
+            .unwrap();
+    let r2 = &fits["size_ratios"][0];
+    for fit in ["kinematic", "gravity", "combined"] {
+        assert!(r2[fit].is_object(), "{fit} missing: {r2}");
+    }
+    assert!(r2["kinematic"]["stderr"].as_f64().unwrap() > 0.0);
+    assert_eq!(fits["prediction"]["points"], 6);
+    let out = segforce(here, &["plot", dir, "--format", "png"]);
+    ok(&out);
+    let figures = here.join(dir).join("figures");
+    for name in [
+        "fig4b-kinematic",
+        "fig5b-gravity",
+        "fig6a-predicted",
+        "fig8-size-ratio",
+        "fig10-rise-sink",
+        "mu-of-i",
+    ] {
+        let png = std::fs::read(figures.join(format!("{name}.png"))).unwrap();
+        assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "{name}: not a PNG");
+        assert!(png.len() > 10_000, "{name}: {} bytes, an empty canvas?", png.len());
+    }
+    let table = std::fs::read_to_string(here.join(dir).join("results.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (predicted, measured) = (at("predicted_force [N]"), at("segregation_force [N]"));
+    let mut expected: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (cells[predicted].parse().unwrap(), cells[measured].parse().unwrap())
+        })
+        .collect();
+    let plotted_text = std::fs::read_to_string(figures.join("fig6a-predicted.csv")).unwrap();
+    let mut plotted: Vec<(f64, f64)> = plotted_text
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (cells[2].parse().unwrap(), cells[3].parse().unwrap())
+        })
+        .collect();
+    expected.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    plotted.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(plotted, expected, "fig. 6a plots the table's points");
+}
+
+/// A campaign killed (SIGKILL, every process of it) midway and run again ends with the
+/// table of one never interrupted, to the bit; status, fit and plot work on it.
+#[test]
+fn a_campaign_killed_midway_and_rerun_ends_with_the_same_table() {
+    use std::os::unix::process::CommandExt;
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    let out = segforce(here, &["campaign", "run", SMOKE, "-o", "whole", "-j", "2"]);
+    ok(&out);
+    ok(&segforce(here, &["campaign", "collect", "whole"]));
+    let status = ok(&segforce(here, &["campaign", "status", "whole"]));
+    assert!(status.contains("6 cases: 6 done"), "{status}");
+    fit_and_plot(here, "whole");
+
+    let mut child = Command::new(env!("CARGO_BIN_EXE_segforce"))
+        .current_dir(here)
+        .args(["campaign", "run", SMOKE, "-o", "killed", "-j", "2"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .process_group(0)
+        .spawn()
+        .unwrap();
+    // Kill once some case has finished and others are under way.
+    let done = |d: &str| {
+        std::fs::read_dir(here.join(d))
+            .map(|e| {
+                e.filter_map(Result::ok)
+                    .filter(|e| e.path().join("summary.json").exists())
+                    .count()
+            })
+            .unwrap_or(0)
+    };
+    let started = std::time::Instant::now();
+    while done("killed") < 2 && started.elapsed().as_secs() < 300 {
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let group = libc::pid_t::try_from(child.id()).unwrap();
+    assert!(group > 1);
+    // SAFETY: kill(2) of the campaign's own process group (made by `process_group(0)`).
+    assert_eq!(unsafe { libc::kill(-group, libc::SIGKILL) }, 0);
+    child.wait().unwrap();
+    let left = done("killed");
+    assert!((2..6).contains(&left), "{left} cases done when killed");
+    let out = segforce(here, &["campaign", "status", "killed"]);
+    assert_eq!(out.status.code(), Some(4), "status of an unfinished campaign");
+    let status = ok_or_unfinished(&out);
+    assert!(status.contains(&format!("{left} done")), "{status}");
+    let out = segforce(here, &["campaign", "run", SMOKE, "-o", "killed", "-j", "2"]);
+    let err = ok(&out);
+    assert!(err.contains(&format!("{left} done")), "{err}");
+    ok(&segforce(here, &["campaign", "collect", "killed"]));
+    assert_eq!(
+        std::fs::read(here.join("killed/results.csv")).unwrap(),
+        std::fs::read(here.join("whole/results.csv")).unwrap(),
+        "the rerun's table is the uninterrupted one's"
+    );
+}
+
+/// Waits until `campaign status DIR` shows no case queued or running; returns the status.
+fn settled(here: &Path, dir: &str) -> String {
+    let started = std::time::Instant::now();
+    loop {
+        let status = ok_or_unfinished(&segforce(here, &["campaign", "status", dir]));
+        let busy = status
+            .lines()
+            .any(|l| l.starts_with("queued") || l.starts_with("running"));
+        if !busy {
+            return status;
+        }
+        assert!(started.elapsed().as_secs() < 600, "Slurm did not finish: {status}");
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+}
+
+/// `campaign status` exits 4 while cases are unfinished: its output either way.
+fn ok_or_unfinished(out: &Output) -> String {
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        matches!(out.status.code(), Some(0 | 4)),
+        "{text}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    text
+}
+
+/// The smoke campaign on the one-node Slurm cluster `.ci/run` starts (scripts/slurm-cluster):
+/// submitted with a time limit that stops every case at a checkpoint, submitted again to
+/// resume them, and then the same table as the campaign run here; status, collect, fit and
+/// plot on it. Needs `SEGFORCE_TEST_SLURM=1` and a cluster (`SLURM_CONF`); without them it
+/// says so and checks nothing.
+#[test]
+fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_same_table() {
+    if std::env::var("SEGFORCE_TEST_SLURM").as_deref() != Ok("1") {
+        eprintln!("SKIPPED: set SEGFORCE_TEST_SLURM=1 with a Slurm cluster (scripts/slurm-cluster start)");
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    ok(&segforce(here, &["campaign", "run", SMOKE, "-o", "local", "-j", "2"]));
+    ok(&segforce(here, &["campaign", "collect", "local"]));
+    // A one-minute limit less 57 s: every case stops at a checkpoint 3 s in.
+    let out = segforce(
+        here,
+        &["campaign", "submit", SMOKE, "-o", "slurm", "--time", "1", "--stop-before", "57"],
+    );
+    let text = ok(&out);
+    assert!(text.contains("submitted job array") && text.contains("6 case(s)"), "{text}");
+    let script = std::fs::read_to_string(here.join("slurm/slurm/array-1.sh")).unwrap();
+    assert!(script.contains("#SBATCH --time=1") && script.contains("--max-wall-time 3"), "{script}");
+    let status = settled(here, "slurm");
+    assert!(status.contains("stopped"), "no case stopped at its limit: {status}");
+    let out = segforce(here, &["campaign", "submit", SMOKE, "-o", "slurm"]);
+    let text = ok(&out);
+    assert!(text.contains("submitted job array"), "{text}");
+    let status = settled(here, "slurm");
+    assert!(status.contains("6 cases: 6 done"), "{status}");
+    // Nothing left: a third submit submits nothing.
+    let text = ok(&segforce(here, &["campaign", "submit", SMOKE, "-o", "slurm"]));
+    assert!(text.contains("nothing to submit"), "{text}");
+    ok(&segforce(here, &["campaign", "collect", "slurm"]));
+    assert_eq!(
+        std::fs::read(here.join("slurm/results.csv")).unwrap(),
+        std::fs::read(here.join("local/results.csv")).unwrap(),
+        "the cluster's table is the local one's"
+    );
+    for case in std::fs::read_dir(here.join("local")).unwrap().filter_map(Result::ok) {
+        let summary = case.path().join("summary.json");
+        if summary.exists() {
+            let name = case.file_name();
+            assert_eq!(
+                std::fs::read(&summary).unwrap(),
+                std::fs::read(here.join("slurm").join(&name).join("summary.json")).unwrap(),
+                "{name:?}: the case stopped by its time limit ends with the summary of one never stopped"
+            );
+        }
+    }
+    fit_and_plot(here, "slurm");
+    fit_and_plot(here, "local");
+}
