@@ -26,21 +26,12 @@ pub enum CampaignError {
     Write(#[from] segforce_samplers::SamplerError),
 }
 
-/// What the file says: one base scenario and its keys to vary, or `[[part]]`s of them (a
-/// study across flow geometries in one campaign).
+/// What the file says besides its `version`: one base scenario and its keys to vary, or
+/// `[[part]]`s of them (a study across flow geometries in one campaign).
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCampaign {
     version: u32,
-    base: Option<PathBuf>,
-    scenario: Option<toml::Table>,
-    replicas: Option<u32>,
-    #[serde(default)]
-    set: toml::Table,
-    #[serde(default)]
-    vary: toml::Table,
-    #[serde(default)]
-    zip: toml::Table,
     #[serde(default)]
     part: Vec<RawPart>,
 }
@@ -186,32 +177,26 @@ impl Campaign {
             path: path.to_path_buf(),
             source,
         })?;
-        let raw: RawCampaign =
-            toml::from_str(&text).map_err(|e| file(e.message().trim().replace('\n', " ")))?;
+        let one_line = |e: toml::de::Error| file(e.message().trim().replace('\n', " "));
+        let mut table: toml::Table = toml::from_str(&text).map_err(one_line)?;
+        // `version` and `[[part]]` here; a single part's keys are the rest of the file.
+        let mut head = toml::Table::new();
+        for key in ["version", "part"] {
+            if let Some(value) = table.remove(key) {
+                head.insert(key.into(), value);
+            }
+        }
+        let raw: RawCampaign = head.try_into().map_err(one_line)?;
         if raw.version != 1 {
             return Err(file(format!(
                 "version = {}: this segforce reads campaign files of version 1",
                 raw.version
             )));
         }
-        let single = raw.base.is_some()
-            || raw.scenario.is_some()
-            || raw.replicas.is_some()
-            || !raw.set.is_empty()
-            || !raw.vary.is_empty()
-            || !raw.zip.is_empty();
-        let parts = match (single, raw.part.is_empty()) {
-            (_, true) => vec![RawPart {
-                name: None,
-                base: raw.base,
-                scenario: raw.scenario,
-                replicas: raw.replicas,
-                set: raw.set,
-                vary: raw.vary,
-                zip: raw.zip,
-            }],
-            (false, false) => raw.part,
-            (true, false) => {
+        let parts = match (table.is_empty(), raw.part.is_empty()) {
+            (_, true) => vec![table.try_into::<RawPart>().map_err(one_line)?],
+            (true, false) => raw.part,
+            (false, false) => {
                 return Err(file(
                     "with [[part]]s, each part has its base and keys; nothing else but \
                      `version` at the top"
@@ -222,7 +207,9 @@ impl Campaign {
         let mut cases = Vec::new();
         for part in &parts {
             if parts.len() > 1 && part.name.is_none() {
-                return Err(file("every [[part]] needs a `name`, which begins its cases' names".into()));
+                return Err(file(
+                    "every [[part]] needs a `name`, which begins its cases' names".into(),
+                ));
             }
             cases.extend(expand(path, part).map_err(|e| match (e, &part.name) {
                 (CampaignError::File { path, reason }, Some(name)) => CampaignError::File {
@@ -314,92 +301,93 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
         path: path.to_path_buf(),
         reason,
     };
-        let base =
-            match (&part.base, &part.scenario) {
-                (Some(base), None) => {
-                    let base = path.parent().unwrap_or(Path::new(".")).join(base);
-                    std::fs::read_to_string(&base)
-                        .map_err(|e| file(format!("base = {}: {e}", base.display())))?
-                }
-                (None, Some(table)) => toml::to_string(table).expect("a TOML table writes"),
-                _ => return Err(file(
-                    "give the base scenario either as `base = \"FILE\"` or as a [scenario] table, \
+    let base = match (&part.base, &part.scenario) {
+        (Some(base), None) => {
+            let base = path.parent().unwrap_or(Path::new(".")).join(base);
+            std::fs::read_to_string(&base)
+                .map_err(|e| file(format!("base = {}: {e}", base.display())))?
+        }
+        (None, Some(table)) => toml::to_string(table).expect("a TOML table writes"),
+        _ => {
+            return Err(file(
+                "give the base scenario either as `base = \"FILE\"` or as a [scenario] table, \
                      not both or neither"
-                        .into(),
-                )),
-            };
-        // `[set]`: keys every case shares, changed from the base file's.
-        let mut base = base;
-        for (key, value) in &part.set {
-            base = segforce_scenario::with_override(&base, key, &value.to_string())
-                .map_err(|e| file(format!("[set] {key}: {e}")))?;
+                    .into(),
+            ))
         }
-        let base_seed = segforce_scenario::parse(&base)
-            .map_err(|e| file(format!("the base scenario: {e}")))?
-            .seed;
-        let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
-        for (key, value) in &part.vary {
-            let values = values(key, value).map_err(file)?;
-            axes.push(values.into_iter().map(|v| vec![(key.clone(), v)]).collect());
+    };
+    // `[set]`: keys every case shares, changed from the base file's.
+    let mut base = base;
+    for (key, value) in &part.set {
+        base = segforce_scenario::with_override(&base, key, &value.to_string())
+            .map_err(|e| file(format!("[set] {key}: {e}")))?;
+    }
+    let base_seed = segforce_scenario::parse(&base)
+        .map_err(|e| file(format!("the base scenario: {e}")))?
+        .seed;
+    let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
+    for (key, value) in &part.vary {
+        let values = values(key, value).map_err(file)?;
+        axes.push(values.into_iter().map(|v| vec![(key.clone(), v)]).collect());
+    }
+    if !part.zip.is_empty() {
+        let lists: Vec<(String, Vec<toml::Value>)> = part
+            .zip
+            .iter()
+            .map(|(key, value)| values(key, value).map(|v| (key.clone(), v)))
+            .collect::<Result<_, _>>()
+            .map_err(file)?;
+        let length = lists[0].1.len();
+        if let Some((key, list)) = lists.iter().find(|(_, list)| list.len() != length) {
+            return Err(file(format!(
+                "[zip] lists advance together and must be as long: `{}` has {length}, `{key}` {}",
+                lists[0].0,
+                list.len()
+            )));
         }
-        if !part.zip.is_empty() {
-            let lists: Vec<(String, Vec<toml::Value>)> = part
-                .zip
-                .iter()
-                .map(|(key, value)| values(key, value).map(|v| (key.clone(), v)))
-                .collect::<Result<_, _>>()
-                .map_err(file)?;
-            let length = lists[0].1.len();
-            if let Some((key, list)) = lists.iter().find(|(_, list)| list.len() != length) {
-                return Err(file(format!(
-                    "[zip] lists advance together and must be as long: `{}` has {length}, `{key}` {}",
-                    lists[0].0,
-                    list.len()
-                )));
-            }
-            axes.push(
-                (0..length)
-                    .map(|i| {
-                        lists
-                            .iter()
-                            .map(|(k, l)| (k.clone(), l[i].clone()))
-                            .collect()
-                    })
-                    .collect(),
-            );
-        }
-        if let Some(replicas) = part.replicas {
-            if replicas == 0 {
-                return Err(file("replicas = 0: at least one".into()));
-            }
-            axes.push(
-                (0..u64::from(replicas))
-                    .map(|r| {
-                        vec![(
-                            "seed".to_string(),
-                            toml::Value::Integer((base_seed + r) as i64),
-                        )]
-                    })
-                    .collect(),
-            );
-        }
-        let mut combinations: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
-        for axis in &axes {
-            combinations = combinations
-                .iter()
-                .flat_map(|done| {
-                    axis.iter().map(move |next| {
-                        let mut all = done.clone();
-                        all.extend(next.iter().cloned());
-                        all
-                    })
+        axes.push(
+            (0..length)
+                .map(|i| {
+                    lists
+                        .iter()
+                        .map(|(k, l)| (k.clone(), l[i].clone()))
+                        .collect()
                 })
-                .collect();
+                .collect(),
+        );
+    }
+    if let Some(replicas) = part.replicas {
+        if replicas == 0 {
+            return Err(file("replicas = 0: at least one".into()));
         }
-        combinations
-            .into_iter()
-            .map(|parameters| case(&base, part.name.as_deref(), parameters))
-            .collect::<Result<Vec<_>, _>>()
+        axes.push(
+            (0..u64::from(replicas))
+                .map(|r| {
+                    vec![(
+                        "seed".to_string(),
+                        toml::Value::Integer((base_seed + r) as i64),
+                    )]
+                })
+                .collect(),
+        );
+    }
+    let mut combinations: Vec<Vec<(String, toml::Value)>> = vec![Vec::new()];
+    for axis in &axes {
+        combinations = combinations
+            .iter()
+            .flat_map(|done| {
+                axis.iter().map(move |next| {
+                    let mut all = done.clone();
+                    all.extend(next.iter().cloned());
+                    all
+                })
+            })
+            .collect();
+    }
+    combinations
+        .into_iter()
+        .map(|parameters| case(&base, part.name.as_deref(), parameters))
+        .collect::<Result<Vec<_>, _>>()
 }
 
 fn case(

@@ -62,6 +62,12 @@ enum CampaignCommand {
         #[arg(long)]
         script_only: bool,
     },
+    /// List the cases of a campaign file (each checked) with their size and the work they
+    /// take, without running anything.
+    Plan {
+        /// The campaign file (TOML).
+        file: PathBuf,
+    },
     /// Each case's state: done, running, queued, stopped (resumable), failed, not started.
     Status {
         /// The campaign's directory.
@@ -148,6 +154,10 @@ pub fn run(args: CampaignArgs) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         CampaignCommand::Status { dir } => status(&dir).map(all),
+        CampaignCommand::Plan { file } => {
+            plan(&Campaign::load(&file)?)?;
+            Ok(ExitCode::SUCCESS)
+        }
         CampaignCommand::Case {
             dir,
             name,
@@ -536,6 +546,41 @@ fn submit(
          before); `segforce campaign status {}` follows them",
         cases.len(),
         dir.display()
+    );
+    Ok(())
+}
+
+/// Particle-steps a second of one core of this 2-core machine, the whole run included
+/// (building the bed, sampling, analysis): the default run with 3 intruders took 55 s on two
+/// threads for 9.3e8. For a rough length of a campaign.
+const PARTICLE_STEPS_PER_CORE_SECOND: f64 = 8.5e6;
+
+/// Prints each case with its particles, simulated time and particle-steps, and the total.
+fn plan(campaign: &Campaign) -> Result<()> {
+    let width = campaign
+        .cases
+        .iter()
+        .map(|c| c.name.len())
+        .max()
+        .unwrap_or(0);
+    let mut total = 0.0;
+    for case in &campaign.cases {
+        let scenario = segforce_scenario::parse(&case.scenario)?;
+        let particles = segforce_run::cost(&scenario).particles;
+        let time = &scenario.time;
+        let simulated = time.settling + time.shear_ramp + time.transient + time.averaging;
+        let steps = particles * simulated / time.time_step;
+        total += steps;
+        println!(
+            "{:<width$}  {particles:>9.0} particles  {simulated:>6.2} s  {steps:.2e} particle-steps",
+            case.name
+        );
+    }
+    println!(
+        "{} cases, {total:.2e} particle-steps: about {:.1} core-hours at {PARTICLE_STEPS_PER_CORE_SECOND:.1e} \
+         particle-steps per core-second (a target error or a longer settling changes it)",
+        campaign.cases.len(),
+        total / PARTICLE_STEPS_PER_CORE_SECOND / 3600.0
     );
     Ok(())
 }

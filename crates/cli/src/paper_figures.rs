@@ -6,7 +6,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use plotters::style::{RGBColor, BLACK, BLUE, RED};
 use segforce_analysis::table::Table;
-use segforce_campaign::fits::{self, Fits, Row};
+use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
 use segforce_model::rheology::MuIRheology;
 use segforce_model::{Coefficients, SizeRatioFactor};
 use std::path::{Path, PathBuf};
@@ -112,33 +112,48 @@ fn same_ratio(a: f64, b: f64) -> bool {
     (a - b).abs() <= 1e-9 * b.abs()
 }
 
+/// The fitted line of each size ratio that has one (`pick`), over the x values `xs` of
+/// that size ratio's points.
+fn slope_lines(
+    fits: &Fits,
+    pick: impl Fn(&SizeRatioFits) -> Option<&Slope>,
+    symbol: &str,
+    xs: impl Fn(f64) -> Vec<f64>,
+) -> Vec<Curve> {
+    fits.size_ratios
+        .iter()
+        .filter_map(|s| {
+            pick(s).map(|fit| Curve {
+                label: format!(
+                    "R = {}: {symbol} = {:.3} ± {:.3}",
+                    s.size_ratio, fit.slope, fit.stderr
+                ),
+                xy: line_through_origin(xs(s.size_ratio).into_iter(), fit.slope),
+                colour: BLACK,
+                dashed: false,
+            })
+        })
+        .collect()
+}
+
 /// Fig. 4b: F_seg against the kinematic force scale at g_z = 0, the fitted f_k of each R.
 fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
     let points: Vec<&Row> = measured(rows).filter(|r| r.gravity_z == 0.0).collect();
     if points.is_empty() {
         return None;
     }
-    let curves = fits
-        .size_ratios
-        .iter()
-        .filter_map(|s| {
-            s.kinematic.as_ref().map(|k| Curve {
-                label: format!(
-                    "R = {}: f_k = {:.3} ± {:.3}",
-                    s.size_ratio, k.slope, k.stderr
-                ),
-                xy: line_through_origin(
-                    points
-                        .iter()
-                        .filter(|r| same_ratio(r.size_ratio, s.size_ratio))
-                        .map(|r| r.kinematic_scale),
-                    k.slope,
-                ),
-                colour: BLACK,
-                dashed: false,
-            })
-        })
-        .collect();
+    let curves = slope_lines(
+        fits,
+        |s| s.kinematic.as_ref(),
+        "f_k",
+        |r| {
+            points
+                .iter()
+                .filter(|p| same_ratio(p.size_ratio, r))
+                .map(|p| p.kinematic_scale)
+                .collect()
+        },
+    );
     Some(Figure {
         title: "F_seg against the kinematic force scale, g_z = 0 (fig. 4b)".into(),
         x_label: "(p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
@@ -190,21 +205,12 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
     if points.is_empty() {
         return None;
     }
-    let curves = fits
-        .size_ratios
-        .iter()
-        .filter_map(|s| {
-            s.gravity.as_ref().map(|g| Curve {
-                label: format!(
-                    "R = {}: f_g = {:.3} ± {:.3}",
-                    s.size_ratio, g.slope, g.stderr
-                ),
-                xy: line_through_origin(points.iter().map(|p| p.x), g.slope),
-                colour: BLACK,
-                dashed: false,
-            })
-        })
-        .collect();
+    let curves = slope_lines(
+        fits,
+        |s| s.gravity.as_ref(),
+        "f_g",
+        |_| points.iter().map(|p| p.x).collect(),
+    );
     Some(Figure {
         title: "F_seg − f_k F_k against the gravity force scale (fig. 5b)".into(),
         x_label: "−(∂p/∂z) V_i [N]".into(),

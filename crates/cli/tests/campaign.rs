@@ -208,7 +208,10 @@ fn ok(out: &Output) -> String {
 fn fit_and_plot(here: &Path, dir: &str) {
     let out = segforce(here, &["fit", dir]);
     let text = ok(&out);
-    assert!(text.contains("R = 2 (6 rows)") && text.contains("fig. 6a"), "{text}");
+    assert!(
+        text.contains("R = 2 (6 rows)") && text.contains("fig. 6a"),
+        "{text}"
+    );
     let fits: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(here.join(dir).join("fits.json")).unwrap())
             .unwrap();
@@ -231,7 +234,11 @@ fn fit_and_plot(here: &Path, dir: &str) {
     ] {
         let png = std::fs::read(figures.join(format!("{name}.png"))).unwrap();
         assert!(png.starts_with(b"\x89PNG\r\n\x1a\n"), "{name}: not a PNG");
-        assert!(png.len() > 10_000, "{name}: {} bytes, an empty canvas?", png.len());
+        assert!(
+            png.len() > 10_000,
+            "{name}: {} bytes, an empty canvas?",
+            png.len()
+        );
     }
     let table = std::fs::read_to_string(here.join(dir).join("results.csv")).unwrap();
     let mut lines = table.lines();
@@ -241,7 +248,10 @@ fn fit_and_plot(here: &Path, dir: &str) {
     let mut expected: Vec<(f64, f64)> = lines
         .map(|l| {
             let cells: Vec<&str> = l.split(',').collect();
-            (cells[predicted].parse().unwrap(), cells[measured].parse().unwrap())
+            (
+                cells[predicted].parse().unwrap(),
+                cells[measured].parse().unwrap(),
+            )
         })
         .collect();
     let plotted_text = std::fs::read_to_string(figures.join("fig6a-predicted.csv")).unwrap();
@@ -302,7 +312,11 @@ fn a_campaign_killed_midway_and_rerun_ends_with_the_same_table() {
     let left = done("killed");
     assert!((2..6).contains(&left), "{left} cases done when killed");
     let out = segforce(here, &["campaign", "status", "killed"]);
-    assert_eq!(out.status.code(), Some(4), "status of an unfinished campaign");
+    assert_eq!(
+        out.status.code(),
+        Some(4),
+        "status of an unfinished campaign"
+    );
     let status = ok_or_unfinished(&out);
     assert!(status.contains(&format!("{left} done")), "{status}");
     let out = segforce(here, &["campaign", "run", SMOKE, "-o", "killed", "-j", "2"]);
@@ -327,7 +341,10 @@ fn settled(here: &Path, dir: &str) -> String {
         if !busy {
             return status;
         }
-        assert!(started.elapsed().as_secs() < 600, "Slurm did not finish: {status}");
+        assert!(
+            started.elapsed().as_secs() < 600,
+            "Slurm did not finish: {status}"
+        );
         std::thread::sleep(std::time::Duration::from_millis(500));
     }
 }
@@ -351,31 +368,58 @@ fn ok_or_unfinished(out: &Output) -> String {
 #[test]
 fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_same_table() {
     if std::env::var("SEGFORCE_TEST_SLURM").as_deref() != Ok("1") {
-        eprintln!("SKIPPED: set SEGFORCE_TEST_SLURM=1 with a Slurm cluster (scripts/slurm-cluster start)");
+        eprintln!(
+            "SKIPPED: set SEGFORCE_TEST_SLURM=1 with a Slurm cluster (scripts/slurm-cluster start)"
+        );
         return;
     }
     let dir = tempfile::tempdir().unwrap();
     let here = dir.path();
-    ok(&segforce(here, &["campaign", "run", SMOKE, "-o", "local", "-j", "2"]));
+    ok(&segforce(
+        here,
+        &["campaign", "run", SMOKE, "-o", "local", "-j", "2"],
+    ));
     ok(&segforce(here, &["campaign", "collect", "local"]));
     // A one-minute limit less 57 s: every case stops at a checkpoint 3 s in.
     let out = segforce(
         here,
-        &["campaign", "submit", SMOKE, "-o", "slurm", "--time", "1", "--stop-before", "57"],
+        &[
+            "campaign",
+            "submit",
+            SMOKE,
+            "-o",
+            "slurm",
+            "--time",
+            "1",
+            "--stop-before",
+            "57",
+        ],
     );
     let text = ok(&out);
-    assert!(text.contains("submitted job array") && text.contains("6 case(s)"), "{text}");
+    assert!(
+        text.contains("submitted job array") && text.contains("6 case(s)"),
+        "{text}"
+    );
     let script = std::fs::read_to_string(here.join("slurm/slurm/array-1.sh")).unwrap();
-    assert!(script.contains("#SBATCH --time=1") && script.contains("--max-wall-time 3"), "{script}");
+    assert!(
+        script.contains("#SBATCH --time=1") && script.contains("--max-wall-time 3"),
+        "{script}"
+    );
     let status = settled(here, "slurm");
-    assert!(status.contains("stopped"), "no case stopped at its limit: {status}");
+    assert!(
+        status.contains("stopped"),
+        "no case stopped at its limit: {status}"
+    );
     let out = segforce(here, &["campaign", "submit", SMOKE, "-o", "slurm"]);
     let text = ok(&out);
     assert!(text.contains("submitted job array"), "{text}");
     let status = settled(here, "slurm");
     assert!(status.contains("6 cases: 6 done"), "{status}");
     // Nothing left: a third submit submits nothing.
-    let text = ok(&segforce(here, &["campaign", "submit", SMOKE, "-o", "slurm"]));
+    let text = ok(&segforce(
+        here,
+        &["campaign", "submit", SMOKE, "-o", "slurm"],
+    ));
     assert!(text.contains("nothing to submit"), "{text}");
     ok(&segforce(here, &["campaign", "collect", "slurm"]));
     assert_eq!(
@@ -383,7 +427,10 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
         std::fs::read(here.join("local/results.csv")).unwrap(),
         "the cluster's table is the local one's"
     );
-    for case in std::fs::read_dir(here.join("local")).unwrap().filter_map(Result::ok) {
+    for case in std::fs::read_dir(here.join("local"))
+        .unwrap()
+        .filter_map(Result::ok)
+    {
         let summary = case.path().join("summary.json");
         if summary.exists() {
             let name = case.file_name();
