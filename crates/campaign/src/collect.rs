@@ -12,7 +12,7 @@ pub const COLLECTED: &str = "results";
 
 /// What a row takes from an intruder's entry of `summary.json`: its path there, its column
 /// and unit.
-const FIELDS: [(&str, &str, &str); 14] = [
+const FIELDS: [(&str, &str, &str); 16] = [
     ("tether_height", "tether_height", "1"),
     ("z_eq", "z_eq", "m"),
     ("segregation_force.mean", "segregation_force", "N"),
@@ -39,6 +39,12 @@ const FIELDS: [(&str, &str, &str); 14] = [
     ("prediction.f_k", "f_k", "1"),
     ("prediction.total", "predicted_force", "N"),
     ("prediction.stderr", "predicted_force_stderr", "N"),
+    ("prediction_r2_fit.total", "predicted_force_r2_fit", "N"),
+    (
+        "prediction_r2_fit.stderr",
+        "predicted_force_r2_fit_stderr",
+        "N",
+    ),
 ];
 
 /// The value case `case` gives `key`, if it sets it.

@@ -43,6 +43,9 @@ pub struct Row {
     pub kinematic_scale_error: f64,
     pub predicted: f64,
     pub predicted_error: f64,
+    /// With the paper's R = 2 fits (f_g, f_k) = (2.28, 0.57), as its fig. 6a; NaN for other R.
+    pub predicted_r2_fit: f64,
+    pub predicted_r2_fit_error: f64,
     pub inertial_number: f64,
     pub friction: f64,
     pub weight: f64,
@@ -70,6 +73,16 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
         column("predicted_force")?,
         column("predicted_force_stderr")?,
     );
+    // Tables collected before these columns had them: NaN, and no R = 2 check.
+    let optional = |name: &str| {
+        table
+            .floats(name)
+            .unwrap_or_else(|| vec![f64::NAN; table.rows()])
+    };
+    let (predicted_r2_fit, predicted_r2_fit_error) = (
+        optional("predicted_force_r2_fit"),
+        optional("predicted_force_r2_fit_stderr"),
+    );
     let (inertial_number, friction, weight) = (
         column("inertial_number")?,
         column("friction")?,
@@ -90,6 +103,8 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
             kinematic_scale_error: kinematic_scale_error[i],
             predicted: predicted[i],
             predicted_error: predicted_error[i],
+            predicted_r2_fit: predicted_r2_fit[i],
+            predicted_r2_fit_error: predicted_r2_fit_error[i],
             inertial_number: inertial_number[i],
             friction: friction[i],
             weight: weight[i],
@@ -175,7 +190,10 @@ pub struct Fits {
     pub f_g_form: Option<Form>,
     /// Eq. (3.5) across R, from the combined `f_k` of each R.
     pub f_k_form: Option<Form>,
+    /// The prediction with the forms f_g(R), f_k(R) of eqs. (3.4)–(3.5).
     pub prediction: Option<PredictionCheck>,
+    /// The prediction with the R = 2 fits (2.28, 0.57), of the R = 2 rows: the paper's fig. 6a.
+    pub prediction_r2_fit: Option<PredictionCheck>,
     pub notes: Vec<String>,
 }
 
@@ -262,7 +280,18 @@ pub fn fit(table: &str, rows: &[Row]) -> Fits {
         "f_k(R)",
         &mut notes,
     );
-    let prediction = prediction_check(&usable, &mut notes);
+    let prediction = prediction_check(
+        &usable,
+        |r| (r.predicted, r.predicted_error),
+        "",
+        &mut notes,
+    );
+    let prediction_r2_fit = prediction_check(
+        &usable,
+        |r| (r.predicted_r2_fit, r.predicted_r2_fit_error),
+        " with the R = 2 fits",
+        &mut notes,
+    );
     Fits {
         table: table.to_string(),
         rows: rows.len(),
@@ -271,6 +300,7 @@ pub fn fit(table: &str, rows: &[Row]) -> Fits {
         f_g_form,
         f_k_form,
         prediction,
+        prediction_r2_fit,
         notes,
     }
 }
@@ -376,46 +406,56 @@ fn form<F: SizeRatioFactor>(
     }
 }
 
-fn prediction_check(rows: &[&Row], notes: &mut Vec<String>) -> Option<PredictionCheck> {
-    let rows: Vec<&&Row> = rows
+/// Measured against what `predicted` gives each row (its value and error), of the rows
+/// where it is finite.
+fn prediction_check(
+    rows: &[&Row],
+    predicted: impl Fn(&Row) -> (f64, f64),
+    which: &str,
+    notes: &mut Vec<String>,
+) -> Option<PredictionCheck> {
+    let pairs: Vec<(f64, f64, f64, f64)> = rows
         .iter()
-        .filter(|r| r.predicted.is_finite() && r.predicted_error.is_finite())
+        .map(|r| {
+            let (p, e) = predicted(r);
+            (r.force, r.force_error, p, e)
+        })
+        .filter(|(_, _, p, e)| p.is_finite() && e.is_finite())
         .collect();
-    let points: Vec<ForcePoint<1>> = rows
+    if pairs.is_empty() {
+        return None;
+    }
+    let points: Vec<ForcePoint<1>> = pairs
         .iter()
-        .map(|r| ForcePoint {
-            force: r.force,
-            force_error: r.force_error,
-            scales: [r.predicted],
-            scale_errors: [r.predicted_error],
+        .map(|&(m, m_err, p, p_err)| ForcePoint {
+            force: m,
+            force_error: m_err,
+            scales: [p],
+            scale_errors: [p_err],
         })
         .collect();
     let slope = match slope_of(&points) {
         Ok(slope) => slope,
         Err(e) => {
-            notes.push(format!("predicted against measured (fig. 6a): {e}"));
+            notes.push(format!("predicted{which} against measured (fig. 6a): {e}"));
             return None;
         }
     };
-    let n = rows.len() as f64;
-    let chi: f64 = rows
+    let n = pairs.len() as f64;
+    let combined = |m_err: f64, p_err: f64| (m_err.powi(2) + p_err.powi(2)).sqrt();
+    let chi: f64 = pairs
         .iter()
-        .map(|r| {
-            (r.force - r.predicted).powi(2) / (r.force_error.powi(2) + r.predicted_error.powi(2))
-        })
+        .map(|&(m, m_err, p, p_err)| ((m - p) / combined(m_err, p_err)).powi(2))
         .sum();
-    let within = rows
+    let within = pairs
         .iter()
-        .filter(|r| {
-            (r.force - r.predicted).abs()
-                <= 2.0 * (r.force_error.powi(2) + r.predicted_error.powi(2)).sqrt()
-        })
+        .filter(|&&(m, m_err, p, p_err)| (m - p).abs() <= 2.0 * combined(m_err, p_err))
         .count();
-    let residual: f64 = rows.iter().map(|r| (r.force - r.predicted).powi(2)).sum();
-    let mean = rows.iter().map(|r| r.force).sum::<f64>() / n;
-    let spread: f64 = rows.iter().map(|r| (r.force - mean).powi(2)).sum();
+    let residual: f64 = pairs.iter().map(|&(m, _, p, _)| (m - p).powi(2)).sum();
+    let mean = pairs.iter().map(|p| p.0).sum::<f64>() / n;
+    let spread: f64 = pairs.iter().map(|p| (p.0 - mean).powi(2)).sum();
     Some(PredictionCheck {
-        points: rows.len(),
+        points: pairs.len(),
         chi_squared_per_point: chi / n,
         within_two_sigma: within as f64 / n,
         rms_difference: (residual / n).sqrt(),
@@ -443,6 +483,12 @@ mod tests {
             kinematic_scale_error: 1e-5,
             predicted: 2.3 * gravity + 0.6 * kinematic,
             predicted_error: 1e-4,
+            predicted_r2_fit: if size_ratio == 2.0 {
+                2.28 * gravity + 0.57 * kinematic
+            } else {
+                f64::NAN
+            },
+            predicted_r2_fit_error: 1e-4,
             inertial_number: 0.1,
             friction: 0.4,
             weight: 0.01,
@@ -495,6 +541,12 @@ mod tests {
         );
         let check = fits.prediction.unwrap();
         assert_eq!(check.points, 17);
+        let r2 = fits.prediction_r2_fit.unwrap();
+        assert_eq!(r2.points, 16, "the R = 2 rows only");
+        assert!(
+            (r2.slope.slope - 1.0).abs() < 3.0 * r2.slope.stderr,
+            "{r2:?}"
+        );
         assert!(check.slope.slope > 0.9 && check.slope.slope < 1.1);
     }
 }

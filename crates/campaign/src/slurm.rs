@@ -27,6 +27,25 @@ pub struct JobOptions {
 }
 
 impl JobOptions {
+    /// Refuses what a job script cannot carry or Slurm cannot take, before anything is
+    /// written.
+    pub fn check(&self) -> Result<(), String> {
+        for (flag, value) in [
+            ("time", &self.time),
+            ("partition", &self.partition),
+            ("account", &self.account),
+        ] {
+            if let Some(value) = value {
+                if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c == '#') {
+                    return Err(format!(
+                        "--{flag} `{value}`: not a Slurm value (no spaces or #)"
+                    ));
+                }
+            }
+        }
+        self.max_wall_time().map(|_| ())
+    }
+
     /// The wall time a case may run, from the time limit: `None` without one (Slurm's
     /// SIGTERM at the limit still stops the run at a checkpoint, within `KillWait`).
     pub fn max_wall_time(&self) -> Result<Option<f64>, String> {
@@ -95,6 +114,7 @@ pub fn job_script(
     name: &str,
     options: &JobOptions,
 ) -> Result<String, String> {
+    options.check()?;
     let mut header = vec![
         format!("--job-name={name}"),
         format!("--array=0-{}", cases.saturating_sub(1)),

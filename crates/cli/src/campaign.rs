@@ -126,7 +126,17 @@ pub fn run(args: CampaignArgs) -> Result<ExitCode> {
     match args.command {
         CampaignCommand::Run { file, dir, jobs } => {
             let campaign = Campaign::load(&file)?;
-            run_cases(&campaign, &dir.of(&file), jobs).map(all)
+            let dir = dir.of(&file);
+            let finished = run_cases(&campaign, &dir, jobs)?;
+            if finished {
+                let (rows, _) = collect(&dir)?;
+                eprintln!(
+                    "{rows} rows in {}; next: segforce fit {1} && segforce plot {1}",
+                    dir.join(format!("{COLLECTED}.{{csv,parquet}}")).display(),
+                    dir.display()
+                );
+            }
+            Ok(all(finished))
         }
         CampaignCommand::Submit {
             file,
@@ -390,6 +400,9 @@ fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
     ));
     let (mut running, mut failed, mut stopped) = (Vec::<Running>::new(), Vec::new(), 0);
     let mut case_seconds = Vec::new();
+    // Whether a case ended since the last line: the line comes once the freed places are
+    // filled again, so that it counts the cases running.
+    let mut ended = false;
     loop {
         while running.len() < jobs && !interrupt.load(Ordering::Relaxed) {
             let Some(k) = queue.pop() else { break };
@@ -409,11 +422,24 @@ fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
                 started: Instant::now(),
             });
         }
+        let counts = format!(
+            "{} running, {} failed{}",
+            running.len(),
+            failed.len(),
+            eta(&case_seconds, &running, queue.len(), jobs)
+                .map_or(String::new(), |s| format!(", ETA {s:.0} s"))
+        );
+        if ended {
+            bar.set_position(done as u64);
+            say(format!("{done}/{total} done, {counts}"));
+            ended = false;
+        }
+        bar.set_message(counts);
         if running.is_empty() {
             break;
         }
         std::thread::sleep(Duration::from_millis(200));
-        let (mut still, mut ended) = (Vec::new(), false);
+        let mut still = Vec::new();
         for mut r in running {
             let Some(status) = r.child.try_wait()? else {
                 still.push(r);
@@ -441,18 +467,6 @@ fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
             ended = true;
         }
         running = still;
-        let counts = format!(
-            "{} running, {} failed{}",
-            running.len(),
-            failed.len(),
-            eta(&case_seconds, &running, queue.len(), jobs)
-                .map_or(String::new(), |s| format!(", ETA {s:.0} s"))
-        );
-        if ended {
-            bar.set_position(done as u64);
-            say(format!("{done}/{total} done, {counts}"));
-        }
-        bar.set_message(counts);
     }
     bar.finish_and_clear();
     if !failed.is_empty() {
@@ -490,6 +504,7 @@ fn submit(
     options: &JobOptions,
     script_only: bool,
 ) -> Result<()> {
+    options.check().map_err(anyhow::Error::msg)?;
     prepare(campaign, dir)?;
     let slurm_dir = dir.join(slurm::SLURM_FILES);
     std::fs::create_dir_all(&slurm_dir)

@@ -99,18 +99,23 @@ pub fn report(fits: &Fits) -> String {
             ));
         }
     }
-    if let Some(p) = &fits.prediction {
-        out.push_str(&format!(
-            "predicted vs measured (fig. 6a), {} points: χ² per point {:.2}, {:.0} % within 2σ, \
-             RMS difference {:.2e} N, R² {:.3}; measured = ({:.3} ± {:.3}) × predicted\n",
-            p.points,
-            p.chi_squared_per_point,
-            100.0 * p.within_two_sigma,
-            p.rms_difference,
-            p.coefficient_of_determination,
-            p.slope.slope,
-            p.slope.stderr
-        ));
+    for (which, check) in [
+        ("", &fits.prediction),
+        (" with the R = 2 fits", &fits.prediction_r2_fit),
+    ] {
+        if let Some(p) = check {
+            out.push_str(&format!(
+                "predicted{which} vs measured (fig. 6a), {} points: χ² per point {:.2}, {:.0} % \
+                 within 2σ, RMS difference {:.2e} N, R² {:.3}; measured = ({:.3} ± {:.3}) × predicted\n",
+                p.points,
+                p.chi_squared_per_point,
+                100.0 * p.within_two_sigma,
+                p.rms_difference,
+                p.coefficient_of_determination,
+                p.slope.slope,
+                p.slope.stderr
+            ));
+        }
     }
     for note in &fits.notes {
         out.push_str(&format!("note: {note}\n"));

@@ -51,19 +51,19 @@ pub fn run(args: PlotArgs) -> Result<()> {
             .parent()
             .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
     };
+    let table = crate::fit::table_path(&args.path);
+    if !is_run && !table.exists() {
+        bail!(
+            "{}: neither a run directory (summary.json, run_info.json) nor a campaign's table \
+             (run `segforce campaign collect` first)",
+            args.path.display()
+        );
+    }
     let out = args.output.unwrap_or_else(|| home.join("figures"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let written = if is_run {
         run_figures(&args.path, &out, formats)?
     } else {
-        let table = crate::fit::table_path(&args.path);
-        if !table.exists() {
-            bail!(
-                "{}: neither a run directory (summary.json, run_info.json) nor a campaign's \
-                 table (run `segforce campaign collect` first)",
-                args.path.display()
-            );
-        }
         table_figures(&table, &out, formats)?
     };
     for path in written {

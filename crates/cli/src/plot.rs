@@ -1,9 +1,8 @@
 //! Plots drawn with `plotters`, to PNG or SVG by the file's extension.
 //!
-//! Text needs a TrueType font. plotters' default `ttf` feature finds one through the system's
-//! fontconfig and freetype libraries at build time; we use its pure-Rust `ab_glyph` renderer
-//! instead and load DejaVu Sans from Debian's `fonts-dejavu-core` (or `SEGFORCE_FONT`), so
-//! the build needs no C libraries.
+//! Text needs a TrueType font: DejaVu Sans ships inside segforce (`fonts/`, with its
+//! licence), drawn by plotters' pure-Rust `ab_glyph` renderer, so that neither the build nor
+//! a plot needs a system font or C library; `SEGFORCE_FONT` names another `.ttf`.
 
 use std::path::Path;
 use std::sync::OnceLock;
@@ -13,11 +12,8 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use segforce_model::Prediction;
 
-/// Where a fresh Debian or Ubuntu machine with `fonts-dejavu-core` has DejaVu Sans.
-const FONT_CANDIDATES: [&str; 2] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-];
+/// DejaVu Sans (Bitstream Vera licence, `fonts/DejaVuSans.LICENSE`).
+const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 
 const SIZE: (u32, u32) = (900, 600);
 
@@ -169,28 +165,25 @@ pub fn bounds(values: impl Iterator<Item = f64>) -> (f64, f64) {
     })
 }
 
-/// Registers the font for "sans-serif" once per process. plotters keeps fonts as `'static`
-/// bytes, so the file's contents are leaked deliberately (a few hundred kB, once).
+/// Registers the font for "sans-serif" once per process: the shipped one, or the file
+/// `SEGFORCE_FONT` names (its bytes leaked deliberately: plotters keeps fonts as `'static`).
 fn register_font() -> Result<()> {
     static REGISTERED: OnceLock<Result<(), String>> = OnceLock::new();
     REGISTERED
         .get_or_init(|| {
-            let path = std::env::var("SEGFORCE_FONT")
-                .ok()
-                .or_else(|| {
-                    FONT_CANDIDATES
-                        .iter()
-                        .find(|candidate| Path::new(candidate).exists())
-                        .map(|candidate| candidate.to_string())
-                })
-                .ok_or(
-                    "no font for the plot's text: install fonts-dejavu-core or set \
-                     SEGFORCE_FONT to a .ttf file",
-                )?;
-            let bytes =
-                std::fs::read(&path).map_err(|e| format!("cannot read font {path}: {e}"))?;
-            plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into()))
-                .map_err(|_| format!("{path} is not a TrueType font"))
+            let (bytes, name): (&'static [u8], String) = match std::env::var("SEGFORCE_FONT") {
+                Ok(path) => (
+                    Box::leak(
+                        std::fs::read(&path)
+                            .map_err(|e| format!("SEGFORCE_FONT={path}: {e}"))?
+                            .into_boxed_slice(),
+                    ),
+                    path,
+                ),
+                Err(_) => (FONT, "the shipped DejaVu Sans".into()),
+            };
+            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+                .map_err(|_| format!("{name} is not a TrueType font"))
         })
         .clone()
         .map_err(|message| anyhow!(message))
