@@ -20,6 +20,6 @@ fuzz_target!(|data: &[u8]| {
     };
     if let Ok((system, payload)) = decode_checkpoint(&bytes, "fuzz input") {
         assert_eq!(system.particles.len(), system.particles.position.len());
-        let _ = bincode::deserialize::<segforce_run::RunState>(&payload);
+        let _ = postcard::from_bytes::<segforce_run::RunState>(&payload);
     }
 });

@@ -9,7 +9,10 @@
 //!   global.{csv,parquet}           global series
 //!   profiles.{csv,parquet}         analysis: averaged profiles with gradients
 //!   summary.json                   analysis: F_seg, local flow, prediction
-//!   snapshots/particles_NNNNNN.vtu particle snapshots
+//!   snapshots/particles.pvd        the particle snapshots' time series (ParaView, OVITO):
+//!   snapshots/frame_NNNNNN.vtm     each frame: its particles and the box,
+//!   snapshots/particles_NNNNNN.vtp the particles (VTK PolyData),
+//!   snapshots/cell.vtu             the periodic box
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -150,11 +153,28 @@ impl RunDir {
         self.root.join(format!("{stem}.csv"))
     }
 
-    /// `snapshots/particles_NNNNNN.vtu`, for the `index`-th snapshot.
+    /// `snapshots/particles_NNNNNN.vtp`, the particles of the `index`-th snapshot.
     pub fn snapshot_path(&self, index: u64) -> PathBuf {
         self.root
             .join("snapshots")
-            .join(format!("particles_{index:06}.vtu"))
+            .join(format!("particles_{index:06}.vtp"))
+    }
+
+    /// `snapshots/frame_NNNNNN.vtm`, the `index`-th snapshot's particles and box.
+    pub fn frame_path(&self, index: u64) -> PathBuf {
+        self.root
+            .join("snapshots")
+            .join(format!("frame_{index:06}.vtm"))
+    }
+
+    /// `snapshots/cell.vtu`, the box.
+    pub fn cell_path(&self) -> PathBuf {
+        self.root.join("snapshots").join("cell.vtu")
+    }
+
+    /// `snapshots/particles.pvd`, the time series of the frames.
+    pub fn collection_path(&self) -> PathBuf {
+        self.root.join("snapshots").join("particles.pvd")
     }
 
     /// Writes `run_info.json` (atomically).

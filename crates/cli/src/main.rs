@@ -56,6 +56,9 @@ enum Command {
     /// The paper's figures as PNG and SVG: a run's depth profiles and F_seg(t), or a
     /// campaign table's figs. 4b, 5b, 6a, 8, 10 and μ(I); beside each, the CSV it plots.
     Plot(paper_figures::PlotArgs),
+    /// Print the completion script of SHELL (bash, zsh, fish, elvish, powershell): e.g.
+    /// `segforce completions bash > ~/.local/share/bash-completion/completions/segforce`.
+    Completions { shell: clap_complete::Shell },
 }
 
 /// Exit status of a run stopped on request, resumable.
@@ -79,6 +82,16 @@ fn main() -> ExitCode {
         Command::Campaign(args) => campaign::run(args),
         Command::Fit(args) => fit::run(args).map(|()| ExitCode::SUCCESS),
         Command::Plot(args) => paper_figures::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Completions { shell } => {
+            use clap::CommandFactory;
+            clap_complete::generate(
+                shell,
+                &mut Cli::command(),
+                "segforce",
+                &mut std::io::stdout(),
+            );
+            Ok(ExitCode::SUCCESS)
+        }
     };
     match outcome {
         Ok(code) => code,

@@ -18,10 +18,12 @@ const FONT: &[u8] = include_bytes!("../fonts/DejaVuSans.ttf");
 const SIZE: (u32, u32) = (900, 600);
 
 /// Draws `F_seg/(m_i g_z)` against `R` with the line `F_seg = m_i g_z` that separates rise
-/// from sink, as in the paper's fig. 10.
+/// from sink, as in the paper's fig. 10, and marks the size ratios `transitions` where the
+/// curve crosses it.
 pub fn ratio_against_size_ratio(
     path: &Path,
     predictions: &[Prediction],
+    transitions: &[f64],
     title: &str,
 ) -> Result<()> {
     let points = predictions
@@ -40,7 +42,14 @@ pub fn ratio_against_size_ratio(
     if !(hi - lo).is_finite() {
         bail!("--plot: F_seg/(m_i g_z) spans {lo:e} to {hi:e}, too wide a range to draw");
     }
-    save(path, &RatioPlot { points, title })
+    save(
+        path,
+        &RatioPlot {
+            points,
+            transitions,
+            title,
+        },
+    )
 }
 
 /// Something drawn on a drawing area of any backend.
@@ -84,6 +93,7 @@ pub fn save(path: &Path, drawing: &impl Draw) -> Result<()> {
 /// Fig. 10's curve.
 struct RatioPlot<'a> {
     points: Vec<(f64, f64)>,
+    transitions: &'a [f64],
     title: &'a str,
 }
 
@@ -96,13 +106,14 @@ impl Draw for RatioPlot<'_> {
     where
         DB::ErrorType: 'static,
     {
-        draw(root, &self.points, self.title)
+        draw(root, &self.points, self.transitions, self.title)
     }
 }
 
 fn draw<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     points: &[(f64, f64)],
+    transitions: &[f64],
     title: &str,
 ) -> Result<()>
 where
@@ -147,6 +158,18 @@ where
         .map_err(failed)?
         .label("scaling law, Jing et al. (2021)")
         .legend(|(x, y)| PathElement::new([(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    if !transitions.is_empty() {
+        let at: Vec<String> = transitions.iter().map(|r| format!("{r:.2}")).collect();
+        chart
+            .draw_series(
+                transitions
+                    .iter()
+                    .map(|&r| Circle::new((r, 1.0), 6, RED.stroke_width(2))),
+            )
+            .map_err(failed)?
+            .label(format!("rise/sink transition at R = {}", at.join(", ")))
+            .legend(|(x, y)| Circle::new((x + 10, y), 6, RED.stroke_width(2)));
+    }
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)

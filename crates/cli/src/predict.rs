@@ -308,7 +308,7 @@ pub fn run(args: PredictArgs) -> Result<()> {
                     || format!("Jing et al. (2021) scaling law, coefficients {coefficients_name}"),
                     |example| example.paper_flow().description().to_owned(),
                 );
-                plot::ratio_against_size_ratio(path, &predictions, &title)?;
+                plot::ratio_against_size_ratio(path, &predictions, &transitions, &title)?;
             }
             if args.json {
                 writeln!(out, "{}", serde_json::to_string_pretty(&predictions)?)?;

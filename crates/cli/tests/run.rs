@@ -143,7 +143,8 @@ fn a_stopped_run_resumes_to_the_same_result() {
         );
     }
     resume_to_the_same_result(&parts, &whole);
-    assert!(whole.join("snapshots/particles_000000.vtu").exists());
+    assert!(whole.join("snapshots/particles_000000.vtp").exists());
+    assert!(whole.join("snapshots/particles.pvd").exists());
     // A second run into the same directory is refused rather than overwriting it.
     let out = segforce(&[
         "run",

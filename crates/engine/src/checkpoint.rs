@@ -30,7 +30,7 @@ use std::path::Path;
 const MAGIC: &[u8; 8] = b"SEGFCKPT";
 /// Format version; a checkpoint of another version is refused, not misread. It changes
 /// with the physical state a [`System`] holds, not with the neighbour list's layout.
-pub const CHECKPOINT_VERSION: u32 = 15;
+pub const CHECKPOINT_VERSION: u32 = 16;
 
 /// The largest neighbour grid a checkpoint may ask for (4 bytes a cell: 400 MB).
 const MAX_CELLS: f64 = 1e8;
@@ -286,7 +286,7 @@ fn io_error(path: &Path, source: std::io::Error) -> EngineError {
 /// file beside it (`.NAME.PID.tmp`, created new, removed on failure) and a rename, so a kill
 /// never leaves a half-written checkpoint and no file of anyone else's is touched.
 pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<(), EngineError> {
-    let body = bincode::serialize(&(SavedSystem::of(system), payload)).map_err(|e| {
+    let body = postcard::to_allocvec(&(SavedSystem::of(system), payload)).map_err(|e| {
         EngineError::Checkpoint {
             path: path.display().to_string(),
             reason: e.to_string(),
@@ -361,7 +361,7 @@ pub fn decode_checkpoint(bytes: &[u8], source: &str) -> Result<(System, Vec<u8>)
         ));
     }
     let (saved, payload): (SavedSystem, Vec<u8>) =
-        bincode::deserialize(body).map_err(|e| bad(format!("corrupt: {e}")))?;
+        postcard::from_bytes(body).map_err(|e| bad(format!("corrupt: {e}")))?;
     let system = saved
         .restore()
         .map_err(|reason| bad(format!("corrupt: {reason}")))?;

@@ -17,9 +17,9 @@ pub const MEMORY_PER_PARTICLE: f64 = 1024.0;
 pub const MEMORY_PER_VALUE: f64 = 64.0;
 /// Output per recorded value [bytes]: 21 in CSV and 10 in Parquet, as written.
 pub const OUTPUT_PER_VALUE: f64 = 32.0;
-/// Output per particle of a snapshot [bytes]: 162 in the VTU files as written.
-pub const OUTPUT_PER_SNAPSHOT_PARTICLE: f64 = 170.0;
-/// Output per particle of the checkpoint [bytes]: 490 in a sheared bed.
+/// Output per particle of a snapshot [bytes]: 183 in the VTP files as written.
+pub const OUTPUT_PER_SNAPSHOT_PARTICLE: f64 = 190.0;
+/// Output per particle of the checkpoint [bytes]: 396 in a sheared bed (postcard).
 pub const OUTPUT_PER_CHECKPOINT_PARTICLE: f64 = 512.0;
 
 /// The most a run may take; `segforce run --max-particles/--max-memory/--max-output` set

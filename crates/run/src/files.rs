@@ -96,7 +96,7 @@ pub(crate) fn checkpoint(
 ) -> Result<(), RunError> {
     state.recorder.append(run)?;
     let payload =
-        bincode::serialize(state).map_err(|e| RunError::Invalid(format!("checkpoint: {e}")))?;
+        postcard::to_allocvec(state).map_err(|e| RunError::Invalid(format!("checkpoint: {e}")))?;
     write_checkpoint(&checkpoint_path(run.root()), system, &payload)?;
     Ok(())
 }
@@ -197,7 +197,7 @@ pub fn resume(
     let scenario = segforce_scenario::parse(&text)?;
     limits.check(&cost(&scenario))?;
     let (system, payload) = read_checkpoint(&checkpoint_path(dir))?;
-    let mut state: RunState = bincode::deserialize(&payload).map_err(|e| {
+    let mut state: RunState = postcard::from_bytes(&payload).map_err(|e| {
         RunError::Invalid(format!(
             "{}: not a run checkpoint ({e})",
             checkpoint_path(dir).display()

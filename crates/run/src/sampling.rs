@@ -9,7 +9,8 @@ use segforce_engine::System;
 use segforce_flows::bed::{BOTTOM_WALL, TOP_WALL};
 use segforce_flows::physics;
 use segforce_samplers::{
-    depth_profile, sample_global, sample_intruder, write_vtu, ContactForce, VtuEncoding, Walls,
+    depth_profile, sample_global, sample_intruder, write_cell, write_collection, write_frame,
+    write_vtp, ContactForce, VtkEncoding, Walls,
 };
 use segforce_scenario::Scenario;
 
@@ -83,13 +84,28 @@ pub fn sample(
         }
     }
     if state.snapshot_every > 0 && since.is_multiple_of(state.snapshot_every) {
-        write_vtu(
-            &run.snapshot_path(state.snapshots_written),
-            system,
-            &state.intruder_ids,
-            VtuEncoding::Base64,
-        )?;
-        state.snapshots_written += 1;
+        let index = state.snapshot_times.len() as u64;
+        let particles = run.snapshot_path(index);
+        write_vtp(&particles, system, &state.intruder_ids, VtkEncoding::Base64)?;
+        if index == 0 {
+            write_cell(&run.cell_path(), &system.domain)?;
+        }
+        let name = |path: &std::path::Path| {
+            path.file_name()
+                .expect("a file")
+                .to_string_lossy()
+                .into_owned()
+        };
+        let frame = run.frame_path(index);
+        write_frame(&frame, &[&name(&particles), &name(&run.cell_path())])?;
+        state.snapshot_times.push(system.time());
+        let frames: Vec<(f64, String)> = state
+            .snapshot_times
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| (t, name(&run.frame_path(k as u64))))
+            .collect();
+        write_collection(&run.collection_path(), &frames)?;
     }
     Ok(())
 }

@@ -37,7 +37,8 @@ pub struct RunState {
     pub intruder_every: u64,
     pub profile_every: u64,
     pub snapshot_every: u64,
-    pub snapshots_written: u64,
+    /// The time of each particle snapshot written so far [s], for the `.pvd` series.
+    pub snapshot_times: Vec<f64>,
     pub bins: BinGrid,
     /// Sums of the walls' normal forces (bottom, top) [N] and their count since the last
     /// global sample: wall pressures are reported as means over the sampling interval.

@@ -9,7 +9,8 @@
 //! - [`kernel_profile`]: the same fields coarse-grained with a Gaussian or Lucy kernel in z
 //!   (Goldhirsch 2010; Weinhart et al. 2012), smooth enough to differentiate twice;
 //! - [`sample_global`]: kinetic energy, contact count, wall heights and pressures;
-//! - [`write_vtu`]: a particle snapshot as a VTK XML UnstructuredGrid (`.vtu`).
+//! - [`write_vtp`], [`write_cell`], [`write_frame`], [`write_collection`]: particle snapshots
+//!   as VTK PolyData, the periodic box, each frame and the time series (`.pvd`).
 //!
 //! The samplers that need contact forces read `System::recorded_contacts`, the touching pairs
 //! of the last force evaluation with their branch vectors and forces, so they are called after
@@ -22,7 +23,7 @@ mod intruder;
 mod kernel;
 mod profile;
 mod tensor;
-mod vtu;
+mod vtk;
 
 pub use error::SamplerError;
 pub use global::{sample_global, GlobalSample, Walls};
@@ -32,7 +33,7 @@ pub use profile::{depth_profile, field_names, BinGrid, PointFields, Profile, FIE
 /// The engine's three-vector, re-exported for users of the samples' types.
 pub use segforce_engine::Vec3;
 pub use tensor::{SymmetricTensor, COMPONENTS};
-pub use vtu::{write_vtu, ParticleType, VtuEncoding};
+pub use vtk::{write_cell, write_collection, write_frame, write_vtp, ParticleType, VtkEncoding};
 
 use std::io::Write;
 use std::path::Path;

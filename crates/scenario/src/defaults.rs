@@ -97,8 +97,9 @@ pub mod sampling {
     /// (four, the least the error estimate takes, and one for the rounding of the interval
     /// to whole steps).
     pub const MIN_INTRUDER_SAMPLES: f64 = 5.0;
-    /// Between particle snapshots [s].
-    pub const SNAPSHOT_INTERVAL: f64 = 0.5;
+    /// Between particle snapshots [s]: ten frames a simulated second, a series to watch in
+    /// OVITO or ParaView (about 4.5 MB a frame for the paper's 27,000-particle bed).
+    pub const SNAPSHOT_INTERVAL: f64 = 0.1;
     /// Between checkpoints, wall-clock [s].
     pub const CHECKPOINT_INTERVAL: f64 = 60.0;
 }

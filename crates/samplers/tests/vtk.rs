@@ -1,4 +1,4 @@
-//! A `.vtu` snapshot read back with VTK's own reader (Python package `vtk`).
+//! A `.vtp` snapshot read back with VTK's own reader (Python package `vtk`).
 //!
 //! Needs `python3` with `pip install vtk pandas pyarrow`; fails, naming that line, without.
 
@@ -9,11 +9,11 @@ use std::process::Command;
 
 use common::{fcc_lattice, impose_velocity, D};
 use segforce_engine::Vec3;
-use segforce_samplers::{write_vtu, ParticleType, VtuEncoding};
+use segforce_samplers::{write_vtp, ParticleType, VtkEncoding};
 
 /// Runs the reader script on `file` and parses its JSON report.
 fn read_with_vtk(file: &Path) -> serde_json::Value {
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_vtu.py");
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_vtp.py");
     let output = Command::new("python3")
         .arg(&script)
         .arg(file)
@@ -25,7 +25,7 @@ fn read_with_vtk(file: &Path) -> serde_json::Value {
         file.display(),
         String::from_utf8_lossy(&output.stderr)
     );
-    serde_json::from_slice(&output.stdout).expect("JSON from read_vtu.py")
+    serde_json::from_slice(&output.stdout).expect("JSON from read_vtp.py")
 }
 
 #[test]
@@ -39,17 +39,18 @@ fn vtk_reads_the_snapshot_in_both_encodings() {
     system.particles.position[2] += Vec3::new(0.0, 0.0, 1e-4);
     let intruder = system.particles.id[2];
     let dir = tempfile::tempdir().unwrap();
-    for encoding in [VtuEncoding::Ascii, VtuEncoding::Base64] {
-        let path = dir.path().join(format!("particles_{encoding:?}.vtu"));
-        write_vtu(&path, &system, &[intruder], encoding).unwrap();
+    for encoding in [VtkEncoding::Ascii, VtkEncoding::Base64] {
+        let path = dir.path().join(format!("particles_{encoding:?}.vtp"));
+        write_vtp(&path, &system, &[intruder], encoding).unwrap();
         let read = read_with_vtk(&path);
         let p = &system.particles;
         let n = p.len();
         assert_eq!(read["points"], n, "{encoding:?}");
-        assert_eq!(read["cells"], n);
-        assert_eq!(read["cell_types"], serde_json::json!([1]));
+        assert_eq!(read["verts"], n, "one vertex per particle");
         for (name, components) in [
             ("radius", 1),
+            ("diameter", 1),
+            ("mass", 1),
             ("velocity", 3),
             ("angular_velocity", 3),
             ("force", 3),
@@ -75,6 +76,7 @@ fn vtk_reads_the_snapshot_in_both_encodings() {
         };
         for i in 0..n {
             close(&read["radius"][i], p.radius[i]);
+            close(&read["mass"][i], p.mass[i]);
             close(&read["velocity_x"][i], p.velocity[i].x);
             close(&read["z"][i], p.position[i].z);
             assert_eq!(read["id"][i], p.id[i]);
@@ -85,6 +87,5 @@ fn vtk_reads_the_snapshot_in_both_encodings() {
             };
             assert_eq!(read["type"][i], kind as i32);
         }
-        assert_eq!(read["time"].as_f64().unwrap(), system.time());
     }
 }
