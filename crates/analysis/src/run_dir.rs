@@ -30,6 +30,8 @@ pub const INTRUDER: &str = "intruder";
 pub const GLOBAL: &str = "global";
 /// Stem of the averaged profile table the analysis writes.
 pub const PROFILES: &str = "profiles";
+/// The run's resolved scenario (written by the runner, read into the summary).
+pub const SCENARIO_FILE: &str = "scenario.resolved.toml";
 
 /// What the analysis needs to know about a run that is not in its tables (SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -151,6 +153,11 @@ impl RunDir {
     /// `STEM.csv` of a table.
     pub fn csv_path(&self, stem: &str) -> PathBuf {
         self.root.join(format!("{stem}.csv"))
+    }
+
+    /// `scenario.resolved.toml`, the run's scenario with every key written out.
+    pub fn scenario_path(&self) -> PathBuf {
+        self.root.join(SCENARIO_FILE)
     }
 
     /// `snapshots/particles_NNNNNN.vtp`, the particles of the `index`-th snapshot.

@@ -10,6 +10,7 @@ use segforce_model::{
 };
 use segforce_samplers::{field_names, GlobalSample, IntruderSample};
 use serde::Serialize;
+use std::collections::BTreeMap;
 
 use crate::averaging::{derive, TimeMean};
 use crate::averaging::{interpolate, AveragedProfile, Smoothing};
@@ -502,8 +503,126 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
     // Written only once everything is computed: a refused analysis leaves the run's
     // previous profiles and summary as they were.
     profile_table(&averaged, &blocks).write_both(run.root(), PROFILES)?;
-    write_json(&run.summary_path(), &summary)?;
+    write_json(&run.summary_path(), &SummaryFile::of(run, &summary)?)?;
     Ok(summary)
+}
+
+/// What `summary.json` names itself by.
+pub const SUMMARY_SCHEMA: &str = "segforce-summary";
+/// Its version: 2 added the schema, segforce's version, the units and the scenario.
+pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
+
+/// The unit of every number of `summary.json`, by its path (`[]` for each element of a
+/// list, `*` for each estimator); counts have none.
+const UNITS: &[(&str, &str)] = &[
+    ("intruders[].tether_height", "1"),
+    ("intruders[].segregation_force.mean", "N"),
+    ("intruders[].segregation_force.stderr", "N"),
+    ("intruders[].segregation_force.zhang_stderr", "N"),
+    ("intruders[].segregation_force.block_stderr", "N"),
+    ("intruders[].segregation_force.naive_stderr", "N"),
+    ("intruders[].segregation_force.effective_samples", "1"),
+    ("intruders[].segregation_force.correlation_time", "s"),
+    ("intruders[].segregation_force.weight", "N"),
+    ("intruders[].segregation_force.ratio", "1"),
+    ("intruders[].estimators.*.mean", "N"),
+    ("intruders[].estimators.*.stderr", "N"),
+    ("intruders[].estimators.*.naive_stderr", "N"),
+    ("intruders[].estimators.*.block_stderr", "N"),
+    ("intruders[].estimators.*.statistical_inefficiency", "1"),
+    ("intruders[].estimators.*.effective_samples", "1"),
+    ("intruders[].estimators.*.correlation_time", "s"),
+    ("intruders[].z_eq", "m"),
+    ("intruders[].local.z_eq", "m"),
+    ("intruders[].local.pressure", "Pa"),
+    ("intruders[].local.pressure_gradient", "Pa/m"),
+    ("intruders[].local.shear_rate", "1/s"),
+    ("intruders[].local.shear_rate_gradient", "1/(m s)"),
+    ("intruders[].local.shear_stress", "Pa"),
+    ("intruders[].local.shear_stress_gradient", "Pa/m"),
+    ("intruders[].local.packing_fraction", "1"),
+    ("intruders[].local.inertial_number", "1"),
+    ("intruders[].local.friction", "1"),
+    ("intruders[].local_stderr", "as intruders[].local"),
+    ("intruders[].force_scales.gravity", "N"),
+    ("intruders[].force_scales.kinematic", "N"),
+    (
+        "intruders[].force_scales_stderr",
+        "as intruders[].force_scales",
+    ),
+    ("intruders[].prediction.f_g", "1"),
+    ("intruders[].prediction.f_k", "1"),
+    ("intruders[].prediction.gravity", "N"),
+    ("intruders[].prediction.kinematic", "N"),
+    ("intruders[].prediction.total", "N"),
+    ("intruders[].prediction.weight", "N"),
+    ("intruders[].prediction.ratio", "1"),
+    ("intruders[].prediction.stderr", "N"),
+    ("intruders[].prediction.difference", "N"),
+    ("intruders[].prediction.difference_stderr", "N"),
+    ("intruders[].prediction_r2_fit", "as intruders[].prediction"),
+    ("pooled[].tether_height", "1"),
+    ("pooled[].z_eq", "m"),
+    (
+        "pooled[].segregation_force",
+        "as intruders[].segregation_force",
+    ),
+    ("pooled[].equivalent_intruders", "1"),
+    ("flow_depth", "m"),
+    ("window.start", "s"),
+    ("window.end", "s"),
+    ("window.lid_drift", "m"),
+    ("window.kinetic_energy_drift", "1"),
+    ("window.target.target_error", "N"),
+    ("window.target.error", "N"),
+    ("window.target.averaging", "s"),
+    ("averaging.raw_bin_width", "m"),
+    ("averaging.bin_width", "m"),
+    ("global.top_wall_pressure", "Pa"),
+    ("global.bottom_wall_pressure", "Pa"),
+    ("global.kinetic_energy", "J"),
+    ("global.lid_height", "m"),
+];
+
+/// `summary.json` as written: what it is and which segforce wrote it, the unit of every
+/// number, the run's resolved scenario, then the [`Summary`]; a reader needs no other file.
+#[derive(Serialize)]
+struct SummaryFile<'a> {
+    schema: &'static str,
+    schema_version: u32,
+    segforce_version: &'static str,
+    units: BTreeMap<&'static str, &'static str>,
+    /// `scenario.resolved.toml`, every key written out; null where the run has none.
+    scenario: serde_json::Value,
+    #[serde(flatten)]
+    summary: &'a Summary,
+}
+
+impl<'a> SummaryFile<'a> {
+    fn of(run: &RunDir, summary: &'a Summary) -> Result<Self, AnalysisError> {
+        let path = run.scenario_path();
+        let scenario = match std::fs::read_to_string(&path) {
+            Ok(text) => {
+                let value: toml::Value = toml::from_str(&text).map_err(|e| {
+                    AnalysisError::table(&path, format!("not a scenario: {}", e.message()))
+                })?;
+                serde_json::to_value(value).map_err(|source| AnalysisError::Json {
+                    path: path.display().to_string(),
+                    source,
+                })?
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => serde_json::Value::Null,
+            Err(e) => return Err(AnalysisError::io(&path, e)),
+        };
+        Ok(SummaryFile {
+            schema: SUMMARY_SCHEMA,
+            schema_version: SUMMARY_SCHEMA_VERSION,
+            segforce_version: env!("CARGO_PKG_VERSION"),
+            units: UNITS.iter().copied().collect(),
+            scenario,
+            summary,
+        })
+    }
 }
 
 /// What every intruder's analysis shares.

@@ -193,9 +193,12 @@ impl Figure {
                     .draw_series(LineSeries::new(curve.xy.iter().copied(), style))
                     .map_err(failed)?
             };
-            drawn
-                .label(&curve.label)
-                .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            // A curve without a label (a second mark of the same kind) stays out of the legend.
+            if !curve.label.is_empty() {
+                drawn
+                    .label(&curve.label)
+                    .legend(move |(x, y)| PathElement::new([(x, y), (x + 20, y)], style));
+            }
         }
         let colour_of = |s: &Series, p: &Point| -> RGBColor {
             match colours {

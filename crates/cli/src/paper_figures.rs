@@ -435,12 +435,53 @@ fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>>
     let column = |name: &str| profiles.require(name, &profiles_path);
     let z = column("z")?;
     let in_bed = column("in_bed")?;
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(run.summary_path())
+            .with_context(|| format!("reading {}", run.summary_path().display()))?,
+    )
+    .with_context(|| format!("reading {}", run.summary_path().display()))?;
+    // Heights marked on every panel: each intruder's z_eq, and the lid (or the free
+    // surface's flow depth).
+    let mut marks: Vec<(String, f64, RGBColor)> = summary["intruders"]
+        .as_array()
+        .map(|all| {
+            all.iter()
+                .filter_map(|i| i["z_eq"].as_f64())
+                .map(|z| ("intruder z_eq".to_string(), z, RED))
+                .collect()
+        })
+        .unwrap_or_default();
+    if let Some(lid) = summary["global"]["lid_height"]
+        .as_f64()
+        .filter(|h| h.is_finite())
+    {
+        marks.push(("lid".into(), lid, GREY));
+    } else if let Some(depth) = summary["flow_depth"].as_f64() {
+        marks.push(("flow depth".into(), depth, GREY));
+    }
     let panel = |title: &str, name: &str, unit: &str| -> Result<Figure> {
         let values = column(name)?;
         let errors = profiles.floats(&format!("{name}_stderr"));
-        let points = (0..z.len())
+        let points: Vec<Point> = (0..z.len())
             .filter(|&i| in_bed[i] > 0.0 && values[i].is_finite())
             .map(|i| Point::new(values[i], z[i]).errors(errors.as_ref().map_or(0.0, |e| e[i]), 0.0))
+            .collect();
+        let (lo, hi) = crate::plot::bounds(points.iter().map(|p| p.x));
+        let curves = marks
+            .iter()
+            .enumerate()
+            .filter(|_| lo <= hi)
+            .map(|(k, (label, height, colour))| Curve {
+                // One legend entry per kind of mark.
+                label: if marks[..k].iter().any(|m| &m.0 == label) {
+                    String::new()
+                } else {
+                    label.clone()
+                },
+                xy: vec![(lo, *height), (hi, *height)],
+                colour: *colour,
+                dashed: true,
+            })
             .collect();
         Ok(Figure {
             title: title.into(),
@@ -453,6 +494,7 @@ fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>>
                 hollow: false,
                 dots: false,
             }],
+            curves,
             ..Figure::default()
         })
     };
@@ -465,15 +507,12 @@ fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>>
             panel("p", "pressure", "Pa")?,
             panel("τ", "shear_stress", "Pa")?,
             panel("φ", "packing_fraction", "1")?,
+            panel("μ = τ/p", "friction", "1")?,
+            panel("I", "inertial_number", "1")?,
         ],
-        columns: 3,
+        columns: 4,
     };
     let mut written = write_panels(&out.join("profiles"), &panels, formats)?;
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(run.summary_path())
-            .with_context(|| format!("reading {}", run.summary_path().display()))?,
-    )
-    .with_context(|| format!("reading {}", run.summary_path().display()))?;
     let start = summary["window"]["start"]
         .as_f64()
         .unwrap_or(f64::NEG_INFINITY);

@@ -13,7 +13,7 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
 /// File names in the run directory besides the analysis' own.
-pub const SCENARIO_FILE: &str = "scenario.resolved.toml";
+pub use segforce_analysis::run_dir::SCENARIO_FILE;
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 pub const LOG_FILE: &str = "log.txt";
 /// Locked by the process that writes the run directory, for as long as it does.

@@ -1,6 +1,8 @@
-//! A run's particle snapshots as ParaView and OVITO open them: the `.pvd` series read with
+//! A run's outputs as researchers open them: the particle snapshots' `.pvd` series read with
 //! OVITO's own Python module (`ovito` on PyPI) and with VTK's XML readers, each frame with the
-//! run's particles, their radii and ids, and the periodic box as the cell.
+//! run's particles, their radii and ids, and the periodic box as the cell; and a
+//! `summary.json` that says what it is, which segforce wrote it, the unit of each number and
+//! the scenario.
 //!
 //! Needs `python3` with `pip install vtk ovito` (scripts/test installs them).
 
@@ -13,12 +15,11 @@ const SCENARIO: &str = "version = 1\nseed = 7\n[domain]\nlength = 10\nwidth = 8\
     [time]\nsettling = 0.25\nshear_ramp = 0.01\ntransient = 0.03\naveraging = 0.07\n\
     [sampling]\nprofile_interval = 0.005\nsnapshot_interval = 0.05\n";
 
-#[test]
-fn ovito_and_vtk_read_the_snapshot_series_with_particles_radii_and_cell() {
-    let dir = tempfile::tempdir().unwrap();
-    let scenario = dir.path().join("s.toml");
+/// Runs [`SCENARIO`] in `dir/run`.
+fn run(dir: &Path) -> std::path::PathBuf {
+    let scenario = dir.join("s.toml");
     std::fs::write(&scenario, SCENARIO).unwrap();
-    let run = dir.path().join("run");
+    let run = dir.join("run");
     let out = Command::new(env!("CARGO_BIN_EXE_segforce"))
         .args([
             "run",
@@ -33,6 +34,13 @@ fn ovito_and_vtk_read_the_snapshot_series_with_particles_radii_and_cell() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    run
+}
+
+#[test]
+fn ovito_and_vtk_read_the_snapshot_series_with_particles_radii_and_cell() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = run(dir.path());
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/read_series.py");
     let output = Command::new("python3")
         .arg(&script)
@@ -117,4 +125,84 @@ fn ovito_and_vtk_read_the_snapshot_series_with_particles_radii_and_cell() {
         assert!((cell[2][2].as_f64().unwrap() - (bounds[5] - bounds[4])).abs() < 1e-9);
         assert_eq!(o["time"], v["time"], "OVITO reads the frame's time");
     }
+}
+
+/// Every number of `summary.json` has its unit in the file's `units` (by its path, with `[]`
+/// for list elements and `*` for each estimator, or through a parent's "as ..." entry),
+/// except counts; and the file carries its schema, segforce's version and the scenario.
+#[test]
+fn the_summary_says_what_it_is_and_the_unit_of_every_number() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = run(dir.path());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["schema"], "segforce-summary");
+    assert_eq!(summary["schema_version"], 2);
+    assert_eq!(summary["segforce_version"], env!("CARGO_PKG_VERSION"));
+    assert_eq!(summary["scenario"]["seed"], 7);
+    assert_eq!(summary["scenario"]["flow"]["normalized_curvature"], 2.0);
+    let units = summary["units"].as_object().unwrap();
+    let counts = [
+        "intruder",
+        "samples",
+        "lags",
+        "block_size",
+        "snapshots",
+        "intruder_samples",
+        "intruders",
+        "edge_bins",
+    ];
+    let mut unitless = Vec::new();
+    fn leaves(value: &serde_json::Value, path: String, out: &mut Vec<String>) {
+        match value {
+            serde_json::Value::Object(map) => {
+                for (key, v) in map {
+                    let at = if path.is_empty() {
+                        key.clone()
+                    } else {
+                        format!("{path}.{key}")
+                    };
+                    leaves(v, at, out);
+                }
+            }
+            serde_json::Value::Array(list) => {
+                for v in list {
+                    leaves(v, format!("{path}[]"), out);
+                }
+            }
+            serde_json::Value::Number(_) => out.push(path),
+            _ => {}
+        }
+    }
+    let mut numbers = Vec::new();
+    for (key, value) in summary.as_object().unwrap() {
+        if !["units", "scenario", "schema_version"].contains(&key.as_str()) {
+            leaves(value, key.clone(), &mut numbers);
+        }
+    }
+    assert!(numbers.len() > 50, "{} numbers", numbers.len());
+    for path in numbers {
+        let last = path.rsplit('.').next().unwrap().trim_end_matches("[]");
+        if counts.contains(&last) {
+            continue;
+        }
+        // `intruders[].estimators.spring.mean` is listed as `intruders[].estimators.*.mean`.
+        let general = path
+            .replace("estimators.spring", "estimators.*")
+            .replace("estimators.contact", "estimators.*");
+        let mut prefix = general.as_str();
+        let found = loop {
+            if units.contains_key(prefix) {
+                break true;
+            }
+            match prefix.rfind('.') {
+                Some(i) => prefix = &prefix[..i],
+                None => break false,
+            }
+        };
+        if !found {
+            unitless.push(path);
+        }
+    }
+    assert!(unitless.is_empty(), "numbers without a unit: {unitless:?}");
 }
