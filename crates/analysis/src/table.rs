@@ -1,16 +1,19 @@
-//! Column tables with units, written as CSV (units in the header, `z [m]`) and as Parquet
-//! (units in the file's key-value metadata under `units`, a JSON object column → unit),
-//! and read back from CSV.
+//! Column tables with units, written as CSV and as Parquet under the same column names
+//! (`z`, `shear_rate`), and read back from CSV. The units are in the CSV's twin
+//! `NAME.units.csv` (`column,unit`) and in the Parquet file's key-value metadata under
+//! `units` (a JSON object column → unit).
 //!
-//! The Parquet files are plain: required DOUBLE and INT64 columns, no compression (the crate
-//! is built without codecs), which every Parquet reader opens; one row group for a table
-//! written whole, row groups of 1 MiB of values for one converted from its CSV.
+//! The Parquet files hold required DOUBLE, INT64 and UTF-8 columns, compressed with zstd; one
+//! row group for a table written whole, row groups of 1 MiB of values for one converted from
+//! its CSV. Their key-value metadata say what they are, so that a file moved out of its
+//! folder still does: `units`, `segforce_version`, `git_revision` (where the build knew it)
+//! and, for a file in a run directory, the run's `scenario` (its resolved TOML) and `seed`.
 
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::sync::Arc;
 
-use parquet::basic::{LogicalType, Repetition, Type as PhysicalType};
+use parquet::basic::{Compression, LogicalType, Repetition, Type as PhysicalType, ZstdLevel};
 use parquet::column::writer::ColumnWriter;
 use parquet::data_type::ByteArray;
 use parquet::file::metadata::KeyValue;
@@ -72,15 +75,6 @@ impl Column {
             values: Values::Text(values),
         }
     }
-
-    /// The CSV header cell: `name [unit]`, or `name` for a unitless count.
-    fn header(&self) -> String {
-        if self.unit.is_empty() {
-            self.name.clone()
-        } else {
-            format!("{} [{}]", self.name, self.unit)
-        }
-    }
 }
 
 /// Columns of equal length.
@@ -132,6 +126,16 @@ impl Table {
         );
     }
 
+    /// Writes `NAME.units.csv` beside the CSV at `path` (atomically): each column and its
+    /// unit (`1` dimensionless, empty for a count, an index or a label).
+    fn write_units(&self, path: &Path) -> Result<(), AnalysisError> {
+        let mut text = String::from("column,unit\n");
+        for c in &self.columns {
+            text.push_str(&format!("{},{}\n", c.name, c.unit));
+        }
+        Ok(write_atomically(&units_path(path), text.as_bytes())?)
+    }
+
     /// Writes the table as CSV (atomically). Floats are written in the shortest form that
     /// reads back to the same bits.
     pub fn write_csv(&self, path: &Path) -> Result<(), AnalysisError> {
@@ -139,7 +143,7 @@ impl Table {
         let mut writer = csv::Writer::from_writer(Vec::new());
         let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
         writer
-            .write_record(self.columns.iter().map(Column::header))
+            .write_record(self.columns.iter().map(|c| &c.name))
             .map_err(fail)?;
         for row in 0..self.rows() {
             writer.write_record(self.row_cells(row)).map_err(fail)?;
@@ -147,6 +151,7 @@ impl Table {
         let bytes = writer
             .into_inner()
             .map_err(|e| AnalysisError::table(path, e.to_string()))?;
+        self.write_units(path)?;
         Ok(write_atomically(path, &bytes)?)
     }
 
@@ -166,8 +171,9 @@ impl Table {
         let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
         let mut writer = csv::Writer::from_writer(std::io::BufWriter::new(&file));
         if at == 0 {
+            self.write_units(path)?;
             writer
-                .write_record(self.columns.iter().map(Column::header))
+                .write_record(self.columns.iter().map(|c| &c.name))
                 .map_err(fail)?;
         }
         for row in 0..self.rows() {
@@ -197,15 +203,13 @@ impl Table {
     pub fn csv_to_parquet(csv: &Path, parquet: &Path) -> Result<(), AnalysisError> {
         let mut reader =
             csv::Reader::from_path(csv).map_err(|e| AnalysisError::table(csv, e.to_string()))?;
-        let headers: Vec<(String, String)> = reader
+        let names: Vec<String> = reader
             .headers()
             .map_err(|e| AnalysisError::table(csv, e.to_string()))?
             .iter()
-            .map(|h| match h.split_once(" [") {
-                Some((name, unit)) => (name.to_string(), unit.trim_end_matches(']').to_string()),
-                None => (h.to_string(), String::new()),
-            })
+            .map(str::to_string)
             .collect();
+        let headers = with_units(csv, names)?;
         drop(reader);
         let names: Vec<&str> = headers.iter().map(|(name, _)| name.as_str()).collect();
         let empty = || Table {
@@ -259,15 +263,13 @@ impl Table {
         }
         let mut reader = csv::Reader::from_reader(text.as_slice());
         let fail = |e: csv::Error| AnalysisError::table(path, e.to_string());
-        let headers: Vec<(String, String)> = reader
+        let names: Vec<String> = reader
             .headers()
             .map_err(fail)?
             .iter()
-            .map(|h| match h.split_once(" [") {
-                Some((name, unit)) => (name.to_string(), unit.trim_end_matches(']').to_string()),
-                None => (h.to_string(), String::new()),
-            })
+            .map(str::to_string)
             .collect();
+        let headers = with_units(path, names)?;
         let mut cells: Vec<Vec<String>> = vec![Vec::new(); headers.len()];
         // The file's line of each row, for errors (the reader skips blank lines).
         let mut lines: Vec<u64> = Vec::new();
@@ -353,7 +355,7 @@ impl Table {
             .headers()
             .map_err(fail)?
             .iter()
-            .map(|h| h.split_once(" [").map_or(h, |(name, _)| name).to_string())
+            .map(str::to_string)
             .collect();
         let columns = names
             .iter()
@@ -396,6 +398,54 @@ impl Table {
         self.write_csv(&dir.join(format!("{stem}.csv")))?;
         self.write_parquet(&dir.join(format!("{stem}.parquet")))
     }
+}
+
+/// The run a Parquet file at `path` belongs to, where its folder is a run directory: the
+/// resolved scenario's text and its seed.
+fn run_metadata(path: &Path) -> Vec<KeyValue> {
+    let scenario = path
+        .parent()
+        .map(|dir| dir.join(crate::run_dir::SCENARIO_FILE))
+        .and_then(|file| std::fs::read_to_string(file).ok());
+    let Some(scenario) = scenario else {
+        return Vec::new();
+    };
+    let seed = toml::from_str::<toml::Table>(&scenario)
+        .ok()
+        .and_then(|t| t.get("seed").map(ToString::to_string));
+    let mut metadata = vec![KeyValue::new("scenario".to_string(), scenario)];
+    if let Some(seed) = seed {
+        metadata.push(KeyValue::new("seed".to_string(), seed));
+    }
+    metadata
+}
+
+/// `NAME.units.csv`, the units of the CSV at `path` (`NAME.csv`).
+pub fn units_path(path: &Path) -> std::path::PathBuf {
+    path.with_extension("units.csv")
+}
+
+/// The columns `names` of the CSV at `path` with their units from its `NAME.units.csv`
+/// (none where it lacks one, or has no such file).
+fn with_units(path: &Path, names: Vec<String>) -> Result<Vec<(String, String)>, AnalysisError> {
+    let units_file = units_path(path);
+    let units: BTreeMap<String, String> = match std::fs::read_to_string(&units_file) {
+        Ok(text) => text
+            .lines()
+            .skip(1)
+            .filter_map(|l| l.split_once(','))
+            .map(|(c, u)| (c.to_string(), u.to_string()))
+            .collect(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => BTreeMap::new(),
+        Err(e) => return Err(AnalysisError::io(&units_file, e)),
+    };
+    Ok(names
+        .into_iter()
+        .map(|name| {
+            let unit = units.get(&name).cloned().unwrap_or_default();
+            (name, unit)
+        })
+        .collect())
 }
 
 /// Values (8 bytes each) per row group of a Parquet file written from a CSV: 1 MiB a group,
@@ -455,8 +505,23 @@ impl ParquetWriter {
             .map(|c| (c.name.as_str(), c.unit.as_str()))
             .collect();
         let units = serde_json::to_string(&units).expect("a map of strings serializes");
+        let mut metadata = vec![
+            KeyValue::new("units".to_string(), units),
+            KeyValue::new(
+                "segforce_version".to_string(),
+                env!("CARGO_PKG_VERSION").to_string(),
+            ),
+        ];
+        if let Some(revision) = option_env!("SEGFORCE_GIT_REVISION") {
+            metadata.push(KeyValue::new(
+                "git_revision".to_string(),
+                revision.to_string(),
+            ));
+        }
+        metadata.extend(run_metadata(path));
         let properties = WriterProperties::builder()
-            .set_key_value_metadata(Some(vec![KeyValue::new("units".to_string(), units)]))
+            .set_compression(Compression::ZSTD(ZstdLevel::default()))
+            .set_key_value_metadata(Some(metadata))
             .build();
         let name = path
             .file_name()

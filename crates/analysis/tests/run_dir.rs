@@ -287,8 +287,17 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     let report = python(&script, &args);
     for stem in stems {
         let table = &report[stem];
+        // One set of column names: pandas and polars, CSV and Parquet alike.
         assert_eq!(table["csv_columns"], table["parquet_columns"], "{stem}");
+        assert_eq!(table["csv_columns"], table["polars_csv_columns"], "{stem}");
+        assert_eq!(
+            table["csv_columns"], table["polars_parquet_columns"],
+            "{stem}"
+        );
         assert_eq!(table["csv_units"], table["parquet_units"], "{stem}");
+        assert_eq!(table["parquet_compression"], "ZSTD", "{stem}");
+        let keys = table["parquet_metadata"].to_string();
+        assert!(keys.contains("\"segforce_version\""), "{stem}: {keys}");
         assert_eq!(table["rows"][0], table["rows"][1], "{stem}");
         assert_eq!(
             table["equal"], true,

@@ -85,7 +85,9 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
         &header[..4],
         ["case", "intruder", "flow.overburden_pressure", "seed"]
     );
-    assert!(header.contains(&"segregation_force [N]") && header.contains(&"predicted_force [N]"));
+    assert!(header.contains(&"segregation_force") && header.contains(&"predicted_force"));
+    let units = std::fs::read_to_string(here.join("runs/sweep/results.units.csv")).unwrap();
+    assert!(units.contains("\nsegregation_force,N\n"), "{units}");
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 4);
     assert_eq!(rows[2][2].parse::<f64>().unwrap(), 1500.0);
@@ -244,7 +246,7 @@ fn fit_and_plot(here: &Path, dir: &str) {
     let mut lines = table.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();
     let at = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let (predicted, measured) = (at("predicted_force [N]"), at("segregation_force [N]"));
+    let (predicted, measured) = (at("predicted_force"), at("segregation_force"));
     let mut expected: Vec<(f64, f64)> = lines
         .map(|l| {
             let cells: Vec<&str> = l.split(',').collect();

@@ -141,6 +141,29 @@ fn the_summary_says_what_it_is_and_the_unit_of_every_number() {
     assert_eq!(summary["segforce_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(summary["scenario"]["seed"], 7);
     assert_eq!(summary["scenario"]["flow"]["normalized_curvature"], 2.0);
+    // The tables' Parquet files carry the run's scenario and seed: a file moved out of its
+    // folder still says what it is.
+    let metadata = Command::new("python3")
+        .args([
+            "-c",
+            "import sys, json, pyarrow.parquet as pq; m = pq.read_schema(sys.argv[1]).metadata; \
+             print(json.dumps({k.decode(): v.decode() for k, v in m.items()}))",
+        ])
+        .arg(run.join("intruder.parquet"))
+        .output()
+        .unwrap();
+    assert!(
+        metadata.status.success(),
+        "{}",
+        String::from_utf8_lossy(&metadata.stderr)
+    );
+    let metadata: serde_json::Value = serde_json::from_slice(&metadata.stdout).unwrap();
+    assert_eq!(metadata["seed"], "7");
+    assert!(metadata["scenario"]
+        .as_str()
+        .unwrap()
+        .contains("normalized_curvature = 2.0"));
+    assert_eq!(metadata["segforce_version"], env!("CARGO_PKG_VERSION"));
     let units = summary["units"].as_object().unwrap();
     let counts = [
         "intruder",
