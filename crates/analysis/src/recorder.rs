@@ -166,6 +166,7 @@ fn intruder_table(samples: &[IntruderSample]) -> Table {
                 samples.iter().map(|s| i64::from(s.intruder)).collect(),
             ),
             column("time", "s", |s| s.time),
+            Column::integer("step", samples.iter().map(|s| s.step as i64).collect()),
             column("z", "m", |s| s.z),
             column("spring_force", "N", |s| s.spring_force),
             column("contact_force_x", "N", |s| s.contact_force.x),
@@ -188,6 +189,7 @@ pub fn each_intruder_sample(
         &[
             "intruder",
             "time",
+            "step",
             "z",
             "spring_force",
             "contact_force_x",
@@ -206,10 +208,11 @@ pub fn each_intruder_sample(
             each(IntruderSample {
                 intruder: v[0] as u32,
                 time: v[1],
-                z: v[2],
-                spring_force: v[3],
-                contact_force: Vec3::new(v[4], v[5], v[6]),
-                segregation_force: v[7],
+                step: v[2] as u64,
+                z: v[3],
+                spring_force: v[4],
+                contact_force: Vec3::new(v[5], v[6], v[7]),
+                segregation_force: v[8],
             })
         },
     )
@@ -222,6 +225,7 @@ fn global_table(samples: &[GlobalSample]) -> Table {
     Table {
         columns: vec![
             column("time", "s", |s| s.time),
+            Column::integer("step", samples.iter().map(|s| s.step as i64).collect()),
             column("kinetic_energy", "J", |s| s.kinetic_energy),
             Column::integer(
                 "contacts",
@@ -243,6 +247,7 @@ pub fn each_global_sample(
         &run.csv_path(GLOBAL),
         &[
             "time",
+            "step",
             "kinetic_energy",
             "contacts",
             "bottom_wall_pressure",
@@ -252,11 +257,12 @@ pub fn each_global_sample(
         |v| {
             each(GlobalSample {
                 time: v[0],
-                kinetic_energy: v[1],
-                contacts: v[2] as u64,
-                bottom_wall_pressure: v[3],
-                top_wall_height: v[4],
-                top_wall_pressure: v[5],
+                step: v[1] as u64,
+                kinetic_energy: v[2],
+                contacts: v[3] as u64,
+                bottom_wall_pressure: v[4],
+                top_wall_height: v[5],
+                top_wall_pressure: v[6],
             })
         },
     )
@@ -273,6 +279,7 @@ fn profile_table(profiles: &[Profile], first: usize) -> Table {
     let mut columns = vec![
         Column::integer("snapshot", rows().map(|(s, _, _)| s as i64).collect()),
         Column::float("time", "s", rows().map(|(_, p, _)| p.time).collect()),
+        Column::integer("step", rows().map(|(_, p, _)| p.step as i64).collect()),
         Column::float("z", "m", rows().map(|(_, p, k)| p.z[k]).collect()),
     ];
     let values: Vec<[f64; FIELD_COUNT]> = rows().map(|(_, p, k)| p.points[k].to_values()).collect();
@@ -293,7 +300,7 @@ pub fn each_profile(
     mut each: impl FnMut(Profile) -> Result<(), AnalysisError>,
 ) -> Result<usize, AnalysisError> {
     let names = field_names();
-    let mut columns = vec!["snapshot", "time", "z"];
+    let mut columns = vec!["snapshot", "time", "step", "z"];
     columns.extend(names.iter().map(|(name, _)| name.as_str()));
     let mut current: Option<(f64, Profile)> = None;
     let mut snapshots = 0;
@@ -311,12 +318,13 @@ pub fn each_profile(
                 v[0],
                 Profile {
                     time: v[1],
+                    step: v[2] as u64,
                     ..Default::default()
                 },
             )
         });
-        let values: [f64; FIELD_COUNT] = std::array::from_fn(|f| v[3 + f]);
-        profile.z.push(v[2]);
+        let values: [f64; FIELD_COUNT] = std::array::from_fn(|f| v[4 + f]);
+        profile.z.push(v[3]);
         profile.points.push(PointFields::from_values(&values));
         Ok(())
     })?;

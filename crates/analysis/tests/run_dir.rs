@@ -78,6 +78,7 @@ fn recorder(info: &RunInfo) -> Recorder {
             IntruderSample {
                 intruder: 0,
                 time: t as f64 * info.intruder_interval,
+                step: (t as f64 * info.intruder_interval / 1e-5).round() as u64,
                 z,
                 spring_force: tether.force(z),
                 contact_force: Vec3::new(
@@ -95,6 +96,7 @@ fn recorder(info: &RunInfo) -> Recorder {
     let global = (0..20)
         .map(|s| GlobalSample {
             time: s as f64 * 0.1,
+            step: s * 10_000,
             kinetic_energy: 1e-3,
             contacts: 3000 + s,
             bottom_wall_pressure: 3000.0,
@@ -448,6 +450,7 @@ fn pooled_force_of_correlated_intruders_covers_the_truth() {
                     IntruderSample {
                         intruder: k,
                         time,
+                        step: (time / 1e-5).round() as u64,
                         z,
                         spring_force: tether.force(z),
                         contact_force: Vec3::new(0.0, 0.0, weight - tether.force(z)),

@@ -47,6 +47,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
             IntruderSample {
                 intruder: 0,
                 time: t as f64 * 1e-3,
+                step: t * 100,
                 z,
                 spring_force: tether.force(z),
                 contact_force: Vec3::new(0.0, 0.0, mass * 9.81 - tether.force(z)),
@@ -73,6 +74,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
                 .collect();
             Profile {
                 time: s as f64 * 1e-2,
+                step: s * 1000,
                 z,
                 points,
             }
@@ -80,6 +82,7 @@ fn synthetic_run(root: &std::path::Path) -> RunDir {
         .collect();
     let global = vec![GlobalSample {
         time: 0.5,
+        step: 50_000,
         kinetic_energy: 0.0,
         contacts: 10,
         bottom_wall_pressure: 2000.0,

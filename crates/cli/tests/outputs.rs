@@ -229,3 +229,39 @@ fn the_summary_says_what_it_is_and_the_unit_of_every_number() {
     }
     assert!(unitless.is_empty(), "numbers without a unit: {unitless:?}");
 }
+
+/// Every raw table has an integer `step` beside its time, the key to join them on exactly:
+/// the step times the time step is the time, and a global sample and a profile snapshot
+/// taken at one step carry the same number.
+#[test]
+fn every_raw_table_has_an_integer_step_to_join_on() {
+    use segforce_analysis::table::{Table, Values};
+    let dir = tempfile::tempdir().unwrap();
+    let run = run(dir.path());
+    let time_step = 1e-5; // the default, which the log states
+    let log = std::fs::read_to_string(run.join("log.txt")).unwrap();
+    assert!(log.contains("dt = 1.000e-5 s"), "{log}");
+    let mut steps_of = Vec::new();
+    for table in ["intruder", "global", "profiles_raw"] {
+        let t = Table::read_csv(&run.join(format!("{table}.csv"))).unwrap();
+        let column = t.columns.iter().find(|c| c.name == "step").expect(table);
+        let Values::Integer(steps) = &column.values else {
+            panic!("{table}: step is not an integer column");
+        };
+        let times = t.floats("time").unwrap();
+        for (step, time) in steps.iter().zip(&times) {
+            assert!(
+                (*step as f64 * time_step - time).abs() < 1e-9,
+                "{table}: step {step} at t = {time}"
+            );
+        }
+        let mut steps = steps.clone();
+        steps.dedup();
+        steps_of.push(steps);
+    }
+    let (global, profiles) = (&steps_of[1], &steps_of[2]);
+    assert!(
+        profiles.iter().all(|s| global.contains(s)),
+        "each snapshot's step is a global sample's"
+    );
+}

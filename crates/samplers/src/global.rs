@@ -19,6 +19,8 @@ pub struct Walls {
 pub struct GlobalSample {
     /// Simulated time [s].
     pub time: f64,
+    /// The step of the sample: an exact key to join tables on.
+    pub step: u64,
     /// Translational plus rotational kinetic energy of the free particles [J].
     pub kinetic_energy: f64,
     /// Number of touching pairs of the last force evaluation.
@@ -55,6 +57,7 @@ pub fn sample_global(system: &System, walls: &Walls) -> Result<GlobalSample, Sam
     };
     Ok(GlobalSample {
         time: system.time(),
+        step: system.step,
         kinetic_energy: system.kinetic_energy(),
         contacts: system.recorded_contacts().count() as u64,
         bottom_wall_pressure: -bottom.force.z / area,

@@ -42,6 +42,8 @@ pub struct IntruderSample {
     pub intruder: u32,
     /// Simulated time [s].
     pub time: f64,
+    /// The step of the sample: an exact key to join tables on.
+    pub step: u64,
     /// Height of the intruder's centre `z_i` [m].
     pub z: f64,
     /// Tether force on the intruder along z, `−k (z_i − z_0)` [N]; zero without a tether.
@@ -82,6 +84,7 @@ pub fn sample_intruder(
     Ok(IntruderSample {
         intruder,
         time: system.time(),
+        step: system.step,
         z,
         spring_force,
         contact_force,

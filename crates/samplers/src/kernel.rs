@@ -217,6 +217,7 @@ pub fn kernel_profile(
         .collect();
     Ok(Profile {
         time: system.time(),
+        step: system.step,
         z: heights.to_vec(),
         points,
     })

@@ -108,6 +108,8 @@ impl PointFields {
 pub struct Profile {
     /// Simulated time of the snapshot [s].
     pub time: f64,
+    /// Its step: an exact key to join tables on.
+    pub step: u64,
     /// Heights [m]: bin centres, or a kernel profile's grid points.
     pub z: Vec<f64>,
     /// Fields at each height.
@@ -167,6 +169,7 @@ impl Profile {
         }
         Profile {
             time: self.time,
+            step: self.step,
             z,
             points,
         }
@@ -306,6 +309,7 @@ pub fn depth_profile(system: &System, grid: &BinGrid) -> Result<Profile, Sampler
         .collect();
     Ok(Profile {
         time: system.time(),
+        step: system.step,
         z: (0..n).map(|k| grid.centre(k)).collect(),
         points,
     })

@@ -34,5 +34,12 @@ pub fn synthetic_profile(
             }
         })
         .collect();
-    Profile { time, z, points }
+    // The synthetic runs step 1e-5 s.
+    let step = (time / 1e-5).round() as u64;
+    Profile {
+        time,
+        step,
+        z,
+        points,
+    }
 }
