@@ -60,6 +60,19 @@ pub struct Series {
     pub dots: bool,
 }
 
+impl Series {
+    /// Filled blue circles: what the figures plot as measured.
+    pub fn filled(label: impl Into<String>, points: Vec<Point>) -> Series {
+        Series {
+            label: label.into(),
+            points,
+            colour: BLUE,
+            hollow: false,
+            dots: false,
+        }
+    }
+}
+
 /// A line through `xy`.
 pub struct Curve {
     pub label: String,

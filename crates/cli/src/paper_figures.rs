@@ -4,7 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use plotters::style::{RGBColor, BLACK, BLUE, RED};
+use plotters::style::{RGBColor, BLACK, RED};
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
 use segforce_model::rheology::MuIRheology;
@@ -158,9 +158,9 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         title: "F_seg against the kinematic force scale, g_z = 0 (fig. 4b)".into(),
         x_label: "(p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
         y_label: "F_seg [N]".into(),
-        series: vec![Series {
-            label: "measured".into(),
-            points: points
+        series: vec![Series::filled(
+            "measured",
+            points
                 .iter()
                 .map(|r| {
                     Point::new(r.kinematic_scale, r.force)
@@ -168,10 +168,7 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
                         .coloured(r.inertial_number)
                 })
                 .collect(),
-            colour: BLUE,
-            hollow: false,
-            dots: false,
-        }],
+        )],
         curves,
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
@@ -215,13 +212,7 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         title: "F_seg − f_k F_k against the gravity force scale (fig. 5b)".into(),
         x_label: "−(∂p/∂z) V_i [N]".into(),
         y_label: "F_seg − f_k (p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
-        series: vec![Series {
-            label: "measured".into(),
-            points,
-            colour: BLUE,
-            hollow: false,
-            dots: false,
-        }],
+        series: vec![Series::filled("measured", points)],
         curves,
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
@@ -235,20 +226,16 @@ fn prediction_figure(rows: &[Row]) -> Figure {
         title: "Measured against predicted F_seg (fig. 6a)".into(),
         x_label: "predicted F_seg [N]".into(),
         y_label: "measured F_seg [N]".into(),
-        series: vec![Series {
-            label: "runs".into(),
-            points: rows
-                .iter()
+        series: vec![Series::filled(
+            "runs",
+            rows.iter()
                 .map(|r| {
                     Point::new(r.predicted, r.force)
                         .errors(r.predicted_error, r.force_error)
                         .coloured(r.inertial_number)
                 })
                 .collect(),
-            colour: BLUE,
-            hollow: false,
-            dots: false,
-        }],
+        )],
         curves: vec![Curve {
             label: "measured = predicted".into(),
             xy: line_through_origin(rows.iter().flat_map(|r| [r.predicted, r.force]), 1.0),
@@ -279,13 +266,7 @@ fn friction_figure(rows: &[Row]) -> Figure {
         title: "Local friction against inertial number at z_eq".into(),
         x_label: "I".into(),
         y_label: "μ = τ/p".into(),
-        series: vec![Series {
-            label: "runs".into(),
-            points,
-            colour: BLUE,
-            hollow: false,
-            dots: false,
-        }],
+        series: vec![Series::filled("runs", points)],
         curves: vec![Curve {
             label: "reference μ(I), simple shear".into(),
             xy: curve,
@@ -313,19 +294,15 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
         x_label: "size ratio R = d_i/d".into(),
         y_label: "F_seg / (m_i g_z)".into(),
         series: vec![
-            Series {
-                label: "measured".into(),
-                points: rows
-                    .iter()
+            Series::filled(
+                "measured",
+                rows.iter()
                     .map(|r| {
                         Point::new(r.size_ratio, r.force / r.weight)
                             .errors(0.0, r.force_error / r.weight)
                     })
                     .collect(),
-                colour: BLUE,
-                hollow: false,
-                dots: false,
-            },
+            ),
             Series {
                 label: "predicted (scaling law, local flow of each run)".into(),
                 points: rows
@@ -383,19 +360,16 @@ fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
             title: format!("{name}(R)"),
             x_label: "R = d_i/d".into(),
             y_label: name.into(),
-            series: vec![Series {
-                label: "fitted per size ratio".into(),
-                points: combined
+            series: vec![Series::filled(
+                "fitted per size ratio",
+                combined
                     .iter()
                     .map(|(r, c)| {
                         let (v, e) = value(c);
                         Point::new(*r, v).errors(0.0, e)
                     })
                     .collect(),
-                colour: BLUE,
-                hollow: false,
-                dots: false,
-            }],
+            )],
             curves,
             bands: Vec::new(),
             colour_label: None,
@@ -487,13 +461,7 @@ fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>>
             title: title.into(),
             x_label: format!("{title} [{unit}]"),
             y_label: "z [m]".into(),
-            series: vec![Series {
-                label: name.into(),
-                points,
-                colour: BLUE,
-                hollow: false,
-                dots: false,
-            }],
+            series: vec![Series::filled(name, points)],
             curves,
             ..Figure::default()
         })
