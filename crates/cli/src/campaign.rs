@@ -313,8 +313,8 @@ fn run_case(
 }
 
 /// Empties a run directory that a run killed before its first checkpoint left: nothing in
-/// it but what `segforce run` writes before that checkpoint (which the case's scenario
-/// writes again). A directory with anything else is left to fail, named, as a user's.
+/// it but what `segforce run` writes before that checkpoint (the case's scenario writes it
+/// all again). A directory with anything else is left to fail, named, as a user's.
 fn clear_unstarted(run_dir: &Path) -> Result<()> {
     if run_dir.join(segforce_run::CHECKPOINT_FILE).exists() || !run_dir.exists() {
         return Ok(());
@@ -328,9 +328,15 @@ fn clear_unstarted(run_dir: &Path) -> Result<()> {
     let entries: Vec<_> = std::fs::read_dir(run_dir)
         .with_context(|| format!("reading {}", run_dir.display()))?
         .collect::<Result<_, _>>()?;
+    // The raw tables (appended just before the first checkpoint) and the temporary files
+    // of an atomic write (`.NAME.PID.tmp`) a kill can leave behind are the run's too.
     let ours = entries.iter().all(|e| {
-        let name = e.file_name();
-        written_first.iter().any(|w| name == *w)
+        let name = e.file_name().to_string_lossy().into_owned();
+        let table = ["intruder", "global", "profiles_raw"]
+            .iter()
+            .any(|t| name == format!("{t}.csv") || name == format!("{t}.units.csv"));
+        let temporary = name.starts_with('.') && name.ends_with(".tmp");
+        (written_first.contains(&name.as_str()) || table || temporary)
             && (name != "snapshots" || segforce_run::is_free(&e.path()))
     });
     if ours {
