@@ -51,6 +51,18 @@ pub struct Row {
     pub weight: f64,
 }
 
+impl Row {
+    /// Fig. 5b's ordinate `F_seg − f_k F_k` [N] with its error, `f_k`'s error included:
+    /// σ² = σ_F² + f_k² σ_Fk² + F_k² σ_fk².
+    pub fn gravity_ordinate(&self, f_k: f64, f_k_error: f64) -> (f64, f64) {
+        let error = (self.force_error.powi(2)
+            + (f_k * self.kinematic_scale_error).powi(2)
+            + (self.kinematic_scale * f_k_error).powi(2))
+        .sqrt();
+        (self.force - f_k * self.kinematic_scale, error)
+    }
+}
+
 /// Reads the rows of a table `segforce campaign collect` wrote.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
     let table = Table::read_csv(path)?;
@@ -332,14 +344,14 @@ fn size_ratio_fits(size_ratio: f64, rows: &[&Row]) -> SizeRatioFits {
         let with_gravity: Vec<ForcePoint<1>> = rows
             .iter()
             .filter(|r| r.gravity_z > 0.0)
-            .map(|r| ForcePoint {
-                force: r.force - f_k * r.kinematic_scale,
-                force_error: (r.force_error.powi(2)
-                    + (f_k * r.kinematic_scale_error).powi(2)
-                    + (r.kinematic_scale * f_k_error).powi(2))
-                .sqrt(),
-                scales: [r.gravity_scale],
-                scale_errors: [r.gravity_scale_error],
+            .map(|r| {
+                let (force, force_error) = r.gravity_ordinate(f_k, f_k_error);
+                ForcePoint {
+                    force,
+                    force_error,
+                    scales: [r.gravity_scale],
+                    scale_errors: [r.gravity_scale_error],
+                }
             })
             .collect();
         match slope_of(&with_gravity) {

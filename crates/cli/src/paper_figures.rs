@@ -188,12 +188,9 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         .filter(|r| r.gravity_z > 0.0)
         .filter_map(|r| {
             let (slope, slope_error) = f_k(r)?;
-            let error = (r.force_error.powi(2)
-                + (slope * r.kinematic_scale_error).powi(2)
-                + (r.kinematic_scale * slope_error).powi(2))
-            .sqrt();
+            let (ordinate, error) = r.gravity_ordinate(slope, slope_error);
             Some(
-                Point::new(r.gravity_scale, r.force - slope * r.kinematic_scale)
+                Point::new(r.gravity_scale, ordinate)
                     .errors(r.gravity_scale_error, error)
                     .coloured(r.inertial_number),
             )
