@@ -169,16 +169,16 @@ impl ContactBatch {
 
     #[inline(always)]
     fn lane(&self, field: usize, g: usize) -> Lane {
-        Lane::new(group(&self.scalars[field], g))
+        Lane::from_array(group(&self.scalars[field], g))
     }
 
     #[inline(always)]
     fn lane_vec(&self, field: usize, g: usize) -> LaneVec {
         let v = &self.vectors[field];
         LaneVec {
-            x: Lane::new(group(&v[0], g)),
-            y: Lane::new(group(&v[1], g)),
-            z: Lane::new(group(&v[2], g)),
+            x: Lane::from_array(group(&v[0], g)),
+            y: Lane::from_array(group(&v[1], g)),
+            z: Lane::from_array(group(&v[2], g)),
         }
     }
 }
@@ -220,7 +220,7 @@ fn evaluate<N: NormalForce, T: TangentialForce>(
         // One material pair (the common case) needs no lookup per lane.
         let pair_lane = |field: fn(&PairParameters) -> f64| match uniform {
             Some(p) => Lane::splat(field(p)),
-            None => Lane::new(std::array::from_fn(|l| {
+            None => Lane::from_array(std::array::from_fn(|l| {
                 let b = (g * LANES + l).min(batch.len - 1);
                 field(&model.pairs[batch.pair[b] as usize])
             })),
@@ -513,7 +513,7 @@ mod tests {
     use super::*;
     use crate::contact::{Material, NormalModel, TangentialScheme};
     use crate::neighbor::{rebuild, NeighborSettings, RebuildScratch};
-    use rand::{Rng, SeedableRng};
+    use rand::{RngExt, SeedableRng};
 
     /// A jittered packing of 256 spheres of three materials with random velocities and
     /// spins, its listed pairs given random tangential displacements.

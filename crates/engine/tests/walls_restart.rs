@@ -3,7 +3,7 @@
 
 mod common;
 use common::*;
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use segforce_engine::*;
 
 /// A bed settled under gravity on a bottom wall: the wall force equals the bed's weight

@@ -1,7 +1,7 @@
 //! Building a bed: rough walls of frozen particles and a random polydisperse packing
 //! between them.
 
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use segforce_engine::{EngineError, Particles, RigidBody, Vec3};
 

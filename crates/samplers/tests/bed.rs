@@ -5,7 +5,7 @@ mod common;
 use std::sync::OnceLock;
 
 use common::{settled_bed, D, RHO};
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use segforce_engine::{System, Vec3};
 use segforce_samplers::{

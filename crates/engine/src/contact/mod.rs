@@ -202,9 +202,9 @@ impl LaneVec {
     #[inline(always)]
     fn select(mask: Lane, t: LaneVec, f: LaneVec) -> LaneVec {
         LaneVec {
-            x: mask.blend(t.x, f.x),
-            y: mask.blend(t.y, f.y),
-            z: mask.blend(t.z, f.z),
+            x: mask.select(t.x, f.x),
+            y: mask.select(t.y, f.y),
+            z: mask.select(t.z, f.z),
         }
     }
 
@@ -212,9 +212,9 @@ impl LaneVec {
     #[cfg(test)]
     pub fn get(&self, l: usize) -> Vec3 {
         Vec3::new(
-            self.x.as_array_ref()[l],
-            self.y.as_array_ref()[l],
-            self.z.as_array_ref()[l],
+            self.x.as_array()[l],
+            self.y.as_array()[l],
+            self.z.as_array()[l],
         )
     }
 }
@@ -403,7 +403,7 @@ mod tests {
     use super::*;
 
     fn lanes(v: [f64; LANES]) -> Lane {
-        Lane::new(v)
+        Lane::from_array(v)
     }
 
     fn lane_vec(v: [Vec3; LANES]) -> LaneVec {

@@ -133,7 +133,7 @@ impl NormalForce for Hooke {
             input.r_star.to_array(),
             input.m_star.to_array(),
         );
-        let k_n = Lane::new(std::array::from_fn(|l| self.stiffness(y[l], r[l], m[l])));
+        let k_n = Lane::from_array(std::array::from_fn(|l| self.stiffness(y[l], r[l], m[l])));
         // γ_n = sqrt(4 m* k_n / (1 + (π / ln e)²)); LIGGGHTS damps the tangent alike.
         let gamma_n = (pair.hooke_damping * input.m_star * k_n).sqrt();
         NormalResponse {

@@ -4,7 +4,6 @@
 
 use super::{ContactInput, Lane, LaneVec};
 use serde::{Deserialize, Serialize};
-use wide::CmpGt;
 
 /// How the tangential displacement ξ is advanced.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
@@ -93,7 +92,7 @@ fn rotate_into_plane(xi: LaneVec, n: LaneVec) -> LaneVec {
     let len2 = xi.length_squared();
     let projected = xi - n.scale(xi.dot(n));
     let p2 = projected.length_squared();
-    let scale = p2.cmp_gt(Lane::ZERO).blend((len2 / p2).sqrt(), Lane::ONE);
+    let scale = p2.simd_gt(Lane::ZERO).select((len2 / p2).sqrt(), Lane::ONE);
     projected.scale(scale)
 }
 
@@ -112,7 +111,7 @@ pub(crate) fn coulomb_spring(
     let spring = xi.scale(-k_t);
     let limit = friction * normal_force.abs();
     let spring2 = spring.length_squared();
-    let sliding = spring2.cmp_gt(limit * limit);
+    let sliding = spring2.simd_gt(limit * limit);
     let scale = limit / spring2.sqrt();
     (
         LaneVec::select(sliding, spring.scale(scale), spring - v_t.scale(gamma_t)),

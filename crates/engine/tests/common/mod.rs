@@ -187,7 +187,7 @@ pub fn interpolate(curve: &[(f64, f64)], x: f64) -> f64 {
     a.1 + (x - a.0) * (b.1 - a.1) / (b.0 - a.0)
 }
 
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Bed diameter of the study [m].

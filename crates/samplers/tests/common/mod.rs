@@ -2,7 +2,7 @@
 //! bed settled under gravity on a rough wall (the pattern of the engine's own tests).
 #![allow(dead_code)]
 
-use rand::{Rng, SeedableRng};
+use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use segforce_engine::*;
 
