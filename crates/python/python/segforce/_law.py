@@ -1,0 +1,103 @@
+"""The scaling law on NumPy arrays: arguments broadcast as NumPy's operators do."""
+
+import os
+
+import numpy as np
+
+from . import _native
+
+# The paper's reference curve, mu(I) = 0.36 + (0.94 - 0.36) / (0.8/I + 1).
+MU_S, MU_2, I_0 = 0.36, 0.94, 0.8
+# The study's material (paper section 2.3): d = 5 mm, rho = 2500 kg/m^3.
+BED_DIAMETER, BED_DENSITY = 0.005, 2500.0
+
+
+def _coefficients(coefficients):
+    """TOML text of a coefficient set: None (the paper's), a path, or the text itself."""
+    if coefficients is None:
+        return None
+    if isinstance(coefficients, os.PathLike) or (
+        isinstance(coefficients, str) and "\n" not in coefficients
+    ):
+        with open(coefficients, encoding="utf-8") as f:
+            return f.read()
+    return coefficients
+
+
+def _flat(*arrays):
+    """The arrays broadcast together, each as a contiguous float64 vector, and the shape."""
+    broadcast = np.broadcast_arrays(*[np.asarray(a, dtype=np.float64) for a in arrays])
+    shape = broadcast[0].shape
+    return [np.ascontiguousarray(a).ravel() for a in broadcast], shape
+
+
+def _shaped(values, shape):
+    return values.reshape(shape) if shape else values[0]
+
+
+def f_g(size_ratio, coefficients=None):
+    """The gravity factor f_g(R) of eq. (3.4) for R = d_i/d (dimensionless).
+
+    ``coefficients``: None for the paper's set, or a TOML file (or its text) in the format
+    of ``crates/model/coefficients/jing2021.toml``.
+    """
+    (r,), shape = _flat(size_ratio)
+    return _shaped(_native.factors(r, _coefficients(coefficients))[0], shape)
+
+
+def f_k(size_ratio, coefficients=None):
+    """The kinematic factor f_k(R) of eq. (3.5) for R = d_i/d (dimensionless)."""
+    (r,), shape = _flat(size_ratio)
+    return _shaped(_native.factors(r, _coefficients(coefficients))[1], shape)
+
+
+def friction(inertial_number, mu_s=MU_S, mu_2=MU_2, i_0=I_0):
+    """mu(I) = mu_s + (mu_2 - mu_s) / (i_0/I + 1): by default the paper's reference curve."""
+    (i,), shape = _flat(inertial_number)
+    return _shaped(_native.friction(i, mu_s, mu_2, i_0), shape)
+
+
+def predict(
+    size_ratio,
+    pressure,
+    pressure_gradient,
+    shear_rate,
+    shear_rate_gradient,
+    gravity_z=9.81,
+    density_ratio=1.0,
+    bed_diameter=BED_DIAMETER,
+    bed_density=BED_DENSITY,
+    pressure_stderr=0.0,
+    pressure_gradient_stderr=0.0,
+    shear_rate_stderr=0.0,
+    shear_rate_gradient_stderr=0.0,
+    coefficients=None,
+):
+    """F_seg = -f_g(R) (dp/dz) V_i + f_k(R) (p/shear_rate)(d shear_rate/dz) V_i.
+
+    Inputs in SI units with z up: p [Pa], dp/dz [Pa/m] (negative under gravity), shear rate
+    [1/s], its gradient [1/(m s)], g_z [m/s^2], d [m], rho [kg/m^3]; the standard errors,
+    where given, are propagated to ``segregation_force_stderr``. Returns a dict of arrays
+    of the broadcast shape: ``f_g``, ``f_k``, ``gravity_scale`` and ``kinematic_scale`` [N],
+    ``gravity`` and ``kinematic`` (the two parts) [N], ``segregation_force`` and its
+    ``segregation_force_stderr`` [N], ``weight`` m_i g_z [N] and ``ratio`` F_seg/(m_i g_z)
+    (NaN where g_z = 0). The intruder rises where ratio > 1.
+    """
+    given = dict(
+        size_ratio=size_ratio,
+        density_ratio=density_ratio,
+        pressure=pressure,
+        pressure_gradient=pressure_gradient,
+        shear_rate=shear_rate,
+        shear_rate_gradient=shear_rate_gradient,
+        gravity_z=gravity_z,
+        bed_diameter=bed_diameter,
+        bed_density=bed_density,
+        pressure_stderr=pressure_stderr,
+        pressure_gradient_stderr=pressure_gradient_stderr,
+        shear_rate_stderr=shear_rate_stderr,
+        shear_rate_gradient_stderr=shear_rate_gradient_stderr,
+    )
+    columns, shape = _flat(*[given[name] for name in _native.PREDICT_INPUTS])
+    result = _native.predict(columns, _coefficients(coefficients))
+    return {name: _shaped(values, shape) for name, values in result.items()}

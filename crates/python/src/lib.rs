@@ -1,0 +1,297 @@
+//! `segforce._native`, the compiled half of the Python package `segforce`
+//! (`python/segforce/`): the scaling law on NumPy arrays and a scenario's run with progress.
+//!
+//! The functions take one-dimensional contiguous `float64` arrays of one length; the Python
+//! side broadcasts the user's arrays and scalars to that and reshapes the results, so that
+//! NumPy's broadcasting rules apply unchanged. SI units throughout, as in `segforce_model`.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use numpy::{PyArray1, PyReadonlyArray1};
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use segforce_model::rheology::MuIRheology;
+use segforce_model::{
+    Bed, Coefficients, Intruder, LocalConditions, LocalFlow, LocalFlowErrors, SizeRatioFactor,
+};
+use segforce_run::{Limits, Outcome, Progress, RunControl};
+
+/// The least wall-clock time between two calls of a run's progress callback: each takes
+/// the GIL from Python's threads.
+const PROGRESS_EVERY: Duration = Duration::from_millis(200);
+
+type Array<'py> = Bound<'py, PyArray1<f64>>;
+
+fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The paper's coefficient set, or a user's from TOML text (the format of
+/// `crates/model/coefficients/jing2021.toml`).
+fn coefficients(toml_text: Option<&str>) -> PyResult<Coefficients> {
+    toml_text.map_or(Ok(Coefficients::jing2021()), |text| {
+        Coefficients::from_toml_str(text).map_err(value_error)
+    })
+}
+
+/// `(f_g(R), f_k(R))` for each size ratio `R = d_i/d` (paper eqs. 3.4–3.5).
+#[pyfunction]
+#[pyo3(signature = (size_ratio, coefficients_toml=None))]
+fn factors<'py>(
+    py: Python<'py>,
+    size_ratio: PyReadonlyArray1<'py, f64>,
+    coefficients_toml: Option<&str>,
+) -> PyResult<(Array<'py>, Array<'py>)> {
+    let set = coefficients(coefficients_toml)?;
+    let r = size_ratio.as_slice()?;
+    Ok((
+        PyArray1::from_iter(py, r.iter().map(|&r| set.f_g.value(r))),
+        PyArray1::from_iter(py, r.iter().map(|&r| set.f_k.value(r))),
+    ))
+}
+
+/// `μ(I) = μ_s + (μ_2 − μ_s)/(I_0/I + 1)`: by default the paper's reference curve.
+#[pyfunction]
+#[pyo3(signature = (inertial_number, mu_s, mu_2, i_0))]
+fn friction<'py>(
+    py: Python<'py>,
+    inertial_number: PyReadonlyArray1<'py, f64>,
+    mu_s: f64,
+    mu_2: f64,
+    i_0: f64,
+) -> PyResult<Array<'py>> {
+    let law = MuIRheology::new(mu_s, mu_2, i_0).map_err(value_error)?;
+    let i = inertial_number.as_slice()?;
+    Ok(PyArray1::from_iter(py, i.iter().map(|&i| law.friction(i))))
+}
+
+/// The names of [`predict`]'s inputs, in its order: the Python side passes them so.
+const PREDICT_INPUTS: [&str; 13] = [
+    "size_ratio",
+    "density_ratio",
+    "pressure",
+    "pressure_gradient",
+    "shear_rate",
+    "shear_rate_gradient",
+    "gravity_z",
+    "bed_diameter",
+    "bed_density",
+    "pressure_stderr",
+    "pressure_gradient_stderr",
+    "shear_rate_stderr",
+    "shear_rate_gradient_stderr",
+];
+
+/// The names of [`predict`]'s outputs.
+const PREDICT_OUTPUTS: [&str; 10] = [
+    "f_g",
+    "f_k",
+    "gravity_scale",
+    "kinematic_scale",
+    "gravity",
+    "kinematic",
+    "segregation_force",
+    "segregation_force_stderr",
+    "weight",
+    "ratio",
+];
+
+/// The scaling law's `F_seg` and its parts for each element of the inputs
+/// ([`PREDICT_INPUTS`], equal lengths), as a dict of arrays ([`PREDICT_OUTPUTS`]); `ratio`
+/// is `F_seg/(m_i g_z)`, NaN where `g_z = 0`. An invalid element is a `ValueError` naming
+/// the quantity and the element's index.
+#[pyfunction]
+#[pyo3(signature = (inputs, coefficients_toml=None))]
+fn predict<'py>(
+    py: Python<'py>,
+    inputs: Vec<PyReadonlyArray1<'py, f64>>,
+    coefficients_toml: Option<&str>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let set = coefficients(coefficients_toml)?;
+    if inputs.len() != PREDICT_INPUTS.len() {
+        return Err(value_error(format!(
+            "predict takes {} arrays ({}), not {}",
+            PREDICT_INPUTS.len(),
+            PREDICT_INPUTS.join(", "),
+            inputs.len()
+        )));
+    }
+    let columns = inputs
+        .iter()
+        .map(|a| a.as_slice())
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = columns[0].len();
+    if let Some(k) = columns.iter().position(|c| c.len() != n) {
+        return Err(value_error(format!(
+            "{} has {} elements, size_ratio {n}",
+            PREDICT_INPUTS[k],
+            columns[k].len()
+        )));
+    }
+    let mut out: Vec<Vec<f64>> = vec![Vec::with_capacity(n); PREDICT_OUTPUTS.len()];
+    let element_values = |i: usize| -> [f64; PREDICT_INPUTS.len()] {
+        std::array::from_fn(|k| columns[k][i])
+    };
+    for i in 0..n {
+        let [r, r_rho, p, dp, rate, drate, g_z, d, rho, e_p, e_dp, e_rate, e_drate] =
+            element_values(i);
+        let element = |e: segforce_model::ModelError| value_error(format!("element {i}: {e}"));
+        let conditions = LocalConditions::new(
+            LocalFlow::new(p, dp, rate, drate).map_err(element)?,
+            Bed::new(d, rho).map_err(element)?,
+            g_z,
+        )
+        .map_err(element)?;
+        let intruder = Intruder::new(r, r_rho).map_err(element)?;
+        let errors = LocalFlowErrors {
+            pressure: e_p,
+            pressure_gradient: e_dp,
+            shear_rate: e_rate,
+            shear_rate_gradient: e_drate,
+        }
+        .checked()
+        .map_err(element)?;
+        let f = segforce_model::predict(&set, &conditions, &intruder).with_errors(
+            &conditions,
+            &intruder,
+            &errors,
+        );
+        let values = [
+            f.f_g,
+            f.f_k,
+            f.gravity_scale,
+            f.kinematic_scale,
+            f.gravity,
+            f.kinematic,
+            f.total,
+            f.stderr,
+            f.weight,
+            f.ratio.unwrap_or(f64::NAN),
+        ];
+        for (column, value) in out.iter_mut().zip(values) {
+            column.push(value);
+        }
+    }
+    let dict = PyDict::new(py);
+    for (name, column) in PREDICT_OUTPUTS.iter().zip(out) {
+        dict.set_item(name, PyArray1::from_vec(py, column))?;
+    }
+    Ok(dict)
+}
+
+/// A scenario from TOML text, or from JSON text (a Python dict, `json.dumps`ed) turned into
+/// the same TOML, so that both are read and checked by the same parser.
+fn scenario_text(text: &str, json: bool) -> PyResult<String> {
+    if !json {
+        return Ok(text.to_string());
+    }
+    let value: serde_json::Value = serde_json::from_str(text).map_err(value_error)?;
+    toml::to_string(&value).map_err(|e| value_error(format!("the scenario dict: {e}")))
+}
+
+/// Runs a scenario into `output` (a fresh directory), or continues the run in `resume`;
+/// returns the run directory and whether the run finished (else it stopped, resumable,
+/// with a checkpoint). `progress(step, end_step, time, phase)` is called about five times a
+/// second. Ctrl-C checkpoints and stops the run, then raises `KeyboardInterrupt`.
+#[pyfunction]
+#[pyo3(signature = (scenario=None, json=false, output=None, resume=None, quick=false, threads=None, progress=None))]
+#[allow(clippy::too_many_arguments)]
+fn run(
+    py: Python<'_>,
+    scenario: Option<&str>,
+    json: bool,
+    output: Option<PathBuf>,
+    resume: Option<PathBuf>,
+    quick: bool,
+    threads: Option<usize>,
+    progress: Option<Py<PyAny>>,
+) -> PyResult<(PathBuf, bool)> {
+    let limits = Limits::for_this_machine();
+    let failed = |e: &dyn std::fmt::Display, dir: &Path| {
+        PyRuntimeError::new_err(format!("{}: {e}", dir.display()))
+    };
+    let (scenario, run_dir, mut system, mut state, _lock) = match (resume, output) {
+        (Some(dir), None) => segforce_run::resume(&dir, &limits).map_err(|e| failed(&e, &dir))?,
+        (None, Some(dir)) => {
+            let text = scenario_text(
+                scenario.ok_or_else(|| value_error("a scenario is needed to start a run"))?,
+                json,
+            )?;
+            let mut scenario = segforce_scenario::parse(&text).map_err(value_error)?;
+            if quick {
+                scenario = scenario.quick();
+            }
+            let (run, system, state, lock) =
+                segforce_run::start(&scenario, &dir, &limits).map_err(|e| failed(&e, &dir))?;
+            (scenario, run, system, state, lock)
+        }
+        _ => return Err(value_error("give either output (a new run) or resume")),
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let threads = threads.or(scenario.engine.threads).unwrap_or(cores);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.clamp(1, cores))
+        .build()
+        .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    let interrupt = AtomicBool::new(false);
+    let mut callback_error: Option<PyErr> = None;
+    let mut last_call: Option<Instant> = None;
+    let mut on_progress = |p: Progress| {
+        if last_call.is_some_and(|t| t.elapsed() < PROGRESS_EVERY) {
+            return;
+        }
+        last_call = Some(Instant::now());
+        Python::attach(|py| {
+            let called = py.check_signals().and_then(|()| match &progress {
+                Some(f) => f.call1(py, (p.step, p.end_step, p.time, p.phase)).map(drop),
+                None => Ok(()),
+            });
+            if let Err(e) = called {
+                callback_error.get_or_insert(e);
+                interrupt.store(true, Ordering::Relaxed);
+            }
+        });
+    };
+    let outcome = py.detach(|| {
+        pool.install(|| {
+            segforce_run::run(
+                &scenario,
+                &run_dir,
+                &mut system,
+                &mut state,
+                RunControl {
+                    interrupt: &interrupt,
+                    stop_at_step: None,
+                    deadline: None,
+                    progress: &mut on_progress,
+                },
+            )
+        })
+    });
+    let root = run_dir.root().to_path_buf();
+    let outcome = outcome.map_err(|e| failed(&e, &root))?;
+    if let Some(e) = callback_error {
+        if e.is_instance_of::<PyKeyboardInterrupt>(py) {
+            return Err(PyKeyboardInterrupt::new_err(format!(
+                "stopped with a checkpoint in {}; segforce.run(resume=...) continues it",
+                root.display()
+            )));
+        }
+        return Err(e);
+    }
+    Ok((root, matches!(outcome, Outcome::Finished(_))))
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("PREDICT_INPUTS", PREDICT_INPUTS.to_vec())?;
+    m.add_function(wrap_pyfunction!(factors, m)?)?;
+    m.add_function(wrap_pyfunction!(friction, m)?)?;
+    m.add_function(wrap_pyfunction!(predict, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,212 @@
+"""The Python package's tests: run after `pip install` of the wheel into a fresh virtual
+environment (scripts/test-python), never against the source tree."""
+
+import json
+import math
+import os
+import re
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import segforce
+
+
+def test_the_package_under_test_is_the_installed_one():
+    assert "site-packages" in segforce.__file__, segforce.__file__
+
+# The scenario of the runs below: the built-in default's flow, at the size of `--quick`.
+SCENARIO = {
+    "version": 1,
+    "seed": 3,
+    "domain": {"length": 15.0, "width": 10.0, "depth": 30.0},
+    "flow": {
+        "type": "controlled-velocity",
+        "overburden_pressure": 1000.0,
+        "shear_rate": 30.0,
+        "normalized_curvature": 2.0,
+        "gravity": 9.81,
+    },
+    "intruder": {"size_ratio": 2.0},
+    "engine": {"threads": 1},
+}
+
+
+def paper_f_g(r):
+    """Eq. (3.4) with the paper's printed coefficients, written out here."""
+    return (1 - 1.43 * np.exp(-r / 0.92)) * (1 + 3.55 * np.exp(-r / 2.94))
+
+
+def paper_f_k(r):
+    """Eq. (3.5) with the paper's printed coefficients."""
+    return 0.19 * np.tanh((r - 1) / 0.59) * (1 + 3.63 * np.exp(-r / 5.48))
+
+
+def test_factors_are_the_papers_forms_on_arrays_and_scalars():
+    r = np.linspace(0.3, 8.0, 40).reshape(8, 5)
+    assert segforce.f_g(r).shape == (8, 5)
+    np.testing.assert_allclose(segforce.f_g(r), paper_f_g(r), rtol=1e-12)
+    np.testing.assert_allclose(segforce.f_k(r), paper_f_k(r), rtol=1e-12)
+    assert isinstance(segforce.f_g(2.0), float)
+    assert segforce.f_k(1.0) == 0.0
+
+
+def test_a_coefficient_file_of_ones_own_is_used(tmp_path):
+    own = tmp_path / "own.toml"
+    own.write_text("[f_g]\nc1 = 0.0\nR1 = 1.0\nc2 = 0.0\nR2 = 1.0\n"
+                   "[f_k]\nf_inf = 1.0\nR1 = 1.0\nc2 = 0.0\nR2 = 1.0\n")
+    assert segforce.f_g([1.0, 3.0], coefficients=own).tolist() == [1.0, 1.0]
+    np.testing.assert_allclose(segforce.f_k(3.0, coefficients=str(own)), math.tanh(2.0))
+    own.write_text("[f_g]\nc1 = 0.0\n")
+    with pytest.raises(ValueError, match="R1"):
+        segforce.f_g(2.0, coefficients=own)
+
+
+def test_friction_is_the_reference_curve():
+    i = np.array([1e-3, 0.1, 0.8, 10.0])
+    np.testing.assert_allclose(segforce.friction(i), 0.36 + 0.58 / (0.8 / i + 1), rtol=1e-14)
+    assert segforce.friction(0.8) == pytest.approx(0.36 + 0.29)
+    with pytest.raises(ValueError, match="mu_2 - mu_s"):
+        segforce.friction(0.1, mu_s=0.5, mu_2=0.4)
+
+
+def test_predict_is_the_scaling_law_written_out_and_broadcasts():
+    d, rho, g = 0.005, 2500.0, 9.81
+    r = np.array([1.5, 2.0, 3.0])
+    p, dp, rate, drate = 1300.0, -14000.0, 25.0, np.array([[0.0], [-2000.0]])
+    out = segforce.predict(r, p, dp, rate, drate, gravity_z=g)
+    assert out["segregation_force"].shape == (2, 3)
+    volume = math.pi * (r * d) ** 3 / 6
+    expected = -paper_f_g(r) * dp * volume + paper_f_k(r) * p / rate * drate * volume
+    np.testing.assert_allclose(out["segregation_force"], expected, rtol=1e-10)
+    np.testing.assert_allclose(out["weight"], rho * volume * g * np.ones((2, 1)), rtol=1e-12)
+    np.testing.assert_allclose(out["ratio"], expected / (rho * volume * g), rtol=1e-10)
+    assert np.all(out["segregation_force_stderr"] == 0.0)
+    silo = segforce.predict(2.0, p, 0.0, rate, -2000.0, gravity_z=0.0)
+    assert math.isnan(silo["ratio"]) and silo["weight"] == 0.0
+
+
+def test_predict_propagates_the_errors_given():
+    out = segforce.predict(2.0, 1300.0, -14000.0, 25.0, -2000.0, pressure_gradient_stderr=100.0)
+    volume = math.pi * 0.01 ** 3 / 6
+    assert out["segregation_force_stderr"] == pytest.approx(paper_f_g(2.0) * volume * 100.0)
+
+
+def test_predict_names_the_bad_quantity_and_its_element():
+    with pytest.raises(ValueError, match="element 1.*pressure"):
+        segforce.predict(2.0, [1300.0, -5.0], -14000.0, 25.0, 0.0)
+    with pytest.raises(ValueError, match="shear_rate_stderr"):
+        segforce.predict(2.0, 1300.0, -14000.0, 25.0, 0.0, shear_rate_stderr=-1.0)
+
+
+def test_a_bad_scenario_is_refused_naming_the_key(tmp_path):
+    bad = json.loads(json.dumps(SCENARIO))
+    bad["flow"]["overburden_presure"] = 1000.0
+    with pytest.raises(ValueError, match="overburden_presure"):
+        segforce.run(bad, tmp_path / "bad", quick=True)
+    assert not (tmp_path / "bad").exists()
+    with pytest.raises(ValueError, match="output"):
+        segforce.run(SCENARIO)
+
+
+@pytest.fixture(scope="module")
+def finished(tmp_path_factory):
+    """One quick run from a dict, with a progress callback."""
+    calls = []
+    directory = tmp_path_factory.mktemp("runs") / "dict"
+    run = segforce.run(SCENARIO, directory, quick=True,
+                       progress=lambda *a: calls.append(a))
+    return run, calls
+
+
+def test_a_run_from_a_dict_finishes_reports_progress_and_reads_back(finished):
+    run, calls = finished
+    assert len(calls) >= 2
+    steps = [c[0] for c in calls]
+    assert steps == sorted(steps) and all(c[0] <= c[1] for c in calls)
+    assert run.scenario["seed"] == 3
+    assert run.summary["schema"] == "segforce-summary"
+    profiles = run.profiles
+    for column in ("z", "shear_rate", "pressure", "packing_fraction"):
+        assert column in profiles.columns, column
+    assert run.units["profiles"]["z"] == "m"
+    force = run.intruder["segregation_force"]
+    # NaN before the intruder is tethered, a number at every sample after.
+    assert np.isfinite(force).sum() > 10 and np.isfinite(force.iloc[-1])
+
+
+def test_pandas_and_polars_read_a_run_alike(finished):
+    run, _ = finished
+    polars_run = segforce.read_run(run.path, backend="polars")
+    for name in ("profiles", "intruder", "global"):
+        assert list(run.table(name).columns) == list(polars_run.table(name).columns)
+        np.testing.assert_array_equal(run.table(name)["time" if name != "profiles" else "z"],
+                                      polars_run.table(name)["time" if name != "profiles" else "z"])
+    with pytest.raises(ValueError, match="backend"):
+        segforce.read_run(run.path, backend="excel")
+
+
+def test_the_same_run_from_its_file_and_from_the_cli_is_the_same(finished, tmp_path):
+    """A scenario from a dict and from a TOML file give one summary; with SEGFORCE_BIN (the
+    CLI that scripts/test-python sets), `segforce run` gives it too."""
+    run, _ = finished
+    summary = json.loads((run.path / "summary.json").read_text())
+    scenario_file = tmp_path / "scenario.toml"
+    scenario_file.write_text((run.path / "scenario.resolved.toml").read_text())
+    again = segforce.run(scenario_file, tmp_path / "file", progress=False)
+    np.testing.assert_array_equal(again.intruder["segregation_force"],
+                                  run.intruder["segregation_force"])
+    binary = os.environ.get("SEGFORCE_BIN")
+    if binary is None:
+        pytest.skip("SEGFORCE_BIN not set: no CLI to compare with")
+    subprocess.run([binary, "run", str(scenario_file), "-o", str(tmp_path / "cli")],
+                   check=True, capture_output=True)
+    cli = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert cli["intruders"] == summary["intruders"]
+
+
+def test_a_run_stopped_by_its_callback_resumes_to_the_same_result(finished, tmp_path):
+    run, _ = finished
+
+    def stop_midway(step, end_step, time, phase):
+        if step > end_step // 2:
+            raise InterruptedError("enough")
+
+    scenario_file = tmp_path / "scenario.toml"
+    scenario_file.write_text((run.path / "scenario.resolved.toml").read_text())
+    with pytest.raises(InterruptedError, match="enough"):
+        segforce.run(scenario_file, tmp_path / "stopped", progress=stop_midway)
+    assert (tmp_path / "stopped" / "checkpoint.bin").exists()
+    assert not (tmp_path / "stopped" / "summary.json").exists()
+    with pytest.raises(FileNotFoundError, match="not a finished segforce run"):
+        segforce.read_run(tmp_path / "stopped")
+    resumed = segforce.run(resume=tmp_path / "stopped")  # the default progress line
+    np.testing.assert_array_equal(resumed.intruder["segregation_force"],
+                                  run.intruder["segregation_force"])
+    assert (json.loads((resumed.path / "summary.json").read_text())["intruders"]
+            == json.loads((run.path / "summary.json").read_text())["intruders"])
+
+
+def test_the_readmes_python_session_runs(finished, tmp_path, monkeypatch):
+    """The five lines of the README's Python section, on this run, draw their figure."""
+    readme = (Path(__file__).parents[3] / "README.md").read_text(encoding="utf-8")
+    session = re.search(r"## Python\n.*?```python\n(.*?)```", readme, re.S).group(1)
+    assert len(session.strip().splitlines()) == 5
+    run, _ = finished
+    monkeypatch.chdir(tmp_path)
+    exec(session.replace('"runs/default"', repr(str(run.path))), {})
+    assert (tmp_path / "shear-rate.png").stat().st_size > 10_000
+
+
+def test_a_campaign_table_reads_with_its_units(tmp_path):
+    (tmp_path / "results.csv").write_text("case,size_ratio,segregation_force\n0,2.0,0.013\n")
+    (tmp_path / "results.units.csv").write_text(
+        "column,unit\ncase,\nsize_ratio,\nsegregation_force,N\n")
+    table = segforce.read_table(tmp_path)
+    assert table["segregation_force"].tolist() == [0.013]
+    assert table.attrs["units"]["segregation_force"] == "N"
+    assert segforce.read_table(tmp_path / "results.csv", backend="polars").shape == (1, 3)
+    with pytest.raises(FileNotFoundError, match="campaign collect"):
+        segforce.read_table(tmp_path / "missing")
