@@ -420,6 +420,31 @@ fn run_metadata(path: &Path) -> Vec<KeyValue> {
     metadata
 }
 
+/// The table's Arrow schema, encoded as pyarrow and polars read it from a Parquet file's
+/// metadata: the columns' types, each with its unit as the field's metadata `unit`, and the
+/// file's `metadata` again as the schema's (where pyarrow looks for it once there is one).
+fn arrow_schema(like: &Table, metadata: &[KeyValue]) -> String {
+    use arrow_schema::{DataType, Field, Schema};
+    let fields: Vec<Field> = like
+        .columns
+        .iter()
+        .map(|c| {
+            let data_type = match c.values {
+                Values::Float(_) => DataType::Float64,
+                Values::Integer(_) => DataType::Int64,
+                Values::Text(_) => DataType::Utf8,
+            };
+            let unit = std::collections::HashMap::from([("unit".to_string(), c.unit.clone())]);
+            Field::new(&c.name, data_type, false).with_metadata(unit)
+        })
+        .collect();
+    let metadata: std::collections::HashMap<String, String> = metadata
+        .iter()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect();
+    parquet::arrow::encode_arrow_schema(&Schema::new_with_metadata(fields, metadata))
+}
+
 /// `NAME.units.csv`, the units of the CSV at `path` (`NAME.csv`).
 pub fn units_path(path: &Path) -> std::path::PathBuf {
     path.with_extension("units.csv")
@@ -519,6 +544,11 @@ impl ParquetWriter {
             ));
         }
         metadata.extend(run_metadata(path));
+        let arrow = arrow_schema(like, &metadata);
+        metadata.push(KeyValue::new(
+            parquet::arrow::ARROW_SCHEMA_META_KEY.to_string(),
+            arrow,
+        ));
         let properties = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::default()))
             .set_key_value_metadata(Some(metadata))

@@ -297,6 +297,7 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
             "{stem}"
         );
         assert_eq!(table["csv_units"], table["parquet_units"], "{stem}");
+        assert_eq!(table["csv_units"], table["parquet_field_units"], "{stem}");
         assert_eq!(table["parquet_compression"], "ZSTD", "{stem}");
         let keys = table["parquet_metadata"].to_string();
         assert!(keys.contains("\"segforce_version\""), "{stem}: {keys}");

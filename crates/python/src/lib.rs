@@ -132,9 +132,8 @@ fn predict<'py>(
         )));
     }
     let mut out: Vec<Vec<f64>> = vec![Vec::with_capacity(n); PREDICT_OUTPUTS.len()];
-    let element_values = |i: usize| -> [f64; PREDICT_INPUTS.len()] {
-        std::array::from_fn(|k| columns[k][i])
-    };
+    let element_values =
+        |i: usize| -> [f64; PREDICT_INPUTS.len()] { std::array::from_fn(|k| columns[k][i]) };
     for i in 0..n {
         let [r, r_rho, p, dp, rate, drate, g_z, d, rho, e_p, e_dp, e_rate, e_drate] =
             element_values(i);

@@ -29,6 +29,10 @@ for stem in stems:
         "polars_csv_columns": polars.read_csv(f"{run_dir}/{stem}.csv").columns,
         "polars_parquet_columns": polars.read_parquet(f"{run_dir}/{stem}.parquet").columns,
         "parquet_units": json.loads(metadata[b"units"]),
+        "parquet_field_units": {
+            field.name: field.metadata[b"unit"].decode()
+            for field in pyarrow.parquet.read_schema(f"{run_dir}/{stem}.parquet")
+        },
         "parquet_metadata": sorted(key.decode() for key in metadata),
         "parquet_compression": pyarrow.parquet.ParquetFile(f"{run_dir}/{stem}.parquet")
         .metadata.row_group(0).column(0).compression,
