@@ -49,6 +49,11 @@ pub struct Row {
     pub inertial_number: f64,
     pub friction: f64,
     pub weight: f64,
+    /// `V_i` [m³].
+    pub intruder_volume: f64,
+    /// `∂γ̇/∂z` [1/(m s)] at z_eq, and its error.
+    pub shear_rate_gradient: f64,
+    pub shear_rate_gradient_error: f64,
 }
 
 impl Row {
@@ -100,6 +105,11 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
         column("friction")?,
         column("weight")?,
     );
+    let (intruder_volume, shear_rate_gradient, shear_rate_gradient_error) = (
+        column("intruder_volume")?,
+        column("shear_rate_gradient")?,
+        column("shear_rate_gradient_stderr")?,
+    );
     let flow = table.texts("flow").map(<[String]>::to_vec);
     Ok((0..table.rows())
         .map(|i| Row {
@@ -120,6 +130,9 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
             inertial_number: inertial_number[i],
             friction: friction[i],
             weight: weight[i],
+            intruder_volume: intruder_volume[i],
+            shear_rate_gradient: shear_rate_gradient[i],
+            shear_rate_gradient_error: shear_rate_gradient_error[i],
         })
         .collect())
 }
@@ -238,6 +251,22 @@ fn slope_of(points: &[ForcePoint<1>]) -> Result<Slope, String> {
         intercept: with_intercept.map(|f| f.coefficients[1]),
         intercept_stderr: with_intercept.map(|f| f.standard_errors()[1]),
     })
+}
+
+/// The slope through the origin of points `(x, σ_x, y, σ_y)`, with the line fitted with an
+/// intercept beside it; both errors enter (effective variance).
+pub fn slope_through_origin(
+    points: impl Iterator<Item = (f64, f64, f64, f64)>,
+) -> Result<Slope, String> {
+    let points: Vec<ForcePoint<1>> = points
+        .map(|(x, x_error, y, y_error)| ForcePoint {
+            force: y,
+            force_error: y_error,
+            scales: [x],
+            scale_errors: [x_error],
+        })
+        .collect();
+    slope_of(&points)
 }
 
 /// The fits of `rows` (read from `table`).

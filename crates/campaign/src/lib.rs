@@ -20,9 +20,11 @@
 //! Every case is resolved and checked before anything runs ([`Campaign::load`]).
 
 mod collect;
+mod cost;
 pub mod fits;
 mod plan;
 pub mod slurm;
 
 pub use collect::{collect, COLLECTED};
+pub use cost::{core_hours, cpu_seconds, record_cost};
 pub use plan::{read_cases, Campaign, CampaignError, Case, CaseState, CASES_FILE, CASE_FILES};

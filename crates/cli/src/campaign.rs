@@ -289,6 +289,7 @@ fn run_case(
         .spawn()
         .with_context(|| format!("starting case `{}`", case.name))?;
     let mut passed_on = false;
+    let started = Instant::now();
     let status = loop {
         if let Some(status) = child.try_wait()? {
             break status;
@@ -308,8 +309,26 @@ fn run_case(
     // A run killed by a signal has no exit status: 1, a failure, unless it left a
     // checkpoint to resume from.
     let code = status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1));
+    segforce_campaign::record_cost(
+        &case.file(dir, "cost"),
+        children_cpu_seconds(),
+        started.elapsed().as_secs_f64(),
+    )?;
     segforce_samplers::write_atomically(&exit_path, format!("{code}\n").as_bytes())?;
     Ok(code)
+}
+
+/// The CPU time [s] of this process's waited-for children: a `campaign case` has one, its
+/// run, so this is what the run cost in core-seconds (its spinning workers' waits included).
+fn children_cpu_seconds() -> f64 {
+    // SAFETY: getrusage(2) writes only into the struct it is given.
+    let usage = unsafe {
+        let mut usage: libc::rusage = std::mem::zeroed();
+        libc::getrusage(libc::RUSAGE_CHILDREN, &mut usage);
+        usage
+    };
+    let seconds = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    seconds(usage.ru_utime) + seconds(usage.ru_stime)
 }
 
 /// Empties a run directory that a run killed before its first checkpoint left: nothing in
@@ -365,7 +384,7 @@ struct Running {
 }
 
 /// Returns whether every case finished.
-fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
+pub(crate) fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
     prepare(campaign, dir)?;
     // Ctrl-C or a cluster's SIGTERM reaches the cases too (they checkpoint and stop): start
     // no more, wait for those running.

@@ -22,6 +22,7 @@ mod paper_figures;
 mod plot;
 mod predict;
 mod run;
+mod validate;
 
 /// Segregation forces in dense granular flows (Jing, Ottino, Lueptow & Umbanhowar, JFM 2021).
 #[derive(Parser)]
@@ -56,6 +57,11 @@ enum Command {
     /// The paper's figures as PNG and SVG: a run's depth profiles and F_seg(t), or a
     /// campaign table's figs. 4b, 5b, 6a, 8, 10 and μ(I); beside each, the CSV it plots.
     Plot(paper_figures::PlotArgs),
+    /// The study's headline numbers again from segforce's own runs (campaigns/validation/):
+    /// runs what is not done, collects, fits, and writes validation/results.json and
+    /// VALIDATION.md; resumable, as any campaign.
+    #[command(allow_negative_numbers = true)]
+    Validate(validate::ValidateArgs),
     /// Print the completion script of SHELL (bash, zsh, fish, elvish, powershell): e.g.
     /// `segforce completions bash > ~/.local/share/bash-completion/completions/segforce`.
     Completions { shell: clap_complete::Shell },
@@ -82,6 +88,7 @@ fn main() -> ExitCode {
         Command::Campaign(args) => campaign::run(args),
         Command::Fit(args) => fit::run(args).map(|()| ExitCode::SUCCESS),
         Command::Plot(args) => paper_figures::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Validate(args) => validate::run(args).map(|()| ExitCode::SUCCESS),
         Command::Completions { shell } => {
             use clap::CommandFactory;
             clap_complete::generate(

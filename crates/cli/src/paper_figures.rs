@@ -72,7 +72,7 @@ pub fn run(args: PlotArgs) -> Result<()> {
     Ok(())
 }
 
-fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
+pub(crate) fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
     let rows = fits::read_rows(table)?;
     let fits = fits::fit(&table.display().to_string(), &rows);
     let mut written = Vec::new();

@@ -1,0 +1,530 @@
+//! `segforce validate`: the study's headline numbers measured again with segforce's own runs
+//! (the campaigns of `campaigns/validation/`), each beside the paper's, in
+//! `validation/results.json` and `VALIDATION.md`.
+//!
+//! The campaigns, one file each (their comments say what was reduced against the paper):
+//! - `force-scales`: R = 2 in controlled-velocity flows; its g = 0 cases give f_k (fig. 4b)
+//!   and, those with a linear profile (C₀ = 0), the bulk μ(I); its g > 0 cases give f_g
+//!   (fig. 5b);
+//! - `flows`: the four geometries of fig. 6a at R = 2, against the R = 2 law;
+//! - `chute-sweep`: the chute at θ = 24° over R, F_seg/(m_i g_z) and its crossings of 1
+//!   (fig. 10);
+//! - `coverage`: one small case over seeds, whether the error bars cover.
+//!
+//! Each fitted slope's error is a jackknife over cases: the intruders that share a bed
+//! share its fluctuations (docs/intruders.md §5), so rows of one case are not independent.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use segforce_analysis::table::Table;
+use segforce_campaign::fits::{self, Row, Slope};
+use segforce_campaign::{collect, core_hours, Campaign, CaseState, COLLECTED};
+use segforce_model::rheology::MuIRheology;
+use segforce_model::{Coefficients, LocalConditions, PaperFlow};
+use serde::Serialize;
+use serde_json::{json, Value};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// The campaigns, in the order they run and report.
+const FORCE_SCALES: &str = "force-scales";
+const FLOWS: &str = "flows";
+const CHUTE: &str = "chute-sweep";
+const COVERAGE: &str = "coverage";
+const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
+
+/// The paper's values (Jing et al. 2021): the R = 2 fits of §3 (figs. 4b, 5b).
+const PAPER_F_K_R2: f64 = 0.57;
+const PAPER_F_G_R2: f64 = 2.28;
+/// Bins closer than this to the bottom wall or the lid [d] are not bulk (μ(I)).
+const BULK_MARGIN: f64 = 5.0;
+
+#[derive(Args)]
+pub struct ValidateArgs {
+    /// The smoke version (campaigns/validation/quick: tiny beds, short phases, a few cases)
+    /// into target/validation-quick: the whole path in minutes, the numbers meaningless.
+    #[arg(long)]
+    quick: bool,
+    /// Cases at once; the cores are split among them.
+    #[arg(short, long, default_value_t = 1, value_parser = crate::thread_count)]
+    jobs: usize,
+    /// Report from the cases finished so far, without running any.
+    #[arg(long)]
+    report_only: bool,
+    /// Only these campaigns (repeatable): force-scales, flows, chute-sweep, coverage.
+    #[arg(long, value_name = "NAME")]
+    only: Vec<String>,
+    /// Where the campaigns, results.json and VALIDATION.md go [default: the repository's
+    /// validation/ and VALIDATION.md; target/validation-quick with --quick].
+    #[arg(short, long, value_name = "DIR")]
+    output: Option<PathBuf>,
+}
+
+/// One entry of `results.json`.
+#[derive(Serialize)]
+struct Entry {
+    value: f64,
+    stderr: f64,
+    /// The paper's value, where it gives one.
+    paper: Option<f64>,
+    runs: usize,
+    core_hours: f64,
+    /// What it is and how it was measured.
+    about: String,
+    /// The campaign directory it comes from.
+    source: String,
+}
+
+/// A campaign as the report sees it: its directory, its table, what it cost.
+struct Done {
+    dir: PathBuf,
+    rows: Vec<Row>,
+    table: Table,
+    runs: usize,
+    core_hours: f64,
+}
+
+pub fn run(args: ValidateArgs) -> Result<()> {
+    let root = std::env::current_dir()?;
+    let campaigns_dir = root.join(if args.quick {
+        "campaigns/validation/quick"
+    } else {
+        "campaigns/validation"
+    });
+    if !campaigns_dir.is_dir() {
+        bail!(
+            "{}: no validation campaigns here (run segforce validate from the repository's root)",
+            campaigns_dir.display()
+        );
+    }
+    for name in &args.only {
+        if !CAMPAIGNS.contains(&name.as_str()) {
+            bail!("--only {name}: not a validation campaign ({})", CAMPAIGNS.join(", "));
+        }
+    }
+    let (out, report_path) = match (&args.output, args.quick) {
+        (Some(dir), _) => (dir.clone(), dir.join("VALIDATION.md")),
+        (None, true) => {
+            let dir = root.join("target/validation-quick");
+            (dir.clone(), dir.join("VALIDATION.md"))
+        }
+        (None, false) => (root.join("validation"), root.join("VALIDATION.md")),
+    };
+    let mut done = BTreeMap::new();
+    for name in CAMPAIGNS {
+        let file = campaigns_dir.join(format!("{name}.toml"));
+        let campaign = Campaign::load(&file)?;
+        let dir = out.join(name);
+        let selected = args.only.is_empty() || args.only.iter().any(|o| o == name);
+        if selected && !args.report_only {
+            eprintln!("validate: {name} ({} cases) in {}", campaign.cases.len(), dir.display());
+            crate::campaign::run_cases(&campaign, &dir, args.jobs)?;
+        }
+        let finished = campaign
+            .cases
+            .iter()
+            .filter(|c| c.state(&dir) == CaseState::Done)
+            .count();
+        if finished == 0 {
+            eprintln!("validate: {name}: no case finished yet");
+            continue;
+        }
+        collect(&dir)?;
+        let table_path = dir.join(format!("{COLLECTED}.csv"));
+        let figures = dir.join("figures");
+        std::fs::create_dir_all(&figures)?;
+        crate::paper_figures::table_figures(&table_path, &figures, &["png"])?;
+        done.insert(
+            name,
+            Done {
+                rows: fits::read_rows(&table_path)?,
+                table: Table::read_csv(&table_path)?,
+                runs: finished,
+                core_hours: core_hours(&campaign, &dir)?,
+                dir,
+            },
+        );
+    }
+    let mut entries: BTreeMap<&str, Entry> = BTreeMap::new();
+    let mut notes: Vec<String> = Vec::new();
+    let relative = |dir: &Path| {
+        dir.strip_prefix(&root)
+            .unwrap_or(dir)
+            .display()
+            .to_string()
+    };
+    if let Some(c) = done.get(FORCE_SCALES) {
+        let source = relative(&c.dir);
+        let mut add = |name, value: f64, stderr: f64, paper, about: &str| {
+            entries.insert(
+                name,
+                Entry {
+                    value,
+                    stderr,
+                    paper,
+                    runs: c.runs,
+                    core_hours: c.core_hours,
+                    about: about.to_string(),
+                    source: source.clone(),
+                },
+            );
+        };
+        match friction_deviation(c) {
+            Ok(mu) => {
+                add(
+                    "mu_i_max_rel_dev",
+                    mu.max_deviation,
+                    mu.max_deviation_stderr,
+                    None,
+                    &format!(
+                        "largest |μ/μ_ref(I) − 1| of {} g = 0, C₀ = 0 runs (bulk bins, ≥ {BULK_MARGIN} d from the walls), I from {:.3} to {:.3}; mean deviation {:+.4} ± {:.4}",
+                        mu.points.len(), mu.inertial_range.0, mu.inertial_range.1, mu.mean_deviation, mu.mean_deviation_stderr
+                    ),
+                );
+            }
+            Err(e) => notes.push(format!("μ(I): {e}")),
+        }
+        let two: Vec<&Row> = c.rows.iter().filter(|r| (r.size_ratio - 2.0).abs() < 1e-9).collect();
+        let no_gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z == 0.0).collect();
+        match jackknifed(&no_gravity, |rows| kinematic_slope(rows)) {
+            Some((slope, stderr, fit)) => {
+                add("f_k_R2", slope, stderr, Some(PAPER_F_K_R2), &format!(
+                    "slope of F_seg against (p/γ̇)(∂γ̇/∂z)V_i through the origin, {} g = 0 rows (fig. 4b); error a jackknife over cases (points' own {:.3}, from the scatter {:.3}, χ²/dof {:.2})",
+                    fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared));
+                if let Some((intercept, error)) = fit.intercept.zip(fit.intercept_stderr) {
+                    add("f_k_R2_intercept", intercept, error, Some(0.0),
+                        "intercept [N] of the same rows fitted with one (paper: zero)");
+                }
+                if let Some(collapse) = curvature_only_collapse(&no_gravity) {
+                    add("f_k_R2_curvature_only_chi2", collapse.0, 0.0, None, &format!(
+                        "χ²/dof of F_seg against (∂γ̇/∂z)V_i alone (no p/γ̇), against {:.2} with the kinematic scale: the failure to collapse of fig. 4a", collapse.1));
+                }
+            }
+            None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
+        }
+        if let Some((f_k, _, _)) = jackknifed(&no_gravity, |rows| kinematic_slope(rows)) {
+            let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
+            let f_k_error = entries.get("f_k_R2").map_or(0.0, |e| e.stderr);
+            match jackknifed(&gravity, |rows| gravity_slope(rows, f_k, f_k_error)) {
+                Some((slope, stderr, fit)) => add("f_g_R2", slope, stderr, Some(PAPER_F_G_R2), &format!(
+                    "slope of F_seg − f_k F_k against −(∂p/∂z)V_i through the origin, {} g > 0 rows (fig. 5b), f_k the g = 0 rows'; error a jackknife over cases (points' own {:.3}, from the scatter {:.3}, χ²/dof {:.2})",
+                    fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared)),
+                None => notes.push("f_g(2): too few g > 0 rows of R = 2 to fit".into()),
+            }
+        }
+    }
+    if let Some(c) = done.get(FLOWS) {
+        let rows: Vec<&Row> = c.rows.iter().filter(|r| r.predicted_r2_fit.is_finite() && r.force_error > 0.0).collect();
+        if !rows.is_empty() {
+            let agree = rows.iter().filter(|r| r.force.signum() == r.predicted_r2_fit.signum()).count();
+            let share = agree as f64 / rows.len() as f64;
+            let chi2 = rows.iter().map(|r| (r.force - r.predicted_r2_fit).powi(2) / (r.force_error.powi(2) + r.predicted_r2_fit_error.powi(2))).sum::<f64>() / rows.len() as f64;
+            let flows: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.flow.as_str()).collect();
+            entries.insert("fig6_sign_agreement", Entry {
+                value: share,
+                stderr: (share * (1.0 - share) / rows.len() as f64).sqrt(),
+                paper: Some(1.0),
+                runs: c.runs,
+                core_hours: c.core_hours,
+                about: format!("share of {} intruders ({}) whose measured F_seg has the sign of the R = 2 law's (f_g, f_k) = (2.28, 0.57) (fig. 6a); χ² per point against it {chi2:.2}", rows.len(), flows.into_iter().collect::<Vec<_>>().join(", ")),
+                source: relative(&c.dir),
+            });
+        }
+    }
+    if let Some(c) = done.get(CHUTE) {
+        match chute_crossings(&c.rows) {
+            Ok((measured, model)) => {
+                let about = format!(
+                    "R where the measured F_seg/(m_i g_z) crosses 1 (the rise-sink transition) in the chute at θ = 24°, interpolated between neighbouring R; all crossings measured: {}; the law's (eqs. 3.4-3.5 at the paper's fig. 10 conditions): {}",
+                    list(&measured.iter().map(|m| m.0).collect::<Vec<_>>()), list(&model));
+                // The large-R crossing: where large intruders turn from rising to sinking.
+                let paper = model.last().copied();
+                match measured.last() {
+                    Some(&(value, stderr)) => {
+                        entries.insert("chute_crossover_R", Entry { value, stderr, paper, runs: c.runs, core_hours: c.core_hours, about, source: relative(&c.dir) });
+                    }
+                    None => notes.push(format!("chute: no crossing of 1 measured: {about}")),
+                }
+            }
+            Err(e) => notes.push(format!("chute: {e}")),
+        }
+    }
+    if let Some(c) = done.get(COVERAGE) {
+        match coverage(&c.rows) {
+            Some((share, n)) => {
+                entries.insert("coverage_1sigma", Entry {
+                    value: share,
+                    stderr: (0.6827 * (1.0 - 0.6827) / n as f64).sqrt(),
+                    paper: Some(0.6827),
+                    runs: c.runs,
+                    core_hours: c.core_hours,
+                    about: format!("share of {n} replicas (seeds) whose F_seg is within its own 1σ of the pooled mean of the others (a true 1σ covers 68.3 %; the error given is the binomial spread at 68.3 %)"),
+                    source: relative(&c.dir),
+                });
+            }
+            None => notes.push("coverage: fewer than 3 replicas finished".into()),
+        }
+    }
+    let total_core_hours: f64 = done.values().map(|c| c.core_hours).sum();
+    let total_runs: usize = done.values().map(|c| c.runs).sum();
+    let results = json!({
+        "schema": "segforce-validation",
+        "schema_version": 1,
+        "segforce_version": env!("CARGO_PKG_VERSION"),
+        "quick": args.quick,
+        "runs": total_runs,
+        "core_hours": total_core_hours,
+        "entries": entries,
+        "liggghts": Value::Null,
+        "notes": notes,
+    });
+    std::fs::create_dir_all(&out)?;
+    segforce_samplers::write_atomically(
+        &out.join("results.json"),
+        format!("{}\n", serde_json::to_string_pretty(&results)?).as_bytes(),
+    )?;
+    let report = report(&entries, &done, &notes, &root, &out, args.quick)?;
+    segforce_samplers::write_atomically(&report_path, report.as_bytes())?;
+    println!("{}", report_path.display());
+    println!("{}", out.join("results.json").display());
+    Ok(())
+}
+
+fn list(values: &[f64]) -> String {
+    if values.is_empty() {
+        return "none".into();
+    }
+    values.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(", ")
+}
+
+/// A slope fitted on all rows, its error a jackknife over the cases (leave one case out),
+/// and the full fit; `None` when fewer than three cases fit.
+fn jackknifed(rows: &[&Row], fit: impl Fn(&[&Row]) -> Option<Slope>) -> Option<(f64, f64, Slope)> {
+    let all = fit(rows)?;
+    let mut cases: Vec<i64> = rows.iter().map(|r| r.case).collect();
+    cases.sort_unstable();
+    cases.dedup();
+    if cases.len() < 3 {
+        return None;
+    }
+    let leave_out: Vec<f64> = cases
+        .iter()
+        .filter_map(|&c| {
+            let kept: Vec<&Row> = rows.iter().copied().filter(|r| r.case != c).collect();
+            fit(&kept).map(|s| s.slope)
+        })
+        .collect();
+    let n = leave_out.len() as f64;
+    let mean = leave_out.iter().sum::<f64>() / n;
+    let variance = (n - 1.0) / n * leave_out.iter().map(|s| (s - mean).powi(2)).sum::<f64>();
+    Some((all.slope, variance.sqrt(), all))
+}
+
+fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
+    fits::slope_through_origin(rows.iter().map(|r| {
+        (r.kinematic_scale, r.kinematic_scale_error, r.force, r.force_error)
+    }))
+    .ok()
+}
+
+fn gravity_slope(rows: &[&Row], f_k: f64, f_k_error: f64) -> Option<Slope> {
+    fits::slope_through_origin(rows.iter().map(|r| {
+        let (ordinate, error) = r.gravity_ordinate(f_k, f_k_error);
+        (r.gravity_scale, r.gravity_scale_error, ordinate, error)
+    }))
+    .ok()
+}
+
+/// χ²/dof of F_seg against `(∂γ̇/∂z) V_i` alone and against the kinematic scale, on the same
+/// rows: the first has no p/γ̇ and fails to collapse runs of different P₀ and γ̇₀.
+fn curvature_only_collapse(rows: &[&Row]) -> Option<(f64, f64)> {
+    let with = kinematic_slope(rows)?;
+    let without = fits::slope_through_origin(rows.iter().map(|r| {
+        let scale = r.shear_rate_gradient * r.intruder_volume;
+        (scale, r.shear_rate_gradient_error * r.intruder_volume, r.force, r.force_error)
+    }))
+    .ok()?;
+    Some((without.reduced_chi_squared, with.reduced_chi_squared))
+}
+
+/// μ against the reference curve in the bulk of the g = 0, C₀ = 0 runs.
+struct FrictionDeviation {
+    /// Per run: (I, μ, deviation μ/μ_ref(I) − 1, its error).
+    points: Vec<(f64, f64, f64, f64)>,
+    max_deviation: f64,
+    max_deviation_stderr: f64,
+    mean_deviation: f64,
+    mean_deviation_stderr: f64,
+    inertial_range: (f64, f64),
+}
+
+fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
+    let law = MuIRheology::default();
+    let cases = c.table.require("case", &c.dir)?;
+    let gravity = c.table.require("gravity_z", &c.dir)?;
+    let curvature = c.table.floats("flow.normalized_curvature");
+    let mut runs: Vec<i64> = cases
+        .iter()
+        .zip(&gravity)
+        .enumerate()
+        .filter(|&(k, (_, &g))| g == 0.0 && curvature.as_ref().is_none_or(|c| c[k] == 0.0))
+        .map(|(_, (&case, _))| case as i64)
+        .collect();
+    runs.dedup();
+    let mut points = Vec::new();
+    for case in runs {
+        let run = find_case_dir(&c.dir, case)?;
+        let profiles = Table::read_csv(&run.join("profiles.csv"))?;
+        let summary: Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json"))?)?;
+        let info: Value = serde_json::from_str(&std::fs::read_to_string(run.join("run_info.json"))?)?;
+        let d = info["bed_diameter"].as_f64().context("run_info.json: bed_diameter")?;
+        let floor = info["bins"]["z_lo"].as_f64().context("run_info.json: bins.z_lo")?;
+        let lid = summary["global"]["lid_height"].as_f64().context("summary.json: global.lid_height")?;
+        let radius = 0.5 * d * info["size_ratio"].as_f64().unwrap_or(1.0);
+        let z_eq: Vec<f64> = summary["intruders"].as_array().map_or(Vec::new(), |a| a.iter().filter_map(|i| i["z_eq"].as_f64()).collect());
+        let column = |name: &str| profiles.require(name, &run.join("profiles.csv"));
+        let (z, mu, mu_err, i, i_err) = (column("z")?, column("friction")?, column("friction_stderr")?, column("inertial_number")?, column("inertial_number_stderr")?);
+        let bulk: Vec<usize> = (0..z.len())
+            .filter(|&k| {
+                let height = z[k] - floor;
+                height >= BULK_MARGIN * d
+                    && height <= lid - BULK_MARGIN * d
+                    && z_eq.iter().all(|&e| (z[k] - e).abs() > radius + d)
+                    && mu[k].is_finite() && i[k].is_finite() && mu_err[k] > 0.0
+            })
+            .collect();
+        if bulk.is_empty() {
+            continue;
+        }
+        // The bins of a uniform shear share its fluctuations: their mean's error is the
+        // bins' own, not that over √n.
+        let n = bulk.len() as f64;
+        let mean = |v: &[f64]| bulk.iter().map(|&k| v[k]).sum::<f64>() / n;
+        let (mu_mean, i_mean, mu_error, i_error) = (mean(&mu), mean(&i), mean(&mu_err), mean(&i_err));
+        let reference = law.friction(i_mean);
+        let slope = (law.friction(i_mean * 1.001) - law.friction(i_mean * 0.999)) / (0.002 * i_mean);
+        let deviation = mu_mean / reference - 1.0;
+        let error = mu_error.hypot(slope * i_error) / reference;
+        points.push((i_mean, mu_mean, deviation, error));
+    }
+    if points.is_empty() {
+        bail!("no bulk bins in the g = 0, C₀ = 0 runs");
+    }
+    let worst = points.iter().max_by(|a, b| a.2.abs().total_cmp(&b.2.abs())).expect("points");
+    let weights: f64 = points.iter().map(|p| p.3.powi(-2)).sum();
+    let mean_deviation = points.iter().map(|p| p.2 * p.3.powi(-2)).sum::<f64>() / weights;
+    let (lo, hi) = points.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
+    Ok(FrictionDeviation {
+        max_deviation: worst.2.abs(),
+        max_deviation_stderr: worst.3,
+        mean_deviation,
+        mean_deviation_stderr: weights.powf(-0.5),
+        inertial_range: (lo, hi),
+        points,
+    })
+}
+
+/// The run directory of case number `case` in a campaign directory.
+fn find_case_dir(dir: &Path, case: i64) -> Result<PathBuf> {
+    let cases = segforce_campaign::read_cases(dir)?;
+    let found = cases.get(usize::try_from(case).unwrap_or(usize::MAX)).with_context(|| format!("{}: no case {case}", dir.display()))?;
+    Ok(found.dir(dir))
+}
+
+/// The measured crossings of F_seg/(m_i g_z) = 1 over R, each with its error from the
+/// errors of its two neighbours, and the law's crossings at the paper's chute conditions.
+fn chute_crossings(rows: &[Row]) -> Result<(Vec<(f64, f64)>, Vec<f64>)> {
+    let mut points: Vec<(f64, f64, f64)> = rows
+        .iter()
+        .filter(|r| r.weight > 0.0 && r.force_error > 0.0)
+        .map(|r| (r.size_ratio, r.force / r.weight, r.force_error / r.weight))
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if points.len() < 2 {
+        bail!("fewer than two size ratios measured");
+    }
+    let mut crossings = Vec::new();
+    for pair in points.windows(2) {
+        let ((r0, y0, e0), (r1, y1, e1)) = (pair[0], pair[1]);
+        if (y0 - 1.0) * (y1 - 1.0) < 0.0 {
+            let t = (1.0 - y0) / (y1 - y0);
+            let r = r0 + t * (r1 - r0);
+            // dR/dy at each end of the linear interpolation.
+            let slope = (r1 - r0) / (y1 - y0);
+            let error = slope.abs() * ((1.0 - t) * e0).hypot(t * e1);
+            crossings.push((r, error));
+        }
+    }
+    let conditions: LocalConditions = PaperFlow::InclinedChute24Deg.conditions();
+    let grid: Vec<f64> = (0..=780).map(|k| 0.2 + 0.01 * k as f64).collect();
+    let model = segforce_model::rise_sink_transitions(&Coefficients::jing2021(), &conditions, 1.0, &grid)?;
+    Ok((crossings, model))
+}
+
+/// The share of replicas whose F_seg lies within its own 1σ of the weighted mean of the
+/// other replicas; and how many replicas.
+fn coverage(rows: &[Row]) -> Option<(f64, usize)> {
+    let replicas: Vec<(f64, f64)> = rows.iter().filter(|r| r.force_error > 0.0).map(|r| (r.force, r.force_error)).collect();
+    if replicas.len() < 3 {
+        return None;
+    }
+    let covered = (0..replicas.len())
+        .filter(|&k| {
+            let (sum, weights) = replicas.iter().enumerate().filter(|&(j, _)| j != k).fold((0.0, 0.0), |(s, w), (_, &(f, e))| (s + f / (e * e), w + 1.0 / (e * e)));
+            let others = sum / weights;
+            (replicas[k].0 - others).abs() <= replicas[k].1
+        })
+        .count();
+    Some((covered as f64 / replicas.len() as f64, replicas.len()))
+}
+
+fn report(
+    entries: &BTreeMap<&str, Entry>,
+    done: &BTreeMap<&str, Done>,
+    notes: &[String],
+    root: &Path,
+    out: &Path,
+    quick: bool,
+) -> Result<String> {
+    let mut md = String::new();
+    writeln!(md, "# Validation: the study's headline numbers from segforce's own runs\n")?;
+    writeln!(md, "Generated by `segforce validate{}` (segforce {}); do not edit: the prose that is not generated comes from `validation/notes.md`. Every number below comes from the run directories under `{}`, one per case, whose summaries and profiles are committed.\n",
+        if quick { " --quick" } else { "" }, env!("CARGO_PKG_VERSION"), out.strip_prefix(root).unwrap_or(out).display())?;
+    if quick {
+        writeln!(md, "**This is the smoke version**: tiny beds and phases of a few hundredths of a second. Its numbers check the path, not the physics.\n")?;
+    }
+    writeln!(md, "| quantity | paper | segforce ± 1σ | runs | core-hours | from |")?;
+    writeln!(md, "|---|---|---|---|---|---|")?;
+    for (name, e) in entries {
+        let paper = e.paper.map_or("—".to_string(), |p| format!("{p:.3}"));
+        writeln!(md, "| `{name}` | {paper} | {:.4} ± {:.4} | {} | {:.2} | `{}` |", e.value, e.stderr, e.runs, e.core_hours, e.source)?;
+    }
+    writeln!(md)?;
+    for (name, e) in entries {
+        writeln!(md, "- `{name}`: {}.", e.about)?;
+    }
+    if !notes.is_empty() {
+        writeln!(md, "\nNot measured (yet):\n")?;
+        for note in notes {
+            writeln!(md, "- {note}")?;
+        }
+    }
+    writeln!(md, "\n## Figures\n")?;
+    for (name, c) in done {
+        let figures = c.dir.join("figures");
+        let mut pngs: Vec<PathBuf> = std::fs::read_dir(&figures)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "png")).collect();
+        pngs.sort();
+        writeln!(md, "### {name} ({} runs, {:.2} core-hours)\n", c.runs, c.core_hours)?;
+        for png in pngs {
+            let at = png.strip_prefix(root).unwrap_or(&png).display().to_string();
+            writeln!(md, "![{at}]({at})")?;
+        }
+        writeln!(md, "\nRedo: `segforce validate --only {name}{}`; the table: `{}/results.csv`.\n", if quick { " --quick" } else { "" }, c.dir.strip_prefix(root).unwrap_or(&c.dir).display())?;
+    }
+    let notes_file = root.join("validation/notes.md");
+    if !quick && notes_file.exists() {
+        md.push_str(&std::fs::read_to_string(&notes_file)?);
+    }
+    Ok(md)
+}
