@@ -533,6 +533,9 @@ mod tests {
             inertial_number: 0.1,
             friction: 0.4,
             weight: 0.01,
+            intruder_volume: 5.2e-7,
+            shear_rate_gradient: f64::NAN,
+            shear_rate_gradient_error: f64::NAN,
         }
     }
 

@@ -18,7 +18,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Row, Slope};
-use segforce_campaign::{collect, core_hours, Campaign, CaseState, COLLECTED};
+use segforce_campaign::{collect, core_hours, cpu_seconds, Campaign, CaseState, COLLECTED};
 use segforce_model::rheology::MuIRheology;
 use segforce_model::{Coefficients, LocalConditions, PaperFlow};
 use serde::Serialize;
@@ -83,6 +83,23 @@ struct Done {
     table: Table,
     runs: usize,
     core_hours: f64,
+    /// By case number: what each case cost [core-hours].
+    case_core_hours: Vec<f64>,
+}
+
+impl Done {
+    /// How many of the cases numbered `cases` an entry rests on, and their core-hours.
+    fn usage(&self, cases: impl Iterator<Item = i64>) -> (usize, f64) {
+        let mut cases: Vec<i64> = cases.collect();
+        cases.sort_unstable();
+        cases.dedup();
+        let hours = cases
+            .iter()
+            .filter_map(|&c| usize::try_from(c).ok())
+            .filter_map(|c| self.case_core_hours.get(c))
+            .sum();
+        (cases.len(), hours)
+    }
 }
 
 pub fn run(args: ValidateArgs) -> Result<()> {
@@ -100,7 +117,10 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     }
     for name in &args.only {
         if !CAMPAIGNS.contains(&name.as_str()) {
-            bail!("--only {name}: not a validation campaign ({})", CAMPAIGNS.join(", "));
+            bail!(
+                "--only {name}: not a validation campaign ({})",
+                CAMPAIGNS.join(", ")
+            );
         }
     }
     let (out, report_path) = match (&args.output, args.quick) {
@@ -118,7 +138,11 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         let dir = out.join(name);
         let selected = args.only.is_empty() || args.only.iter().any(|o| o == name);
         if selected && !args.report_only {
-            eprintln!("validate: {name} ({} cases) in {}", campaign.cases.len(), dir.display());
+            eprintln!(
+                "validate: {name} ({} cases) in {}",
+                campaign.cases.len(),
+                dir.display()
+            );
             crate::campaign::run_cases(&campaign, &dir, args.jobs)?;
         }
         let finished = campaign
@@ -142,29 +166,30 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                 table: Table::read_csv(&table_path)?,
                 runs: finished,
                 core_hours: core_hours(&campaign, &dir)?,
+                case_core_hours: campaign
+                    .cases
+                    .iter()
+                    .map(|case| Ok(cpu_seconds(&case.file(&dir, "cost"))? / 3600.0))
+                    .collect::<Result<_>>()?,
                 dir,
             },
         );
     }
     let mut entries: BTreeMap<&str, Entry> = BTreeMap::new();
     let mut notes: Vec<String> = Vec::new();
-    let relative = |dir: &Path| {
-        dir.strip_prefix(&root)
-            .unwrap_or(dir)
-            .display()
-            .to_string()
-    };
+    let relative = |dir: &Path| dir.strip_prefix(&root).unwrap_or(dir).display().to_string();
     if let Some(c) = done.get(FORCE_SCALES) {
         let source = relative(&c.dir);
-        let mut add = |name, value: f64, stderr: f64, paper, about: &str| {
+        let mut add = |name, value: f64, stderr: f64, paper, about: &str, cases: &[i64]| {
+            let (runs, core_hours) = c.usage(cases.iter().copied());
             entries.insert(
                 name,
                 Entry {
                     value,
                     stderr,
                     paper,
-                    runs: c.runs,
-                    core_hours: c.core_hours,
+                    runs,
+                    core_hours,
                     about: about.to_string(),
                     source: source.clone(),
                 },
@@ -181,46 +206,74 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                         "largest |μ/μ_ref(I) − 1| of {} g = 0, C₀ = 0 runs (bulk bins, ≥ {BULK_MARGIN} d from the walls), I from {:.3} to {:.3}; mean deviation {:+.4} ± {:.4}",
                         mu.points.len(), mu.inertial_range.0, mu.inertial_range.1, mu.mean_deviation, mu.mean_deviation_stderr
                     ),
+                    &mu.cases,
                 );
             }
             Err(e) => notes.push(format!("μ(I): {e}")),
         }
-        let two: Vec<&Row> = c.rows.iter().filter(|r| (r.size_ratio - 2.0).abs() < 1e-9).collect();
+        let two: Vec<&Row> = c
+            .rows
+            .iter()
+            .filter(|r| (r.size_ratio - 2.0).abs() < 1e-9)
+            .collect();
         let no_gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z == 0.0).collect();
-        match jackknifed(&no_gravity, |rows| kinematic_slope(rows)) {
+        let kinematic = jackknifed(&no_gravity, kinematic_slope);
+        let no_gravity_cases: Vec<i64> = no_gravity.iter().map(|r| r.case).collect();
+        match &kinematic {
             Some((slope, stderr, fit)) => {
-                add("f_k_R2", slope, stderr, Some(PAPER_F_K_R2), &format!(
+                add("f_k_R2", *slope, *stderr, Some(PAPER_F_K_R2), &format!(
                     "slope of F_seg against (p/γ̇)(∂γ̇/∂z)V_i through the origin, {} g = 0 rows (fig. 4b); error a jackknife over cases (points' own {:.3}, from the scatter {:.3}, χ²/dof {:.2})",
-                    fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared));
+                    fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared), &no_gravity_cases);
                 if let Some((intercept, error)) = fit.intercept.zip(fit.intercept_stderr) {
-                    add("f_k_R2_intercept", intercept, error, Some(0.0),
-                        "intercept [N] of the same rows fitted with one (paper: zero)");
+                    add(
+                        "f_k_R2_intercept",
+                        intercept,
+                        error,
+                        Some(0.0),
+                        "intercept [N] of the same rows fitted with one (paper: zero)",
+                        &no_gravity_cases,
+                    );
                 }
                 if let Some(collapse) = curvature_only_collapse(&no_gravity) {
                     add("f_k_R2_curvature_only_chi2", collapse.0, 0.0, None, &format!(
-                        "χ²/dof of F_seg against (∂γ̇/∂z)V_i alone (no p/γ̇), against {:.2} with the kinematic scale: the failure to collapse of fig. 4a", collapse.1));
+                        "χ²/dof of F_seg against (∂γ̇/∂z)V_i alone (no p/γ̇), against {:.2} with the kinematic scale: the failure to collapse of fig. 4a", collapse.1), &no_gravity_cases);
                 }
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
-        if let Some((f_k, _, _)) = jackknifed(&no_gravity, |rows| kinematic_slope(rows)) {
+        if let Some((f_k, f_k_error, _)) = kinematic {
             let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
-            let f_k_error = entries.get("f_k_R2").map_or(0.0, |e| e.stderr);
             match jackknifed(&gravity, |rows| gravity_slope(rows, f_k, f_k_error)) {
                 Some((slope, stderr, fit)) => add("f_g_R2", slope, stderr, Some(PAPER_F_G_R2), &format!(
                     "slope of F_seg − f_k F_k against −(∂p/∂z)V_i through the origin, {} g > 0 rows (fig. 5b), f_k the g = 0 rows'; error a jackknife over cases (points' own {:.3}, from the scatter {:.3}, χ²/dof {:.2})",
-                    fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared)),
+                    fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared),
+                    &two.iter().map(|r| r.case).collect::<Vec<_>>()),
                 None => notes.push("f_g(2): too few g > 0 rows of R = 2 to fit".into()),
             }
         }
     }
     if let Some(c) = done.get(FLOWS) {
-        let rows: Vec<&Row> = c.rows.iter().filter(|r| r.predicted_r2_fit.is_finite() && r.force_error > 0.0).collect();
+        let rows: Vec<&Row> = c
+            .rows
+            .iter()
+            .filter(|r| r.predicted_r2_fit.is_finite() && r.force_error > 0.0)
+            .collect();
         if !rows.is_empty() {
-            let agree = rows.iter().filter(|r| r.force.signum() == r.predicted_r2_fit.signum()).count();
+            let agree = rows
+                .iter()
+                .filter(|r| r.force.signum() == r.predicted_r2_fit.signum())
+                .count();
             let share = agree as f64 / rows.len() as f64;
-            let chi2 = rows.iter().map(|r| (r.force - r.predicted_r2_fit).powi(2) / (r.force_error.powi(2) + r.predicted_r2_fit_error.powi(2))).sum::<f64>() / rows.len() as f64;
-            let flows: std::collections::BTreeSet<&str> = rows.iter().map(|r| r.flow.as_str()).collect();
+            let chi2 = rows
+                .iter()
+                .map(|r| {
+                    (r.force - r.predicted_r2_fit).powi(2)
+                        / (r.force_error.powi(2) + r.predicted_r2_fit_error.powi(2))
+                })
+                .sum::<f64>()
+                / rows.len() as f64;
+            let flows: std::collections::BTreeSet<&str> =
+                rows.iter().map(|r| r.flow.as_str()).collect();
             entries.insert("fig6_sign_agreement", Entry {
                 value: share,
                 stderr: (share * (1.0 - share) / rows.len() as f64).sqrt(),
@@ -242,7 +295,18 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                 let paper = model.last().copied();
                 match measured.last() {
                     Some(&(value, stderr)) => {
-                        entries.insert("chute_crossover_R", Entry { value, stderr, paper, runs: c.runs, core_hours: c.core_hours, about, source: relative(&c.dir) });
+                        entries.insert(
+                            "chute_crossover_R",
+                            Entry {
+                                value,
+                                stderr,
+                                paper,
+                                runs: c.runs,
+                                core_hours: c.core_hours,
+                                about,
+                                source: relative(&c.dir),
+                            },
+                        );
                     }
                     None => notes.push(format!("chute: no crossing of 1 measured: {about}")),
                 }
@@ -295,7 +359,11 @@ fn list(values: &[f64]) -> String {
     if values.is_empty() {
         return "none".into();
     }
-    values.iter().map(|v| format!("{v:.2}")).collect::<Vec<_>>().join(", ")
+    values
+        .iter()
+        .map(|v| format!("{v:.2}"))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// A slope fitted on all rows, its error a jackknife over the cases (leave one case out),
@@ -323,7 +391,12 @@ fn jackknifed(rows: &[&Row], fit: impl Fn(&[&Row]) -> Option<Slope>) -> Option<(
 
 fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
     fits::slope_through_origin(rows.iter().map(|r| {
-        (r.kinematic_scale, r.kinematic_scale_error, r.force, r.force_error)
+        (
+            r.kinematic_scale,
+            r.kinematic_scale_error,
+            r.force,
+            r.force_error,
+        )
     }))
     .ok()
 }
@@ -342,7 +415,12 @@ fn curvature_only_collapse(rows: &[&Row]) -> Option<(f64, f64)> {
     let with = kinematic_slope(rows)?;
     let without = fits::slope_through_origin(rows.iter().map(|r| {
         let scale = r.shear_rate_gradient * r.intruder_volume;
-        (scale, r.shear_rate_gradient_error * r.intruder_volume, r.force, r.force_error)
+        (
+            scale,
+            r.shear_rate_gradient_error * r.intruder_volume,
+            r.force,
+            r.force_error,
+        )
     }))
     .ok()?;
     Some((without.reduced_chi_squared, with.reduced_chi_squared))
@@ -352,6 +430,8 @@ fn curvature_only_collapse(rows: &[&Row]) -> Option<(f64, f64)> {
 struct FrictionDeviation {
     /// Per run: (I, μ, deviation μ/μ_ref(I) − 1, its error).
     points: Vec<(f64, f64, f64, f64)>,
+    /// The runs' case numbers.
+    cases: Vec<i64>,
     max_deviation: f64,
     max_deviation_stderr: f64,
     mean_deviation: f64,
@@ -372,26 +452,44 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
         .map(|(_, (&case, _))| case as i64)
         .collect();
     runs.dedup();
-    let mut points = Vec::new();
+    let (mut points, mut used) = (Vec::new(), Vec::new());
     for case in runs {
         let run = find_case_dir(&c.dir, case)?;
         let profiles = Table::read_csv(&run.join("profiles.csv"))?;
-        let summary: Value = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json"))?)?;
-        let info: Value = serde_json::from_str(&std::fs::read_to_string(run.join("run_info.json"))?)?;
-        let d = info["bed_diameter"].as_f64().context("run_info.json: bed_diameter")?;
-        let floor = info["bins"]["z_lo"].as_f64().context("run_info.json: bins.z_lo")?;
-        let lid = summary["global"]["lid_height"].as_f64().context("summary.json: global.lid_height")?;
+        let summary: Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("summary.json"))?)?;
+        let info: Value =
+            serde_json::from_str(&std::fs::read_to_string(run.join("run_info.json"))?)?;
+        let d = info["bed_diameter"]
+            .as_f64()
+            .context("run_info.json: bed_diameter")?;
+        let floor = info["bins"]["z_lo"]
+            .as_f64()
+            .context("run_info.json: bins.z_lo")?;
+        let lid = summary["global"]["lid_height"]
+            .as_f64()
+            .context("summary.json: global.lid_height")?;
         let radius = 0.5 * d * info["size_ratio"].as_f64().unwrap_or(1.0);
-        let z_eq: Vec<f64> = summary["intruders"].as_array().map_or(Vec::new(), |a| a.iter().filter_map(|i| i["z_eq"].as_f64()).collect());
+        let z_eq: Vec<f64> = summary["intruders"].as_array().map_or(Vec::new(), |a| {
+            a.iter().filter_map(|i| i["z_eq"].as_f64()).collect()
+        });
         let column = |name: &str| profiles.require(name, &run.join("profiles.csv"));
-        let (z, mu, mu_err, i, i_err) = (column("z")?, column("friction")?, column("friction_stderr")?, column("inertial_number")?, column("inertial_number_stderr")?);
+        let (z, mu, mu_err, i, i_err) = (
+            column("z")?,
+            column("friction")?,
+            column("friction_stderr")?,
+            column("inertial_number")?,
+            column("inertial_number_stderr")?,
+        );
         let bulk: Vec<usize> = (0..z.len())
             .filter(|&k| {
                 let height = z[k] - floor;
                 height >= BULK_MARGIN * d
                     && height <= lid - BULK_MARGIN * d
                     && z_eq.iter().all(|&e| (z[k] - e).abs() > radius + d)
-                    && mu[k].is_finite() && i[k].is_finite() && mu_err[k] > 0.0
+                    && mu[k].is_finite()
+                    && i[k].is_finite()
+                    && mu_err[k] > 0.0
             })
             .collect();
         if bulk.is_empty() {
@@ -401,20 +499,28 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
         // bins' own, not that over √n.
         let n = bulk.len() as f64;
         let mean = |v: &[f64]| bulk.iter().map(|&k| v[k]).sum::<f64>() / n;
-        let (mu_mean, i_mean, mu_error, i_error) = (mean(&mu), mean(&i), mean(&mu_err), mean(&i_err));
+        let (mu_mean, i_mean, mu_error, i_error) =
+            (mean(&mu), mean(&i), mean(&mu_err), mean(&i_err));
         let reference = law.friction(i_mean);
-        let slope = (law.friction(i_mean * 1.001) - law.friction(i_mean * 0.999)) / (0.002 * i_mean);
+        let slope =
+            (law.friction(i_mean * 1.001) - law.friction(i_mean * 0.999)) / (0.002 * i_mean);
         let deviation = mu_mean / reference - 1.0;
         let error = mu_error.hypot(slope * i_error) / reference;
         points.push((i_mean, mu_mean, deviation, error));
+        used.push(case);
     }
     if points.is_empty() {
         bail!("no bulk bins in the g = 0, C₀ = 0 runs");
     }
-    let worst = points.iter().max_by(|a, b| a.2.abs().total_cmp(&b.2.abs())).expect("points");
+    let worst = points
+        .iter()
+        .max_by(|a, b| a.2.abs().total_cmp(&b.2.abs()))
+        .expect("points");
     let weights: f64 = points.iter().map(|p| p.3.powi(-2)).sum();
     let mean_deviation = points.iter().map(|p| p.2 * p.3.powi(-2)).sum::<f64>() / weights;
-    let (lo, hi) = points.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| (lo.min(p.0), hi.max(p.0)));
+    let (lo, hi) = points.iter().fold((f64::INFINITY, 0.0_f64), |(lo, hi), p| {
+        (lo.min(p.0), hi.max(p.0))
+    });
     Ok(FrictionDeviation {
         max_deviation: worst.2.abs(),
         max_deviation_stderr: worst.3,
@@ -422,19 +528,25 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
         mean_deviation_stderr: weights.powf(-0.5),
         inertial_range: (lo, hi),
         points,
+        cases: used,
     })
 }
 
 /// The run directory of case number `case` in a campaign directory.
 fn find_case_dir(dir: &Path, case: i64) -> Result<PathBuf> {
     let cases = segforce_campaign::read_cases(dir)?;
-    let found = cases.get(usize::try_from(case).unwrap_or(usize::MAX)).with_context(|| format!("{}: no case {case}", dir.display()))?;
+    let found = cases
+        .get(usize::try_from(case).unwrap_or(usize::MAX))
+        .with_context(|| format!("{}: no case {case}", dir.display()))?;
     Ok(found.dir(dir))
 }
 
 /// The measured crossings of F_seg/(m_i g_z) = 1 over R, each with its error from the
 /// errors of its two neighbours, and the law's crossings at the paper's chute conditions.
-fn chute_crossings(rows: &[Row]) -> Result<(Vec<(f64, f64)>, Vec<f64>)> {
+/// A measured R with its error.
+type Measured = (f64, f64);
+
+fn chute_crossings(rows: &[Row]) -> Result<(Vec<Measured>, Vec<f64>)> {
     let mut points: Vec<(f64, f64, f64)> = rows
         .iter()
         .filter(|r| r.weight > 0.0 && r.force_error > 0.0)
@@ -458,20 +570,31 @@ fn chute_crossings(rows: &[Row]) -> Result<(Vec<(f64, f64)>, Vec<f64>)> {
     }
     let conditions: LocalConditions = PaperFlow::InclinedChute24Deg.conditions();
     let grid: Vec<f64> = (0..=780).map(|k| 0.2 + 0.01 * k as f64).collect();
-    let model = segforce_model::rise_sink_transitions(&Coefficients::jing2021(), &conditions, 1.0, &grid)?;
+    let model =
+        segforce_model::rise_sink_transitions(&Coefficients::jing2021(), &conditions, 1.0, &grid)?;
     Ok((crossings, model))
 }
 
 /// The share of replicas whose F_seg lies within its own 1σ of the weighted mean of the
 /// other replicas; and how many replicas.
 fn coverage(rows: &[Row]) -> Option<(f64, usize)> {
-    let replicas: Vec<(f64, f64)> = rows.iter().filter(|r| r.force_error > 0.0).map(|r| (r.force, r.force_error)).collect();
+    let replicas: Vec<(f64, f64)> = rows
+        .iter()
+        .filter(|r| r.force_error > 0.0)
+        .map(|r| (r.force, r.force_error))
+        .collect();
     if replicas.len() < 3 {
         return None;
     }
     let covered = (0..replicas.len())
         .filter(|&k| {
-            let (sum, weights) = replicas.iter().enumerate().filter(|&(j, _)| j != k).fold((0.0, 0.0), |(s, w), (_, &(f, e))| (s + f / (e * e), w + 1.0 / (e * e)));
+            let (sum, weights) = replicas
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != k)
+                .fold((0.0, 0.0), |(s, w), (_, &(f, e))| {
+                    (s + f / (e * e), w + 1.0 / (e * e))
+                });
             let others = sum / weights;
             (replicas[k].0 - others).abs() <= replicas[k].1
         })
@@ -488,17 +611,27 @@ fn report(
     quick: bool,
 ) -> Result<String> {
     let mut md = String::new();
-    writeln!(md, "# Validation: the study's headline numbers from segforce's own runs\n")?;
+    writeln!(
+        md,
+        "# Validation: the study's headline numbers from segforce's own runs\n"
+    )?;
     writeln!(md, "Generated by `segforce validate{}` (segforce {}); do not edit: the prose that is not generated comes from `validation/notes.md`. Every number below comes from the run directories under `{}`, one per case, whose summaries and profiles are committed.\n",
         if quick { " --quick" } else { "" }, env!("CARGO_PKG_VERSION"), out.strip_prefix(root).unwrap_or(out).display())?;
     if quick {
         writeln!(md, "**This is the smoke version**: tiny beds and phases of a few hundredths of a second. Its numbers check the path, not the physics.\n")?;
     }
-    writeln!(md, "| quantity | paper | segforce ± 1σ | runs | core-hours | from |")?;
+    writeln!(
+        md,
+        "| quantity | paper | segforce ± 1σ | runs | core-hours | from |"
+    )?;
     writeln!(md, "|---|---|---|---|---|---|")?;
     for (name, e) in entries {
         let paper = e.paper.map_or("—".to_string(), |p| format!("{p:.3}"));
-        writeln!(md, "| `{name}` | {paper} | {:.4} ± {:.4} | {} | {:.2} | `{}` |", e.value, e.stderr, e.runs, e.core_hours, e.source)?;
+        writeln!(
+            md,
+            "| `{name}` | {paper} | {:.4} ± {:.4} | {} | {:.2} | `{}` |",
+            e.value, e.stderr, e.runs, e.core_hours, e.source
+        )?;
     }
     writeln!(md)?;
     for (name, e) in entries {
@@ -513,18 +646,142 @@ fn report(
     writeln!(md, "\n## Figures\n")?;
     for (name, c) in done {
         let figures = c.dir.join("figures");
-        let mut pngs: Vec<PathBuf> = std::fs::read_dir(&figures)?.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "png")).collect();
+        let mut pngs: Vec<PathBuf> = std::fs::read_dir(&figures)?
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "png"))
+            .collect();
         pngs.sort();
-        writeln!(md, "### {name} ({} runs, {:.2} core-hours)\n", c.runs, c.core_hours)?;
+        writeln!(
+            md,
+            "### {name} ({} runs, {:.2} core-hours)\n",
+            c.runs, c.core_hours
+        )?;
         for png in pngs {
             let at = png.strip_prefix(root).unwrap_or(&png).display().to_string();
             writeln!(md, "![{at}]({at})")?;
         }
-        writeln!(md, "\nRedo: `segforce validate --only {name}{}`; the table: `{}/results.csv`.\n", if quick { " --quick" } else { "" }, c.dir.strip_prefix(root).unwrap_or(&c.dir).display())?;
+        writeln!(
+            md,
+            "\nRedo: `segforce validate --only {name}{}`; the table: `{}/results.csv`.\n",
+            if quick { " --quick" } else { "" },
+            c.dir.strip_prefix(root).unwrap_or(&c.dir).display()
+        )?;
     }
     let notes_file = root.join("validation/notes.md");
     if !quick && notes_file.exists() {
         md.push_str(&std::fs::read_to_string(&notes_file)?);
     }
     Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(case: i64, size_ratio: f64, force: f64, force_error: f64, weight: f64) -> Row {
+        Row {
+            case,
+            flow: "chute".into(),
+            size_ratio,
+            gravity_z: 9.81,
+            force,
+            force_error,
+            gravity_scale: 1.0,
+            gravity_scale_error: 0.0,
+            kinematic_scale: 0.0,
+            kinematic_scale_error: 0.0,
+            predicted: f64::NAN,
+            predicted_error: f64::NAN,
+            predicted_r2_fit: f64::NAN,
+            predicted_r2_fit_error: f64::NAN,
+            inertial_number: 0.1,
+            friction: 0.4,
+            weight,
+            intruder_volume: 1.0,
+            shear_rate_gradient: 0.0,
+            shear_rate_gradient_error: 0.0,
+        }
+    }
+
+    /// F_seg/(m g) = 2 − R/2 on a grid: the crossing at R = 2 comes back exactly, its error
+    /// from the neighbours' errors, and the law's crossings are the model's.
+    #[test]
+    fn a_linear_ratio_crosses_one_where_it_should() {
+        let rows: Vec<Row> = [1.0, 1.5, 2.5, 3.0]
+            .iter()
+            .enumerate()
+            .map(|(k, &r)| row(k as i64, r, 2.0 - r / 2.0, 0.1, 1.0))
+            .collect();
+        let (measured, model) = chute_crossings(&rows).unwrap();
+        assert_eq!(measured.len(), 1);
+        assert!((measured[0].0 - 2.0).abs() < 1e-12);
+        // Halfway between 1.5 and 2.5, dR/dy = −2: 2 × 0.1 × √(0.5² + 0.5²).
+        assert!((measured[0].1 - 2.0 * 0.1 * 0.5_f64.sqrt()).abs() < 1e-12);
+        assert_eq!(model.len(), 2, "{model:?}");
+    }
+
+    /// Replicas of one Gaussian with honest errors: about 68 % lie within 1σ of the others;
+    /// with errors half the true spread, far fewer.
+    #[test]
+    fn coverage_is_near_68_percent_for_honest_errors_only() {
+        let draws: Vec<f64> = (0..400)
+            .map(|k| {
+                // A deterministic normal sample: the inverse error function of a regular grid.
+                let p = (k as f64 + 0.5) / 400.0;
+                std::f64::consts::SQRT_2 * inverse_erf(2.0 * p - 1.0)
+            })
+            .collect();
+        let honest: Vec<Row> = draws
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| row(k as i64, 2.0, x, 1.0, 1.0))
+            .collect();
+        let (share, n) = coverage(&honest).unwrap();
+        assert_eq!(n, 400);
+        assert!((share - 0.6827).abs() < 0.02, "{share}");
+        let optimistic: Vec<Row> = draws
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| row(k as i64, 2.0, x, 0.5, 1.0))
+            .collect();
+        assert!(coverage(&optimistic).unwrap().0 < 0.45);
+    }
+
+    fn inverse_erf(y: f64) -> f64 {
+        // Bisection on libm's erf: exact enough for a test's sample.
+        let (mut lo, mut hi) = (-6.0, 6.0);
+        for _ in 0..100 {
+            let mid = 0.5 * (lo + hi);
+            if libm::erf(mid) < y {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// The jackknife over cases of a slope through independent points equals the fit's own
+    /// error within its sampling spread; rows that share a case count once.
+    #[test]
+    fn the_jackknife_error_matches_independent_points() {
+        let rows: Vec<Row> = (0..200)
+            .map(|k| {
+                let x = 1.0 + (k % 10) as f64;
+                let p = (k as f64 + 0.5) / 200.0;
+                let noise = std::f64::consts::SQRT_2 * inverse_erf(2.0 * ((p * 7.3) % 1.0) - 1.0);
+                let mut r = row(k, 2.0, 0.5 * x + 0.1 * noise, 0.1, 1.0);
+                r.kinematic_scale = x;
+                r
+            })
+            .collect();
+        let refs: Vec<&Row> = rows.iter().collect();
+        let (slope, jackknife, fit) = jackknifed(&refs, kinematic_slope).unwrap();
+        assert!((slope - 0.5).abs() < 4.0 * fit.stderr);
+        assert!(
+            (jackknife / fit.stderr - 1.0).abs() < 0.25,
+            "{jackknife} vs {}",
+            fit.stderr
+        );
+    }
 }
