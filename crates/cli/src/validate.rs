@@ -323,7 +323,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                     paper: Some(0.6827),
                     runs: c.runs,
                     core_hours: c.core_hours,
-                    about: format!("share of {n} replicas (seeds) whose F_seg is within its own 1σ of the pooled mean of the others (a true 1σ covers 68.3 %; the error given is the binomial spread at 68.3 %)"),
+                    about: format!("share of {n} replicas (seeds) whose F_seg is within its own 1σ of the pooled mean of the others; honest errors cover 68.3 % of a true value, and {:.1} % of the others' mean for {n} replicas of equal errors (the others' mean has its own error); the error given is the binomial spread at 68.3 %", 100.0 * expected_coverage(n)),
                     source: relative(&c.dir),
                 });
             }
@@ -573,6 +573,13 @@ fn chute_crossings(rows: &[Row]) -> Result<(Vec<Measured>, Vec<f64>)> {
     let model =
         segforce_model::rise_sink_transitions(&Coefficients::jing2021(), &conditions, 1.0, &grid)?;
     Ok((crossings, model))
+}
+
+/// The share of `n` replicas of equal, honest errors σ within σ of the mean of the others:
+/// their difference has the standard deviation σ √(1 + 1/(n − 1)).
+fn expected_coverage(n: usize) -> f64 {
+    let reach = 1.0 / (1.0 + 1.0 / (n as f64 - 1.0)).sqrt();
+    libm::erf(reach / std::f64::consts::SQRT_2)
 }
 
 /// The share of replicas whose F_seg lies within its own 1σ of the weighted mean of the
