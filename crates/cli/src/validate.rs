@@ -20,7 +20,7 @@ use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Row, Slope};
 use segforce_campaign::{collect, core_hours, cpu_seconds, Campaign, CaseState, COLLECTED};
 use segforce_model::rheology::MuIRheology;
-use segforce_model::{Coefficients, LocalConditions, PaperFlow};
+use segforce_model::{Coefficients, LocalConditions, PaperFlow, R2_FIT};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -34,9 +34,9 @@ const CHUTE: &str = "chute-sweep";
 const COVERAGE: &str = "coverage";
 const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
 
-/// The paper's values (Jing et al. 2021): the R = 2 fits of §3 (figs. 4b, 5b).
-const PAPER_F_K_R2: f64 = 0.57;
-const PAPER_F_G_R2: f64 = 2.28;
+/// The paper's R = 2 fits of §3 (figs. 4b, 5b).
+const PAPER_F_G_R2: f64 = R2_FIT.0;
+const PAPER_F_K_R2: f64 = R2_FIT.1;
 /// Bins closer than this to the bottom wall or the lid [d] are not bulk (μ(I)).
 const BULK_MARGIN: f64 = 5.0;
 
@@ -272,8 +272,14 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                 })
                 .sum::<f64>()
                 / rows.len() as f64;
-            let flows: std::collections::BTreeSet<&str> =
-                rows.iter().map(|r| r.flow.as_str()).collect();
+            // The parts' names (silo, wall, inclined, chute) begin their cases' names; the
+            // table's `flow` is the scenario's type, which three of them share.
+            let cases = segforce_campaign::read_cases(&c.dir)?;
+            let flows: std::collections::BTreeSet<&str> = rows
+                .iter()
+                .filter_map(|r| cases.get(usize::try_from(r.case).ok()?))
+                .map(|case| case.name.split('_').next().unwrap_or(&case.name))
+                .collect();
             entries.insert("fig6_sign_agreement", Entry {
                 value: share,
                 stderr: (share * (1.0 - share) / rows.len() as f64).sqrt(),
