@@ -83,21 +83,8 @@ def predict(
     ``segregation_force_stderr`` [N], ``weight`` m_i g_z [N] and ``ratio`` F_seg/(m_i g_z)
     (NaN where g_z = 0). The intruder rises where ratio > 1.
     """
-    given = dict(
-        size_ratio=size_ratio,
-        density_ratio=density_ratio,
-        pressure=pressure,
-        pressure_gradient=pressure_gradient,
-        shear_rate=shear_rate,
-        shear_rate_gradient=shear_rate_gradient,
-        gravity_z=gravity_z,
-        bed_diameter=bed_diameter,
-        bed_density=bed_density,
-        pressure_stderr=pressure_stderr,
-        pressure_gradient_stderr=pressure_gradient_stderr,
-        shear_rate_stderr=shear_rate_stderr,
-        shear_rate_gradient_stderr=shear_rate_gradient_stderr,
-    )
+    # The arguments by name, passed in the order the compiled half lists them.
+    given = locals()
     columns, shape = _flat(*[given[name] for name in _native.PREDICT_INPUTS])
     result = _native.predict(columns, _coefficients(coefficients))
     return {name: _shaped(values, shape) for name, values in result.items()}
