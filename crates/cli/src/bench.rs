@@ -33,6 +33,11 @@ pub struct BenchArgs {
     #[arg(long)]
     tile_cache: Option<PathBuf>,
     /// Also write the same problem for LIGGGHTS 3.8 (`bench.data`, `in.bench`) in this folder.
+    /// With --run: instead of timing, write the run's state at its checkpoint, its forcing
+    /// and the steps left to its end (`segforce.data`, `in.segforce`, and `export.json`
+    /// naming the start, the intruders' atoms and the lid's type), with particle dumps at
+    /// the run's snapshot steps and the tethers' forces at its intruder samples, so that
+    /// both codes step the same state side by side (validation/liggghts/).
     #[arg(long)]
     export_liggghts: Option<PathBuf>,
     /// Print one JSON object instead of the table.
@@ -42,7 +47,7 @@ pub struct BenchArgs {
     /// `segforce run --stop-at-step`), time --steps of the bare engine step and then of the
     /// run's own loop (samplers, profiles, tether, lid, checkpoints), on the same state and
     /// threads. The run directory is only read.
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["particles", "tile_cache", "export_liggghts", "prepare_steps", "seed"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["particles", "tile_cache", "prepare_steps", "seed"])]
     run: Option<PathBuf>,
     #[command(flatten)]
     limits: crate::limits::LimitArgs,
@@ -51,16 +56,25 @@ pub struct BenchArgs {
 /// The files `--export-liggghts` writes.
 const LIGGGHTS_DATA: &str = "bench.data";
 const LIGGGHTS_SCRIPT: &str = "in.bench";
+/// The files `--run --export-liggghts` writes.
+const RUN_DATA: &str = "segforce.data";
+const RUN_SCRIPT: &str = "in.segforce";
+const RUN_MANIFEST: &str = "export.json";
 
-/// Refuses an export folder holding a `bench.data` or `in.bench` that segforce did not
-/// write (each of ours begins with "segforce" or "# segforce"), before any work.
-fn check_export_folder(dir: &std::path::Path) -> Result<()> {
+/// Refuses an export folder holding one of `names` that segforce did not write (each of
+/// ours begins with "segforce" or "# segforce", or is a JSON object naming "segforce"),
+/// before any work.
+fn check_export_folder(dir: &std::path::Path, names: &[&str]) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         bail!("--export-liggghts: {} is not a folder", dir.display());
     }
-    for name in [LIGGGHTS_DATA, LIGGGHTS_SCRIPT] {
+    for name in names {
         let path = dir.join(name);
-        let ours = |old: &[u8]| old.starts_with(b"segforce") || old.starts_with(b"# segforce");
+        let ours = |old: &[u8]| {
+            old.starts_with(b"segforce")
+                || old.starts_with(b"# segforce")
+                || (old.starts_with(b"{") && old.windows(10).any(|w| w == b"\"segforce\""))
+        };
         let foreign = match std::fs::read(&path) {
             Ok(old) => !ours(&old),
             Err(e) => e.kind() != std::io::ErrorKind::NotFound,
@@ -76,6 +90,9 @@ fn check_export_folder(dir: &std::path::Path) -> Result<()> {
 }
 
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let (Some(run), Some(dir)) = (&args.run, &args.export_liggghts) {
+        return export_run(&args, run, dir);
+    }
     if let Some(dir) = &args.run {
         let threads = crate::worker_threads(args.threads);
         let pool = rayon::ThreadPoolBuilder::new()
@@ -84,7 +101,7 @@ pub fn run(args: BenchArgs) -> Result<()> {
         return pool.install(|| production(&args, dir, threads));
     }
     if let Some(dir) = &args.export_liggghts {
-        check_export_folder(dir)?;
+        check_export_folder(dir, &[LIGGGHTS_DATA, LIGGGHTS_SCRIPT])?;
     }
     // Before the tile is prepared: a bed beyond the limits is refused at once.
     args.limits
@@ -187,6 +204,33 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             None => println!("peak memory: unknown on this system"),
         }
     }
+    Ok(())
+}
+
+/// `--run RUN_DIR --export-liggghts DIR`: the run's state for LIGGGHTS, nothing timed.
+fn export_run(args: &BenchArgs, run: &std::path::Path, dir: &std::path::Path) -> Result<()> {
+    check_export_folder(dir, &[RUN_DATA, RUN_SCRIPT, RUN_MANIFEST])?;
+    let (data, script, exported) =
+        segforce_run::liggghts::export(run, &args.limits.limits(), RUN_DATA, RUN_SCRIPT)
+            .with_context(|| format!("bench --run {} --export-liggghts", run.display()))?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let manifest = serde_json::json!({ "segforce": "liggghts export", "export": exported });
+    for (name, text) in [
+        (RUN_DATA, data),
+        (RUN_SCRIPT, script),
+        (
+            RUN_MANIFEST,
+            serde_json::to_string_pretty(&manifest)? + "\n",
+        ),
+    ] {
+        segforce_samplers::write_atomically(&dir.join(name), text.as_bytes())?;
+    }
+    println!(
+        "wrote {} ({} steps from t = {} s): run it with `liggghts -in {RUN_SCRIPT}` there",
+        dir.display(),
+        exported.steps,
+        exported.start_time
+    );
     Ok(())
 }
 

@@ -336,6 +336,13 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             None => notes.push("coverage: fewer than 3 replicas finished".into()),
         }
     }
+    // Item 7 runs outside the campaigns (validation/liggghts/side-by-side.sh needs LIGGGHTS);
+    // its comparison is reported as it was last written, without its profiles' columns.
+    let liggghts = if args.quick {
+        None
+    } else {
+        side_by_side(&root)?
+    };
     let total_core_hours: f64 = done.values().map(|c| c.core_hours).sum();
     let total_runs: usize = done.values().map(|c| c.runs).sum();
     let results = json!({
@@ -346,7 +353,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         "runs": total_runs,
         "core_hours": total_core_hours,
         "entries": entries,
-        "liggghts": Value::Null,
+        "liggghts": liggghts.clone().unwrap_or(Value::Null),
         "notes": notes,
     });
     std::fs::create_dir_all(&out)?;
@@ -354,7 +361,15 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         &out.join("results.json"),
         format!("{}\n", serde_json::to_string_pretty(&results)?).as_bytes(),
     )?;
-    let report = report(&entries, &done, &notes, &root, &out, args.quick)?;
+    let report = report(
+        &entries,
+        &done,
+        &notes,
+        liggghts.as_ref(),
+        &root,
+        &out,
+        args.quick,
+    )?;
     segforce_samplers::write_atomically(&report_path, report.as_bytes())?;
     println!("{}", report_path.display());
     println!("{}", out.join("results.json").display());
@@ -615,10 +630,97 @@ fn coverage(rows: &[Row]) -> Option<(f64, usize)> {
     Some((covered as f64 / replicas.len() as f64, replicas.len()))
 }
 
+/// validation/liggghts/comparison.json, less its profiles, or `None` where it was not made.
+fn side_by_side(root: &Path) -> Result<Option<Value>> {
+    let path = root.join(LIGGGHTS_COMPARISON);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+        Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+    };
+    let mut value: Value = serde_json::from_str(&text)
+        .with_context(|| format!("{} is not the JSON compare.py writes", path.display()))?;
+    if let Some(map) = value.as_object_mut() {
+        map.remove("profiles");
+        map.insert("source".into(), json!(LIGGGHTS_COMPARISON));
+    }
+    Ok(Some(value))
+}
+
+/// Where validation/liggghts/side-by-side.sh leaves its comparison and figure.
+const LIGGGHTS_COMPARISON: &str = "validation/liggghts/comparison.json";
+const LIGGGHTS_FIGURE: &str = "validation/liggghts/side-by-side.png";
+
+/// The side-by-side's section of VALIDATION.md.
+fn liggghts_section(md: &mut String, c: &Value) -> Result<()> {
+    let scaled = |v: &Value, scale: f64| {
+        format!(
+            "{:.4} ± {:.4}",
+            scale * v[0].as_f64().unwrap_or(f64::NAN),
+            scale * v[1].as_f64().unwrap_or(f64::NAN)
+        )
+    };
+    let pair = |v: &Value| scaled(v, 1.0);
+    let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
+    writeln!(md, "\n## LIGGGHTS 3.8 side by side\n")?;
+    writeln!(md, "{}; window {:.3}–{:.3} s; {} segforce and {} LIGGGHTS frames. Redo: `validation/liggghts/side-by-side.sh` (then `segforce validate --report-only`).\n",
+        c["case"].as_str().unwrap_or(""), number(&c["window"][0]), number(&c["window"][1]),
+        c["frames"]["segforce"], c["frames"]["liggghts"])?;
+    writeln!(md, "| quantity | segforce | LIGGGHTS |\n|---|---|---|")?;
+    writeln!(
+        md,
+        "| lid's mean particle height above the bottom wall [mm] | {} | {} |",
+        scaled(&c["lid_height"]["segforce"], 1e3),
+        scaled(&c["lid_height"]["liggghts"], 1e3)
+    )?;
+    writeln!(
+        md,
+        "| contacts per particle | {} | {} |",
+        pair(&c["contacts_per_particle"]["segforce"]),
+        pair(&c["contacts_per_particle"]["liggghts"])
+    )?;
+    writeln!(
+        md,
+        "| F_seg, mean of the intruders [N] | {} | {} |",
+        pair(&c["segregation_force_mean"]["segforce"]),
+        pair(&c["segregation_force_mean"]["liggghts"])
+    )?;
+    if let Some(forces) = c["segregation_force"].as_array() {
+        for f in forces {
+            writeln!(
+                md,
+                "| F_seg, intruder {} [N] | {} | {} |",
+                f["intruder"],
+                pair(&f["segforce"]),
+                pair(&f["liggghts"])
+            )?;
+        }
+    }
+    writeln!(md, "\n| profile (bulk bins) | largest relative difference | mean relative difference | χ² per bin |\n|---|---|---|---|")?;
+    for (name, key) in [
+        ("packing fraction φ(z)", "packing_fraction"),
+        ("velocity u(z)", "velocity_x"),
+        ("contact pressure p(z)", "pressure"),
+        ("contact σ_zz(z)", "stress_zz"),
+    ] {
+        let q = &c[key];
+        writeln!(
+            md,
+            "| {name} | {:.4} | {:.4} | {:.2} |",
+            number(&q["max_rel_dev"]),
+            number(&q["mean_rel_dev"]),
+            number(&q["chi2_per_bin"])
+        )?;
+    }
+    writeln!(md, "\n![{LIGGGHTS_FIGURE}]({LIGGGHTS_FIGURE})\n")?;
+    Ok(())
+}
+
 fn report(
     entries: &BTreeMap<&str, Entry>,
     done: &BTreeMap<&str, Done>,
     notes: &[String],
+    liggghts: Option<&Value>,
     root: &Path,
     out: &Path,
     quick: bool,
@@ -679,6 +781,9 @@ fn report(
             if quick { " --quick" } else { "" },
             c.dir.strip_prefix(root).unwrap_or(&c.dir).display()
         )?;
+    }
+    if let Some(c) = liggghts {
+        liggghts_section(&mut md, c)?;
     }
     let notes_file = root.join("validation/notes.md");
     if !quick && notes_file.exists() {

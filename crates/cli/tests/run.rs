@@ -656,6 +656,123 @@ fn bench_times_a_stopped_runs_loop_without_touching_it() {
     );
 }
 
+/// `bench --run RUN_DIR --export-liggghts DIR` hands a stopped run's state to LIGGGHTS 3.8
+/// (installed by scripts/test), which steps it to the run's end: its tethers start from the
+/// very forces segforce recorded at that step (same intruders, anchors and stiffness), and
+/// the lid, held at P₀ by aveforce as segforce's by its force law, moves as segforce's does
+/// to within 0.05 d over the 6,000 steps (a load or a mass off by a factor would move it
+/// by tens of d). A folder holding a file segforce did not write is refused.
+#[test]
+fn a_stopped_run_steps_on_in_liggghts_from_the_same_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let run = dir.path().join("run");
+    let start = 28000;
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            run.to_str().unwrap(),
+            "--stop-at-step",
+            &start.to_string(),
+        ],
+        3,
+    );
+    let foreign = dir.path().join("foreign");
+    std::fs::create_dir(&foreign).unwrap();
+    std::fs::write(foreign.join("in.segforce"), "my own deck\n").unwrap();
+    let refused = segforce(&[
+        "bench",
+        "--run",
+        run.to_str().unwrap(),
+        "--export-liggghts",
+        foreign.to_str().unwrap(),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("was not written by segforce"));
+    assert_eq!(read(&foreign.join("in.segforce")), "my own deck\n");
+
+    let deck = dir.path().join("liggghts");
+    exits_with(
+        &[
+            "bench",
+            "--run",
+            run.to_str().unwrap(),
+            "--export-liggghts",
+            deck.to_str().unwrap(),
+        ],
+        0,
+    );
+    let export: serde_json::Value = serde_json::from_str(&read(&deck.join("export.json"))).unwrap();
+    let export = &export["export"];
+    assert_eq!(export["start_step"], start);
+    let steps = export["steps"].as_u64().unwrap();
+    let out = Command::new("liggghts")
+        .args(["-in", "in.segforce", "-log", "log.liggghts"])
+        .current_dir(&deck)
+        .output()
+        .expect("LIGGGHTS 3.8 must be installed: apt-get install liggghts (scripts/test does it)");
+    assert!(
+        out.status.success(),
+        "liggghts failed: {}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    exits_with(&["run", "--resume", run.to_str().unwrap()], 0);
+
+    // LIGGGHTS's series: step, each tether's force along z, the lid's mean particle height.
+    let series: Vec<Vec<f64>> = read(&deck.join("series.txt"))
+        .lines()
+        .filter(|l| !l.starts_with('#'))
+        .map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let at = |step: u64| {
+        series
+            .iter()
+            .find(|r| r[0] as u64 == step)
+            .unwrap_or_else(|| panic!("series.txt has no row at step {step}"))
+    };
+    let intruders = export["intruders"].as_array().unwrap();
+    assert!(!intruders.is_empty());
+    let table = read(&run.join("intruder.csv"));
+    for (k, intruder) in intruders.iter().enumerate() {
+        let number = intruder["intruder"].as_u64().unwrap().to_string();
+        let segforce_force: f64 = table
+            .lines()
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .find(|c| c[0] == number && c[2] == start.to_string())
+            .expect("segforce's sample at the start step")[4]
+            .parse()
+            .unwrap();
+        let liggghts_force = at(start)[1 + k];
+        assert!(
+            (liggghts_force - segforce_force).abs() <= 1e-6 * segforce_force.abs().max(1e-3),
+            "intruder {number}: LIGGGHTS's spring {liggghts_force} N, segforce's {segforce_force} N"
+        );
+    }
+    // The lid's rise over the steps, from segforce's global table and LIGGGHTS's series.
+    let global = read(&run.join("global.csv"));
+    let lid_at = |step: u64| -> f64 {
+        global
+            .lines()
+            .map(|l| l.split(',').collect::<Vec<_>>())
+            .find(|c| c[1] == step.to_string())
+            .unwrap_or_else(|| panic!("global.csv has no row at step {step}"))[5]
+            .parse()
+            .unwrap()
+    };
+    let end = start + steps;
+    let last = |r: &Vec<f64>| r[r.len() - 1];
+    let d = export["diameter"].as_f64().unwrap();
+    let segforce_rise = lid_at(end) - lid_at(start);
+    let liggghts_rise = last(at(end)) - last(at(start));
+    assert!(
+        (segforce_rise - liggghts_rise).abs() < 0.05 * d,
+        "the lid moved {segforce_rise} m in segforce, {liggghts_rise} m in LIGGGHTS"
+    );
+}
+
 /// The raw tables are appended, and a checkpoint records their lengths: rows a run wrote
 /// after its last checkpoint (it was killed before the next) are cut off on resume and
 /// written again, the same; a table cut shorter than the checkpoint recorded is refused.

@@ -4,7 +4,7 @@
 //! periodically in x and y to reach the requested size. During the timed part the lid keeps
 //! its height and moves at u(h), so LIGGGHTS can run the very same problem.
 
-use crate::bed::{BedBuilder, BOTTOM_WALL, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
+use crate::bed::{BedBuilder, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
 use crate::forcing::{FlowForcing, LidDrive, StabilizingForce};
 use crate::profile::VelocityProfile;
 use segforce_engine::{read_checkpoint, write_checkpoint};
@@ -13,7 +13,6 @@ use segforce_engine::{
     TangentialScheme, Vec3, ZControl,
 };
 use segforce_scenario::{defaults, flow::controlled_velocity};
-use std::fmt::Write as _;
 use std::path::Path;
 
 /// Bed diameter d [m], density ρ [kg/m³] and the flow of the benchmark: the study's
@@ -266,107 +265,13 @@ impl BenchBed {
     /// The same state and problem as a LIGGGHTS 3.8 data file and input script running
     /// `steps` steps; types 1 = bed, 2 = bottom wall, 3 = top wall.
     pub fn liggghts_input(&self, steps: u64, data_file: &str) -> (String, String) {
-        let s = &self.system;
-        let p = &s.particles;
-        let mut data = String::new();
-        let kind = |i: usize| match p.body[i] {
-            b if b == BOTTOM_WALL => 2,
-            b if b == TOP_WALL => 3,
-            _ => 1,
-        };
-        writeln!(
-            data,
-            "segforce benchmark bed\n\n{} atoms\n3 atom types\n",
-            p.len()
-        )
-        .unwrap();
-        let (lo, hi) = (s.domain.lo, s.domain.hi);
-        writeln!(
-            data,
-            "{:.17e} {:.17e} xlo xhi\n{:.17e} {:.17e} ylo yhi\n{:.17e} {:.17e} zlo zhi\n",
-            lo.x, hi.x, lo.y, hi.y, lo.z, hi.z
-        )
-        .unwrap();
-        writeln!(data, "Atoms\n").unwrap();
-        let mut wrapped = p.position.clone();
-        s.domain.wrap_all(&mut wrapped);
-        for (i, x) in wrapped.iter().enumerate() {
-            let density = p.mass[i] / (4.0 / 3.0 * std::f64::consts::PI * p.radius[i].powi(3));
-            writeln!(
-                data,
-                "{} {} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
-                i + 1,
-                kind(i),
-                2.0 * p.radius[i],
-                density,
-                x.x,
-                x.y,
-                x.z
-            )
-            .unwrap();
-        }
-        writeln!(data, "\nVelocities\n").unwrap();
-        for i in 0..p.len() {
-            let (v, w) = (p.velocity[i], p.angular_velocity[i]);
-            writeln!(
-                data,
-                "{} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e} {:.17e}",
-                i + 1,
-                v.x,
-                v.y,
-                v.z,
-                w.x,
-                w.y,
-                w.z
-            )
-            .unwrap();
-        }
-        let m = study_material();
-        let VelocityProfile::Quadratic {
-            shear_rate,
-            curvature,
-            depth,
-        } = self.profile
-        else {
-            unreachable!("the benchmark profile is quadratic")
-        };
-        let pairs = |v: f64| vec![format!("{v}"); 9].join(" ");
-        let script = format!(
-            "# segforce benchmark: the same bed, contact law and forcing as `segforce bench`\n\
-             atom_style granular\natom_modify map array\nboundary p p f\nnewton off\n\
-             communicate single vel yes\nunits si\nprocessors * * 1\n\
-             read_data {data_file}\n\
-             neighbor {SKIN} bin\nneigh_modify delay 0 exclude type 2 2 exclude type 3 3 exclude type 2 3\n\
-             fix m1 all property/global youngsModulus peratomtype {y} {y} {y}\n\
-             fix m2 all property/global poissonsRatio peratomtype {nu} {nu} {nu}\n\
-             fix m3 all property/global coefficientRestitution peratomtypepair 3 {e}\n\
-             fix m4 all property/global coefficientFriction peratomtypepair 3 {mu}\n\
-             pair_style gran model hertz tangential history\npair_coeff * *\n\
-             timestep {dt}\n\
-             group bed type 1\ngroup top type 3\n\
-             fix gravity bed gravity {GRAVITY} vector 0.0 0.0 -1.0\n\
-             fix integrate bed nve/sphere\n\
-             fix lid top move linear {u0} 0.0 0.0\n\
-             variable z_flow atom z-{zb}\n\
-             variable u_imposed atom ({a})*v_z_flow+({c})*v_z_flow*v_z_flow\n\
-             variable f_stab atom {coef}*(v_u_imposed-vx)\n\
-             fix stabilize bed addforce v_f_stab 0.0 0.0\n\
-             compute bed_ke bed ke\n\
-             thermo_style custom step c_bed_ke\n\
-             thermo_modify norm no\n\
-             thermo 1000\n\
-             run {steps}\n",
-            y = m.youngs_modulus,
-            nu = m.poisson_ratio,
-            e = pairs(m.restitution),
-            mu = pairs(m.friction),
-            dt = s.dt,
-            u0 = self.profile.top_velocity(),
-            zb = self.z_bottom,
-            a = shear_rate - 0.5 * curvature * depth,
-            c = 0.5 * curvature,
-            coef = STABILIZING_COEFFICIENT,
-        );
-        (data, script)
+        crate::liggghts::input(&crate::liggghts::Problem {
+            system: &self.system,
+            forcing: &self.forcing,
+            steps,
+            data_file,
+            outputs: None,
+        })
+        .expect("the benchmark bed is fully sheared, with the study's contact law")
     }
 }

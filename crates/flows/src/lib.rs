@@ -7,6 +7,7 @@ pub mod bed;
 pub mod bench;
 pub mod flow;
 pub mod forcing;
+pub mod liggghts;
 pub mod profile;
 
 pub use bed::{BedBuilder, Built, BOTTOM_WALL, TOP_WALL};

@@ -13,6 +13,7 @@
 
 pub mod budget;
 pub mod files;
+pub mod liggghts;
 pub mod phase;
 pub mod production;
 pub mod runner;

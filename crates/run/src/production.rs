@@ -25,6 +25,48 @@ pub struct ProductionTiming {
     pub production: f64,
 }
 
+/// A stopped run's checkpoint resumed from a scratch copy of what it continues (checkpoint,
+/// scenario, raw tables), so that `dir` is only read; `purpose` ("time", "export") names
+/// the caller in the error for a run that holds no checkpoint. The scratch folder lives as
+/// long as the first value.
+pub(crate) fn resume_scratch(
+    dir: &Path,
+    limits: &Limits,
+    purpose: &str,
+) -> Result<(tempfile::TempDir, Resumed), RunError> {
+    let scratch_error =
+        |e: std::io::Error| RunError::Invalid(format!("cannot make a scratch folder: {e}"));
+    let scratch = tempfile::tempdir().map_err(scratch_error)?;
+    let tables = [INTRUDER, GLOBAL, PROFILES_RAW].map(|stem| format!("{stem}.csv"));
+    for name in [CHECKPOINT_FILE, SCENARIO_FILE]
+        .into_iter()
+        .chain(tables.iter().map(String::as_str))
+    {
+        let from = dir.join(name);
+        if !from.exists() {
+            return Err(RunError::Invalid(format!(
+                "{} holds no {name}: {purpose} a run stopped part-way (`segforce run --stop-at-step`)",
+                dir.display()
+            )));
+        }
+        std::fs::copy(&from, scratch.path().join(name))
+            .map_err(|e| RunError::Invalid(format!("cannot copy {}: {e}", from.display())))?;
+    }
+    // A resumed loop writes its snapshots there.
+    std::fs::create_dir(scratch.path().join("snapshots")).map_err(scratch_error)?;
+    let resumed = resume(scratch.path(), limits)?;
+    Ok((scratch, resumed))
+}
+
+/// What [`resume`] gives back.
+pub(crate) type Resumed = (
+    segforce_scenario::Scenario,
+    segforce_analysis::RunDir,
+    segforce_engine::System,
+    crate::RunState,
+    crate::RunLock,
+);
+
 /// Steps between the runner's progress calls, which mark the production loop's timed part.
 const PROGRESS_EVERY: u64 = 200;
 
@@ -40,30 +82,8 @@ pub fn time_production(
 ) -> Result<ProductionTiming, RunError> {
     let round = |n: u64| n.div_ceil(PROGRESS_EVERY).max(1) * PROGRESS_EVERY;
     let (warmup, steps) = (round(warmup), round(steps));
-    let scratch = tempfile::tempdir().map_err(|e| {
-        RunError::Invalid(format!("cannot make a scratch folder for the timing: {e}"))
-    })?;
-    // The checkpoint, the scenario, and the raw tables it continues.
-    let tables = [INTRUDER, GLOBAL, PROFILES_RAW].map(|stem| format!("{stem}.csv"));
-    for name in [CHECKPOINT_FILE, SCENARIO_FILE]
-        .into_iter()
-        .chain(tables.iter().map(String::as_str))
-    {
-        let from = dir.join(name);
-        if !from.exists() {
-            return Err(RunError::Invalid(format!(
-                "{} holds no {name}: time a run stopped part-way (`segforce run --stop-at-step`)",
-                dir.display()
-            )));
-        }
-        std::fs::copy(&from, scratch.path().join(name))
-            .map_err(|e| RunError::Invalid(format!("cannot copy {}: {e}", from.display())))?;
-    }
-    // The run's loop writes its snapshots there.
-    std::fs::create_dir(scratch.path().join("snapshots")).map_err(|e| {
-        RunError::Invalid(format!("cannot make a scratch folder for the timing: {e}"))
-    })?;
-    let (scenario, run_dir, mut system, mut state, _lock) = resume(scratch.path(), limits)?;
+    let (_scratch, (scenario, run_dir, mut system, mut state, _lock)) =
+        resume_scratch(dir, limits, "time")?;
     let from_step = system.step;
     let end = from_step + warmup + steps;
     if end > state.end_step {

@@ -1,0 +1,287 @@
+"""segforce beside LIGGGHTS 3.8 on one state (validation item 7): profiles, lid, contacts, F_seg.
+
+Usage: python compare.py WORK OUT
+
+WORK holds `segforce/` (the segforce run, resumed to its end from the exported checkpoint) and
+`liggghts/` (export.json, LIGGGHTS's dumps and series.txt). Both codes' packing fraction,
+velocity, contacts per particle and lid height come from their particle frames through the
+same functions below; the contact pressure comes from segforce's own profiles and from
+LIGGGHTS's per-atom pair stress, binned by centre and smoothed as segforce smooths its
+profiles; F_seg from each code's tether force, −F_spring − m g_z, averaged the same way.
+Writes OUT/comparison.json and OUT/side-by-side.png.
+"""
+
+import base64
+import csv
+import glob
+import json
+import math
+import os
+import re
+import sys
+
+import numpy as np
+
+BLOCKS = 10
+
+
+def block_mean(values):
+    """Mean and its error from BLOCKS consecutive blocks (correlated samples)."""
+    v = np.asarray(values, dtype=float)
+    blocks = np.array([b.mean(axis=0) for b in np.array_split(v, BLOCKS)])
+    return v.mean(axis=0), blocks.std(axis=0, ddof=1) / math.sqrt(BLOCKS)
+
+
+def read_vtp(path):
+    """The arrays of a segforce particle snapshot (VTK inline binary, UInt32 headers)."""
+    text = open(path).read()
+    kinds = {"Float64": "<f8", "UInt32": "<u4", "Int32": "<i4"}
+    arrays = {}
+    pattern = r'<DataArray type="(\w+)" Name="(\w+)" NumberOfComponents="(\d+)"[^>]*format="binary">\s*([^<]*)</DataArray>'
+    for kind, name, components, body in re.findall(pattern, text):
+        raw = base64.b64decode(body.strip())
+        values = np.frombuffer(raw[4:], dtype=kinds[kind])
+        arrays[name] = values.reshape(-1, int(components)) if int(components) > 1 else values
+    time = float(re.search(r"segforce particles at t = (\S+) s", text).group(1))
+    return time, arrays
+
+
+def segforce_frames(run, t0, t1):
+    """segforce's frames in [t0, t1]: (time, position, velocity, radius, free, top wall)."""
+    frames = []
+    for path in sorted(glob.glob(os.path.join(run, "snapshots", "*", "particles_*.vtp"))
+                       + glob.glob(os.path.join(run, "snapshots", "particles_*.vtp"))):
+        time, a = read_vtp(path)
+        if not t0 - 1e-9 <= time <= t1 + 1e-9:
+            continue
+        x = a["points"]
+        free = a["type"] != 1
+        wall = ~free
+        top = wall & (x[:, 2] > np.median(x[:, 2]))
+        frames.append((time, x, a["velocity"], a["radius"], free, top, None))
+    return sorted(frames, key=lambda f: f[0])
+
+
+def liggghts_frames(work, export, t0, t1):
+    """LIGGGHTS's dumps in [t0, t1], with the pair stress × volume of each atom."""
+    frames = []
+    lid_types = export["controlled_lid_types"]
+    for path in glob.glob(os.path.join(work, "liggghts", "dump", "particles.*.txt")):
+        with open(path) as f:
+            lines = f.read().splitlines()
+        step = int(lines[1])
+        time = export["start_time"] + (step - export["start_step"]) * export["time_step"]
+        if not t0 - 1e-9 <= time <= t1 + 1e-9:
+            continue
+        header = lines[8].split()[2:]
+        table = np.loadtxt(lines[9:])
+        col = {name: k for k, name in enumerate(header)}
+        x = table[:, [col["x"], col["y"], col["z"]]]
+        v = table[:, [col["vx"], col["vy"], col["vz"]]]
+        kind = table[:, col["type"]].astype(int)
+        free = kind == 1
+        top = np.isin(kind, lid_types)
+        stress = table[:, [col[f"c_stress[{k}]"] for k in (1, 2, 3)]]
+        frames.append((time, x, v, table[:, col["radius"]], free, top, stress))
+    return sorted(frames, key=lambda f: f[0])
+
+
+def frame_profiles(frames, edges, area):
+    """Per frame and bin: packing fraction, mean vx, and (LIGGGHTS's frames) the contact
+    pressure and the contact σ_zz."""
+    width = np.diff(edges)
+    phi, u, pressure, zz = [], [], [], []
+    for _, x, v, r, free, _, stress in frames:
+        which = np.digitize(x[free, 2], edges) - 1
+        inside = (which >= 0) & (which < len(width))
+        volume = 4.0 / 3.0 * math.pi * r[free] ** 3
+        count = np.bincount(which[inside], minlength=len(width))
+        phi.append(np.bincount(which[inside], volume[inside], len(width)) / (area * width))
+        sum_u = np.bincount(which[inside], v[free, 0][inside], len(width))
+        u.append(np.where(count > 0, sum_u / np.maximum(count, 1), np.nan))
+        if stress is not None:
+            trace = stress[free].sum(axis=1)
+            pressure.append(-np.bincount(which[inside], trace[inside], len(width)) / (3.0 * area * width))
+            zz.append(-np.bincount(which[inside], stress[free, 2][inside], len(width)) / (area * width))
+    if not pressure:
+        return np.array(phi), np.array(u), None, None
+    return np.array(phi), np.array(u), np.array(pressure), np.array(zz)
+
+
+def smoothed(values, bins):
+    """segforce's smoothing of its profiles: a centred moving average over `bins` bins."""
+    half = bins // 2
+    out = np.full_like(values, np.nan)
+    for k in range(half, values.shape[-1] - half):
+        out[..., k] = values[..., k - half:k + half + 1].mean(axis=-1)
+    return out
+
+
+def contacts_per_particle(frames, lo, hi, every=10):
+    """Mean number of touching neighbours of a free particle (walls count), over frames."""
+    box = np.asarray(hi) - np.asarray(lo)
+    values = []
+    for _, x, _, r, free, _, _ in frames[::every]:
+        touching = 0
+        for start in range(0, len(x), 400):
+            rows = slice(start, start + 400)
+            d = x[rows, None, :] - x[None, :, :]
+            for k in (0, 1):
+                d[..., k] -= box[k] * np.round(d[..., k] / box[k])
+            dist = np.sqrt((d * d).sum(axis=2))
+            reach = r[rows, None] + r[None, :]
+            touch = (dist < reach) & (dist > 0)
+            touching += touch[free[rows]].sum()
+        values.append(touching / free.sum())
+    return block_mean(values) if len(values) >= BLOCKS else (np.mean(values), np.std(values) / math.sqrt(len(values)))
+
+
+def lid_height(frames, z_bottom):
+    return block_mean([x[top, 2].mean() - z_bottom for _, x, _, _, _, top, _ in frames])
+
+
+def segregation_force(times, spring, mass, g_z, t0, t1):
+    keep = (times >= t0 - 1e-9) & (times <= t1 + 1e-9)
+    return block_mean(-spring[keep] - mass * g_z)
+
+
+def main(work, out):
+    export = json.load(open(os.path.join(work, "liggghts", "export.json")))["export"]
+    run = os.path.join(work, "segforce")
+    summary = json.load(open(os.path.join(run, "summary.json")))
+    t0 = max(summary["window"]["start"], export["start_time"])
+    t1 = summary["window"]["end"]
+    z_bottom, d = export["z_bottom"], export["diameter"]
+    lo, hi = export["box_lo"], export["box_hi"]
+    area = (hi[0] - lo[0]) * (hi[1] - lo[1])
+    g_z = export["gravity"][2]
+
+    with open(os.path.join(run, "profiles.csv")) as f:
+        rows = list(csv.DictReader(f))
+    # segforce's profile heights are the box's z, the bottom wall's plane at z_bottom.
+    z = np.array([float(r["z"]) for r in rows])
+    in_bed = np.array([r["in_bed"] == "1" for r in rows])
+    width = summary["averaging"]["bin_width"]
+    smoothing = int(re.search(r"over (\d+) bins", summary["averaging"]["smoothing"]).group(1))
+    edges = np.append(z - width / 2, z[-1] + width / 2)
+    contact = lambda r, k: float(r[f"stress_contact_{k}"])
+    seg_p = np.array([(contact(r, "xx") + contact(r, "yy") + contact(r, "zz")) / 3 for r in rows])
+    seg_p_err = np.array([float(r["pressure_stderr"] or "nan") for r in rows])
+
+    seg = segforce_frames(run, t0, t1)
+    lig = liggghts_frames(work, export, t0, t1)
+    if len(seg) < BLOCKS or len(lig) < BLOCKS:
+        sys.exit(f"too few frames in [{t0}, {t1}] s: segforce {len(seg)}, LIGGGHTS {len(lig)}")
+    profiles = {}
+    for name, frames in (("segforce", seg), ("liggghts", lig)):
+        phi, u, p, zz = frame_profiles(frames, edges, area)
+        profiles[name] = {"phi": block_mean(phi), "u": block_mean(u)}
+        if p is not None:
+            profiles[name]["p"] = block_mean(smoothed(p, smoothing))
+            profiles[name]["zz"] = block_mean(smoothed(zz, smoothing))
+    # segforce's own contact stress (its profiles hold no error of σ_zz alone: p's is given).
+    profiles["segforce"]["p"] = (seg_p, seg_p_err)
+    profiles["segforce"]["zz"] = (np.array([contact(r, "zz") for r in rows]), seg_p_err)
+
+    # The bulk: at least 5 d from either wall, as the μ(I) entry takes it.
+    depth = export["depth"]
+    bulk = in_bed & (z - z_bottom >= 5 * d) & (z - z_bottom <= depth - 5 * d)
+
+    def relative(quantity):
+        a, ea = profiles["segforce"][quantity]
+        b, eb = profiles["liggghts"][quantity]
+        rel = (a[bulk] - b[bulk]) / np.abs(b[bulk])
+        sigma = np.sqrt(ea[bulk] ** 2 + eb[bulk] ** 2)
+        chi2 = float(np.nanmean(((a[bulk] - b[bulk]) / sigma) ** 2))
+        return {
+            "max_rel_dev": float(np.nanmax(np.abs(rel))),
+            "mean_rel_dev": float(np.nanmean(rel)),
+            "chi2_per_bin": chi2,
+            "bins": int(bulk.sum()),
+        }
+
+    # u in the bulk against the imposed profile's scale u(h): relative to |u| fails near u = 0.
+    lid = {name: lid_height(frames, z_bottom) for name, frames in (("segforce", seg), ("liggghts", lig))}
+    contacts = {name: contacts_per_particle(frames, lo, hi) for name, frames in (("segforce", seg), ("liggghts", lig))}
+
+    with open(os.path.join(run, "intruder.csv")) as f:
+        table = list(csv.DictReader(f))
+    series = np.loadtxt(os.path.join(work, "liggghts", "series.txt"), comments="#")
+    forces = []
+    for k, intruder in enumerate(export["intruders"]):
+        mine = [r for r in table if int(r["intruder"]) == intruder["intruder"]]
+        t_s = np.array([float(r["time"]) for r in mine])
+        f_s = np.array([float(r["spring_force"]) for r in mine])
+        t_l = export["start_time"] + (series[:, 0] - export["start_step"]) * export["time_step"]
+        f_l = series[:, 1 + k]
+        a = segregation_force(t_s, f_s, intruder["mass"], g_z, t0, t1)
+        b = segregation_force(t_l, f_l, intruder["mass"], g_z, t0, t1)
+        own = summary["intruders"][intruder["intruder"]]["segregation_force"]
+        forces.append({
+            "intruder": intruder["intruder"],
+            "segforce": [float(a[0]), float(a[1])],
+            "segforce_own_estimate": [own["mean"], own["stderr"]],
+            "liggghts": [float(b[0]), float(b[1])],
+            "difference_sigma": float((a[0] - b[0]) / math.hypot(a[1], b[1])),
+        })
+    mean_force = {
+        name: [float(np.mean([f[name][0] for f in forces])),
+               float(math.sqrt(sum(f[name][1] ** 2 for f in forces)) / len(forces))]
+        for name in ("segforce", "liggghts")
+    }
+
+    result = {
+        "case": "validation/liggghts/scenario.toml: R = 2 controlled-velocity flow, P0 = 1000 Pa, "
+                "γ̇0 = 30 1/s, C0h/γ̇0 = 2, g = 9.81 m/s², 15 d × 10 d × 30 d, three intruders",
+        "window": [t0, t1],
+        "frames": {"segforce": len(seg), "liggghts": len(lig)},
+        "bulk_bins": "bins at least 5 d from either wall",
+        "packing_fraction": relative("phi"),
+        "velocity_x": relative("u"),
+        "pressure": relative("p"),
+        "stress_zz": relative("zz"),
+        "lid_height": {name: [float(v[0]), float(v[1])] for name, v in lid.items()},
+        "contacts_per_particle": {name: [float(v[0]), float(v[1])] for name, v in contacts.items()},
+        "segregation_force": forces,
+        "segregation_force_mean": mean_force,
+        "profiles": {
+            "z_above_bottom_wall": (z - z_bottom).tolist(),
+            **{f"{name}_{q}": [None if not np.isfinite(v) else float(v) for v in profiles[name][q][0]]
+               for name in profiles for q in ("phi", "u", "p", "zz")},
+        },
+    }
+    os.makedirs(out, exist_ok=True)
+    with open(os.path.join(out, "comparison.json"), "w") as f:
+        json.dump(result, f, indent=1)
+        f.write("\n")
+    plot(result, z - z_bottom, profiles, bulk, os.path.join(out, "side-by-side.png"), d)
+
+
+def plot(result, z, profiles, bulk, path, d):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, 4, figsize=(13, 4.2))
+    labels = {"phi": "packing fraction φ", "u": "u [m/s]", "p": "contact pressure p [Pa]"}
+    for ax, q in zip(axes, ("phi", "u", "p")):
+        for name, style in (("segforce", "-"), ("liggghts", "--")):
+            mean, err = profiles[name][q]
+            ax.errorbar(mean[bulk], z[bulk] / d, xerr=err[bulk], fmt=style, label=name if name == "segforce" else "LIGGGHTS 3.8", capsize=0)
+        ax.set_xlabel(labels[q])
+    axes[0].set_ylabel("height above the bottom wall / d")
+    axes[0].legend()
+    f = result["segregation_force"]
+    k = np.arange(len(f))
+    for name, shift in (("segforce", -0.1), ("liggghts", 0.1)):
+        axes[3].errorbar([v[name][0] for v in f], k + shift, xerr=[v[name][1] for v in f], fmt="o",
+                         label=name if name == "segforce" else "LIGGGHTS 3.8")
+    axes[3].set_xlabel("F_seg [N], intruders 0–2")
+    axes[3].legend()
+    axes[3].set_yticks([])
+    fig.suptitle("segforce beside LIGGGHTS 3.8 from one state: bulk bins (≥ 5 d from the walls)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
+if __name__ == "__main__":
+    main(sys.argv[1], sys.argv[2])
