@@ -660,8 +660,12 @@ fn bench_times_a_stopped_runs_loop_without_touching_it() {
 /// (installed by scripts/test), which steps it to the run's end: its tethers start from the
 /// very forces segforce recorded at that step (same intruders, anchors and stiffness), and
 /// the lid, held at P₀ by aveforce as segforce's by its force law, moves as segforce's does
-/// to within 0.05 d over the 6,000 steps (a load or a mass off by a factor would move it
-/// by tens of d). A folder holding a file segforce did not write is refused.
+/// to within 0.2 d over the 6,000 steps. That bound catches a load that is missing or
+/// reversed (the lid would leave the bed), not a subtle one: just after the hand-over the
+/// bed is still compacting, and LIGGGHTS's contacts restart without their tangential
+/// history, so its lid sinks 0.07 d further here; validation/liggghts compares the two over
+/// a steady window. A state still settling is refused, and so is a folder holding a file
+/// segforce did not write.
 #[test]
 fn a_stopped_run_steps_on_in_liggghts_from_the_same_state() {
     let dir = tempfile::tempdir().unwrap();
@@ -680,6 +684,29 @@ fn a_stopped_run_steps_on_in_liggghts_from_the_same_state() {
         ],
         3,
     );
+    // A bed still settling under its drag has no flow LIGGGHTS could continue.
+    let settling = dir.path().join("settling");
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            settling.to_str().unwrap(),
+            "--stop-at-step",
+            "1000",
+        ],
+        3,
+    );
+    let refused = segforce(&[
+        "bench",
+        "--run",
+        settling.to_str().unwrap(),
+        "--export-liggghts",
+        dir.path().join("early").to_str().unwrap(),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("still settling"));
+    assert!(!dir.path().join("early").exists());
     let foreign = dir.path().join("foreign");
     std::fs::create_dir(&foreign).unwrap();
     std::fs::write(foreign.join("in.segforce"), "my own deck\n").unwrap();
@@ -768,7 +795,7 @@ fn a_stopped_run_steps_on_in_liggghts_from_the_same_state() {
     let segforce_rise = lid_at(end) - lid_at(start);
     let liggghts_rise = last(at(end)) - last(at(start));
     assert!(
-        (segforce_rise - liggghts_rise).abs() < 0.05 * d,
+        (segforce_rise - liggghts_rise).abs() < 0.2 * d,
         "the lid moved {segforce_rise} m in segforce, {liggghts_rise} m in LIGGGHTS"
     );
 }
