@@ -159,6 +159,15 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         let figures = dir.join("figures");
         std::fs::create_dir_all(&figures)?;
         crate::paper_figures::table_figures(&table_path, &figures, &["png"])?;
+        if name == COVERAGE {
+            if let Some(figure) = coverage_figure(&fits::read_rows(&table_path)?) {
+                crate::figures::write_figure(
+                    &figures.join("coverage-replicas"),
+                    &figure,
+                    &["png"],
+                )?;
+            }
+        }
         done.insert(
             name,
             Done {
@@ -628,6 +637,51 @@ fn coverage(rows: &[Row]) -> Option<(f64, usize)> {
         })
         .count();
     Some((covered as f64 / replicas.len() as f64, replicas.len()))
+}
+
+/// Each replica's F_seg with its own 1σ beside the pooled (inverse-variance) mean and its
+/// error: the picture behind `coverage_1sigma`; `None` without a replica that has an error.
+fn coverage_figure(rows: &[Row]) -> Option<crate::figures::Figure> {
+    use crate::figures::{Band, Curve, Figure, Point, Series};
+    let replicas: Vec<&Row> = rows.iter().filter(|r| r.force_error > 0.0).collect();
+    if replicas.is_empty() {
+        return None;
+    }
+    let weights: f64 = replicas.iter().map(|r| r.force_error.powi(-2)).sum();
+    let pooled = replicas
+        .iter()
+        .map(|r| r.force * r.force_error.powi(-2))
+        .sum::<f64>()
+        / weights;
+    let pooled_error = weights.powf(-0.5);
+    let ends = [0.5, replicas.len() as f64 + 0.5];
+    Some(Figure {
+        title: "Replicas over seeds: F_seg and its own 1σ".into(),
+        x_label: "replica".into(),
+        y_label: "F_seg [N]".into(),
+        series: vec![Series::filled(
+            "replica mean ± its 1σ",
+            replicas
+                .iter()
+                .enumerate()
+                .map(|(k, r)| Point::new(k as f64 + 1.0, r.force).errors(0.0, r.force_error))
+                .collect(),
+        )],
+        curves: vec![Curve {
+            label: "pooled mean".into(),
+            xy: ends.iter().map(|&x| (x, pooled)).collect(),
+            colour: plotters::style::BLACK,
+            dashed: true,
+        }],
+        bands: vec![Band {
+            label: "pooled mean ± its error".into(),
+            xs: ends
+                .iter()
+                .map(|&x| (x, pooled - pooled_error, pooled + pooled_error))
+                .collect(),
+        }],
+        colour_label: None,
+    })
 }
 
 /// validation/liggghts/comparison.json, less its profiles, or `None` where it was not made.
