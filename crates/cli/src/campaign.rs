@@ -41,23 +41,8 @@ enum CampaignCommand {
         file: PathBuf,
         #[command(flatten)]
         dir: CampaignDir,
-        /// The partition (queue) to run in [default: the cluster's].
-        #[arg(long)]
-        partition: Option<String>,
-        /// Each case's time limit, as sbatch takes it (`30`, `2:00:00`, `1-12`); a case
-        /// still running near it stops at a checkpoint, and the next submit resumes it.
-        #[arg(long)]
-        time: Option<String>,
-        /// Cores of each case (its worker threads).
-        #[arg(long, default_value_t = 1, value_parser = crate::thread_count)]
-        cpus_per_task: usize,
-        /// The account to charge [default: yours].
-        #[arg(long)]
-        account: Option<String>,
-        /// Seconds before the time limit at which a case stops [default: a tenth of the
-        /// limit, at most 300].
-        #[arg(long, value_name = "SECONDS", value_parser = crate::run::positive_seconds)]
-        stop_before: Option<f64>,
+        #[command(flatten)]
+        slurm: SlurmArgs,
         /// Write the job script and its list of cases, but do not submit it.
         #[arg(long)]
         script_only: bool,
@@ -98,6 +83,40 @@ enum CampaignCommand {
         /// The campaign's directory.
         dir: PathBuf,
     },
+}
+
+/// How each case runs as a Slurm task (`campaign submit`, `validate --slurm`).
+#[derive(Args)]
+pub(crate) struct SlurmArgs {
+    /// The partition (queue) to run in [default: the cluster's].
+    #[arg(long)]
+    partition: Option<String>,
+    /// Each case's time limit, as sbatch takes it (`30`, `2:00:00`, `1-12`); a case
+    /// still running near it stops at a checkpoint, and the next submit resumes it.
+    #[arg(long)]
+    time: Option<String>,
+    /// Cores of each case (its worker threads).
+    #[arg(long, default_value_t = 1, value_parser = crate::thread_count)]
+    cpus_per_task: usize,
+    /// The account to charge [default: yours].
+    #[arg(long)]
+    account: Option<String>,
+    /// Seconds before the time limit at which a case stops [default: a tenth of the
+    /// limit, at most 300].
+    #[arg(long, value_name = "SECONDS", value_parser = crate::run::positive_seconds)]
+    stop_before: Option<f64>,
+}
+
+impl SlurmArgs {
+    pub(crate) fn options(&self) -> JobOptions {
+        JobOptions {
+            partition: self.partition.clone(),
+            time: self.time.clone(),
+            cpus_per_task: self.cpus_per_task,
+            account: self.account.clone(),
+            stop_before: self.stop_before,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -141,26 +160,21 @@ pub fn run(args: CampaignArgs) -> Result<ExitCode> {
         CampaignCommand::Submit {
             file,
             dir,
-            partition,
-            time,
-            cpus_per_task,
-            account,
-            stop_before,
+            slurm,
             script_only,
         } => {
             let campaign = Campaign::load(&file)?;
-            let options = JobOptions {
-                partition,
-                time,
-                cpus_per_task,
-                account,
-                stop_before,
-            };
             let name = format!(
                 "segforce-{}",
                 file.file_stem().unwrap_or_default().to_string_lossy()
             );
-            submit(&campaign, &dir.of(&file), &name, &options, script_only)?;
+            submit(
+                &campaign,
+                &dir.of(&file),
+                &name,
+                &slurm.options(),
+                script_only,
+            )?;
             Ok(ExitCode::SUCCESS)
         }
         CampaignCommand::Status { dir } => status(&dir).map(all),
@@ -522,7 +536,7 @@ fn eta(case_seconds: &[f64], running: &[Running], queued: usize, jobs: usize) ->
 }
 
 /// Submits the unfinished cases that no earlier submission holds in the queue.
-fn submit(
+pub(crate) fn submit(
     campaign: &Campaign,
     dir: &Path,
     name: &str,

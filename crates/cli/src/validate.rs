@@ -59,6 +59,14 @@ pub struct ValidateArgs {
     /// validation/ and VALIDATION.md; target/validation-quick with --quick].
     #[arg(short, long, value_name = "DIR")]
     output: Option<PathBuf>,
+    /// Submit the unfinished cases to Slurm (one job array a campaign, as `campaign
+    /// submit` does) instead of running them here, then report from those finished so far;
+    /// once the jobs are done, `validate --report-only` reports them all.
+    #[arg(long, conflicts_with_all = ["report_only", "jobs"])]
+    slurm: bool,
+    /// With --slurm: how each case runs as a task.
+    #[command(flatten)]
+    slurm_options: crate::campaign::SlurmArgs,
 }
 
 /// One entry of `results.json`.
@@ -137,7 +145,15 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         let campaign = Campaign::load(&file)?;
         let dir = out.join(name);
         let selected = args.only.is_empty() || args.only.iter().any(|o| o == name);
-        if selected && !args.report_only {
+        if selected && args.slurm {
+            crate::campaign::submit(
+                &campaign,
+                &dir,
+                &format!("segforce-validate-{name}"),
+                &args.slurm_options.options(),
+                false,
+            )?;
+        } else if selected && !args.report_only {
             eprintln!(
                 "validate: {name} ({} cases) in {}",
                 campaign.cases.len(),

@@ -53,3 +53,85 @@ fn the_quick_validation_measures_every_entry_and_a_rerun_changes_nothing() {
     // Every case is done: a second validate runs nothing and reports the same.
     assert_eq!(validate(), first);
 }
+
+/// `validate --slurm` submits each campaign's unfinished cases to the one-node cluster that
+/// scripts/test starts (scripts/slurm-cluster) and reports what has finished; once the jobs
+/// are done, `--report-only` reports the very numbers of the campaign run here: each case's
+/// summary is the same file. Needs `SEGFORCE_TEST_SLURM=1` and the cluster; without them it
+/// says so and checks nothing.
+#[test]
+fn the_quick_coverage_on_slurm_reports_what_it_reports_here() {
+    if std::env::var("SEGFORCE_TEST_SLURM").as_deref() != Ok("1") {
+        eprintln!(
+            "SKIPPED: set SEGFORCE_TEST_SLURM=1 with a Slurm cluster (scripts/slurm-cluster start)"
+        );
+        return;
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let here = tempfile::tempdir().unwrap();
+    let validate = |out: &str, extra: &[&str]| {
+        let output = Command::new(env!("CARGO_BIN_EXE_segforce"))
+            .current_dir(&root)
+            .args(["validate", "--quick", "--only", "coverage", "-o"])
+            .arg(here.path().join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "{}{}",
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        );
+        String::from_utf8_lossy(&output.stdout).into_owned()
+    };
+    validate("local", &["-j", "2"]);
+    let submitted = validate("slurm", &["--slurm"]);
+    assert!(submitted.contains("submitted job array"), "{submitted}");
+    let coverage = here.path().join("slurm/coverage");
+    let started = std::time::Instant::now();
+    loop {
+        let status = Command::new(env!("CARGO_BIN_EXE_segforce"))
+            .args(["campaign", "status"])
+            .arg(&coverage)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&status.stdout);
+        if !text
+            .lines()
+            .any(|l| l.starts_with("queued") || l.starts_with("running"))
+        {
+            assert!(text.contains("3 cases: 3 done"), "{text}");
+            break;
+        }
+        assert!(
+            started.elapsed().as_secs() < 600,
+            "Slurm did not finish: {text}"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(500));
+    }
+    validate("slurm", &["--report-only"]);
+    let results = |out: &str| -> serde_json::Value {
+        let text = std::fs::read_to_string(here.path().join(out).join("results.json")).unwrap();
+        serde_json::from_str(&text).unwrap()
+    };
+    // The same numbers; only the CPU time each case took may differ.
+    for key in ["value", "stderr", "runs", "about"] {
+        assert_eq!(
+            results("slurm")["entries"]["coverage_1sigma"][key],
+            results("local")["entries"]["coverage_1sigma"][key],
+            "{key}"
+        );
+    }
+    for seed in 1..=3 {
+        let summary = |out: &str| {
+            std::fs::read(
+                here.path()
+                    .join(out)
+                    .join(format!("coverage/seed={seed}/summary.json")),
+            )
+            .unwrap()
+        };
+        assert_eq!(summary("slurm"), summary("local"), "seed {seed}");
+    }
+}
