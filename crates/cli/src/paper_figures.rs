@@ -82,6 +82,7 @@ pub(crate) fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Resul
         }
         Ok(())
     };
+    figure("fig4a-curvature-only", curvature_figure(&rows))?;
     figure("fig4b-kinematic", kinematic_figure(&rows, &fits))?;
     figure("fig5b-gravity", gravity_figure(&rows, &fits))?;
     figure("fig6a-predicted", Some(prediction_figure(&rows)))?;
@@ -170,6 +171,39 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
                 .collect(),
         )],
         curves,
+        bands: Vec::new(),
+        colour_label: Some(INERTIAL_NUMBER.into()),
+    })
+}
+
+/// Fig. 4a: F_seg against (∂γ̇/∂z) V_i alone at g_z = 0: without the factor p/γ̇ the runs
+/// of different P₀ and γ̇₀ (hence I, the colour) do not fall on one line.
+fn curvature_figure(rows: &[Row]) -> Option<Figure> {
+    let points: Vec<&Row> = measured(rows)
+        .filter(|r| r.gravity_z == 0.0 && r.shear_rate_gradient.is_finite())
+        .collect();
+    if points.is_empty() {
+        return None;
+    }
+    Some(Figure {
+        title: "F_seg against (∂γ̇/∂z) V_i alone, g_z = 0 (fig. 4a)".into(),
+        x_label: "(∂γ̇/∂z) V_i [m²/s]".into(),
+        y_label: "F_seg [N]".into(),
+        series: vec![Series::filled(
+            "measured",
+            points
+                .iter()
+                .map(|r| {
+                    Point::new(r.shear_rate_gradient * r.intruder_volume, r.force)
+                        .errors(
+                            r.shear_rate_gradient_error * r.intruder_volume,
+                            r.force_error,
+                        )
+                        .coloured(r.inertial_number)
+                })
+                .collect(),
+        )],
+        curves: Vec::new(),
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
     })
