@@ -23,7 +23,13 @@ segforce=target/release/segforce
 rm -rf "$work"
 mkdir -p "$work"
 
-"$segforce" run validation/liggghts/scenario.toml -o "$work/segforce" --threads 1 --stop-at-step "$stop_step"
+# A run stopped on request exits with status 3.
+status=0
+"$segforce" run validation/liggghts/scenario.toml -o "$work/segforce" --threads 1 --stop-at-step "$stop_step" || status=$?
+if [ "$status" != 3 ]; then
+  echo "the segforce run did not stop at step $stop_step (exit status $status)" >&2
+  exit 1
+fi
 "$segforce" bench --run "$work/segforce" --export-liggghts "$work/liggghts"
 "$segforce" run --resume "$work/segforce" --threads 1
 (cd "$work/liggghts" && mpirun --allow-run-as-root --oversubscribe -np 2 liggghts -in in.segforce -log log.liggghts >/dev/null)
