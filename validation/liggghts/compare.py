@@ -162,7 +162,11 @@ def main(work, out):
     z = np.array([float(r["z"]) for r in rows])
     in_bed = np.array([r["in_bed"] == "1" for r in rows])
     width = summary["averaging"]["bin_width"]
-    smoothing = int(re.search(r"over (\d+) bins", summary["averaging"]["smoothing"]).group(1))
+    moving = re.search(r"moving average over (\d+) bins", summary["averaging"]["smoothing"])
+    if not moving and summary["averaging"]["smoothing"] != "none":
+        sys.exit(f"segforce's profiles are smoothed by {summary['averaging']['smoothing']!r}: "
+                 "compare.py smooths LIGGGHTS's alike only for a moving average or none")
+    smoothing = int(moving.group(1)) if moving else 1
     edges = np.append(z - width / 2, z[-1] + width / 2)
     contact = lambda r, k: float(r[f"stress_contact_{k}"])
     seg_p = np.array([(contact(r, "xx") + contact(r, "yy") + contact(r, "zz")) / 3 for r in rows])
@@ -200,7 +204,8 @@ def main(work, out):
             "bins": int(bulk.sum()),
         }
 
-    # u in the bulk against the imposed profile's scale u(h): relative to |u| fails near u = 0.
+    if not export["controlled_lid_types"]:
+        sys.exit("the exported run has no lid held at P0: compare.py compares lids")
     lid = {name: lid_height(frames, z_bottom) for name, frames in (("segforce", seg), ("liggghts", lig))}
     contacts = {name: contacts_per_particle(frames, lo, hi) for name, frames in (("segforce", seg), ("liggghts", lig))}
 
@@ -208,6 +213,8 @@ def main(work, out):
         table = list(csv.DictReader(f))
     series = np.loadtxt(os.path.join(work, "liggghts", "series.txt"), comments="#")
     forces = []
+    # Each code's F_seg(t) of every intruder, on that code's sample times, for their mean.
+    series_of = {"segforce": [], "liggghts": []}
     for k, intruder in enumerate(export["intruders"]):
         mine = [r for r in table if int(r["intruder"]) == intruder["intruder"]]
         t_s = np.array([float(r["time"]) for r in mine])
@@ -216,6 +223,9 @@ def main(work, out):
         f_l = series[:, 1 + k]
         a = segregation_force(t_s, f_s, intruder["mass"], g_z, t0, t1)
         b = segregation_force(t_l, f_l, intruder["mass"], g_z, t0, t1)
+        for name, t, f in (("segforce", t_s, f_s), ("liggghts", t_l, f_l)):
+            keep = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
+            series_of[name].append(-f[keep] - intruder["mass"] * g_z)
         own = summary["intruders"][intruder["intruder"]]["segregation_force"]
         forces.append({
             "intruder": intruder["intruder"],
@@ -224,11 +234,13 @@ def main(work, out):
             "liggghts": [float(b[0]), float(b[1])],
             "difference_sigma": float((a[0] - b[0]) / math.hypot(a[1], b[1])),
         })
-    mean_force = {
-        name: [float(np.mean([f[name][0] for f in forces])),
-               float(math.sqrt(sum(f[name][1] ** 2 for f in forces)) / len(forces))]
-        for name in ("segforce", "liggghts")
-    }
+    # The intruders of one bed share its fluctuations: the error of their mean comes from the
+    # blocks of the mean series, not from their own errors as if independent.
+    mean_force = {}
+    for name, series_list in series_of.items():
+        length = min(len(x) for x in series_list)
+        mean, error = block_mean(np.mean([x[:length] for x in series_list], axis=0))
+        mean_force[name] = [float(mean), float(error)]
 
     result = {
         "case": "validation/liggghts/scenario.toml: R = 2 controlled-velocity flow, P0 = 1000 Pa, "

@@ -6,7 +6,7 @@
 #  3. segforce resumes to its end, LIGGGHTS runs the exported deck on 2 MPI ranks;
 #  4. compare.py reads both codes' frames and tether forces and writes
 #     validation/liggghts/comparison.json and side-by-side.png, which `segforce validate` reports.
-# Usage: validation/liggghts/side-by-side.sh   (about 10 minutes on 2 cores; work in
+# Usage: validation/liggghts/side-by-side.sh   (about 20 minutes on 2 cores, LIGGGHTS most of it; work in
 # target/liggghts-side-by-side, which it makes anew)
 set -euo pipefail
 cd "$(dirname "$0")/../.."

@@ -36,8 +36,9 @@ pub struct BenchArgs {
     /// With --run: instead of timing, write the run's state at its checkpoint, its forcing
     /// and the steps left to its end (`segforce.data`, `in.segforce`, and `export.json`
     /// naming the start, the intruders' atoms and the lid's type), with particle dumps at
-    /// the run's snapshot steps and the tethers' forces at its intruder samples, so that
-    /// both codes step the same state side by side (validation/liggghts/).
+    /// the run's snapshot interval and the tethers' forces at its intruder interval, so that
+    /// both codes step the same state side by side (validation/liggghts/); --steps,
+    /// --warmup-steps and --json do not apply.
     #[arg(long)]
     export_liggghts: Option<PathBuf>,
     /// Print one JSON object instead of the table.
@@ -61,9 +62,12 @@ const RUN_DATA: &str = "segforce.data";
 const RUN_SCRIPT: &str = "in.segforce";
 const RUN_MANIFEST: &str = "export.json";
 
+/// What `export.json` says of itself.
+const MANIFEST_MARK: &[u8] = br#""segforce": "liggghts export""#;
+
 /// Refuses an export folder holding one of `names` that segforce did not write (each of
-/// ours begins with "segforce" or "# segforce", or is a JSON object naming "segforce"),
-/// before any work.
+/// ours begins with "segforce" or "# segforce", or is a JSON object holding
+/// [`MANIFEST_MARK`]), before any work.
 fn check_export_folder(dir: &std::path::Path, names: &[&str]) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         bail!("--export-liggghts: {} is not a folder", dir.display());
@@ -73,7 +77,8 @@ fn check_export_folder(dir: &std::path::Path, names: &[&str]) -> Result<()> {
         let ours = |old: &[u8]| {
             old.starts_with(b"segforce")
                 || old.starts_with(b"# segforce")
-                || (old.starts_with(b"{") && old.windows(10).any(|w| w == b"\"segforce\""))
+                || (old.starts_with(b"{")
+                    && old.windows(MANIFEST_MARK.len()).any(|w| w == MANIFEST_MARK))
         };
         let foreign = match std::fs::read(&path) {
             Ok(old) => !ours(&old),
@@ -149,7 +154,9 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let mut bed = tile.tiled(tiles_x, tiles_y)?;
     if let Some(dir) = &args.export_liggghts {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let (data, script) = bed.liggghts_input(args.warmup_steps + args.steps, LIGGGHTS_DATA);
+        let (data, script) = bed
+            .liggghts_input(args.warmup_steps + args.steps, LIGGGHTS_DATA)
+            .map_err(|why| anyhow::anyhow!("--export-liggghts: {why}"))?;
         for (name, text) in [(LIGGGHTS_DATA, data), (LIGGGHTS_SCRIPT, script)] {
             segforce_samplers::write_atomically(&dir.join(name), text.as_bytes())?;
         }

@@ -175,8 +175,9 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         let figures = dir.join("figures");
         std::fs::create_dir_all(&figures)?;
         crate::paper_figures::table_figures(&table_path, &figures, &["png"])?;
+        let rows = fits::read_rows(&table_path)?;
         if name == COVERAGE {
-            if let Some(figure) = coverage_figure(&fits::read_rows(&table_path)?) {
+            if let Some(figure) = coverage_figure(&rows) {
                 crate::figures::write_figure(
                     &figures.join("coverage-replicas"),
                     &figure,
@@ -187,7 +188,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         done.insert(
             name,
             Done {
-                rows: fits::read_rows(&table_path)?,
+                rows,
                 table: Table::read_csv(&table_path)?,
                 runs: finished,
                 core_hours: core_hours(&campaign, &dir)?,
@@ -630,46 +631,52 @@ fn expected_coverage(n: usize) -> f64 {
 
 /// The share of replicas whose F_seg lies within its own 1σ of the weighted mean of the
 /// other replicas; and how many replicas.
-fn coverage(rows: &[Row]) -> Option<(f64, usize)> {
-    let replicas: Vec<(f64, f64)> = rows
-        .iter()
+/// Each replica's F_seg and its own error, those with an error.
+fn replicas(rows: &[Row]) -> Vec<(f64, f64)> {
+    rows.iter()
         .filter(|r| r.force_error > 0.0)
         .map(|r| (r.force, r.force_error))
-        .collect();
+        .collect()
+}
+
+/// The inverse-variance mean of `(value, error)` pairs and its error.
+fn pooled<'a>(values: impl Iterator<Item = &'a (f64, f64)>) -> (f64, f64) {
+    let (sum, weights) = values.fold((0.0, 0.0), |(s, w), &(f, e)| {
+        (s + f / (e * e), w + 1.0 / (e * e))
+    });
+    (sum / weights, weights.powf(-0.5))
+}
+
+fn coverage(rows: &[Row]) -> Option<(f64, usize)> {
+    let replicas = replicas(rows);
     if replicas.len() < 3 {
         return None;
     }
     let covered = (0..replicas.len())
         .filter(|&k| {
-            let (sum, weights) = replicas
-                .iter()
-                .enumerate()
-                .filter(|&(j, _)| j != k)
-                .fold((0.0, 0.0), |(s, w), (_, &(f, e))| {
-                    (s + f / (e * e), w + 1.0 / (e * e))
-                });
-            let others = sum / weights;
+            let (others, _) = pooled(
+                replicas
+                    .iter()
+                    .enumerate()
+                    .filter(|&(j, _)| j != k)
+                    .map(|(_, r)| r),
+            );
             (replicas[k].0 - others).abs() <= replicas[k].1
         })
         .count();
     Some((covered as f64 / replicas.len() as f64, replicas.len()))
 }
 
-/// Each replica's F_seg with its own 1σ beside the pooled (inverse-variance) mean and its
-/// error: the picture behind `coverage_1sigma`; `None` without a replica that has an error.
+/// Each replica's F_seg with its own 1σ beside the pooled (inverse-variance) mean of all
+/// and its error: the spread that `coverage_1sigma` counts (which compares each replica
+/// with the others' mean); `None` without a replica that has an error.
 fn coverage_figure(rows: &[Row]) -> Option<crate::figures::Figure> {
     use crate::figures::{Band, Curve, Figure, Point, Series};
-    let replicas: Vec<&Row> = rows.iter().filter(|r| r.force_error > 0.0).collect();
+    let replicas = replicas(rows);
     if replicas.is_empty() {
         return None;
     }
-    let weights: f64 = replicas.iter().map(|r| r.force_error.powi(-2)).sum();
-    let pooled = replicas
-        .iter()
-        .map(|r| r.force * r.force_error.powi(-2))
-        .sum::<f64>()
-        / weights;
-    let pooled_error = weights.powf(-0.5);
+    let (pooled, pooled_error) = pooled(replicas.iter());
     let ends = [0.5, replicas.len() as f64 + 0.5];
     Some(Figure {
         title: "Replicas over seeds: F_seg and its own 1σ".into(),
@@ -680,7 +687,7 @@ fn coverage_figure(rows: &[Row]) -> Option<crate::figures::Figure> {
             replicas
                 .iter()
                 .enumerate()
-                .map(|(k, r)| Point::new(k as f64 + 1.0, r.force).errors(0.0, r.force_error))
+                .map(|(k, &(force, error))| Point::new(k as f64 + 1.0, force).errors(0.0, error))
                 .collect(),
         )],
         curves: vec![Curve {
@@ -771,7 +778,10 @@ fn liggghts_section(md: &mut String, c: &Value) -> Result<()> {
         ("packing fraction φ(z)", "packing_fraction"),
         ("velocity u(z)", "velocity_x"),
         ("contact pressure p(z)", "pressure"),
-        ("contact σ_zz(z)", "stress_zz"),
+        (
+            "contact σ_zz(z) (χ² with p's errors: segforce gives none of σ_zz)",
+            "stress_zz",
+        ),
     ] {
         let q = &c[key];
         writeln!(

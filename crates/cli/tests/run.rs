@@ -794,6 +794,11 @@ fn a_stopped_run_steps_on_in_liggghts_from_the_same_state() {
     let d = export["diameter"].as_f64().unwrap();
     let segforce_rise = lid_at(end) - lid_at(start);
     let liggghts_rise = last(at(end)) - last(at(start));
+    // The bed is still compacting: a lid that never moved in LIGGGHTS would be no lid.
+    assert!(
+        segforce_rise < -0.05 * d && liggghts_rise < -0.05 * d,
+        "the lid moved {segforce_rise} m in segforce, {liggghts_rise} m in LIGGGHTS: both should sink"
+    );
     assert!(
         (segforce_rise - liggghts_rise).abs() < 0.2 * d,
         "the lid moved {segforce_rise} m in segforce, {liggghts_rise} m in LIGGGHTS"

@@ -116,6 +116,7 @@ fn the_quick_coverage_on_slurm_reports_what_it_reports_here() {
         serde_json::from_str(&text).unwrap()
     };
     // The same numbers; only the CPU time each case took may differ.
+    assert!(results("local")["entries"]["coverage_1sigma"]["value"].is_f64());
     for key in ["value", "stderr", "runs", "about"] {
         assert_eq!(
             results("slurm")["entries"]["coverage_1sigma"][key],

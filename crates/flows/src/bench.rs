@@ -264,7 +264,7 @@ impl BenchBed {
 
     /// The same state and problem as a LIGGGHTS 3.8 data file and input script running
     /// `steps` steps; types 1 = bed, 2 = bottom wall, 3 = top wall.
-    pub fn liggghts_input(&self, steps: u64, data_file: &str) -> (String, String) {
+    pub fn liggghts_input(&self, steps: u64, data_file: &str) -> Result<(String, String), String> {
         crate::liggghts::input(&crate::liggghts::Problem {
             system: &self.system,
             forcing: &self.forcing,
@@ -272,6 +272,5 @@ impl BenchBed {
             data_file,
             outputs: None,
         })
-        .expect("the benchmark bed is fully sheared, with the study's contact law")
     }
 }

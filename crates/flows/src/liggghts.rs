@@ -25,13 +25,17 @@ use segforce_engine::{NormalModel, System, TangentialScheme, Vec3};
 use std::fmt::Write as _;
 
 /// What the script writes beside the LIGGGHTS log, for comparing with segforce's run.
+/// LIGGGHTS writes at multiples of its step count (the run's own, after `reset_timestep`),
+/// where segforce counts its sampling intervals from the start of shear: the two sample
+/// the same window at the same rate, not necessarily at the same steps.
 #[derive(Clone, Debug)]
 pub struct Outputs {
     /// Steps between particle dumps (`dump/particles.STEP.txt`: id, type, radius, mass,
-    /// position, velocity and the pair part of the per-particle stress, stress × volume).
+    /// position, velocity and the pair part of the per-particle stress, stress × volume);
+    /// 0 writes none.
     pub dump_every: u64,
     /// Steps between rows of `series.txt` (each tether's spring force along z and each
-    /// controlled lid's mean particle height).
+    /// controlled lid's mean particle height); 0 writes none.
     pub series_every: u64,
 }
 
@@ -105,6 +109,9 @@ pub fn input(problem: &Problem) -> Result<(String, String), String> {
                 .into(),
         );
     }
+    if s.contact.limit_normal_force {
+        return Err("the normal force is clamped at zero (limit_normal_force), which this export does not write for LIGGGHTS".into());
+    }
     if f.settling_drag.is_some() {
         return Err("the state is still settling (its settling drag is on): write it once the shear has started".into());
     }
@@ -123,7 +130,8 @@ pub fn input(problem: &Problem) -> Result<(String, String), String> {
             None => material[t] = Some(p.material[i]),
             Some(m) if m != p.material[i] => {
                 return Err(format!(
-                    "LIGGGHTS type {t} would hold particles of materials {m} and {}",
+                    "LIGGGHTS type {t} ({}) would hold particles of materials {m} and {}: the export gives one material a type",
+                    if t == 1 { "the free particles" } else { "one wall" },
                     p.material[i]
                 ))
             }
@@ -355,7 +363,7 @@ pub fn input(problem: &Problem) -> Result<(String, String), String> {
                 series.push(format!("c_body{b}_z"));
             }
         }
-        if !series.is_empty() {
+        if !series.is_empty() && out.series_every > 0 {
             let _ = writeln!(
                 script,
                 "fix series all ave/time {n} 1 {n} {} file series.txt",
@@ -363,15 +371,17 @@ pub fn input(problem: &Problem) -> Result<(String, String), String> {
                 n = out.series_every
             );
         }
-        let _ = writeln!(
-            script,
-            "compute stress free stress/atom pair\n\
+        if out.dump_every > 0 {
+            let _ = writeln!(
+                script,
+                "compute stress free stress/atom pair\n\
              shell mkdir dump\n\
              dump particles all custom {} dump/particles.*.txt id type radius mass x y z vx vy vz \
              c_stress[1] c_stress[2] c_stress[3] c_stress[4] c_stress[5] c_stress[6]\n\
              dump_modify particles sort id",
-            out.dump_every
-        );
+                out.dump_every
+            );
+        }
     }
     let _ = writeln!(script, "run {}", problem.steps);
     Ok((data, script))

@@ -55,7 +55,7 @@ pub struct Exported {
 
 /// The data file, the script and the manifest of the run in `dir` at its checkpoint, from a
 /// scratch copy (`dir` is only read). LIGGGHTS dumps its particles at the run's snapshot
-/// steps and its series at the run's intruder samples.
+/// interval and writes its series at the run's intruder interval.
 pub fn export(
     dir: &Path,
     limits: &Limits,
@@ -77,7 +77,7 @@ pub fn export(
         forcing: &flow,
         steps,
         data_file,
-        // The dumps at the run's snapshot steps, the series at its intruder samples.
+        // The dumps at the run's snapshot interval, the series at its intruder interval.
         outputs: Some(Outputs {
             dump_every: state.snapshot_every,
             series_every: state.intruder_every,
