@@ -39,4 +39,9 @@ python3 -m venv "$venv"
 "$venv/bin/pip" install -q numpy matplotlib
 "$venv/bin/python" validation/liggghts/compare.py "$work" validation/liggghts
 cp "$work/liggghts/in.segforce" "$work/liggghts/export.json" validation/liggghts/
+# What the numbers trace back to (the particle frames stay in $work): segforce's summary and
+# profiles, LIGGGHTS's log and series.
+mkdir -p validation/liggghts/segforce-run validation/liggghts/liggghts-run
+cp "$work"/segforce/{summary.json,profiles.csv,profiles.units.csv,scenario.resolved.toml,run_info.json,log.txt} validation/liggghts/segforce-run/
+cp "$work"/liggghts/{series.txt,log.liggghts} validation/liggghts/liggghts-run/
 echo "wrote validation/liggghts/comparison.json and side-by-side.png"

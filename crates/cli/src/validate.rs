@@ -740,7 +740,7 @@ fn liggghts_section(md: &mut String, c: &Value) -> Result<()> {
     let pair = |v: &Value| scaled(v, 1.0);
     let number = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
     writeln!(md, "\n## LIGGGHTS 3.8 side by side\n")?;
-    writeln!(md, "{}; window {:.3}–{:.3} s; {} segforce and {} LIGGGHTS frames. Redo: `validation/liggghts/side-by-side.sh` (then `segforce validate --report-only`).\n",
+    writeln!(md, "{}; window {:.3}–{:.3} s; {} segforce and {} LIGGGHTS frames. The runs: `validation/liggghts/segforce-run` (summary, profiles) and `validation/liggghts/liggghts-run` (log, series); redo: `validation/liggghts/side-by-side.sh` (then `segforce validate --report-only`).\n",
         c["case"].as_str().unwrap_or(""), number(&c["window"][0]), number(&c["window"][1]),
         c["frames"]["segforce"], c["frames"]["liggghts"])?;
     writeln!(md, "| quantity | segforce | LIGGGHTS |\n|---|---|---|")?;
