@@ -98,7 +98,8 @@ fn fields() -> Vec<(String, String, &'static str)> {
 
 /// Gathers every finished case of the campaign in `dir` into `results.{csv,parquet}` there:
 /// the case's number in `cases.json`, its numeric parameters (by key; a text parameter
-/// such as `flow.type` is in `cases.json` only), the intruder, and [`fields`]. Returns the
+/// such as `flow.type` is in `cases.json` only), the intruder, its `[[part]]` where the
+/// campaign names them, and [`fields`]. Returns the
 /// rows and the cases left out (not finished).
 pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
     let cases = read_cases(dir)?;
@@ -121,7 +122,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         })
         .collect();
     let (mut case_column, mut intruder_column) = (Vec::new(), Vec::new());
-    let mut flow = Vec::new();
+    let (mut part, mut flow) = (Vec::new(), Vec::new());
     let mut run_columns = vec![Vec::new(); RUN.len()];
     let mut parameters = vec![Vec::new(); numeric.len()];
     let wanted = fields();
@@ -171,6 +172,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         for (k, intruder) in intruders.iter().enumerate() {
             case_column.push(number as i64);
             intruder_column.push(k as i64);
+            part.push(case.part.clone().unwrap_or_default());
             flow.push(flow_type.to_string());
             let mass = info.intruders.get(k).map_or(f64::NAN, |i| i.mass);
             let diameter = info.size_ratio * info.bed_diameter;
@@ -206,6 +208,9 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
     ];
     for (column, &i) in parameters.into_iter().zip(&numeric) {
         columns.push(Column::float(keys[i].clone(), "", column));
+    }
+    if cases.iter().any(|c| c.part.is_some()) {
+        columns.push(Column::text("part", part));
     }
     columns.push(Column::text("flow", flow));
     for (column, (name, unit)) in run_columns.into_iter().zip(RUN) {

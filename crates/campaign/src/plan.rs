@@ -57,6 +57,9 @@ struct RawPart {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Case {
     pub name: String,
+    /// The `[[part]]` it comes from, where the campaign file names its parts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub part: Option<String>,
     /// `(key, value)` in the campaign file's order, `seed` last where there are replicas;
     /// values as TOML writes them.
     pub parameters: Vec<(String, String)>,
@@ -429,6 +432,7 @@ fn case(
     segforce_scenario::parse(&scenario).map_err(|e| refuse(e.to_string()))?;
     Ok(Case {
         name,
+        part: part.map(str::to_string),
         parameters: shown,
         scenario,
     })

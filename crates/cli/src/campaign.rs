@@ -108,6 +108,19 @@ pub(crate) struct SlurmArgs {
 }
 
 impl SlurmArgs {
+    /// The first option given away from its default, as the command line spells it.
+    pub(crate) fn first_given(&self) -> Option<&'static str> {
+        [
+            (self.partition.is_some(), "--partition"),
+            (self.time.is_some(), "--time"),
+            (self.cpus_per_task != 1, "--cpus-per-task"),
+            (self.account.is_some(), "--account"),
+            (self.stop_before.is_some(), "--stop-before"),
+        ]
+        .into_iter()
+        .find_map(|(given, name)| given.then_some(name))
+    }
+
     pub(crate) fn options(&self) -> JobOptions {
         JobOptions {
             partition: self.partition.clone(),

@@ -103,6 +103,23 @@ fn measured(rows: &[Row]) -> impl Iterator<Item = &Row> {
         .filter(|r| r.force.is_finite() && r.force_error > 0.0)
 }
 
+/// The measured F_seg of `points` against the abscissa `x` (value, error) gives each,
+/// coloured by I.
+fn measured_force(points: &[&Row], x: impl Fn(&Row) -> (f64, f64)) -> Series {
+    Series::filled(
+        "measured",
+        points
+            .iter()
+            .map(|r| {
+                let (x, x_error) = x(r);
+                Point::new(x, r.force)
+                    .errors(x_error, r.force_error)
+                    .coloured(r.inertial_number)
+            })
+            .collect(),
+    )
+}
+
 /// A line `y = slope x` over the x range of `xs`.
 fn line_through_origin(xs: impl Iterator<Item = f64>, slope: f64) -> Vec<(f64, f64)> {
     let (lo, hi) = crate::plot::bounds(xs.chain([0.0]));
@@ -159,17 +176,9 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         title: "F_seg against the kinematic force scale, g_z = 0 (fig. 4b)".into(),
         x_label: "(p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
         y_label: "F_seg [N]".into(),
-        series: vec![Series::filled(
-            "measured",
-            points
-                .iter()
-                .map(|r| {
-                    Point::new(r.kinematic_scale, r.force)
-                        .errors(r.kinematic_scale_error, r.force_error)
-                        .coloured(r.inertial_number)
-                })
-                .collect(),
-        )],
+        series: vec![measured_force(&points, |r| {
+            (r.kinematic_scale, r.kinematic_scale_error)
+        })],
         curves,
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
@@ -189,20 +198,12 @@ fn curvature_figure(rows: &[Row]) -> Option<Figure> {
         title: "F_seg against (∂γ̇/∂z) V_i alone, g_z = 0 (fig. 4a)".into(),
         x_label: "(∂γ̇/∂z) V_i [m²/s]".into(),
         y_label: "F_seg [N]".into(),
-        series: vec![Series::filled(
-            "measured",
-            points
-                .iter()
-                .map(|r| {
-                    Point::new(r.shear_rate_gradient * r.intruder_volume, r.force)
-                        .errors(
-                            r.shear_rate_gradient_error * r.intruder_volume,
-                            r.force_error,
-                        )
-                        .coloured(r.inertial_number)
-                })
-                .collect(),
-        )],
+        series: vec![measured_force(&points, |r| {
+            (
+                r.shear_rate_gradient * r.intruder_volume,
+                r.shear_rate_gradient_error * r.intruder_volume,
+            )
+        })],
         curves: Vec::new(),
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),

@@ -123,6 +123,9 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             campaigns_dir.display()
         );
     }
+    if let Some(option) = args.slurm_options.first_given().filter(|_| !args.slurm) {
+        bail!("{option}: a Slurm option, which needs --slurm");
+    }
     for name in &args.only {
         if !CAMPAIGNS.contains(&name.as_str()) {
             bail!(

@@ -86,6 +86,7 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
         ["case", "intruder", "flow.overburden_pressure", "seed"]
     );
     assert!(header.contains(&"segregation_force") && header.contains(&"predicted_force"));
+    assert!(!header.contains(&"part"), "one unnamed part: {header:?}");
     let units = std::fs::read_to_string(here.join("runs/sweep/results.units.csv")).unwrap();
     assert!(units.contains("\nsegregation_force,N\n"), "{units}");
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
@@ -93,6 +94,49 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
     assert_eq!(rows[2][2].parse::<f64>().unwrap(), 1500.0);
     assert_eq!(rows[3][3].parse::<f64>().unwrap(), 8.0);
     assert!(here.join("runs/sweep/results.parquet").exists());
+}
+
+/// A campaign of named parts says in its table which part each row comes from.
+#[test]
+fn the_table_of_a_campaign_in_parts_names_each_rows_part() {
+    let dir = tempfile::tempdir().unwrap();
+    let here = dir.path();
+    std::fs::write(here.join("base.toml"), BASE).unwrap();
+    std::fs::write(
+        here.join("parts.toml"),
+        "version = 1\n\
+         [[part]]\nname = \"calm\"\nbase = \"base.toml\"\nset = { \"flow.gravity\" = 0.0 }\n\
+         [[part]]\nname = \"heavy\"\nbase = \"base.toml\"\n\
+         vary = { \"flow.gravity\" = [15.0] }\n",
+    )
+    .unwrap();
+    let out = segforce(here, &["campaign", "run", "parts.toml", "-j", "2"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let table = std::fs::read_to_string(here.join("runs/parts/results.csv")).unwrap();
+    let mut lines = table.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let part = header
+        .iter()
+        .position(|&h| h == "part")
+        .expect("a part column");
+    let gravity = header.iter().position(|&h| h == "flow.gravity").unwrap();
+    let rows: Vec<(String, String)> = lines
+        .map(|l| {
+            let cells: Vec<&str> = l.split(',').collect();
+            (cells[part].to_string(), cells[gravity].to_string())
+        })
+        .collect();
+    assert_eq!(
+        rows,
+        [
+            ("calm".into(), "NaN".into()),
+            ("heavy".into(), "1.5e1".into())
+        ]
+    );
 }
 
 #[test]

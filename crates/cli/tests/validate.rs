@@ -136,3 +136,34 @@ fn the_quick_coverage_on_slurm_reports_what_it_reports_here() {
         assert_eq!(summary("slurm"), summary("local"), "seed {seed}");
     }
 }
+
+/// A Slurm option without --slurm, or a campaign that is not one, is refused in one line
+/// before anything runs.
+#[test]
+fn validate_refuses_options_it_would_ignore() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let out = tempfile::tempdir().unwrap();
+    for (args, expected) in [
+        (
+            &["--time", "1:00"][..],
+            "--time: a Slurm option, which needs --slurm",
+        ),
+        (
+            &["--only", "chutes"][..],
+            "--only chutes: not a validation campaign",
+        ),
+    ] {
+        let output = Command::new(env!("CARGO_BIN_EXE_segforce"))
+            .current_dir(&root)
+            .args(["validate", "--quick", "-o"])
+            .arg(out.path())
+            .args(args)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert!(!output.status.success(), "{args:?}");
+        assert!(stderr.contains(expected), "{args:?}: {stderr}");
+        assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    }
+    assert_eq!(std::fs::read_dir(out.path()).unwrap().count(), 0);
+}

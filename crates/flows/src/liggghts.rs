@@ -386,3 +386,195 @@ pub fn input(problem: &Problem) -> Result<(String, String), String> {
     let _ = writeln!(script, "run {}", problem.steps);
     Ok((data, script))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bed::{BedBuilder, BOTTOM_WALL, TOP_WALL};
+    use crate::bench::study_material;
+    use crate::forcing::{LidDrive, StabilizingForce, TetheredIntruder};
+    use segforce_engine::{ContactModel, Domain, NeighborSettings, ZControl};
+    use segforce_samplers::Tether;
+
+    const D: f64 = 0.005;
+    const LID_MASS: f64 = 0.01;
+    const LOAD: f64 = -0.45;
+    const DAMPING: f64 = 0.7;
+
+    /// A small sheared bed, lid held at a load, one free particle tethered, at t = 0 with
+    /// the shear fully on.
+    fn sheared_bed() -> (System, FlowForcing) {
+        let builder = BedBuilder {
+            length: 6.0 * D,
+            width: 5.0 * D,
+            depth: 6.0 * D,
+            diameter: D,
+            polydispersity: 0.1,
+            density: 2500.0,
+            top_wall: true,
+            seed: 1,
+        };
+        let built = builder.build().unwrap();
+        let mut bodies = built.bodies;
+        bodies[TOP_WALL as usize].z_control = Some(ZControl {
+            mass: LID_MASS,
+            damping: DAMPING,
+            applied_force: LOAD,
+        });
+        let domain = Domain {
+            lo: Vec3::ZERO,
+            hi: Vec3::new(builder.length, builder.width, built.z_top + 4.0 * D),
+            periodic: [true, true, false],
+        };
+        let model = ContactModel::new(vec![study_material()], TangentialScheme::Plain);
+        let system = System::new(
+            built.particles,
+            bodies,
+            domain,
+            model,
+            Vec3::new(0.0, 0.0, -9.81),
+            1e-5,
+            NeighborSettings {
+                skin: 0.3 * D,
+                reference_flow: None,
+            },
+        )
+        .unwrap();
+        let intruder = (0..system.particles.len())
+            .find(|&i| system.particles.is_free(i))
+            .unwrap();
+        let profile = VelocityProfile::Linear {
+            shear_rate: 10.0,
+            depth: built.z_top - built.z_bottom,
+        };
+        let forcing = FlowForcing {
+            stabilizing: Some(StabilizingForce {
+                profile,
+                coefficient: 0.2,
+                z_bottom: built.z_bottom,
+            }),
+            lid: Some(LidDrive {
+                body: TOP_WALL,
+                speed: profile.top_velocity(),
+            }),
+            tethers: vec![TetheredIntruder {
+                id: system.particles.id[intruder],
+                tether: Tether {
+                    stiffness: 3.0,
+                    anchor: 0.012,
+                },
+            }],
+            ..Default::default()
+        };
+        (system, forcing)
+    }
+
+    fn input_of(system: &System, forcing: &FlowForcing) -> Result<(String, String), String> {
+        input(&Problem {
+            system,
+            forcing,
+            steps: 100,
+            data_file: "state.data",
+            outputs: Some(Outputs {
+                dump_every: 50,
+                series_every: 0,
+            }),
+        })
+    }
+
+    /// Every particle once with its type, the lid's mass shared among its particles, the
+    /// bottom wall frozen, the lid's load, damping and tether written per particle.
+    #[test]
+    fn the_export_writes_each_particle_once_and_each_piece_of_forcing() {
+        let (system, forcing) = sheared_bed();
+        let p = &system.particles;
+        let (data, script) = input_of(&system, &forcing).unwrap();
+        let atoms: Vec<Vec<f64>> = data
+            .split("\nAtoms\n")
+            .nth(1)
+            .unwrap()
+            .split("\nVelocities\n")
+            .next()
+            .unwrap()
+            .lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| l.split(' ').map(|w| w.parse().unwrap()).collect())
+            .collect();
+        assert_eq!(atoms.len(), p.len());
+        let lid = body_type(TOP_WALL as usize);
+        let lid_count = (0..p.len())
+            .filter(|&i| particle_type(&system, i) == lid)
+            .count();
+        assert!(lid_count > 0);
+        for (i, atom) in atoms.iter().enumerate() {
+            let (id, kind, diameter, density) = (atom[0], atom[1] as usize, atom[2], atom[3]);
+            assert_eq!(id as usize, i + 1);
+            assert_eq!(kind, particle_type(&system, i));
+            assert_eq!(diameter, 2.0 * p.radius[i]);
+            let mass = density * std::f64::consts::PI / 6.0 * diameter.powi(3);
+            let expected = if kind == lid {
+                LID_MASS / lid_count as f64
+            } else {
+                p.mass[i]
+            };
+            assert!((mass / expected - 1.0).abs() < 1e-12, "particle {i}");
+        }
+        let bottom = BOTTOM_WALL;
+        for line in [
+            format!("group frozen union body{bottom}\nfix frozen frozen freeze"),
+            format!(
+                "fix body{TOP_WALL}_load body{TOP_WALL} aveforce NULL NULL {}",
+                LOAD / lid_count as f64
+            ),
+            format!(
+                "fix body{TOP_WALL}_damping body{TOP_WALL} viscous {}",
+                DAMPING / lid_count as f64
+            ),
+            "fix stabilize free addforce v_f_stab 0.0 0.0".to_string(),
+            "spring tether 3 NULL NULL 0.012 0.0".to_string(),
+            "dump particles all custom 50 ".to_string(),
+            "run 100".to_string(),
+        ] {
+            assert!(script.contains(&line), "no `{line}` in\n{script}");
+        }
+        assert!(!script.contains("ave/time"), "series_every 0 writes none");
+    }
+
+    /// A state the export cannot write faithfully is refused with why.
+    #[test]
+    fn the_export_refuses_what_liggghts_would_run_otherwise() {
+        let (system, forcing) = sheared_bed();
+        let refused = |system: &System, forcing: &FlowForcing, words: &str| {
+            let error = input_of(system, forcing).unwrap_err();
+            assert!(error.contains(words), "{error}");
+        };
+        let mut clamped = system.clone();
+        clamped.contact.limit_normal_force = true;
+        refused(&clamped, &forcing, "limit_normal_force");
+        let settling = FlowForcing {
+            settling_drag: Some(0.01),
+            ..forcing.clone()
+        };
+        refused(&system, &settling, "still settling");
+        let ramping = FlowForcing {
+            shear_start: 0.0,
+            ramp_time: 1.0,
+            ..forcing.clone()
+        };
+        refused(&system, &ramping, "still ramping");
+        let mut lost = forcing.clone();
+        lost.tethers[0].id = u32::MAX;
+        refused(&system, &lost, "not in the state");
+        let mut mixed = system.clone();
+        mixed.contact = ContactModel::new(
+            vec![study_material(), study_material()],
+            TangentialScheme::Plain,
+        );
+        let free = (0..mixed.particles.len())
+            .rev()
+            .find(|&i| mixed.particles.is_free(i))
+            .unwrap();
+        mixed.particles.material[free] = 1;
+        refused(&mixed, &forcing, "materials 0 and 1");
+    }
+}
