@@ -34,6 +34,11 @@ const CHUTE: &str = "chute-sweep";
 const COVERAGE: &str = "coverage";
 const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
 
+/// The force-scales parts of one intruder a bed and of three at the same P₀, γ̇₀ and C₀ (and
+/// the same 8 s window): whether three intruders 5 d apart bias F_seg.
+const LONE: &str = "no-gravity-lone";
+const THREE: &str = "no-gravity-long";
+
 /// The paper's R = 2 fits of §3 (figs. 4b, 5b).
 const PAPER_F_G_R2: f64 = R2_FIT.0;
 const PAPER_F_K_R2: f64 = R2_FIT.1;
@@ -270,6 +275,14 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
+        let cases = segforce_campaign::read_cases(&c.dir)?;
+        if let Some((lone, three)) = lone_and_three(&cases, &no_gravity) {
+            add("f_k_R2_lone", lone.slope, lone.stderr, Some(PAPER_F_K_R2), &format!(
+                "f_k(2) as f_k_R2, from the {} beds of one intruder ({LONE}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE}) give {:.3} ± {:.3}, {:+.1} σ from it",
+                lone.cases.len(), three.cases.len(), three.slope, three.stderr,
+                (three.slope - lone.slope) / lone.stderr.hypot(three.stderr)),
+                &[lone.cases, three.cases].concat());
+        }
         if let Some((f_k, f_k_error, _)) = kinematic {
             let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
             match jackknifed(&gravity, |rows| gravity_slope(rows, f_k, f_k_error)) {
@@ -301,13 +314,13 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                 })
                 .sum::<f64>()
                 / rows.len() as f64;
-            // The parts' names (silo, wall, inclined, chute) begin their cases' names; the
-            // table's `flow` is the scenario's type, which three of them share.
+            // The parts (silo, wall, inclined, chute): the table's `flow` is the scenario's
+            // type, which three of them share.
             let cases = segforce_campaign::read_cases(&c.dir)?;
             let flows: std::collections::BTreeSet<&str> = rows
                 .iter()
                 .filter_map(|r| cases.get(usize::try_from(r.case).ok()?))
-                .map(|case| case.name.split('_').next().unwrap_or(&case.name))
+                .map(|case| case.part.as_deref().unwrap_or(&case.name))
                 .collect();
             entries.insert("fig6_sign_agreement", Entry {
                 value: share,
@@ -414,6 +427,43 @@ fn list(values: &[f64]) -> String {
         .map(|v| format!("{v:.2}"))
         .collect::<Vec<_>>()
         .join(", ")
+}
+
+/// f_k(2) from some rows: the slope, its jackknife error, and the cases it rests on.
+struct PartFit {
+    slope: f64,
+    stderr: f64,
+    cases: Vec<i64>,
+}
+
+/// f_k(2) from the rows of the [`LONE`] beds and from those of the [`THREE`] beds that share
+/// a lone bed's parameters.
+fn lone_and_three(cases: &[segforce_campaign::Case], rows: &[&Row]) -> Option<(PartFit, PartFit)> {
+    let case = |r: &Row| cases.get(usize::try_from(r.case).ok()?);
+    let in_part = |r: &Row, part: &str| case(r).is_some_and(|c| c.part.as_deref() == Some(part));
+    let lone: Vec<&Row> = rows.iter().copied().filter(|r| in_part(r, LONE)).collect();
+    let three: Vec<&Row> = rows
+        .iter()
+        .copied()
+        .filter(|r| {
+            in_part(r, THREE)
+                && lone
+                    .iter()
+                    .any(|l| case(l).map(|c| &c.parameters) == case(r).map(|c| &c.parameters))
+        })
+        .collect();
+    let fit = |rows: &[&Row]| {
+        let (slope, stderr, _) = jackknifed(rows, kinematic_slope)?;
+        let mut cases: Vec<i64> = rows.iter().map(|r| r.case).collect();
+        cases.sort_unstable();
+        cases.dedup();
+        Some(PartFit {
+            slope,
+            stderr,
+            cases,
+        })
+    };
+    Some((fit(&lone)?, fit(&three)?))
 }
 
 /// A slope fitted on all rows, its error a jackknife over the cases (leave one case out),
@@ -960,6 +1010,48 @@ mod tests {
             }
         }
         0.5 * (lo + hi)
+    }
+
+    /// Lone beds are compared with the three-intruder beds of the same parameters only; an
+    /// unmatched three-intruder bed and another part's are left out.
+    #[test]
+    fn lone_beds_are_compared_with_three_intruder_beds_of_the_same_parameters() {
+        let case = |part: &str, curvature: &str, rate: &str| segforce_campaign::Case {
+            name: format!("{part}_{curvature}_{rate}"),
+            part: Some(part.into()),
+            parameters: vec![
+                ("flow.normalized_curvature".into(), curvature.into()),
+                ("flow.shear_rate".into(), rate.into()),
+            ],
+            scenario: String::new(),
+        };
+        let mut cases = Vec::new();
+        let mut rows = Vec::new();
+        let mut add = |case: segforce_campaign::Case, slope: f64, intruders: usize| {
+            let number = cases.len() as i64;
+            for k in 0..intruders {
+                let x = 1.0 + number as f64 + 0.1 * k as f64;
+                // A slope with a little scatter, so the jackknife has something to measure.
+                let wobble = 1.0 + 0.01 * ((number * 7 + k as i64) % 5 - 2) as f64;
+                let mut r = row(number, 2.0, slope * x * wobble, 0.01, 1.0);
+                r.kinematic_scale = x;
+                rows.push(r);
+            }
+            cases.push(case);
+        };
+        for (curvature, rate) in [("-2.0", "10.0"), ("2.0", "10.0"), ("2.0", "40.0")] {
+            add(case(LONE, curvature, rate), 0.5, 1);
+            add(case(THREE, curvature, rate), 0.8, 3);
+        }
+        add(case(THREE, "-2.0", "40.0"), 5.0, 3);
+        add(case("no-gravity", "2.0", "40.0"), 5.0, 3);
+        let refs: Vec<&Row> = rows.iter().collect();
+        let (lone, three) = lone_and_three(&cases, &refs).unwrap();
+        assert_eq!(lone.cases, [0, 2, 4]);
+        assert_eq!(three.cases, [1, 3, 5]);
+        assert!((lone.slope - 0.5).abs() < 0.01, "{}", lone.slope);
+        assert!((three.slope - 0.8).abs() < 0.02, "{}", three.slope);
+        assert!(lone.stderr > 0.0 && three.stderr > 0.0);
     }
 
     /// The jackknife over cases of a slope through independent points equals the fit's own
