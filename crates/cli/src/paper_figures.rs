@@ -103,15 +103,15 @@ fn measured(rows: &[Row]) -> impl Iterator<Item = &Row> {
         .filter(|r| r.force.is_finite() && r.force_error > 0.0)
 }
 
-/// The measured F_seg of `points` against the abscissa `x` (value, error) gives each,
-/// coloured by I.
-fn measured_force(points: &[&Row], x: impl Fn(&Row) -> (f64, f64)) -> Series {
+/// The measured F_seg of `points`, each against its `abscissa` (value, error) and coloured
+/// by I.
+fn measured_force(points: &[&Row], abscissa: impl Fn(&Row) -> (f64, f64)) -> Series {
     Series::filled(
         "measured",
         points
             .iter()
             .map(|r| {
-                let (x, x_error) = x(r);
+                let (x, x_error) = abscissa(r);
                 Point::new(x, r.force)
                     .errors(x_error, r.force_error)
                     .coloured(r.inertial_number)

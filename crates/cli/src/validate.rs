@@ -18,7 +18,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Row, Slope};
-use segforce_campaign::{collect, core_hours, cpu_seconds, Campaign, CaseState, COLLECTED};
+use segforce_campaign::{collect, core_hours, cpu_seconds, Campaign, Case, CaseState, COLLECTED};
 use segforce_model::rheology::MuIRheology;
 use segforce_model::{Coefficients, LocalConditions, PaperFlow, R2_FIT};
 use serde::Serialize;
@@ -36,8 +36,8 @@ const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
 
 /// The force-scales parts of one intruder a bed and of three at the same P₀, γ̇₀ and C₀ (and
 /// the same 8 s window): whether three intruders 5 d apart bias F_seg.
-const LONE: &str = "no-gravity-lone";
-const THREE: &str = "no-gravity-long";
+const ONE_INTRUDER: &str = "no-gravity-lone";
+const THREE_INTRUDERS: &str = "no-gravity-long";
 
 /// The paper's R = 2 fits of §3 (figs. 4b, 5b).
 const PAPER_F_G_R2: f64 = R2_FIT.0;
@@ -92,6 +92,8 @@ struct Entry {
 /// A campaign as the report sees it: its directory, its table, what it cost.
 struct Done {
     dir: PathBuf,
+    /// The cases as the table numbers them (`cases.json`), each with its part.
+    cases: Vec<Case>,
     rows: Vec<Row>,
     table: Table,
     runs: usize,
@@ -196,6 +198,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
         done.insert(
             name,
             Done {
+                cases: cases_with_parts(&campaign, &dir)?,
                 rows,
                 table: Table::read_csv(&table_path)?,
                 runs: finished,
@@ -275,13 +278,13 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
-        let cases = segforce_campaign::read_cases(&c.dir)?;
-        if let Some((lone, three)) = lone_and_three(&cases, &no_gravity) {
-            add("f_k_R2_lone", lone.slope, lone.stderr, Some(PAPER_F_K_R2), &format!(
-                "f_k(2) as f_k_R2, from the {} beds of one intruder ({LONE}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE}) give {:.3} ± {:.3}, {:+.1} σ from it",
+        match lone_and_three(&c.cases, &no_gravity) {
+            Some((lone, three)) => add("f_k_R2_lone", lone.slope, lone.stderr, Some(PAPER_F_K_R2), &format!(
+                "f_k(2) fitted as f_k_R2 is, on the {} beds of one intruder ({ONE_INTRUDER}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE_INTRUDERS}) give {:.3} ± {:.3}, {:+.1} σ from it (runs and core-hours count both)",
                 lone.cases.len(), three.cases.len(), three.slope, three.stderr,
                 (three.slope - lone.slope) / lone.stderr.hypot(three.stderr)),
-                &[lone.cases, three.cases].concat());
+                &[lone.cases, three.cases].concat()),
+            None => notes.push(format!("f_k(2) of one intruder a bed: fewer than three finished {ONE_INTRUDER} cases with a finished {THREE_INTRUDERS} case of the same parameters")),
         }
         if let Some((f_k, f_k_error, _)) = kinematic {
             let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
@@ -316,10 +319,9 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                 / rows.len() as f64;
             // The parts (silo, wall, inclined, chute): the table's `flow` is the scenario's
             // type, which three of them share.
-            let cases = segforce_campaign::read_cases(&c.dir)?;
             let flows: std::collections::BTreeSet<&str> = rows
                 .iter()
-                .filter_map(|r| cases.get(usize::try_from(r.case).ok()?))
+                .filter_map(|r| c.cases.get(usize::try_from(r.case).ok()?))
                 .map(|case| case.part.as_deref().unwrap_or(&case.name))
                 .collect();
             entries.insert("fig6_sign_agreement", Entry {
@@ -429,35 +431,58 @@ fn list(values: &[f64]) -> String {
         .join(", ")
 }
 
+/// The cases of the campaign in `dir` as its `cases.json` lists them (the table's case
+/// numbers), each with its part from the campaign file where `cases.json` has none (written
+/// by a segforce before parts were recorded).
+fn cases_with_parts(campaign: &Campaign, dir: &Path) -> Result<Vec<Case>> {
+    let mut cases = segforce_campaign::read_cases(dir)?;
+    for case in cases.iter_mut().filter(|c| c.part.is_none()) {
+        case.part = campaign
+            .cases
+            .iter()
+            .find(|c| c.name == case.name)
+            .and_then(|c| c.part.clone());
+    }
+    Ok(cases)
+}
+
 /// f_k(2) from some rows: the slope, its jackknife error, and the cases it rests on.
-struct PartFit {
+struct KinematicFit {
     slope: f64,
     stderr: f64,
     cases: Vec<i64>,
 }
 
-/// f_k(2) from the rows of the [`LONE`] beds and from those of the [`THREE`] beds that share
-/// a lone bed's parameters.
-fn lone_and_three(cases: &[segforce_campaign::Case], rows: &[&Row]) -> Option<(PartFit, PartFit)> {
+/// f_k(2) from the rows of the [`ONE_INTRUDER`] beds and from those of the
+/// [`THREE_INTRUDERS`] beds, each kept only where the other part has a bed of the same
+/// varied parameters (the two parts vary the same keys, so their values' text matches).
+fn lone_and_three(cases: &[Case], rows: &[&Row]) -> Option<(KinematicFit, KinematicFit)> {
     let case = |r: &Row| cases.get(usize::try_from(r.case).ok()?);
-    let in_part = |r: &Row, part: &str| case(r).is_some_and(|c| c.part.as_deref() == Some(part));
-    let lone: Vec<&Row> = rows.iter().copied().filter(|r| in_part(r, LONE)).collect();
-    let three: Vec<&Row> = rows
-        .iter()
-        .copied()
-        .filter(|r| {
-            in_part(r, THREE)
-                && lone
-                    .iter()
-                    .any(|l| case(l).map(|c| &c.parameters) == case(r).map(|c| &c.parameters))
-        })
-        .collect();
+    let of_part = |part: &str| -> Vec<&Row> {
+        rows.iter()
+            .copied()
+            .filter(|r| case(r).is_some_and(|c| c.part.as_deref() == Some(part)))
+            .collect()
+    };
+    let parameters = |r: &Row| case(r).map(|c| &c.parameters);
+    let (lone, three) = (of_part(ONE_INTRUDER), of_part(THREE_INTRUDERS));
+    let (lone, three): (Vec<&Row>, Vec<&Row>) = (
+        lone.iter()
+            .copied()
+            .filter(|r| three.iter().any(|o| parameters(o) == parameters(r)))
+            .collect(),
+        three
+            .iter()
+            .copied()
+            .filter(|r| lone.iter().any(|o| parameters(o) == parameters(r)))
+            .collect(),
+    );
     let fit = |rows: &[&Row]| {
         let (slope, stderr, _) = jackknifed(rows, kinematic_slope)?;
         let mut cases: Vec<i64> = rows.iter().map(|r| r.case).collect();
         cases.sort_unstable();
         cases.dedup();
-        Some(PartFit {
+        Some(KinematicFit {
             slope,
             stderr,
             cases,
@@ -554,7 +579,11 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
     runs.dedup();
     let (mut points, mut used) = (Vec::new(), Vec::new());
     for case in runs {
-        let run = find_case_dir(&c.dir, case)?;
+        let run = c
+            .cases
+            .get(usize::try_from(case).unwrap_or(usize::MAX))
+            .with_context(|| format!("{}: no case {case}", c.dir.display()))?
+            .dir(&c.dir);
         let profiles = Table::read_csv(&run.join("profiles.csv"))?;
         let summary: Value =
             serde_json::from_str(&std::fs::read_to_string(run.join("summary.json"))?)?;
@@ -630,15 +659,6 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
         points,
         cases: used,
     })
-}
-
-/// The run directory of case number `case` in a campaign directory.
-fn find_case_dir(dir: &Path, case: i64) -> Result<PathBuf> {
-    let cases = segforce_campaign::read_cases(dir)?;
-    let found = cases
-        .get(usize::try_from(case).unwrap_or(usize::MAX))
-        .with_context(|| format!("{}: no case {case}", dir.display()))?;
-    Ok(found.dir(dir))
 }
 
 /// The measured crossings of F_seg/(m_i g_z) = 1 over R, each with its error from the
@@ -1012,11 +1032,11 @@ mod tests {
         0.5 * (lo + hi)
     }
 
-    /// Lone beds are compared with the three-intruder beds of the same parameters only; an
-    /// unmatched three-intruder bed and another part's are left out.
+    /// Lone beds are compared with the three-intruder beds of the same parameters only: an
+    /// unmatched bed of either part, and another part's, are left out.
     #[test]
     fn lone_beds_are_compared_with_three_intruder_beds_of_the_same_parameters() {
-        let case = |part: &str, curvature: &str, rate: &str| segforce_campaign::Case {
+        let case = |part: &str, curvature: &str, rate: &str| Case {
             name: format!("{part}_{curvature}_{rate}"),
             part: Some(part.into()),
             parameters: vec![
@@ -1027,7 +1047,7 @@ mod tests {
         };
         let mut cases = Vec::new();
         let mut rows = Vec::new();
-        let mut add = |case: segforce_campaign::Case, slope: f64, intruders: usize| {
+        let mut add = |case: Case, slope: f64, intruders: usize| {
             let number = cases.len() as i64;
             for k in 0..intruders {
                 let x = 1.0 + number as f64 + 0.1 * k as f64;
@@ -1040,11 +1060,12 @@ mod tests {
             cases.push(case);
         };
         for (curvature, rate) in [("-2.0", "10.0"), ("2.0", "10.0"), ("2.0", "40.0")] {
-            add(case(LONE, curvature, rate), 0.5, 1);
-            add(case(THREE, curvature, rate), 0.8, 3);
+            add(case(ONE_INTRUDER, curvature, rate), 0.5, 1);
+            add(case(THREE_INTRUDERS, curvature, rate), 0.8, 3);
         }
-        add(case(THREE, "-2.0", "40.0"), 5.0, 3);
+        add(case(THREE_INTRUDERS, "-2.0", "40.0"), 5.0, 3);
         add(case("no-gravity", "2.0", "40.0"), 5.0, 3);
+        add(case(ONE_INTRUDER, "1.0", "40.0"), 5.0, 1);
         let refs: Vec<&Row> = rows.iter().collect();
         let (lone, three) = lone_and_three(&cases, &refs).unwrap();
         assert_eq!(lone.cases, [0, 2, 4]);

@@ -137,10 +137,10 @@ fn the_quick_coverage_on_slurm_reports_what_it_reports_here() {
     }
 }
 
-/// A Slurm option without --slurm, or a campaign that is not one, is refused in one line
-/// before anything runs.
+/// A Slurm option without --slurm (it would be ignored), or a campaign that is not one, is
+/// refused in one line before anything runs.
 #[test]
-fn validate_refuses_options_it_would_ignore() {
+fn validate_refuses_options_it_cannot_honour() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let out = tempfile::tempdir().unwrap();
     for (args, expected) in [

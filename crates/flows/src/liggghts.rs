@@ -415,7 +415,13 @@ mod tests {
             seed: 1,
         };
         let built = builder.build().unwrap();
+        let profile = VelocityProfile::Linear {
+            shear_rate: 10.0,
+            depth: built.z_top - built.z_bottom,
+        };
         let mut bodies = built.bodies;
+        // The lid at u(h), as the forcing's first step of full shear sets it.
+        bodies[TOP_WALL as usize].velocity.x = profile.top_velocity();
         bodies[TOP_WALL as usize].z_control = Some(ZControl {
             mass: LID_MASS,
             damping: DAMPING,
@@ -443,10 +449,6 @@ mod tests {
         let intruder = (0..system.particles.len())
             .find(|&i| system.particles.is_free(i))
             .unwrap();
-        let profile = VelocityProfile::Linear {
-            shear_rate: 10.0,
-            depth: built.z_top - built.z_bottom,
-        };
         let forcing = FlowForcing {
             stabilizing: Some(StabilizingForce {
                 profile,
@@ -482,25 +484,30 @@ mod tests {
         })
     }
 
-    /// Every particle once with its type, the lid's mass shared among its particles, the
-    /// bottom wall frozen, the lid's load, damping and tether written per particle.
+    /// Every particle once with its type and velocity (a wall's its body's), the lid's mass,
+    /// load and damping shared among its particles, the bottom wall frozen, the stabilizing
+    /// force, the tether, the dumps and the steps written.
     #[test]
     fn the_export_writes_each_particle_once_and_each_piece_of_forcing() {
         let (system, forcing) = sheared_bed();
         let p = &system.particles;
         let (data, script) = input_of(&system, &forcing).unwrap();
-        let atoms: Vec<Vec<f64>> = data
+        let (atoms, velocities) = data
             .split("\nAtoms\n")
             .nth(1)
             .unwrap()
-            .split("\nVelocities\n")
-            .next()
-            .unwrap()
-            .lines()
-            .filter(|l| !l.trim().is_empty())
-            .map(|l| l.split(' ').map(|w| w.parse().unwrap()).collect())
-            .collect();
+            .split_once("\nVelocities\n")
+            .unwrap();
+        let numbers = |section: &str| -> Vec<Vec<f64>> {
+            section
+                .lines()
+                .filter(|l| !l.trim().is_empty())
+                .map(|l| l.split(' ').map(|w| w.parse().unwrap()).collect())
+                .collect()
+        };
+        let (atoms, velocities) = (numbers(atoms), numbers(velocities));
         assert_eq!(atoms.len(), p.len());
+        assert_eq!(velocities.len(), p.len());
         let lid = body_type(TOP_WALL as usize);
         let lid_count = (0..p.len())
             .filter(|&i| particle_type(&system, i) == lid)
@@ -518,7 +525,19 @@ mod tests {
                 p.mass[i]
             };
             assert!((mass / expected - 1.0).abs() < 1e-12, "particle {i}");
+            let v = if p.is_free(i) {
+                p.velocity[i]
+            } else {
+                system.bodies[p.body[i] as usize].velocity
+            };
+            assert_eq!(velocities[i][1..4], [v.x, v.y, v.z], "particle {i}");
         }
+        let lid_speed = system.bodies[TOP_WALL as usize].velocity.x;
+        assert!(lid_speed > 0.0);
+        assert!(velocities
+            .iter()
+            .zip(&atoms)
+            .all(|(v, a)| a[1] as usize != lid || v[1] == lid_speed));
         let bottom = BOTTOM_WALL;
         for line in [
             format!("group frozen union body{bottom}\nfix frozen frozen freeze"),
@@ -530,6 +549,7 @@ mod tests {
                 "fix body{TOP_WALL}_damping body{TOP_WALL} viscous {}",
                 DAMPING / lid_count as f64
             ),
+            "variable u_imposed atom (10)*".to_string(),
             "fix stabilize free addforce v_f_stab 0.0 0.0".to_string(),
             "spring tether 3 NULL NULL 0.012 0.0".to_string(),
             "dump particles all custom 50 ".to_string(),
@@ -548,6 +568,9 @@ mod tests {
             let error = input_of(system, forcing).unwrap_err();
             assert!(error.contains(words), "{error}");
         };
+        let mut other_law = system.clone();
+        other_law.contact.scheme = TangentialScheme::Synchronized;
+        refused(&other_law, &forcing, "only the study's contact law");
         let mut clamped = system.clone();
         clamped.contact.limit_normal_force = true;
         refused(&clamped, &forcing, "limit_normal_force");
