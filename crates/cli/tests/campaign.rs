@@ -19,6 +19,16 @@ fn segforce(dir: &Path, args: &[&str]) -> Output {
         .unwrap()
 }
 
+/// A CSV table's header and rows, split at commas (the tables here quote nothing).
+fn csv_table(path: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text
+        .lines()
+        .map(|l| l.split(',').map(str::to_string).collect());
+    let header = lines.next().unwrap();
+    (header, lines.collect())
+}
+
 #[test]
 fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
     let dir = tempfile::tempdir().unwrap();
@@ -78,9 +88,8 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let table = std::fs::read_to_string(here.join("runs/sweep/results.csv")).unwrap();
-    let mut lines = table.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (header, rows) = csv_table(&here.join("runs/sweep/results.csv"));
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
     assert_eq!(
         &header[..4],
         ["case", "intruder", "flow.overburden_pressure", "seed"]
@@ -89,7 +98,6 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
     assert!(!header.contains(&"part"), "one unnamed part: {header:?}");
     let units = std::fs::read_to_string(here.join("runs/sweep/results.units.csv")).unwrap();
     assert!(units.contains("\nsegregation_force,N\n"), "{units}");
-    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 4);
     assert_eq!(rows[2][2].parse::<f64>().unwrap(), 1500.0);
     assert_eq!(rows[3][3].parse::<f64>().unwrap(), 8.0);
@@ -116,27 +124,17 @@ fn the_table_of_a_campaign_in_parts_names_each_rows_part() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let table = std::fs::read_to_string(here.join("runs/parts/results.csv")).unwrap();
-    let mut lines = table.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let (header, rows) = csv_table(&here.join("runs/parts/results.csv"));
     let part = header
         .iter()
-        .position(|&h| h == "part")
+        .position(|h| h == "part")
         .expect("a part column");
-    let gravity = header.iter().position(|&h| h == "flow.gravity").unwrap();
-    let rows: Vec<(String, String)> = lines
-        .map(|l| {
-            let cells: Vec<&str> = l.split(',').collect();
-            (cells[part].to_string(), cells[gravity].to_string())
-        })
+    let gravity = header.iter().position(|h| h == "flow.gravity").unwrap();
+    let cells: Vec<(&str, &str)> = rows
+        .iter()
+        .map(|r| (r[part].as_str(), r[gravity].as_str()))
         .collect();
-    assert_eq!(
-        rows,
-        [
-            ("calm".into(), "NaN".into()),
-            ("heavy".into(), "1.5e1".into())
-        ]
-    );
+    assert_eq!(cells, [("calm", "NaN"), ("heavy", "1.5e1")]);
 }
 
 #[test]
