@@ -429,7 +429,9 @@ fn case(
         scenario = segforce_scenario::with_override(&scenario, key, &value.to_string())
             .map_err(|e| refuse(e.to_string()))?;
     }
-    segforce_scenario::parse(&scenario).map_err(|e| refuse(e.to_string()))?;
+    let resolved = segforce_scenario::parse(&scenario).map_err(|e| refuse(e.to_string()))?;
+    // The step's limit is known from the scenario: refused here, before any case runs.
+    segforce_run::setup::check_time_step(&resolved).map_err(|e| refuse(e.to_string()))?;
     Ok(Case {
         name,
         part: part.map(str::to_string),

@@ -34,10 +34,30 @@ const CHUTE: &str = "chute-sweep";
 const COVERAGE: &str = "coverage";
 const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
 
-/// The force-scales parts of one intruder a bed and of three at the same P₀, γ̇₀ and C₀ (and
-/// the same 8 s window): whether three intruders 5 d apart bias F_seg.
-const ONE_INTRUDER: &str = "no-gravity-lone";
-const THREE_INTRUDERS: &str = "no-gravity-long";
+/// Two force-scales parts that differ in one thing and vary the same parameters: f_k(2) of
+/// `part` beside that of `against`, each on the beds the other has a match for.
+struct MatchedParts {
+    entry: &'static str,
+    part: &'static str,
+    against: &'static str,
+    /// What differs between the two, for the entry's note.
+    differs: &'static str,
+}
+
+const MATCHED_PARTS: [MatchedParts; 2] = [
+    MatchedParts {
+        entry: "f_k_R2_lone",
+        part: "no-gravity-lone",
+        against: "no-gravity-long",
+        differs: "one intruder a bed against three 5 d apart, the same 8 s window",
+    },
+    MatchedParts {
+        entry: "f_k_R2_lone_wide",
+        part: "no-gravity-lone-wide",
+        against: "no-gravity-lone",
+        differs: "one intruder in a 30 d × 20 d box (the paper's length and width) against 15 d × 10 d, a 4 s window against 8 s",
+    },
+];
 
 /// The paper's R = 2 fits of §3 (figs. 4b, 5b).
 const PAPER_F_G_R2: f64 = R2_FIT.0;
@@ -278,13 +298,15 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
-        match lone_and_three(&c.cases, &no_gravity) {
-            Some((lone, three)) => add("f_k_R2_lone", lone.slope, lone.stderr, Some(PAPER_F_K_R2), &format!(
-                "f_k(2) fitted as f_k_R2 is, on the {} beds of one intruder ({ONE_INTRUDER}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE_INTRUDERS}) give {:.3} ± {:.3}, {:+.1} σ from it (runs and core-hours count both)",
-                lone.cases.len(), three.cases.len(), three.slope, three.stderr,
-                (three.slope - lone.slope) / lone.stderr.hypot(three.stderr)),
-                &[lone.cases, three.cases].concat()),
-            None => notes.push(format!("f_k(2) of one intruder a bed: fewer than three finished {ONE_INTRUDER} cases with a finished {THREE_INTRUDERS} case of the same parameters")),
+        for m in &MATCHED_PARTS {
+            match matched_fits(&c.cases, &no_gravity, m.part, m.against) {
+                Some((fit, other)) => add(m.entry, fit.slope, fit.stderr, Some(PAPER_F_K_R2), &format!(
+                    "f_k(2) fitted as f_k_R2 is, on the {} beds of {} alone; the {} beds of {} at the same P₀, γ̇₀ and C₀ give {:.3} ± {:.3}, {:+.1} σ from it ({}; runs and core-hours count both)",
+                    fit.cases.len(), m.part, other.cases.len(), m.against, other.slope, other.stderr,
+                    (other.slope - fit.slope) / fit.stderr.hypot(other.stderr), m.differs),
+                    &[fit.cases, other.cases].concat()),
+                None => notes.push(format!("{}: fewer than three finished {} cases with a finished {} case of the same parameters", m.entry, m.part, m.against)),
+            }
         }
         if let Some((f_k, f_k_error, _)) = kinematic {
             let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
@@ -453,10 +475,15 @@ struct KinematicFit {
     cases: Vec<i64>,
 }
 
-/// f_k(2) from the rows of the [`ONE_INTRUDER`] beds and from those of the
-/// [`THREE_INTRUDERS`] beds, each kept only where the other part has a bed of the same
-/// varied parameters (the two parts vary the same keys, so their values' text matches).
-fn lone_and_three(cases: &[Case], rows: &[&Row]) -> Option<(KinematicFit, KinematicFit)> {
+/// f_k(2) from the rows of `part`'s beds and from those of `against`'s, each kept only where
+/// the other part has a bed of the same varied parameters (the two parts vary the same keys,
+/// so their values' text matches).
+fn matched_fits(
+    cases: &[Case],
+    rows: &[&Row],
+    part: &str,
+    against: &str,
+) -> Option<(KinematicFit, KinematicFit)> {
     let case = |r: &Row| cases.get(usize::try_from(r.case).ok()?);
     let of_part = |part: &str| -> Vec<&Row> {
         rows.iter()
@@ -465,16 +492,16 @@ fn lone_and_three(cases: &[Case], rows: &[&Row]) -> Option<(KinematicFit, Kinema
             .collect()
     };
     let parameters = |r: &Row| case(r).map(|c| &c.parameters);
-    let (lone, three) = (of_part(ONE_INTRUDER), of_part(THREE_INTRUDERS));
-    let (lone, three): (Vec<&Row>, Vec<&Row>) = (
-        lone.iter()
+    let (ours, theirs) = (of_part(part), of_part(against));
+    let (ours, theirs): (Vec<&Row>, Vec<&Row>) = (
+        ours.iter()
             .copied()
-            .filter(|r| three.iter().any(|o| parameters(o) == parameters(r)))
+            .filter(|r| theirs.iter().any(|o| parameters(o) == parameters(r)))
             .collect(),
-        three
+        theirs
             .iter()
             .copied()
-            .filter(|r| lone.iter().any(|o| parameters(o) == parameters(r)))
+            .filter(|r| ours.iter().any(|o| parameters(o) == parameters(r)))
             .collect(),
     );
     let fit = |rows: &[&Row]| {
@@ -488,7 +515,7 @@ fn lone_and_three(cases: &[Case], rows: &[&Row]) -> Option<(KinematicFit, Kinema
             cases,
         })
     };
-    Some((fit(&lone)?, fit(&three)?))
+    Some((fit(&ours)?, fit(&theirs)?))
 }
 
 /// A slope fitted on all rows, its error a jackknife over the cases (leave one case out),
@@ -1032,10 +1059,11 @@ mod tests {
         0.5 * (lo + hi)
     }
 
-    /// Lone beds are compared with the three-intruder beds of the same parameters only: an
-    /// unmatched bed of either part, and another part's, are left out.
+    /// A part's beds are compared with the other part's beds of the same parameters only: an
+    /// unmatched bed of either part, and a third part's, are left out.
     #[test]
-    fn lone_beds_are_compared_with_three_intruder_beds_of_the_same_parameters() {
+    fn a_part_is_compared_with_the_other_parts_beds_of_the_same_parameters() {
+        let (ours, theirs) = ("no-gravity-lone", "no-gravity-long");
         let case = |part: &str, curvature: &str, rate: &str| Case {
             name: format!("{part}_{curvature}_{rate}"),
             part: Some(part.into()),
@@ -1060,19 +1088,48 @@ mod tests {
             cases.push(case);
         };
         for (curvature, rate) in [("-2.0", "10.0"), ("2.0", "10.0"), ("2.0", "40.0")] {
-            add(case(ONE_INTRUDER, curvature, rate), 0.5, 1);
-            add(case(THREE_INTRUDERS, curvature, rate), 0.8, 3);
+            add(case(ours, curvature, rate), 0.5, 1);
+            add(case(theirs, curvature, rate), 0.8, 3);
         }
-        add(case(THREE_INTRUDERS, "-2.0", "40.0"), 5.0, 3);
+        add(case(theirs, "-2.0", "40.0"), 5.0, 3);
         add(case("no-gravity", "2.0", "40.0"), 5.0, 3);
-        add(case(ONE_INTRUDER, "1.0", "40.0"), 5.0, 1);
+        add(case(ours, "1.0", "40.0"), 5.0, 1);
         let refs: Vec<&Row> = rows.iter().collect();
-        let (lone, three) = lone_and_three(&cases, &refs).unwrap();
+        let (lone, three) = matched_fits(&cases, &refs, ours, theirs).unwrap();
         assert_eq!(lone.cases, [0, 2, 4]);
         assert_eq!(three.cases, [1, 3, 5]);
         assert!((lone.slope - 0.5).abs() < 0.01, "{}", lone.slope);
         assert!((three.slope - 0.8).abs() < 0.02, "{}", three.slope);
         assert!(lone.stderr > 0.0 && three.stderr > 0.0);
+    }
+
+    /// Each matched pair names two parts of the force-scales campaign, and each bed of the
+    /// first has a bed of the second with the same parameters: none is left out of its fit.
+    #[test]
+    fn the_matched_parts_are_force_scales_parts_with_a_match_for_every_bed() {
+        let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../campaigns/validation")
+            .join(format!("{FORCE_SCALES}.toml"));
+        let campaign = Campaign::load(&file).unwrap();
+        for m in &MATCHED_PARTS {
+            let of = |part: &str| -> Vec<&Case> {
+                campaign
+                    .cases
+                    .iter()
+                    .filter(|c| c.part.as_deref() == Some(part))
+                    .collect()
+            };
+            let (ours, theirs) = (of(m.part), of(m.against));
+            assert!(ours.len() >= 3, "{}: {} beds", m.part, ours.len());
+            for c in ours {
+                assert!(
+                    theirs.iter().any(|o| o.parameters == c.parameters),
+                    "{} has no match in {}",
+                    c.name,
+                    m.against
+                );
+            }
+        }
     }
 
     /// The jackknife over cases of a slope through independent points equals the fit's own

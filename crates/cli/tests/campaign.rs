@@ -156,6 +156,14 @@ fn one_bad_case_refuses_the_campaign_before_anything_runs() {
             vec!["case `overburdn_pressure=1000`", "unknown field"],
         ),
         (
+            "[vary]\n\"intruder.size_ratio\" = [2, 0.2]\n",
+            vec![
+                "case `size_ratio=0.2`",
+                "exceeds the limit",
+                "Rayleigh time",
+            ],
+        ),
+        (
             "[zip]\n\"flow.gravity\" = [0, 5]\n\"flow.shear_rate\" = [10]\n",
             vec!["[zip]", "as long"],
         ),
@@ -177,6 +185,35 @@ fn one_bad_case_refuses_the_campaign_before_anything_runs() {
             assert!(err.contains(word), "{campaign}: {err} lacks {word}");
         }
         assert!(!here.join("runs").exists(), "nothing written");
+    }
+}
+
+/// Every campaign file the repository ships plans: each case resolves and passes the checks a
+/// run makes before it starts, the time step's limits among them.
+#[test]
+fn every_shipped_campaign_plans() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../campaigns");
+    let mut folders = vec![root.clone()];
+    let mut files = Vec::new();
+    while let Some(folder) = folders.pop() {
+        for entry in std::fs::read_dir(&folder).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                folders.push(path);
+            } else if path.extension().is_some_and(|e| e == "toml") {
+                files.push(path);
+            }
+        }
+    }
+    assert!(files.len() >= 10, "{files:?}");
+    for file in files {
+        let out = segforce(&root, &["campaign", "plan", file.to_str().unwrap()]);
+        assert!(
+            out.status.success(),
+            "{}: {}",
+            file.display(),
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }
 

@@ -1,7 +1,7 @@
 //! Time-step limits: the collision time of the contact model's normal law and the Rayleigh
 //! time (docs/contact-law.md §7).
 
-use crate::contact::PairParameters;
+use crate::contact::{ContactModel, PairParameters};
 use crate::error::EngineError;
 use crate::system::{Guards, System};
 use serde::Serialize;
@@ -58,6 +58,59 @@ impl std::fmt::Display for TimeStepReport {
     }
 }
 
+impl TimeStepReport {
+    /// The limits of step `dt` for two spheres of `radius` [m] and `mass` [kg], of
+    /// `contact`'s `material`, meeting at `characteristic_speed` [m/s].
+    pub fn for_spheres(
+        contact: &ContactModel,
+        material: u8,
+        radius: f64,
+        mass: f64,
+        dt: f64,
+        characteristic_speed: f64,
+    ) -> TimeStepReport {
+        let properties = contact.materials[material as usize];
+        let density = mass / (4.0 / 3.0 * std::f64::consts::PI * radius.powi(3));
+        let pair: &PairParameters = contact.pair(material, material);
+        TimeStepReport {
+            dt,
+            collision_time: contact.normal.collision_time(
+                pair,
+                0.5 * radius,
+                0.5 * mass,
+                characteristic_speed,
+            ),
+            law: contact.normal.name(),
+            rayleigh_time: rayleigh_time(
+                radius,
+                density,
+                properties.youngs_modulus,
+                properties.poisson_ratio,
+            ),
+            characteristic_speed,
+        }
+    }
+
+    /// Refuses a step beyond the guards' fractions of either time, naming the limit.
+    pub fn checked(self, guards: &Guards) -> Result<TimeStepReport, EngineError> {
+        let limit = self.limit(guards);
+        if self.dt > limit {
+            return Err(EngineError::TimeStepTooLarge {
+                dt: self.dt,
+                limit,
+                what: format!(
+                    "at most {} of the collision time {:.3e} s and {} of the Rayleigh time {:.3e} s",
+                    guards.max_collision_fraction,
+                    self.collision_time,
+                    guards.max_rayleigh_fraction,
+                    self.rayleigh_time
+                ),
+            });
+        }
+        Ok(self)
+    }
+}
+
 impl System {
     /// Computes both times for the smallest free particle and refuses a step beyond
     /// the guards' fractions of either, naming the limit.
@@ -70,43 +123,14 @@ impl System {
             .filter(|&i| p.is_free(i))
             .min_by(|&a, &b| p.radius[a].total_cmp(&p.radius[b]))
             .ok_or_else(|| EngineError::Invalid("no free particles".into()))?;
-        let r = p.radius[smallest];
-        let material = self.contact.materials[p.material[smallest] as usize];
-        let density = p.mass[smallest] / (4.0 / 3.0 * std::f64::consts::PI * r.powi(3));
-        let pair: &PairParameters = self
-            .contact
-            .pair(p.material[smallest], p.material[smallest]);
-        let report = TimeStepReport {
-            dt: self.dt,
-            collision_time: self.contact.normal.collision_time(
-                pair,
-                0.5 * r,
-                0.5 * p.mass[smallest],
-                characteristic_speed,
-            ),
-            law: self.contact.normal.name(),
-            rayleigh_time: rayleigh_time(
-                r,
-                density,
-                material.youngs_modulus,
-                material.poisson_ratio,
-            ),
+        TimeStepReport::for_spheres(
+            &self.contact,
+            p.material[smallest],
+            p.radius[smallest],
+            p.mass[smallest],
+            self.dt,
             characteristic_speed,
-        };
-        let limit = report.limit(&self.guards);
-        if self.dt > limit {
-            return Err(EngineError::TimeStepTooLarge {
-                dt: self.dt,
-                limit,
-                what: format!(
-                    "at most {} of the collision time {:.3e} s and {} of the Rayleigh time {:.3e} s",
-                    self.guards.max_collision_fraction,
-                    report.collision_time,
-                    self.guards.max_rayleigh_fraction,
-                    report.rayleigh_time
-                ),
-            });
-        }
-        Ok(report)
+        )
+        .checked(&self.guards)
     }
 }

@@ -6,8 +6,8 @@ use crate::state::RunState;
 use crate::RunError;
 use segforce_analysis::Recorder;
 use segforce_engine::{
-    ContactModel, Domain, Material, NeighborSettings, RigidBody, System, TimeStepReport, Vec3,
-    ZControl,
+    ContactModel, Domain, Guards, Material, NeighborSettings, RigidBody, System, TimeStepReport,
+    Vec3, ZControl,
 };
 use segforce_flows::bed::{BedBuilder, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
 use segforce_flows::physics;
@@ -82,17 +82,6 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         hi: Vec3::new(lx, ly, built.z_top + (10.0 + r) * d),
         periodic: [true, true, false],
     };
-    let b = scenario.bed;
-    let material = Material {
-        youngs_modulus: b.youngs_modulus,
-        poisson_ratio: b.poisson_ratio,
-        restitution: b.restitution,
-        friction: b.friction,
-    };
-    let scheme = match scenario.engine.tangential_scheme {
-        TangentialScheme::Plain => segforce_engine::TangentialScheme::Plain,
-        TangentialScheme::Synchronized => segforce_engine::TangentialScheme::Synchronized,
-    };
     let settings = NeighborSettings {
         skin: scenario.engine.skin * d,
         reference_flow: None,
@@ -101,22 +90,13 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         built.particles,
         bodies,
         domain,
-        ContactModel::new(vec![material], scheme),
+        contact_model(scenario),
         gravity(scenario, false),
         scenario.time.time_step,
         settings,
     )?;
-    system.guards.max_overlap_fraction = scenario.engine.max_overlap_fraction;
-    system.guards.max_rayleigh_fraction = scenario.engine.max_rayleigh_fraction;
-    // Impacts happen at the shear velocity scale, or at the speed of a fall of one diameter.
-    let gmag = Vec3::from(scenario.flow.gravity()).length();
-    let report = system.check_time_step(
-        physics(&scenario.flow)
-            .shear_speed(d)
-            .max((2.0 * gmag * d).sqrt())
-            .max(pour_speed(scenario))
-            .max(LID_SPEED_LIMIT),
-    )?;
+    system.guards = guards(scenario);
+    let report = system.check_time_step(characteristic_speed(scenario))?;
 
     let dt = scenario.time.time_step;
     let shear_start_step = steps(scenario.time.settling, dt);
@@ -150,6 +130,71 @@ pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), 
         recorder: Recorder::default(),
     };
     Ok((system, state, report))
+}
+
+/// The contact model of `scenario`'s bed material (one material: bed, walls and intruders).
+fn contact_model(scenario: &Scenario) -> ContactModel {
+    let b = scenario.bed;
+    let material = Material {
+        youngs_modulus: b.youngs_modulus,
+        poisson_ratio: b.poisson_ratio,
+        restitution: b.restitution,
+        friction: b.friction,
+    };
+    let scheme = match scenario.engine.tangential_scheme {
+        TangentialScheme::Plain => segforce_engine::TangentialScheme::Plain,
+        TangentialScheme::Synchronized => segforce_engine::TangentialScheme::Synchronized,
+    };
+    ContactModel::new(vec![material], scheme)
+}
+
+/// The engine's guards with `scenario`'s fractions.
+fn guards(scenario: &Scenario) -> Guards {
+    Guards {
+        max_overlap_fraction: scenario.engine.max_overlap_fraction,
+        max_rayleigh_fraction: scenario.engine.max_rayleigh_fraction,
+        ..Guards::default()
+    }
+}
+
+/// The speed impacts happen at [m/s]: the shear velocity scale, the speed of a fall of one
+/// diameter, the pour's or the lid's, whichever is fastest.
+fn characteristic_speed(scenario: &Scenario) -> f64 {
+    let d = scenario.bed.diameter;
+    let gmag = Vec3::from(scenario.flow.gravity()).length();
+    physics(&scenario.flow)
+        .shear_speed(d)
+        .max((2.0 * gmag * d).sqrt())
+        .max(pour_speed(scenario))
+        .max(LID_SPEED_LIMIT)
+}
+
+/// Refuses `scenario`'s time step, before anything is built, where it passes the guards for
+/// the smallest sphere the scenario can hold: a bed sphere of the least diameter (1 − p) d,
+/// or an intruder of R d. [`build`] checks the particles it made again; this lets a campaign
+/// refuse such a case when it is planned.
+pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> {
+    let b = scenario.bed;
+    let bed = (0.5 * b.diameter * (1.0 - b.polydispersity), b.density);
+    let intruder = (
+        0.5 * scenario.intruder.size_ratio * b.diameter,
+        scenario.intruder.density_ratio * b.density,
+    );
+    let (radius, density) = if scenario.intruder.count() > 0 && intruder.0 < bed.0 {
+        intruder
+    } else {
+        bed
+    };
+    let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+    let report = TimeStepReport::for_spheres(
+        &contact_model(scenario),
+        0,
+        radius,
+        mass,
+        scenario.time.time_step,
+        characteristic_speed(scenario),
+    );
+    Ok(report.checked(&guards(scenario))?)
 }
 
 /// Terminal speed g τ of the pour under the settling drag [m/s].

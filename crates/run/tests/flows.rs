@@ -285,8 +285,20 @@ fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
                  [time]\ntime_step = {time_step}\n"
             );
             let scenario = segforce_scenario::parse(&text).unwrap().quick();
-            let (system, state, _) = runner::build(&scenario)
+            let (system, state, built) = runner::build(&scenario)
                 .unwrap_or_else(|e| panic!("{flow}, R = {size_ratio}: {e}"));
+            // The check a campaign makes before it builds anything, from the smallest sphere
+            // the scenario can hold, is the built bed's or a little stricter.
+            let planned = segforce_run::setup::check_time_step(&scenario).unwrap();
+            let tight = |planned: f64, built: f64| {
+                let slack = if size_ratio < 1.0 { 1e-12 } else { 0.02 };
+                planned <= built * (1.0 + 1e-12) && planned >= built * (1.0 - slack)
+            };
+            assert!(
+                tight(planned.rayleigh_time, built.rayleigh_time)
+                    && tight(planned.collision_time, built.collision_time),
+                "{flow}, R = {size_ratio}: planned {planned}, built {built}"
+            );
             let p = &system.particles;
             let d = scenario.bed.diameter;
             let [lx, ly, h] = scenario.domain.map(|v| v * d);
