@@ -44,20 +44,12 @@ struct MatchedParts {
     differs: &'static str,
 }
 
-const MATCHED_PARTS: [MatchedParts; 2] = [
-    MatchedParts {
-        entry: "f_k_R2_lone",
-        part: "no-gravity-lone",
-        against: "no-gravity-long",
-        differs: "one intruder a bed against three 5 d apart, the same 8 s window",
-    },
-    MatchedParts {
-        entry: "f_k_R2_lone_wide",
-        part: "no-gravity-lone-wide",
-        against: "no-gravity-lone",
-        differs: "one intruder in a 30 d × 20 d box (the paper's length and width) against 15 d × 10 d, a 4 s window against 8 s",
-    },
-];
+const MATCHED_PARTS: [MatchedParts; 1] = [MatchedParts {
+    entry: "f_k_R2_lone",
+    part: "no-gravity-lone",
+    against: "no-gravity-long",
+    differs: "one intruder a bed against three 5 d apart, the same 8 s window",
+}];
 
 /// The paper's R = 2 fits of §3 (figs. 4b, 5b).
 const PAPER_F_G_R2: f64 = R2_FIT.0;

@@ -19,16 +19,16 @@ pub fn rayleigh_time(radius: f64, density: f64, youngs_modulus: f64, poisson_rat
         / (0.1631 * poisson_ratio + 0.8766)
 }
 
-/// The step's limits, for the log.
+/// The step's limits for the free sphere that limits it most, for the log.
 #[derive(Clone, Debug, Serialize)]
 pub struct TimeStepReport {
     pub dt: f64,
-    /// Collision time of two of the smallest free particles at the characteristic speed,
-    /// under the contact model's normal law [s].
+    /// Collision time of two such spheres at the characteristic speed, under the contact
+    /// model's normal law [s].
     pub collision_time: f64,
     /// That law's name.
     pub law: &'static str,
-    /// Rayleigh time of the smallest free particle [s].
+    /// Rayleigh time of the sphere [s].
     pub rayleigh_time: f64,
     /// Characteristic impact speed used for the collision time [m/s].
     pub characteristic_speed: f64,
@@ -112,25 +112,28 @@ impl TimeStepReport {
 }
 
 impl System {
-    /// Computes both times for the smallest free particle and refuses a step beyond
-    /// the guards' fractions of either, naming the limit.
+    /// Computes both times for each free particle and refuses a step beyond the guards'
+    /// fractions of either for the one that limits it most (the smallest, unless densities
+    /// differ), naming the limit.
     pub fn check_time_step(
         &self,
         characteristic_speed: f64,
     ) -> Result<TimeStepReport, EngineError> {
         let p = &self.particles;
-        let smallest = (0..p.len())
+        (0..p.len())
             .filter(|&i| p.is_free(i))
-            .min_by(|&a, &b| p.radius[a].total_cmp(&p.radius[b]))
-            .ok_or_else(|| EngineError::Invalid("no free particles".into()))?;
-        TimeStepReport::for_spheres(
-            &self.contact,
-            p.material[smallest],
-            p.radius[smallest],
-            p.mass[smallest],
-            self.dt,
-            characteristic_speed,
-        )
-        .checked(&self.guards)
+            .map(|i| {
+                TimeStepReport::for_spheres(
+                    &self.contact,
+                    p.material[i],
+                    p.radius[i],
+                    p.mass[i],
+                    self.dt,
+                    characteristic_speed,
+                )
+            })
+            .min_by(|a, b| a.limit(&self.guards).total_cmp(&b.limit(&self.guards)))
+            .ok_or_else(|| EngineError::Invalid("no free particles".into()))?
+            .checked(&self.guards)
     }
 }

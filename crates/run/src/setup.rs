@@ -169,32 +169,38 @@ fn characteristic_speed(scenario: &Scenario) -> f64 {
         .max(LID_SPEED_LIMIT)
 }
 
-/// Refuses `scenario`'s time step, before anything is built, where it passes the guards for
-/// the smallest sphere the scenario can hold: a bed sphere of the least diameter (1 − p) d,
-/// or an intruder of R d. [`build`] checks the particles it made again; this lets a campaign
-/// refuse such a case when it is planned.
+/// Refuses `scenario`'s time step, before anything is built, where it exceeds the guards'
+/// limits for a sphere the scenario can hold: a bed sphere of the least diameter (1 − p) d,
+/// or an intruder of R d, whichever limits it more. [`build`] checks the particles it made
+/// again; this lets a campaign refuse such a case when it is planned.
 pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> {
     let b = scenario.bed;
-    let bed = (0.5 * b.diameter * (1.0 - b.polydispersity), b.density);
-    let intruder = (
-        0.5 * scenario.intruder.size_ratio * b.diameter,
-        scenario.intruder.density_ratio * b.density,
-    );
-    let (radius, density) = if scenario.intruder.count() > 0 && intruder.0 < bed.0 {
-        intruder
-    } else {
-        bed
+    let contact = contact_model(scenario);
+    let guards = guards(scenario);
+    let report = |diameter: f64, density: f64| {
+        let mass = density * std::f64::consts::PI / 6.0 * diameter.powi(3);
+        let speed = characteristic_speed(scenario);
+        TimeStepReport::for_spheres(
+            &contact,
+            0,
+            0.5 * diameter,
+            mass,
+            scenario.time.time_step,
+            speed,
+        )
     };
-    let mass = density * 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
-    let report = TimeStepReport::for_spheres(
-        &contact_model(scenario),
-        0,
-        radius,
-        mass,
-        scenario.time.time_step,
-        characteristic_speed(scenario),
-    );
-    Ok(report.checked(&guards(scenario))?)
+    let bed = report(b.diameter * (1.0 - b.polydispersity), b.density);
+    let intruder = (scenario.intruder.count() > 0).then(|| {
+        report(
+            scenario.intruder.size_ratio * b.diameter,
+            scenario.intruder.density_ratio * b.density,
+        )
+    });
+    let binding = match intruder {
+        Some(intruder) if intruder.limit(&guards) < bed.limit(&guards) => intruder,
+        _ => bed,
+    };
+    Ok(binding.checked(&guards)?)
 }
 
 /// Terminal speed g τ of the pour under the settling drag [m/s].

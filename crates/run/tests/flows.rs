@@ -291,7 +291,13 @@ fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
             // the scenario can hold, is the built bed's or a little stricter.
             let planned = segforce_run::setup::check_time_step(&scenario).unwrap();
             let tight = |planned: f64, built: f64| {
-                let slack = if size_ratio < 1.0 { 1e-12 } else { 0.02 };
+                // Exact where the intruder limits the step (smaller than any bed sphere).
+                let smallest_bed = 1.0 - scenario.bed.polydispersity;
+                let slack = if size_ratio < smallest_bed {
+                    1e-12
+                } else {
+                    0.02
+                };
                 planned <= built * (1.0 + 1e-12) && planned >= built * (1.0 - slack)
             };
             assert!(
