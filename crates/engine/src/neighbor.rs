@@ -22,8 +22,11 @@ use serde::{Deserialize, Serialize};
 pub(crate) const TOUCHING: u32 = 1 << 31;
 pub(crate) const INDEX_MASK: u32 = !TOUCHING;
 
-/// Particles whose radius exceeds this multiple of the smallest radius are not binned
-/// (an intruder of R = 8 would make every cell huge); they are searched for directly.
+/// Particles whose radius exceeds this multiple of the bulk's smallest radius are not binned
+/// (an intruder of R = 8 would make every cell huge); they are searched for directly. The
+/// bulk leaves out spheres smaller than the mean radius over this factor: one small
+/// intruder would otherwise put every bed sphere among the large ones, each searched against
+/// all the others.
 const LARGE_RADIUS_FACTOR: f64 = 1.5;
 
 /// Expected streamwise mean flow `u_x(z)` as a piecewise-linear table, used only to decide
@@ -331,7 +334,7 @@ pub(crate) fn rebuild(
 
 /// The cell grid of a build and which particles it bins: cells at least the cut-off of two
 /// of the largest binned particles wide; particles larger than [`LARGE_RADIUS_FACTOR`]
-/// times the smallest are searched for directly.
+/// times the bulk's smallest are searched for directly.
 struct Cells {
     grid: Grid,
     /// Radius above which a particle is not binned [m].
@@ -344,12 +347,15 @@ struct Cells {
 
 impl Cells {
     fn of(particles: &Particles, domain: &Domain, skin: f64) -> Cells {
-        let r_min = particles
-            .radius
+        let radii = &particles.radius;
+        let r_mean = radii.iter().sum::<f64>() / radii.len().max(1) as f64;
+        // Not empty: the largest radius is at least the mean.
+        let r_bulk_min = radii
             .iter()
             .copied()
+            .filter(|&r| r >= r_mean / LARGE_RADIUS_FACTOR)
             .fold(f64::INFINITY, f64::min);
-        let large_limit = LARGE_RADIUS_FACTOR * r_min;
+        let large_limit = LARGE_RADIUS_FACTOR * r_bulk_min;
         let r_small_max = particles
             .radius
             .iter()
@@ -724,4 +730,38 @@ fn record_build(particles: &Particles, list: &mut NeighborList, settings: &Neigh
     list.wall_particles
         .extend((0..n as u32).filter(|&i| !particles.is_free(i as usize)));
     list.builds += 1;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bed with one intruder smaller than any bed sphere still bins the bed: none of its
+    /// spheres is searched for directly, and the cells fit the largest of them.
+    #[test]
+    fn a_small_intruder_leaves_the_bed_binned() {
+        let d = 5e-3;
+        let mut p = Particles::default();
+        for k in 0..200 {
+            let r = d * (0.45 + 0.1 * (k as f64 / 199.0));
+            let at = Vec3::new((k % 10) as f64, ((k / 10) % 10) as f64, (k / 100) as f64) * d;
+            p.add_sphere(at, r, 2500.0, 0);
+        }
+        p.add_sphere(Vec3::splat(5.0 * d), 0.25 * d, 2500.0, 0);
+        p.add_sphere(Vec3::splat(7.0 * d), 1.0 * d, 2500.0, 0);
+        let domain = Domain {
+            lo: Vec3::ZERO,
+            hi: Vec3::splat(10.0 * d),
+            periodic: [true, true, false],
+        };
+        let cells = Cells::of(&p, &domain, 0.2 * d);
+        let large: Vec<f64> = p
+            .radius
+            .iter()
+            .copied()
+            .filter(|&r| r > cells.large_limit)
+            .collect();
+        assert_eq!(large, [1.0 * d]);
+        assert!((cells.r_small_max - 0.55 * d).abs() < 1e-12 * d);
+    }
 }

@@ -71,7 +71,7 @@ struct Config {
     side: [f64; 3],
     periodic_z: bool,
     spheres: Vec<(f64, f64, f64, f64, bool)>,
-    intruder: Option<(f64, f64, f64)>,
+    intruder: Option<(f64, f64, f64, f64)>,
 }
 
 fn config() -> impl Strategy<Value = Config> {
@@ -85,10 +85,12 @@ fn config() -> impl Strategy<Value = Config> {
                 0.45 * D..0.55 * D,
                 prop::bool::weighted(0.2),
             );
+            // R = 1.6 (not binned, searched for directly) or R = 0.3 (binned with the bed).
             let intruder = (
                 coordinate(0.0, side[0]),
                 coordinate(0.0, side[1]),
                 coordinate(0.0, side[2]),
+                prop_oneof![Just(0.8 * D), Just(0.15 * D)],
             );
             (
                 prop::collection::vec(sphere, 2..120),
@@ -114,9 +116,8 @@ fn build(c: &Config) -> System {
             p.add_sphere(at, r, 2500.0, 0);
         }
     }
-    if let Some((x, y, z)) = c.intruder {
-        // An intruder of R = 1.6 (not binned, searched for directly).
-        p.add_sphere(Vec3::new(x, y, z), 0.8 * D, 2500.0, 0);
+    if let Some((x, y, z, r)) = c.intruder {
+        p.add_sphere(Vec3::new(x, y, z), r, 2500.0, 0);
     }
     let domain = Domain {
         lo: Vec3::ZERO,
