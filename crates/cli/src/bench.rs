@@ -252,6 +252,7 @@ fn production(args: &BenchArgs, dir: &std::path::Path, threads: usize) -> Result
             "particles": t.particles, "from_step": t.from_step, "steps": t.steps,
             "threads": threads, "engine_particle_steps_per_second": t.engine,
             "production_particle_steps_per_second": t.production, "production_over_engine": ratio,
+            "engine_rebuilds": t.rebuilds,
         });
         println!("{value}");
     } else {
@@ -262,7 +263,10 @@ fn production(args: &BenchArgs, dir: &std::path::Path, threads: usize) -> Result
             t.from_step,
             t.steps
         );
-        println!("engine step alone: {:.4e} particle-steps/s", t.engine);
+        println!(
+            "engine step alone: {:.4e} particle-steps/s, {} neighbour-list builds",
+            t.engine, t.rebuilds
+        );
         println!("the run's loop:    {:.4e} particle-steps/s", t.production);
         println!("run loop / engine: {ratio:.3}");
     }

@@ -220,7 +220,11 @@ impl SavedSystem {
         };
         system.rebuild_neighbors();
         if system.particles.id != ids {
-            return Err("the particles are not in the order of their last neighbour build".into());
+            return Err(
+                "the particles are not in the order this segforce's neighbour build puts \
+                 them in (written by a segforce that bins them otherwise, or damaged)"
+                    .into(),
+            );
         }
         let n = system.particles.len();
         let list = &mut system.neighbors;

@@ -23,6 +23,8 @@ pub struct ProductionTiming {
     /// The run's loop: samples, profiles, checkpoints every `checkpoint_interval`
     /// [particle-steps/s].
     pub production: f64,
+    /// Neighbour-list builds in the engine's timed steps.
+    pub rebuilds: u64,
 }
 
 /// A stopped run's checkpoint resumed from a scratch copy of what it continues (checkpoint,
@@ -101,9 +103,11 @@ pub fn time_production(
     let mut engine = system.clone();
     let mut flow = forcing(&scenario, &state, &engine);
     engine.run(warmup, &mut flow)?;
+    let builds = engine.neighbors.builds;
     let started = Instant::now();
     engine.run(steps, &mut flow)?;
     let engine_rate = rate(started.elapsed().as_secs_f64());
+    let rebuilds = engine.neighbors.builds - builds;
 
     // The runner reports progress at whole multiples of 200 steps; the stop comes first.
     let mark = (from_step + warmup).next_multiple_of(PROGRESS_EVERY);
@@ -143,5 +147,6 @@ pub fn time_production(
         steps,
         engine: engine_rate,
         production,
+        rebuilds,
     })
 }
