@@ -34,22 +34,10 @@ const CHUTE: &str = "chute-sweep";
 const COVERAGE: &str = "coverage";
 const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
 
-/// Two force-scales parts that differ in one thing and vary the same parameters: f_k(2) of
-/// `part` beside that of `against`, each on the beds the other has a match for.
-struct MatchedParts {
-    entry: &'static str,
-    part: &'static str,
-    against: &'static str,
-    /// What differs between the two, for the entry's note.
-    differs: &'static str,
-}
-
-const MATCHED_PARTS: [MatchedParts; 1] = [MatchedParts {
-    entry: "f_k_R2_lone",
-    part: "no-gravity-lone",
-    against: "no-gravity-long",
-    differs: "one intruder a bed against three 5 d apart, the same 8 s window",
-}];
+/// The force-scales parts of one intruder a bed and of three at the same P₀, γ̇₀ and C₀ (and
+/// the same 8 s window): whether three intruders 5 d apart bias F_seg.
+const ONE_INTRUDER: &str = "no-gravity-lone";
+const THREE_INTRUDERS: &str = "no-gravity-long";
 
 /// The paper's R = 2 fits of §3 (figs. 4b, 5b).
 const PAPER_F_G_R2: f64 = R2_FIT.0;
@@ -290,15 +278,13 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
-        for m in &MATCHED_PARTS {
-            match matched_fits(&c.cases, &no_gravity, m.part, m.against) {
-                Some((fit, other)) => add(m.entry, fit.slope, fit.stderr, Some(PAPER_F_K_R2), &format!(
-                    "f_k(2) fitted as f_k_R2 is, on the {} beds of {} alone; the {} beds of {} at the same P₀, γ̇₀ and C₀ give {:.3} ± {:.3}, {:+.1} σ from it ({}; runs and core-hours count both)",
-                    fit.cases.len(), m.part, other.cases.len(), m.against, other.slope, other.stderr,
-                    (other.slope - fit.slope) / fit.stderr.hypot(other.stderr), m.differs),
-                    &[fit.cases, other.cases].concat()),
-                None => notes.push(format!("{}: fewer than three finished {} cases with a finished {} case of the same parameters", m.entry, m.part, m.against)),
-            }
+        match matched_fits(&c.cases, &no_gravity, ONE_INTRUDER, THREE_INTRUDERS) {
+            Some((lone, three)) => add("f_k_R2_lone", lone.slope, lone.stderr, Some(PAPER_F_K_R2), &format!(
+                "f_k(2) fitted as f_k_R2 is, on the {} beds of one intruder ({ONE_INTRUDER}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE_INTRUDERS}) give {:.3} ± {:.3}, {:+.1} σ from it (runs and core-hours count both)",
+                lone.cases.len(), three.cases.len(), three.slope, three.stderr,
+                (three.slope - lone.slope) / lone.stderr.hypot(three.stderr)),
+                &[lone.cases, three.cases].concat()),
+            None => notes.push(format!("f_k(2) of one intruder a bed: fewer than three finished {ONE_INTRUDER} cases with a finished {THREE_INTRUDERS} case of the same parameters")),
         }
         if let Some((f_k, f_k_error, _)) = kinematic {
             let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
@@ -1055,7 +1041,7 @@ mod tests {
     /// unmatched bed of either part, and a third part's, are left out.
     #[test]
     fn a_part_is_compared_with_the_other_parts_beds_of_the_same_parameters() {
-        let (ours, theirs) = ("no-gravity-lone", "no-gravity-long");
+        let (ours, theirs) = (ONE_INTRUDER, THREE_INTRUDERS);
         let case = |part: &str, curvature: &str, rate: &str| Case {
             name: format!("{part}_{curvature}_{rate}"),
             part: Some(part.into()),
@@ -1095,32 +1081,29 @@ mod tests {
         assert!(lone.stderr > 0.0 && three.stderr > 0.0);
     }
 
-    /// Each matched pair names two parts of the force-scales campaign, and each bed of the
-    /// first has a bed of the second with the same parameters: none is left out of its fit.
+    /// The lone and three-intruder parts are force-scales parts, and each lone bed has a
+    /// three-intruder bed with the same parameters: none is left out of its fit.
     #[test]
-    fn the_matched_parts_are_force_scales_parts_with_a_match_for_every_bed() {
+    fn every_lone_bed_has_a_three_intruder_match_in_force_scales() {
         let file = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../campaigns/validation")
             .join(format!("{FORCE_SCALES}.toml"));
         let campaign = Campaign::load(&file).unwrap();
-        for m in &MATCHED_PARTS {
-            let of = |part: &str| -> Vec<&Case> {
-                campaign
-                    .cases
-                    .iter()
-                    .filter(|c| c.part.as_deref() == Some(part))
-                    .collect()
-            };
-            let (ours, theirs) = (of(m.part), of(m.against));
-            assert!(ours.len() >= 3, "{}: {} beds", m.part, ours.len());
-            for c in ours {
-                assert!(
-                    theirs.iter().any(|o| o.parameters == c.parameters),
-                    "{} has no match in {}",
-                    c.name,
-                    m.against
-                );
-            }
+        let of = |part: &str| -> Vec<&Case> {
+            campaign
+                .cases
+                .iter()
+                .filter(|c| c.part.as_deref() == Some(part))
+                .collect()
+        };
+        let (lone, three) = (of(ONE_INTRUDER), of(THREE_INTRUDERS));
+        assert!(lone.len() >= 3, "{ONE_INTRUDER}: {} beds", lone.len());
+        for c in lone {
+            assert!(
+                three.iter().any(|o| o.parameters == c.parameters),
+                "{} has no match in {THREE_INTRUDERS}",
+                c.name
+            );
         }
     }
 

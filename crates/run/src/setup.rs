@@ -177,9 +177,9 @@ pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> 
     let b = scenario.bed;
     let contact = contact_model(scenario);
     let guards = guards(scenario);
+    let speed = characteristic_speed(scenario);
     let report = |diameter: f64, density: f64| {
         let mass = density * std::f64::consts::PI / 6.0 * diameter.powi(3);
-        let speed = characteristic_speed(scenario);
         TimeStepReport::for_spheres(
             &contact,
             0,

@@ -287,8 +287,8 @@ fn randomly_inserted_beds_build_for_every_flow_and_large_intruders() {
             let scenario = segforce_scenario::parse(&text).unwrap().quick();
             let (system, state, built) = runner::build(&scenario)
                 .unwrap_or_else(|e| panic!("{flow}, R = {size_ratio}: {e}"));
-            // The check a campaign makes before it builds anything, from the smallest sphere
-            // the scenario can hold, is the built bed's or a little stricter.
+            // The check a campaign makes before it builds anything, from the spheres the
+            // scenario can hold, is the built bed's or a little stricter.
             let planned = segforce_run::setup::check_time_step(&scenario).unwrap();
             let tight = |planned: f64, built: f64| {
                 // Exact where the intruder limits the step (smaller than any bed sphere).
