@@ -44,6 +44,11 @@ pub struct BenchArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     json: bool,
+    /// The contact kernel's instruction set: baseline, avx2 or avx512 [default: the widest
+    /// this CPU runs, or the environment's SEGFORCE_KERNEL]. Every kernel gives bitwise
+    /// the same results; this compares their speed.
+    #[arg(long, value_parser = kernel_name)]
+    kernel: Option<segforce_engine::Kernel>,
     /// Instead of the bench bed: from the checkpoint of this run (stopped part-way with
     /// `segforce run --stop-at-step`), time --steps of the bare engine step and then of the
     /// run's own loop (samplers, profiles, tether, lid, checkpoints), on the same state and
@@ -94,7 +99,16 @@ fn check_export_folder(dir: &std::path::Path, names: &[&str]) -> Result<()> {
     Ok(())
 }
 
+/// `--kernel NAME`: one of the kernels (whether this CPU runs it is checked before work).
+fn kernel_name(text: &str) -> Result<segforce_engine::Kernel, String> {
+    segforce_engine::Kernel::from_name(text)
+        .ok_or_else(|| format!("'{text}' is not a kernel: baseline, avx2 or avx512"))
+}
+
 pub fn run(args: BenchArgs) -> Result<()> {
+    if let Some(kernel) = args.kernel {
+        segforce_engine::select_kernel(kernel).map_err(anyhow::Error::msg)?;
+    }
     if let (Some(run), Some(dir)) = (&args.run, &args.export_liggghts) {
         return export_run(&args, run, dir);
     }
@@ -185,6 +199,7 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     if args.json {
         let value = serde_json::json!({
             "particles": n, "steps": args.steps, "threads": threads, "seconds": seconds,
+            "kernel": segforce_engine::selected_kernel().name(),
             "particle_steps_per_second": rate, "neighbor_rebuilds": rebuilds,
             "contacts_per_particle": contacts, "peak_memory_bytes": peak,
             "box_in_bed_diameters": [l.x / d, l.y / d, l.z / d],
@@ -193,8 +208,10 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
         println!("{value}");
     } else {
         println!(
-            "bed: {n} particles ({tiles_x} × {tiles_y} tiles of {:?} d), {threads} thread(s)",
-            TILE
+            "bed: {n} particles ({tiles_x} × {tiles_y} tiles of {:?} d), {threads} thread(s), \
+             the {} contact kernel",
+            TILE,
+            segforce_engine::selected_kernel()
         );
         println!(
             "{} steps in {seconds:.3} s: {rate:.4e} particle-steps/s",
@@ -250,7 +267,8 @@ fn production(args: &BenchArgs, dir: &std::path::Path, threads: usize) -> Result
     if args.json {
         let value = serde_json::json!({
             "particles": t.particles, "from_step": t.from_step, "steps": t.steps,
-            "threads": threads, "engine_particle_steps_per_second": t.engine,
+            "threads": threads, "kernel": segforce_engine::selected_kernel().name(),
+            "engine_particle_steps_per_second": t.engine,
             "production_particle_steps_per_second": t.production, "production_over_engine": ratio,
             "engine_rebuilds": t.rebuilds,
         });

@@ -138,6 +138,14 @@ pub fn run(args: RunArgs) -> Result<Ended> {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;
+    // Neither changes a number (results are bitwise the same): they say what ran it.
+    runner::log(
+        &run_dir,
+        &format!(
+            "engine: {threads} thread(s), the {} contact kernel",
+            segforce_engine::selected_kernel()
+        ),
+    )?;
 
     let bar = ProgressBar::new(state.end_step);
     bar.set_style(

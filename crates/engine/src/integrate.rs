@@ -4,8 +4,8 @@
 
 use crate::body::RigidBody;
 use crate::contact::{
-    contact_force, ContactInput, ContactModel, Lane, LaneVec, NormalForce, PairParameters,
-    TangentialForce, WithLaws, LANES,
+    contact_force, ContactInput, ContactModel, LaneVec, Lanes, NormalForce, PairParameters,
+    TangentialForce, WithLaws,
 };
 use crate::domain::Domain;
 use crate::forcing::{Forcing, ParticleState};
@@ -111,22 +111,22 @@ fn first_of(a: Option<usize>, b: Option<usize>) -> Option<usize> {
     }
 }
 
-/// Groups of [`LANES`] contacts collected before they are evaluated.
-const GROUPS: usize = 8;
-const BATCH: usize = GROUPS * LANES;
+/// Touching contacts collected before they are evaluated, in groups of as many lanes as
+/// the kernel has (4 or 8).
+const BATCH: usize = 32;
 
-/// The inputs of up to [`BATCH`] touching contacts, field by field in groups of [`LANES`],
-/// and where each result goes: the list entry and the owner's index within the chunk.
+/// The inputs of up to [`BATCH`] touching contacts, field by field, and where each result
+/// goes: the list entry and the owner's index within the chunk.
 struct ContactBatch {
     len: usize,
     entry: [u32; BATCH],
     owner: [u32; BATCH],
     /// Index of the pair's [`PairParameters`] in [`ContactModel::pairs`].
     pair: [u32; BATCH],
-    /// r, v_rel, ω_i, ω_j, ξ: x, y, z each. Contact `l` is at `[l]` (group l / LANES,
-    /// lane l % LANES), one store with a constant offset per value.
+    /// r, v_rel, ω_i, ω_j, ξ: x, y, z each. Contact `l` is at `[l]` (lane l % L of group
+    /// l / L), one store with a constant offset per value.
     vectors: [[[f64; BATCH]; 3]; 5],
-    /// |r|², r_i, r_j, 1/m_i + 1/m_j (the root is taken four at a time).
+    /// |r|², r_i, r_j, 1/m_i + 1/m_j (the root is taken a group at a time).
     scalars: [[f64; BATCH]; 4],
 }
 
@@ -168,27 +168,28 @@ impl ContactBatch {
     }
 
     #[inline(always)]
-    fn lane(&self, field: usize, g: usize) -> Lane {
-        Lane::from_array(group(&self.scalars[field], g))
+    fn lane<const L: usize>(&self, field: usize, g: usize) -> Lanes<L> {
+        Lanes::from_array(group(&self.scalars[field], g))
     }
 
     #[inline(always)]
-    fn lane_vec(&self, field: usize, g: usize) -> LaneVec {
+    fn lane_vec<const L: usize>(&self, field: usize, g: usize) -> LaneVec<L> {
         let v = &self.vectors[field];
         LaneVec {
-            x: Lane::from_array(group(&v[0], g)),
-            y: Lane::from_array(group(&v[1], g)),
-            z: Lane::from_array(group(&v[2], g)),
+            x: Lanes::from_array(group(&v[0], g)),
+            y: Lanes::from_array(group(&v[1], g)),
+            z: Lanes::from_array(group(&v[2], g)),
         }
     }
 }
 
-/// The [`LANES`] values of group `g`.
+/// The `L` values of group `g`.
 #[inline(always)]
-fn group(values: &[f64; BATCH], g: usize) -> [f64; LANES] {
-    values[g * LANES..(g + 1) * LANES]
+fn group<const L: usize>(values: &[f64; BATCH], g: usize) -> [f64; L] {
+    const { assert!(BATCH.is_multiple_of(L), "a batch is whole groups") };
+    values[g * L..(g + 1) * L]
         .try_into()
-        .expect("a group is LANES values")
+        .expect("a group is L values")
 }
 
 /// Where the results of a chunk's contacts go: its list entries and its particles.
@@ -201,14 +202,14 @@ struct ChunkOutput<'a> {
 
 /// The three components of a lane vector as plain arrays.
 #[inline(always)]
-fn components(v: LaneVec) -> [[f64; LANES]; 3] {
+fn components<const L: usize>(v: LaneVec<L>) -> [[f64; L]; 3] {
     [v.x.to_array(), v.y.to_array(), v.z.to_array()]
 }
 
-/// Evaluates the batch's contacts with normal law `N` and tangential scheme `T` and writes
-/// their results, in the order they were pushed.
+/// Evaluates the batch's contacts with normal law `N` and tangential scheme `T`, `L` at a
+/// time, and writes their results, in the order they were pushed.
 #[inline(always)]
-fn evaluate<N: NormalForce, T: TangentialForce>(
+fn evaluate<N: NormalForce, T: TangentialForce, const L: usize>(
     batch: &mut ContactBatch,
     model: &ContactModel,
     normal: &N,
@@ -216,28 +217,28 @@ fn evaluate<N: NormalForce, T: TangentialForce>(
     history_dt: f64,
     out: &mut ChunkOutput,
 ) {
-    for g in 0..batch.len.div_ceil(LANES) {
+    for g in 0..batch.len.div_ceil(L) {
         // One material pair (the common case) needs no lookup per lane.
         let pair_lane = |field: fn(&PairParameters) -> f64| match uniform {
-            Some(p) => Lane::splat(field(p)),
-            None => Lane::from_array(std::array::from_fn(|l| {
-                let b = (g * LANES + l).min(batch.len - 1);
+            Some(p) => Lanes::splat(field(p)),
+            None => Lanes::from_array(std::array::from_fn(|l| {
+                let b = (g * L + l).min(batch.len - 1);
                 field(&model.pairs[batch.pair[b] as usize])
             })),
         };
-        let input = ContactInput {
+        let input = ContactInput::<L> {
             r: batch.lane_vec(0, g),
             v_rel: batch.lane_vec(1, g),
             omega_i: batch.lane_vec(2, g),
             omega_j: batch.lane_vec(3, g),
-            dist: batch.lane(0, g).sqrt(),
+            dist: batch.lane::<L>(0, g).sqrt(),
             radius_i: batch.lane(1, g),
             radius_j: batch.lane(2, g),
             inv_mass_sum: batch.lane(3, g),
             friction: pair_lane(|p| p.friction),
         };
         let mut xi = batch.lane_vec(4, g);
-        let result = contact_force::<N, T>(
+        let result = contact_force::<N, T, L>(
             &input,
             normal,
             &N::pair_lanes(pair_lane),
@@ -245,14 +246,14 @@ fn evaluate<N: NormalForce, T: TangentialForce>(
             history_dt,
             &mut xi,
         );
-        // Rounded to single precision four at a time (one conversion per component, not
+        // Rounded to single precision a group at a time (one conversion per component, not
         // one per contact), and i takes the rounded force back, as j will.
-        let narrow = |v: LaneVec| components(v).map(|c| c.map(|x| x as f32));
+        let narrow = |v: LaneVec<L>| components(v).map(|c| c.map(|x| x as f32));
         let (f, t_j) = (narrow(result.force), narrow(result.torque_j));
         let f_rounded = f.map(|c| c.map(f64::from));
         let (t_i, xi) = (components(result.torque_i), components(xi));
-        for l in 0..LANES.min(batch.len - g * LANES) {
-            let b = g * LANES + l;
+        for l in 0..L.min(batch.len - g * L) {
+            let b = g * L + l;
             let (e, k) = (batch.entry[b] as usize, batch.owner[b] as usize);
             out.history[e] = Vec3::new(xi[0][l], xi[1][l], xi[2][l]);
             out.pair_load[e] = PairLoad {
@@ -271,10 +272,11 @@ fn evaluate<N: NormalForce, T: TangentialForce>(
 /// owner `i` adds it to its own force at once and leaves it in the list's pair buffers;
 /// then every particle adds the pairs it is the `j` of, in a fixed order. Entries not in
 /// contact keep zeros in the buffers, so that gathering needs no test. Touching pairs are
-/// collected in batches and evaluated [`LANES`] at a time; each particle sums its pairs in
-/// the list's [`NeighborList::visit_order`], which this pass renews (touching pairs first)
-/// through `next_order`, working memory of any content. The model's laws are chosen here,
-/// once per pass: the loop is compiled for each.
+/// collected in batches and evaluated a group of lanes at a time; each particle sums its
+/// pairs in the list's [`NeighborList::visit_order`], which this pass renews (touching
+/// pairs first) through `next_order`, working memory of any content. The model's laws are
+/// chosen here, once per pass, and the kernel's instruction set ([`crate::Kernel`]): the
+/// loop is compiled for each.
 pub(crate) fn contact_forces(
     p: &mut Particles,
     list: &mut NeighborList,
@@ -302,128 +304,226 @@ type ForceArgs<'a> = (
     f64,
 );
 
+/// What every chunk of the force pass reads, and the buffers each writes its own part of.
+struct ForcePassState<'a, N> {
+    normal: N,
+    model: &'a ContactModel,
+    uniform: Option<&'a PairParameters>,
+    history_dt: f64,
+    n: usize,
+    x: &'a [Vec3],
+    v: &'a [Vec3],
+    w: &'a [Vec3],
+    radius: &'a [f64],
+    inv_mass: &'a [f64],
+    material: &'a [u8],
+    shifts: [Vec3; 27],
+    offsets: &'a [u32],
+    image: &'a [u8],
+    entry_owner: &'a [u8],
+    visit_order: &'a [u32],
+    build_gap: &'a [f32],
+    reach: f64,
+    next: SharedMut<u32>,
+    entries: SharedMut<u32>,
+    history: SharedMut<Vec3>,
+    pair_load: SharedMut<PairLoad>,
+    force: SharedMut<Vec3>,
+    torque: SharedMut<Vec3>,
+}
+
 /// [`contact_forces`] with normal law `N` and tangential scheme `T`.
 fn contact_forces_with<N: NormalForce, T: TangentialForce>(
     normal: N,
     (p, list, next_order, domain, model, history_dt): ForceArgs,
 ) {
-    // All of length n, so that one bounds check on j covers every array.
     let n = p.len();
-    let (x, v, w, radius, inv_mass, material) = (
-        &p.position[..n],
-        &p.velocity[..n],
-        &p.angular_velocity[..n],
-        &p.radius[..n],
-        &p.inv_mass[..n],
-        &p.material[..n],
-    );
-    let shifts = domain.image_shifts();
-    let uniform = model.uniform_pair();
-    let (offsets, image, entry_owner) = (&list.offsets, &list.image, &list.entry_owner);
-    let (visit_order, build_gap) = (&list.visit_order, &list.build_gap);
-    // A margin for the rounding of the bound itself (1e-12 of the largest contact distance).
-    let reach = list.reach + 1e-12 * list.max_contact_distance;
-    next_order.resize(visit_order.len(), 0);
-    let next_all = SharedMut::new(next_order);
-    let entries_all = SharedMut::new(&mut list.entries);
-    let history_all = SharedMut::new(&mut list.history);
-    let load_all = SharedMut::new(&mut list.pair_load);
-    let (force_all, torque_all) = (SharedMut::new(&mut p.force), SharedMut::new(&mut p.torque));
+    next_order.resize(list.visit_order.len(), 0);
+    let state = ForcePassState {
+        normal,
+        model,
+        uniform: model.uniform_pair(),
+        history_dt,
+        n,
+        x: &p.position,
+        v: &p.velocity,
+        w: &p.angular_velocity,
+        radius: &p.radius,
+        inv_mass: &p.inv_mass,
+        material: &p.material,
+        shifts: domain.image_shifts(),
+        offsets: &list.offsets,
+        image: &list.image,
+        entry_owner: &list.entry_owner,
+        visit_order: &list.visit_order,
+        build_gap: &list.build_gap,
+        // A margin for the rounding of the bound itself (1e-12 of the largest contact distance).
+        reach: list.reach + 1e-12 * list.max_contact_distance,
+        next: SharedMut::new(next_order),
+        entries: SharedMut::new(&mut list.entries),
+        history: SharedMut::new(&mut list.history),
+        pair_load: SharedMut::new(&mut list.pair_load),
+        force: SharedMut::new(&mut p.force),
+        torque: SharedMut::new(&mut p.torque),
+    };
+    let chunk = kernel_for_contact_chunk::<N, T>(crate::kernel::selected());
     over_chunks(
         n.div_ceil(CHUNK),
         ContactBatch::new,
-        |batch, c| {
-            // Slices captured by the closure each carry their own length: cut to one `n`
-            // here so that one bounds check on j covers every array in the loop below.
-            let (x, v, w, radius, inv_mass, material) = (
-                &x[..n],
-                &v[..n],
-                &w[..n],
-                &radius[..n],
-                &inv_mass[..n],
-                &material[..n],
-            );
-            let particles = chunk_range(c, n);
-            let (base, end) = (particles.start, particles.end);
-            let entry_base = offsets[base] as usize;
-            let range = entry_base..offsets[end] as usize;
-            // SAFETY: each chunk is worked on once per pass; it owns its particles and the
-            // entries of its particles, disjoint ranges.
-            let (force, torque, entries, history, pair_load, next) = unsafe {
-                (
-                    force_all.slice(particles.clone()),
-                    torque_all.slice(particles),
-                    entries_all.slice(range.clone()),
-                    history_all.slice(range.clone()),
-                    load_all.slice(range.clone()),
-                    next_all.slice(range.clone()),
-                )
-            };
-            let mut out = ChunkOutput {
-                history,
-                pair_load,
-                force,
-                torque,
-            };
-            // One loop over the chunk's entries, not one per particle: a loop exit per
-            // particle (a variable trip count) is a branch mispredicted about as often.
-            out.force.fill(Vec3::ZERO);
-            out.torque.fill(Vec3::ZERO);
-            let owners = &entry_owner[range.clone()];
-            let images = &image[range.clone()];
-            let gaps = &build_gap[range.clone()];
-            // The next order: touching pairs from the front, the others from the back.
-            let (mut front, mut back) = (0, next.len());
-            for &e in &visit_order[range] {
-                let e = e as usize;
-                // Too far apart at the build to touch now, and not touching before (the
-                // reach only grows): nothing to load or to reset.
-                if f64::from(gaps[e]) > reach {
-                    back -= 1;
-                    next[back] = e as u32;
-                    continue;
-                }
-                let entry = entries[e];
-                let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
-                let r = (x[i] - x[j]) + shifts[images[e] as usize];
-                let (ri, rj) = (radius[i], radius[j]);
-                let contact = ri + rj;
-                let d2 = r.length_squared();
-                if d2 >= contact * contact {
-                    if entry & TOUCHING != 0 {
-                        entries[e] = entry & INDEX_MASK;
-                        out.history[e] = Vec3::ZERO;
-                        out.pair_load[e] = PairLoad::ZERO;
-                    }
-                    back -= 1;
-                    next[back] = e as u32;
-                    continue;
-                }
-                if entry & TOUCHING == 0 {
-                    entries[e] = entry | TOUCHING;
-                }
-                next[front] = e as u32;
-                front += 1;
-                batch.push(
-                    e,
-                    i - base,
-                    // Not looked up when every pair is alike (evaluate splats it).
-                    match uniform {
-                        Some(_) => 0,
-                        None => model.pair_index(material[i], material[j]),
-                    },
-                    [r, v[i] - v[j], w[i], w[j], out.history[e]],
-                    [d2, ri, rj, inv_mass[i] + inv_mass[j]],
-                );
-                if batch.len == BATCH {
-                    evaluate::<N, T>(batch, model, &normal, uniform, history_dt, &mut out);
-                }
-            }
-            evaluate::<N, T>(batch, model, &normal, uniform, history_dt, &mut out);
-        },
+        // SAFETY: the kernel was chosen among those this CPU runs.
+        |batch, c| unsafe { chunk(&state, batch, c) },
         |batch, _| batch,
     );
     std::mem::swap(&mut list.visit_order, next_order);
+}
+
+/// The force pass's work on one chunk, compiled for one instruction set.
+type ContactChunk<N> = unsafe fn(&ForcePassState<N>, &mut ContactBatch, usize);
+
+/// [`contact_chunk`] compiled for `kernel`.
+fn kernel_for_contact_chunk<N: NormalForce, T: TangentialForce>(
+    kernel: crate::Kernel,
+) -> ContactChunk<N> {
+    use crate::Kernel;
+    match kernel {
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => contact_chunk_avx512::<N, T>,
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => contact_chunk_avx2::<N, T>,
+        _ => contact_chunk_baseline::<N, T>,
+    }
+}
+
+/// # Safety
+/// The CPU runs AVX-512 (F, DQ, VL, BW) as well as AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,avx512dq,avx512vl,avx512bw,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+unsafe fn contact_chunk_avx512<N: NormalForce, T: TangentialForce>(
+    state: &ForcePassState<N>,
+    batch: &mut ContactBatch,
+    c: usize,
+) {
+    contact_chunk::<N, T, 8>(state, batch, c);
+}
+
+/// # Safety
+/// The CPU runs AVX2 and FMA (x86-64-v3).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+unsafe fn contact_chunk_avx2<N: NormalForce, T: TangentialForce>(
+    state: &ForcePassState<N>,
+    batch: &mut ContactBatch,
+    c: usize,
+) {
+    contact_chunk::<N, T, 4>(state, batch, c);
+}
+
+/// # Safety
+/// None: the target's baseline (an `unsafe fn` to share the others' type).
+unsafe fn contact_chunk_baseline<N: NormalForce, T: TangentialForce>(
+    state: &ForcePassState<N>,
+    batch: &mut ContactBatch,
+    c: usize,
+) {
+    contact_chunk::<N, T, 4>(state, batch, c);
+}
+
+/// Chunk `c` of the force pass, its touching contacts evaluated `L` at a time.
+#[inline(always)]
+fn contact_chunk<N: NormalForce, T: TangentialForce, const L: usize>(
+    s: &ForcePassState<N>,
+    batch: &mut ContactBatch,
+    c: usize,
+) {
+    let n = s.n;
+    // Cut to one `n` here so that one bounds check on j covers every array in the loop
+    // below.
+    let (x, v, w, radius, inv_mass, material) = (
+        &s.x[..n],
+        &s.v[..n],
+        &s.w[..n],
+        &s.radius[..n],
+        &s.inv_mass[..n],
+        &s.material[..n],
+    );
+    let (uniform, reach, shifts) = (s.uniform, s.reach, &s.shifts);
+    let particles = chunk_range(c, n);
+    let (base, end) = (particles.start, particles.end);
+    let entry_base = s.offsets[base] as usize;
+    let range = entry_base..s.offsets[end] as usize;
+    // SAFETY: each chunk is worked on once per pass; it owns its particles and the
+    // entries of its particles, disjoint ranges.
+    let (force, torque, entries, history, pair_load, next) = unsafe {
+        (
+            s.force.slice(particles.clone()),
+            s.torque.slice(particles),
+            s.entries.slice(range.clone()),
+            s.history.slice(range.clone()),
+            s.pair_load.slice(range.clone()),
+            s.next.slice(range.clone()),
+        )
+    };
+    let mut out = ChunkOutput {
+        history,
+        pair_load,
+        force,
+        torque,
+    };
+    // One loop over the chunk's entries, not one per particle: a loop exit per
+    // particle (a variable trip count) is a branch mispredicted about as often.
+    out.force.fill(Vec3::ZERO);
+    out.torque.fill(Vec3::ZERO);
+    let owners = &s.entry_owner[range.clone()];
+    let images = &s.image[range.clone()];
+    let gaps = &s.build_gap[range.clone()];
+    // The next order: touching pairs from the front, the others from the back.
+    let (mut front, mut back) = (0, next.len());
+    for &e in &s.visit_order[range] {
+        let e = e as usize;
+        // Too far apart at the build to touch now, and not touching before (the
+        // reach only grows): nothing to load or to reset.
+        if f64::from(gaps[e]) > reach {
+            back -= 1;
+            next[back] = e as u32;
+            continue;
+        }
+        let entry = entries[e];
+        let (i, j) = (base + owners[e] as usize, (entry & INDEX_MASK) as usize);
+        let r = (x[i] - x[j]) + shifts[images[e] as usize];
+        let (ri, rj) = (radius[i], radius[j]);
+        let contact = ri + rj;
+        let d2 = r.length_squared();
+        if d2 >= contact * contact {
+            if entry & TOUCHING != 0 {
+                entries[e] = entry & INDEX_MASK;
+                out.history[e] = Vec3::ZERO;
+                out.pair_load[e] = PairLoad::ZERO;
+            }
+            back -= 1;
+            next[back] = e as u32;
+            continue;
+        }
+        if entry & TOUCHING == 0 {
+            entries[e] = entry | TOUCHING;
+        }
+        next[front] = e as u32;
+        front += 1;
+        batch.push(
+            e,
+            i - base,
+            // Not looked up when every pair is alike (evaluate splats it).
+            match uniform {
+                Some(_) => 0,
+                None => s.model.pair_index(material[i], material[j]),
+            },
+            [r, v[i] - v[j], w[i], w[j], out.history[e]],
+            [d2, ri, rj, inv_mass[i] + inv_mass[j]],
+        );
+        if batch.len == BATCH {
+            evaluate::<N, T, L>(batch, s.model, &s.normal, uniform, s.history_dt, &mut out);
+        }
+    }
+    evaluate::<N, T, L>(batch, s.model, &s.normal, uniform, s.history_dt, &mut out);
 }
 
 /// Completes every particle's force with the pairs it is the `j` of and with the forcing's
@@ -565,19 +665,24 @@ mod tests {
     }
 
     /// Batched evaluation gives every contact exactly what it gets evaluated alone with its
-    /// own pair's parameters, also when one group of lanes mixes pairs of materials.
+    /// own pair's parameters, also when one group of lanes mixes pairs of materials, in
+    /// every kernel this CPU runs (whose groups are four or eight lanes wide).
     #[test]
     fn batched_contacts_equal_contacts_evaluated_alone() {
-        for normal in [
-            NormalModel::Hertz,
-            NormalModel::Hooke {
-                characteristic_velocity: 0.5,
-            },
-        ] {
-            for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
-                batched_contacts_equal_contacts_evaluated_alone_with(normal, scheme);
+        for kernel in crate::Kernel::ALL.into_iter().filter(|k| k.is_available()) {
+            crate::select_kernel(kernel).unwrap();
+            for normal in [
+                NormalModel::Hertz,
+                NormalModel::Hooke {
+                    characteristic_velocity: 0.5,
+                },
+            ] {
+                for scheme in [TangentialScheme::Plain, TangentialScheme::Synchronized] {
+                    batched_contacts_equal_contacts_evaluated_alone_with(normal, scheme);
+                }
             }
         }
+        crate::select_kernel(crate::Kernel::best()).unwrap();
     }
 
     fn batched_contacts_equal_contacts_evaluated_alone_with(
@@ -592,11 +697,7 @@ mod tests {
         let dt = 1e-5;
         contact_forces(&mut p, &mut list, &mut Vec::new(), &domain, &model, dt);
 
-        let splat = |v: Vec3| LaneVec {
-            x: Lane::splat(v.x),
-            y: Lane::splat(v.y),
-            z: Lane::splat(v.z),
-        };
+        let splat = LaneVec::<4>::splat;
         let mut contacts = 0;
         for i in 0..p.len() {
             for (e, &xi_before) in history_before
@@ -615,14 +716,14 @@ mod tests {
                 let rij = domain.minimum_image(p.position[i] - p.position[j]);
                 let input = ContactInput {
                     r: splat(rij),
-                    dist: Lane::splat(rij.length()),
-                    radius_i: Lane::splat(p.radius[i]),
-                    radius_j: Lane::splat(p.radius[j]),
-                    inv_mass_sum: Lane::splat(p.inv_mass[i] + p.inv_mass[j]),
+                    dist: Lanes::splat(rij.length()),
+                    radius_i: Lanes::splat(p.radius[i]),
+                    radius_j: Lanes::splat(p.radius[j]),
+                    inv_mass_sum: Lanes::splat(p.inv_mass[i] + p.inv_mass[j]),
                     v_rel: splat(p.velocity[i] - p.velocity[j]),
                     omega_i: splat(p.angular_velocity[i]),
                     omega_j: splat(p.angular_velocity[j]),
-                    friction: Lane::splat(pair.friction),
+                    friction: Lanes::splat(pair.friction),
                 };
                 let mut xi = splat(xi_before);
                 let alone = crate::contact::contact_force_of(&model, pair, &input, dt, &mut xi);

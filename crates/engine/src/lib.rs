@@ -22,6 +22,7 @@ mod domain;
 mod error;
 mod forcing;
 mod integrate;
+mod kernel;
 mod neighbor;
 mod particles;
 mod system;
@@ -36,6 +37,7 @@ pub use contact::{ContactModel, Material, NormalModel, PairParameters, Tangentia
 pub use domain::Domain;
 pub use error::EngineError;
 pub use forcing::{Forcing, NoForcing, ParticleState};
+pub use kernel::{select_kernel, selected as selected_kernel, Kernel};
 pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
 pub use particles::{Particles, BODY_FREE};
 pub use system::{ContactRecord, Guards, System};

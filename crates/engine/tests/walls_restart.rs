@@ -145,25 +145,53 @@ fn damaged_checkpoint_is_refused() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The sheared bed after `steps` steps on `threads` threads.
+fn sheared_bed_after(steps: u64, threads: usize) -> System {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    pool.install(|| {
+        let mut s = sheared_bed();
+        s.run(steps, &mut NoForcing).unwrap();
+        s
+    })
+}
+
 /// Same scenario and thread count: same numbers; and here also across thread counts,
 /// since work is split in fixed chunks.
 #[test]
 fn results_are_bitwise_identical_across_runs_and_threads() {
-    let run = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            let mut s = sheared_bed();
-            s.run(2_000, &mut NoForcing).unwrap();
-            s
-        })
-    };
+    let run = |threads: usize| sheared_bed_after(2_000, threads);
     let one = run(1);
     assert_eq!(one, run(1));
     assert_eq!(one, run(2));
     assert_eq!(one, run(3));
+}
+
+/// The contact kernel's instruction set changes the speed only: every kernel this CPU runs
+/// gives bitwise the trajectory of the baseline one, at one thread and at two.
+#[test]
+fn every_kernel_gives_bitwise_the_same_trajectory() {
+    let run = |kernel: Kernel, threads: usize| {
+        segforce_engine::select_kernel(kernel).unwrap();
+        sheared_bed_after(1_000, threads)
+    };
+    let reference = run(Kernel::Baseline, 1);
+    let available: Vec<Kernel> = Kernel::ALL
+        .into_iter()
+        .filter(|k| k.is_available())
+        .collect();
+    eprintln!("kernels this CPU runs: {available:?}");
+    for &kernel in &available {
+        for threads in [1, 2] {
+            assert!(
+                run(kernel, threads) == reference,
+                "the {kernel} kernel at {threads} thread(s) left the baseline's trajectory"
+            );
+        }
+    }
+    segforce_engine::select_kernel(Kernel::best()).unwrap();
 }
 
 #[test]

@@ -9,9 +9,11 @@
 //! gives forces that are exact negatives in floating point (only negation, commutative
 //! sums and products), so the result does not depend on which side the list stores.
 
+mod lanes;
 mod normal;
 mod tangential;
 
+pub(crate) use lanes::{Lanes, Mask};
 pub use normal::NormalModel;
 pub(crate) use normal::{Hertz, Hooke, NormalForce, NormalInput};
 pub use tangential::TangentialScheme;
@@ -20,7 +22,6 @@ pub(crate) use tangential::{Plain, Synchronized, TangentialForce};
 #[cfg(test)]
 use crate::Vec3;
 use serde::{Deserialize, Serialize};
-use wide::f64x4;
 
 /// A particle or wall material.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
@@ -157,27 +158,22 @@ pub(crate) fn study_material() -> Material {
     }
 }
 
-/// Lanes of the contact kernel: one SIMD vector of contacts evaluated side by side.
-pub(crate) type Lane = f64x4;
-/// Contacts per [`Lane`].
-pub(crate) const LANES: usize = 4;
-
 /// A three-vector per lane.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct LaneVec {
-    pub x: Lane,
-    pub y: Lane,
-    pub z: Lane,
+pub(crate) struct LaneVec<const N: usize> {
+    pub x: Lanes<N>,
+    pub y: Lanes<N>,
+    pub z: Lanes<N>,
 }
 
-impl LaneVec {
+impl<const N: usize> LaneVec<N> {
     #[inline(always)]
-    fn dot(self, o: LaneVec) -> Lane {
+    fn dot(self, o: Self) -> Lanes<N> {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
 
     #[inline(always)]
-    fn cross(self, o: LaneVec) -> LaneVec {
+    fn cross(self, o: Self) -> Self {
         LaneVec {
             x: self.y * o.z - o.y * self.z,
             y: self.z * o.x - o.z * self.x,
@@ -186,12 +182,12 @@ impl LaneVec {
     }
 
     #[inline(always)]
-    fn length_squared(self) -> Lane {
+    fn length_squared(self) -> Lanes<N> {
         self.dot(self)
     }
 
     #[inline(always)]
-    fn scale(self, s: Lane) -> LaneVec {
+    fn scale(self, s: Lanes<N>) -> Self {
         LaneVec {
             x: s * self.x,
             y: s * self.y,
@@ -200,7 +196,7 @@ impl LaneVec {
     }
 
     #[inline(always)]
-    fn select(mask: Lane, t: LaneVec, f: LaneVec) -> LaneVec {
+    fn select(mask: Mask<N>, t: Self, f: Self) -> Self {
         LaneVec {
             x: mask.select(t.x, f.x),
             y: mask.select(t.y, f.y),
@@ -208,21 +204,27 @@ impl LaneVec {
         }
     }
 
+    /// The same vector in every lane.
+    #[cfg(test)]
+    pub fn splat(v: Vec3) -> Self {
+        LaneVec {
+            x: Lanes::splat(v.x),
+            y: Lanes::splat(v.y),
+            z: Lanes::splat(v.z),
+        }
+    }
+
     /// Lane `l` as a plain vector.
     #[cfg(test)]
     pub fn get(&self, l: usize) -> Vec3 {
-        Vec3::new(
-            self.x.as_array()[l],
-            self.y.as_array()[l],
-            self.z.as_array()[l],
-        )
+        Vec3::new(self.x.0[l], self.y.0[l], self.z.0[l])
     }
 }
 
-impl std::ops::Add for LaneVec {
-    type Output = LaneVec;
+impl<const N: usize> std::ops::Add for LaneVec<N> {
+    type Output = Self;
     #[inline(always)]
-    fn add(self, o: LaneVec) -> LaneVec {
+    fn add(self, o: Self) -> Self {
         LaneVec {
             x: self.x + o.x,
             y: self.y + o.y,
@@ -231,10 +233,10 @@ impl std::ops::Add for LaneVec {
     }
 }
 
-impl std::ops::Sub for LaneVec {
-    type Output = LaneVec;
+impl<const N: usize> std::ops::Sub for LaneVec<N> {
+    type Output = Self;
     #[inline(always)]
-    fn sub(self, o: LaneVec) -> LaneVec {
+    fn sub(self, o: Self) -> Self {
         LaneVec {
             x: self.x - o.x,
             y: self.y - o.y,
@@ -243,53 +245,53 @@ impl std::ops::Sub for LaneVec {
     }
 }
 
-/// Geometry and kinematics of [`LANES`] contacts, each seen from its particle i.
+/// Geometry and kinematics of `N` contacts, each seen from its particle i.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct ContactInput {
+pub(crate) struct ContactInput<const N: usize> {
     /// x_i - x_j (minimum image) [m].
-    pub r: LaneVec,
-    pub dist: Lane,
-    pub radius_i: Lane,
-    pub radius_j: Lane,
+    pub r: LaneVec<N>,
+    pub dist: Lanes<N>,
+    pub radius_i: Lanes<N>,
+    pub radius_j: Lanes<N>,
     /// 1/m_i + 1/m_j [1/kg].
-    pub inv_mass_sum: Lane,
+    pub inv_mass_sum: Lanes<N>,
     /// v_i - v_j [m/s] (half-step velocities).
-    pub v_rel: LaneVec,
-    pub omega_i: LaneVec,
-    pub omega_j: LaneVec,
+    pub v_rel: LaneVec<N>,
+    pub omega_i: LaneVec<N>,
+    pub omega_j: LaneVec<N>,
     /// The pair's friction coefficient μ_p [-].
-    pub friction: Lane,
+    pub friction: Lanes<N>,
 }
 
 /// Force on i, and the torques on i and on j, `−c_i n × F_t` and `−c_j n × F_t` with the
 /// lever arms c = r − δ/2 from each centre to the contact point.
-pub(crate) struct ContactOutput {
-    pub force: LaneVec,
-    pub torque_i: LaneVec,
-    pub torque_j: LaneVec,
+pub(crate) struct ContactOutput<const N: usize> {
+    pub force: LaneVec<N>,
+    pub torque_i: LaneVec<N>,
+    pub torque_j: LaneVec<N>,
 }
 
-/// Evaluates [`LANES`] contacts at once with normal sub-model `N` (its per-pair constants
+/// Evaluates `N` contacts at once with normal sub-model `N` (its per-pair constants
 /// in `pair`) and tangential scheme `T`, advancing their tangential displacements `xi` in
 /// place. Branch-free: both sides of every choice are computed and one is kept per lane, so
 /// the lanes are independent and each gives what a contact evaluated alone gives.
 #[inline(always)]
-pub(crate) fn contact_force<N: NormalForce, T: TangentialForce>(
-    input: &ContactInput,
+pub(crate) fn contact_force<N: NormalForce, T: TangentialForce, const L: usize>(
+    input: &ContactInput<L>,
     normal: &N,
-    pair: &N::PairLanes,
+    pair: &N::PairLanes<L>,
     limit_normal_force: bool,
     dt: f64,
-    xi: &mut LaneVec,
-) -> ContactOutput {
+    xi: &mut LaneVec<L>,
+) -> ContactOutput<L> {
     const {
         assert!(
             N::HISTORY + T::HISTORY <= 3,
             "the list keeps three values of history per contact"
         )
     };
-    let half = Lane::HALF;
-    let inv_dist = Lane::ONE / input.dist;
+    let half = Lanes::HALF;
+    let inv_dist = Lanes::ONE / input.dist;
     let n = input.r.scale(inv_dist);
     let overlap = (input.radius_i + input.radius_j) - input.dist;
     let response = normal.respond(
@@ -297,12 +299,12 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce>(
         &NormalInput {
             overlap,
             r_star: input.radius_i * input.radius_j / (input.radius_i + input.radius_j),
-            m_star: Lane::ONE / input.inv_mass_sum,
+            m_star: Lanes::ONE / input.inv_mass_sum,
             v_n: input.v_rel.dot(n),
         },
     );
     let f_n = if limit_normal_force {
-        response.force.max(Lane::ZERO)
+        response.force.max(Lanes::ZERO)
     } else {
         response.force
     };
@@ -313,7 +315,7 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce>(
         input.radius_j - half * overlap,
     );
     let v_t = tangential::tangential_velocity(input, levers.0, levers.1, n);
-    let advanced = T::advance(input, levers, n, v_t, Lane::splat(dt), *xi);
+    let advanced = T::advance(input, levers, n, v_t, Lanes::splat(dt), *xi);
     let (f_t, truncated) = tangential::coulomb_spring(
         advanced,
         v_t,
@@ -368,25 +370,25 @@ impl ContactModel {
 /// One lane group evaluated with `model`'s laws, chosen at run time: for tests that
 /// compare the batched loop with contacts evaluated alone.
 #[cfg(test)]
-pub(crate) fn contact_force_of(
+pub(crate) fn contact_force_of<const L: usize>(
     model: &ContactModel,
     pair: &PairParameters,
-    input: &ContactInput,
+    input: &ContactInput<L>,
     dt: f64,
-    xi: &mut LaneVec,
-) -> ContactOutput {
-    struct Alone<'a> {
+    xi: &mut LaneVec<L>,
+) -> ContactOutput<L> {
+    struct Alone<'a, const L: usize> {
         pair: &'a PairParameters,
-        input: &'a ContactInput,
+        input: &'a ContactInput<L>,
         limit: bool,
         dt: f64,
-        xi: &'a mut LaneVec,
+        xi: &'a mut LaneVec<L>,
     }
-    impl WithLaws for Alone<'_> {
-        type Output = ContactOutput;
-        fn run<N: NormalForce, T: TangentialForce>(self, normal: N) -> ContactOutput {
-            let lanes = N::pair_lanes(|field| Lane::splat(field(self.pair)));
-            contact_force::<N, T>(self.input, &normal, &lanes, self.limit, self.dt, self.xi)
+    impl<const L: usize> WithLaws for Alone<'_, L> {
+        type Output = ContactOutput<L>;
+        fn run<N: NormalForce, T: TangentialForce>(self, normal: N) -> ContactOutput<L> {
+            let lanes = N::pair_lanes(|field| Lanes::splat(field(self.pair)));
+            contact_force::<N, T, L>(self.input, &normal, &lanes, self.limit, self.dt, self.xi)
         }
     }
     model.with_laws(Alone {
@@ -402,11 +404,15 @@ pub(crate) fn contact_force_of(
 mod tests {
     use super::*;
 
+    /// The tests' lane groups: four contacts.
+    const LANES: usize = 4;
+    type Lane = Lanes<LANES>;
+
     fn lanes(v: [f64; LANES]) -> Lane {
         Lane::from_array(v)
     }
 
-    fn lane_vec(v: [Vec3; LANES]) -> LaneVec {
+    fn lane_vec(v: [Vec3; LANES]) -> LaneVec<LANES> {
         LaneVec {
             x: lanes(v.map(|v| v.x)),
             y: lanes(v.map(|v| v.y)),
@@ -436,7 +442,7 @@ mod tests {
         out
     }
 
-    fn input(r: Vec3, v: Vec3, oi: Vec3, oj: Vec3) -> ContactInput {
+    fn input(r: Vec3, v: Vec3, oi: Vec3, oj: Vec3) -> ContactInput<LANES> {
         let pair = pair();
         let (ri, rj) = (0.0025, 0.0027);
         let r_other = Vec3::new(0.0, 0.0, 0.0051);

@@ -1,7 +1,7 @@
 //! Normal sub-models: the normal force of a contact, and the stiffness and damping it lends
 //! the tangential sub-model (docs/contact-law.md §2–§3).
 
-use super::{Lane, PairParameters};
+use super::{Lanes, PairParameters};
 use serde::{Deserialize, Serialize};
 
 /// Which normal law the contacts follow; the force loop is compiled for each.
@@ -20,23 +20,23 @@ pub enum NormalModel {
 }
 
 /// What a normal sub-model gives one lane of contacts.
-pub(crate) struct NormalResponse {
+pub(crate) struct NormalResponse<const L: usize> {
     /// Normal force on i along n [N] (positive repulsive).
-    pub force: Lane,
+    pub force: Lanes<L>,
     /// Tangential spring stiffness k_t [N/m] and damping γ_t [kg/s].
-    pub k_t: Lane,
-    pub gamma_t: Lane,
+    pub k_t: Lanes<L>,
+    pub gamma_t: Lanes<L>,
 }
 
 /// Geometry and kinematics of a lane of contacts, as a normal sub-model needs them.
-pub(crate) struct NormalInput {
+pub(crate) struct NormalInput<const L: usize> {
     /// δ = r_i + r_j − |r| [m].
-    pub overlap: Lane,
+    pub overlap: Lanes<L>,
     /// R* = r_i r_j / (r_i + r_j) [m] and m* = 1 / (1/m_i + 1/m_j) [kg].
-    pub r_star: Lane,
-    pub m_star: Lane,
+    pub r_star: Lanes<L>,
+    pub m_star: Lanes<L>,
     /// Normal relative velocity (v_i − v_j)·n [m/s].
-    pub v_n: Lane,
+    pub v_n: Lanes<L>,
 }
 
 /// A normal sub-model in the hot loop, chosen statically.
@@ -45,9 +45,15 @@ pub(crate) trait NormalForce: Copy + Send + Sync {
     /// a hysteretic or cohesive law would keep e.g. the largest overlap).
     const HISTORY: usize;
     /// The per-pair constants it reads, lane by lane.
-    type PairLanes: Copy;
-    fn pair_lanes(pair: impl Fn(fn(&PairParameters) -> f64) -> Lane) -> Self::PairLanes;
-    fn respond(&self, pair: &Self::PairLanes, input: &NormalInput) -> NormalResponse;
+    type PairLanes<const L: usize>: Copy;
+    fn pair_lanes<const L: usize>(
+        pair: impl Fn(fn(&PairParameters) -> f64) -> Lanes<L>,
+    ) -> Self::PairLanes<L>;
+    fn respond<const L: usize>(
+        &self,
+        pair: &Self::PairLanes<L>,
+        input: &NormalInput<L>,
+    ) -> NormalResponse<L>;
 }
 
 /// [`NormalModel::Hertz`] in the hot loop.
@@ -55,19 +61,21 @@ pub(crate) trait NormalForce: Copy + Send + Sync {
 pub(crate) struct Hertz;
 
 #[derive(Clone, Copy)]
-pub(crate) struct HertzLanes {
-    y_star: Lane,
-    g_star: Lane,
-    damping_factor: Lane,
-    tangential_ratio: Lane,
+pub(crate) struct HertzLanes<const L: usize> {
+    y_star: Lanes<L>,
+    g_star: Lanes<L>,
+    damping_factor: Lanes<L>,
+    tangential_ratio: Lanes<L>,
 }
 
 impl NormalForce for Hertz {
     const HISTORY: usize = 0;
-    type PairLanes = HertzLanes;
+    type PairLanes<const L: usize> = HertzLanes<L>;
 
     #[inline(always)]
-    fn pair_lanes(pair: impl Fn(fn(&PairParameters) -> f64) -> Lane) -> HertzLanes {
+    fn pair_lanes<const L: usize>(
+        pair: impl Fn(fn(&PairParameters) -> f64) -> Lanes<L>,
+    ) -> HertzLanes<L> {
         HertzLanes {
             y_star: pair(|p| p.y_star),
             g_star: pair(|p| p.g_star),
@@ -77,12 +85,16 @@ impl NormalForce for Hertz {
     }
 
     #[inline(always)]
-    fn respond(&self, pair: &HertzLanes, input: &NormalInput) -> NormalResponse {
+    fn respond<const L: usize>(
+        &self,
+        pair: &HertzLanes<L>,
+        input: &NormalInput<L>,
+    ) -> NormalResponse<L> {
         let sqrt_rd = (input.r_star * input.overlap).sqrt();
         // S_n = 2 Y* sqrt(R* δ), k_n = 4/3 Y* sqrt(R* δ), k_t = S_t = 8 G* sqrt(R* δ).
-        let s_n = Lane::splat(2.0) * pair.y_star * sqrt_rd;
-        let k_n = Lane::splat(4.0 / 3.0) * pair.y_star * sqrt_rd;
-        let k_t = Lane::splat(8.0) * pair.g_star * sqrt_rd;
+        let s_n = Lanes::splat(2.0) * pair.y_star * sqrt_rd;
+        let k_n = Lanes::splat(4.0 / 3.0) * pair.y_star * sqrt_rd;
+        let k_t = Lanes::splat(8.0) * pair.g_star * sqrt_rd;
         let gamma_n = pair.damping_factor * (s_n * input.m_star).sqrt();
         NormalResponse {
             force: k_n * input.overlap - gamma_n * input.v_n,
@@ -99,9 +111,9 @@ pub(crate) struct Hooke {
 }
 
 #[derive(Clone, Copy)]
-pub(crate) struct HookeLanes {
-    y_star: Lane,
-    hooke_damping: Lane,
+pub(crate) struct HookeLanes<const L: usize> {
+    y_star: Lanes<L>,
+    hooke_damping: Lanes<L>,
 }
 
 impl Hooke {
@@ -116,10 +128,12 @@ impl Hooke {
 
 impl NormalForce for Hooke {
     const HISTORY: usize = 0;
-    type PairLanes = HookeLanes;
+    type PairLanes<const L: usize> = HookeLanes<L>;
 
     #[inline(always)]
-    fn pair_lanes(pair: impl Fn(fn(&PairParameters) -> f64) -> Lane) -> HookeLanes {
+    fn pair_lanes<const L: usize>(
+        pair: impl Fn(fn(&PairParameters) -> f64) -> Lanes<L>,
+    ) -> HookeLanes<L> {
         HookeLanes {
             y_star: pair(|p| p.y_star),
             hooke_damping: pair(|p| p.hooke_damping),
@@ -127,13 +141,17 @@ impl NormalForce for Hooke {
     }
 
     #[inline(always)]
-    fn respond(&self, pair: &HookeLanes, input: &NormalInput) -> NormalResponse {
+    fn respond<const L: usize>(
+        &self,
+        pair: &HookeLanes<L>,
+        input: &NormalInput<L>,
+    ) -> NormalResponse<L> {
         let (y, r, m) = (
             pair.y_star.to_array(),
             input.r_star.to_array(),
             input.m_star.to_array(),
         );
-        let k_n = Lane::from_array(std::array::from_fn(|l| self.stiffness(y[l], r[l], m[l])));
+        let k_n = Lanes::from_array(std::array::from_fn(|l| self.stiffness(y[l], r[l], m[l])));
         // γ_n = sqrt(4 m* k_n / (1 + (π / ln e)²)); LIGGGHTS damps the tangent alike.
         let gamma_n = (pair.hooke_damping * input.m_star * k_n).sqrt();
         NormalResponse {
