@@ -47,6 +47,10 @@ const FIELDS: [(&str, &str, &str); 16] = [
     ),
 ];
 
+/// The one entry of [`FIELDS`] a summary may lack: the R = 2 fits' prediction, written for
+/// R = 2 intruders only.
+const OPTIONAL: &str = "prediction_r2_fit.";
+
 /// The value case `case` gives `key`, if it sets it.
 fn value<'a>(case: &'a Case, key: &str) -> Option<&'a str> {
     case.parameters
@@ -137,7 +141,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         let summary: Value = std::fs::read_to_string(&summary_path)
             .map_err(|source| CampaignError::Io {
                 path: summary_path.clone(),
-                source,
+                error: source,
             })
             .and_then(|t| {
                 serde_json::from_str(&t).map_err(|e| CampaignError::File {
@@ -159,7 +163,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         let flow_type = std::fs::read_to_string(&scenario_path)
             .map_err(|source| CampaignError::Io {
                 path: scenario_path.clone(),
-                source,
+                error: source,
             })
             .and_then(|text| {
                 segforce_scenario::parse(&text).map_err(|e| CampaignError::File {
@@ -192,11 +196,22 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
                 );
             }
             for (column, (at, _, _)) in fields.iter_mut().zip(&wanted) {
-                let value = at
-                    .split('.')
-                    .fold(intruder, |v, part| &v[part])
-                    .as_f64()
-                    .unwrap_or(f64::NAN);
+                // A value that could not be computed is written as null (NaN here); a
+                // field that is not there at all means another writer, refused by name.
+                let found = at.split('.').try_fold(intruder, |v, part| v.get(part));
+                let value = match found {
+                    Some(v) => v.as_f64().unwrap_or(f64::NAN),
+                    None if at.starts_with(OPTIONAL) => f64::NAN,
+                    None => {
+                        return Err(CampaignError::File {
+                            path: summary_path.clone(),
+                            reason: format!(
+                                "has no `intruders[{k}].{at}`: not a summary this segforce \
+                                 reads; rerun `segforce analyze` on the case"
+                            ),
+                        })
+                    }
+                };
                 column.push(value);
             }
         }

@@ -27,4 +27,7 @@ pub mod slurm;
 
 pub use collect::{collect, COLLECTED};
 pub use cost::{core_hours, cpu_seconds, record_cost};
-pub use plan::{read_cases, Campaign, CampaignError, Case, CaseState, CASES_FILE, CASE_FILES};
+pub use plan::{
+    check_campaign_dir, read_cases, Campaign, CampaignError, Case, CaseState, CAMPAIGN_LOCK_FILE,
+    CASES_FILE, CASE_FILES, MAX_CASES,
+};

@@ -8,6 +8,44 @@ use thiserror::Error;
 /// The list of a campaign's cases in its directory: names and parameters, for `collect`.
 pub const CASES_FILE: &str = "cases.json";
 
+/// Locked by the `segforce campaign run` that works in a campaign directory.
+pub const CAMPAIGN_LOCK_FILE: &str = "campaign.lock";
+
+/// Refuses to make `dir` a campaign directory where it already holds something that is not
+/// a campaign's (no `cases.json` of segforce's beside it): nothing of the user's is written
+/// over.
+pub fn check_campaign_dir(dir: &Path) -> Result<(), CampaignError> {
+    let foreign = |reason: &str| CampaignError::File {
+        path: dir.to_path_buf(),
+        reason: format!("{reason}: choose another directory (-o)"),
+    };
+    let mut entries = match std::fs::read_dir(dir) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(_) if dir.exists() && !dir.is_dir() => return Err(foreign("not a directory")),
+        Err(error) => {
+            return Err(CampaignError::Io {
+                path: dir.to_path_buf(),
+                error,
+            })
+        }
+    };
+    if entries.next().is_none() {
+        return Ok(());
+    }
+    if !dir.join(CASES_FILE).exists() {
+        return Err(foreign(
+            "not empty and not a campaign directory (it has no cases.json)",
+        ));
+    }
+    read_cases(dir)
+        .map(|_| ())
+        .map_err(|_| foreign("its cases.json is not a segforce campaign's"))
+}
+
+/// The most cases a campaign holds (and values a range gives).
+pub const MAX_CASES: usize = 100_000;
+
 /// A campaign that cannot run: the file, or the case, the key and the reason.
 #[derive(Debug, Error)]
 pub enum CampaignError {
@@ -15,10 +53,11 @@ pub enum CampaignError {
     File { path: PathBuf, reason: String },
     #[error("case `{case}`: {reason}")]
     Case { case: String, reason: String },
-    #[error("{path}: {source}")]
+    /// (`error` is not the error's `source`: the message holds it once.)
+    #[error("{path}: {error}")]
     Io {
         path: PathBuf,
-        source: std::io::Error,
+        error: std::io::Error,
     },
     #[error(transparent)]
     Analysis(#[from] segforce_analysis::AnalysisError),
@@ -176,9 +215,9 @@ impl Campaign {
             path: path.to_path_buf(),
             reason,
         };
-        let text = std::fs::read_to_string(path).map_err(|source| CampaignError::Io {
+        let text = segforce_scenario::read_input(path).map_err(|source| CampaignError::Io {
             path: path.to_path_buf(),
-            source,
+            error: source,
         })?;
         let one_line = |e: toml::de::Error| file(e.message().trim().replace('\n', " "));
         let mut table: toml::Table = toml::from_str(&text).map_err(one_line)?;
@@ -209,10 +248,18 @@ impl Campaign {
         };
         let mut cases = Vec::new();
         for part in &parts {
+            if cases.len() > MAX_CASES {
+                return Err(file(format!(
+                    "its parts make more than {MAX_CASES} cases, the most a campaign holds"
+                )));
+            }
             if parts.len() > 1 && part.name.is_none() {
                 return Err(file(
                     "every [[part]] needs a `name`, which begins its cases' names".into(),
                 ));
+            }
+            if let Some(problem) = part.name.as_deref().and_then(folder_name_problem) {
+                return Err(file(format!("[[part]] name: {problem}")));
             }
             cases.extend(expand(path, part).map_err(|e| match (e, &part.name) {
                 (CampaignError::File { path, reason }, Some(name)) => CampaignError::File {
@@ -221,6 +268,12 @@ impl Campaign {
                 },
                 (e, _) => e,
             })?);
+        }
+        if cases.len() > MAX_CASES {
+            return Err(file(format!(
+                "its parts make {} cases; a campaign holds at most {MAX_CASES}",
+                cases.len()
+            )));
         }
         let mut names: Vec<&str> = cases.iter().map(|c| c.name.as_str()).collect();
         names.sort_unstable();
@@ -237,7 +290,7 @@ impl Campaign {
     pub fn write_cases(&self, dir: &Path) -> Result<(), CampaignError> {
         std::fs::create_dir_all(dir).map_err(|source| CampaignError::Io {
             path: dir.to_path_buf(),
-            source,
+            error: source,
         })?;
         let text = serde_json::to_string_pretty(&self.cases).expect("cases serialize");
         segforce_samplers::write_atomically(&dir.join(CASES_FILE), text.as_bytes())?;
@@ -251,7 +304,7 @@ pub fn read_cases(dir: &Path) -> Result<Vec<Case>, CampaignError> {
     let path = dir.join(CASES_FILE);
     let text = std::fs::read_to_string(&path).map_err(|source| CampaignError::Io {
         path: path.clone(),
-        source,
+        error: source,
     })?;
     serde_json::from_str(&text).map_err(|e| CampaignError::File {
         path,
@@ -267,12 +320,9 @@ fn values(key: &str, value: &toml::Value) -> Result<Vec<toml::Value>, String> {
         toml::Value::Array(_) => Err(format!("`{key}`: an empty list of values")),
         toml::Value::Table(range) => {
             let number = |name: &str| {
-                range
-                    .get(name)
-                    .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-                    .ok_or_else(|| {
-                        format!("`{key}`: a range is {{ from = A, to = B, step = S }}, numbers")
-                    })
+                range.get(name).and_then(number).ok_or_else(|| {
+                    format!("`{key}`: a range is {{ from = A, to = B, step = S }}, numbers")
+                })
             };
             let (from, to, step) = (number("from")?, number("to")?, number("step")?);
             if range.len() != 3
@@ -287,14 +337,84 @@ fn values(key: &str, value: &toml::Value) -> Result<Vec<toml::Value>, String> {
                 ));
             }
             let count = ((to - from) / step + 1e-6).floor() as usize + 1;
-            if count > 100_000 {
-                return Err(format!("`{key}`: {count} values; at most 100,000"));
+            if count > MAX_CASES {
+                return Err(format!("`{key}`: {count} values; at most {MAX_CASES}"));
             }
             Ok((0..count)
                 .map(|i| toml::Value::Float(from + i as f64 * step))
                 .collect())
         }
         single => Ok(vec![single.clone()]),
+    }
+}
+
+/// The first two of `combinations` that are one run though written differently (`30` and
+/// `30.0`, `0.0` and `-0.0`): equal value by value, numbers as numbers.
+fn same_run_twice(combinations: &[Vec<&toml::Value>]) -> Option<(usize, usize)> {
+    let key = |values: &Vec<&toml::Value>| -> Vec<String> {
+        values
+            .iter()
+            .map(|v| match number(v) {
+                Some(x) => format!("{}", x + 0.0),
+                None => v.to_string(),
+            })
+            .collect()
+    };
+    let mut keyed: Vec<(Vec<String>, usize)> = combinations
+        .iter()
+        .enumerate()
+        .map(|(k, values)| (key(values), k))
+        .collect();
+    keyed.sort();
+    keyed
+        .windows(2)
+        .find(|w| w[0].0 == w[1].0)
+        .map(|w| (w[0].1.min(w[1].1), w[0].1.max(w[1].1)))
+}
+
+/// A row of values as `(a, b)`.
+fn show(values: &[&toml::Value]) -> String {
+    let shown: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+    format!("({})", shown.join(", "))
+}
+
+/// A value as a number, if it is one.
+fn number(value: &toml::Value) -> Option<f64> {
+    value
+        .as_float()
+        .or_else(|| value.as_integer().map(|i| i as f64))
+}
+
+/// Why `name` cannot be a case's folder in a campaign directory, if it cannot: its other
+/// entries' names, `.` and `..`, an empty name, a `/` or a control character (a newline
+/// would split a Slurm array's list of cases), more than 200 bytes.
+pub fn folder_name_problem(name: &str) -> Option<String> {
+    // `figures`: where `plot` and `validate` draw a campaign's figures.
+    let reserved = [
+        CASES_FILE,
+        CASE_FILES,
+        CAMPAIGN_LOCK_FILE,
+        crate::slurm::SLURM_FILES,
+        "figures",
+    ];
+    if name.is_empty() || name == "." || name == ".." {
+        Some(format!("`{name}` is not a folder name"))
+    } else if reserved.contains(&name)
+        || name
+            .strip_prefix(crate::collect::COLLECTED)
+            .is_some_and(|rest| rest.is_empty() || rest.starts_with('.'))
+    {
+        Some(format!(
+            "`{name}` is a name the campaign directory uses for its own files"
+        ))
+    } else if name.contains('/') || name.chars().any(char::is_control) {
+        Some(format!(
+            "{name:?} holds a `/` or a control character, which a folder name cannot"
+        ))
+    } else if name.len() > 200 {
+        Some("more than 200 bytes, too long for a folder name".into())
+    } else {
+        None
     }
 }
 
@@ -307,7 +427,7 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
     let base = match (&part.base, &part.scenario) {
         (Some(base), None) => {
             let base = path.parent().unwrap_or(Path::new(".")).join(base);
-            std::fs::read_to_string(&base)
+            segforce_scenario::read_input(&base)
                 .map_err(|e| file(format!("base = {}: {e}", base.display())))?
         }
         (None, Some(table)) => toml::to_string(table).expect("a TOML table writes"),
@@ -331,6 +451,13 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
     let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
     for (key, value) in &part.vary {
         let values = values(key, value).map_err(file)?;
+        let each: Vec<Vec<&toml::Value>> = values.iter().map(|v| vec![v]).collect();
+        if let Some((a, b)) = same_run_twice(&each) {
+            return Err(file(format!(
+                "`{key}`: {} and {} are the same value, listed twice",
+                values[a], values[b]
+            )));
+        }
         axes.push(values.into_iter().map(|v| vec![(key.clone(), v)]).collect());
     }
     if !part.zip.is_empty() {
@@ -348,6 +475,18 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
                 list.len()
             )));
         }
+        let rows: Vec<Vec<&toml::Value>> = (0..length)
+            .map(|i| lists.iter().map(|(_, l)| &l[i]).collect())
+            .collect();
+        if let Some((a, b)) = same_run_twice(&rows) {
+            return Err(file(format!(
+                "[zip] entries {} and {} {} and {} are the same case, listed twice",
+                a + 1,
+                b + 1,
+                show(&rows[a]),
+                show(&rows[b])
+            )));
+        }
         axes.push(
             (0..length)
                 .map(|i| {
@@ -359,12 +498,23 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
                 .collect(),
         );
     }
-    if let Some(replicas) = part.replicas {
-        if replicas == 0 {
-            return Err(file("replicas = 0: at least one".into()));
-        }
+    let replicas = part.replicas.map_or(1, u64::from);
+    if replicas == 0 {
+        return Err(file("replicas = 0: at least one".into()));
+    }
+    // Counted before a case is made: a product of long lists must not be built to be refused.
+    let count = axes
+        .iter()
+        .fold(replicas as f64, |count, axis| count * axis.len() as f64);
+    if count > MAX_CASES as f64 {
+        return Err(file(format!(
+            "`vary`, `zip` and `replicas` make {count:.3e} cases; a campaign holds at most \
+             {MAX_CASES}"
+        )));
+    }
+    if part.replicas.is_some() {
         axes.push(
-            (0..u64::from(replicas))
+            (0..replicas)
                 .map(|r| {
                     vec![(
                         "seed".to_string(),
@@ -418,11 +568,10 @@ fn case(
         case: name.clone(),
         reason,
     };
-    if name.contains('/') || name.len() > 200 {
-        return Err(refuse(
-            "its name (its parameters) is not a usable folder name: no `/`, at most 200 characters"
-                .into(),
-        ));
+    if let Some(problem) = folder_name_problem(&name) {
+        return Err(refuse(format!(
+            "its name (its part and parameters) is not a usable folder name: {problem}"
+        )));
     }
     let mut scenario = base.to_string();
     for (key, value) in &parameters {

@@ -412,6 +412,16 @@ struct Running {
 
 /// Returns whether every case finished.
 pub(crate) fn run_cases(campaign: &Campaign, dir: &Path, jobs: usize) -> Result<bool> {
+    segforce_campaign::check_campaign_dir(dir)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    // One `campaign run` a directory: a second would take the first's running cases for
+    // failed ones.
+    let _lock = segforce_run::lock_directory(
+        dir,
+        segforce_campaign::CAMPAIGN_LOCK_FILE,
+        "segforce campaign run",
+    )?
+    .hold()?;
     prepare(campaign, dir)?;
     // Ctrl-C or a cluster's SIGTERM reaches the cases too (they checkpoint and stop): start
     // no more, wait for those running.
@@ -557,6 +567,7 @@ pub(crate) fn submit(
     script_only: bool,
 ) -> Result<()> {
     options.check().map_err(anyhow::Error::msg)?;
+    segforce_campaign::check_campaign_dir(dir)?;
     prepare(campaign, dir)?;
     let slurm_dir = dir.join(slurm::SLURM_FILES);
     std::fs::create_dir_all(&slurm_dir)

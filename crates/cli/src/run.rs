@@ -61,6 +61,15 @@ pub fn run(args: RunArgs) -> Result<Ended> {
     // the bed is built stops the run at its first step with a checkpoint, instead of leaving
     // a directory without one. A second signal while the checkpoint is written only sets
     // the flag again: losing the checkpoint is worse.
+    // The scenario file is read before: Ctrl-C still ends a read that blocks (a FIFO, a
+    // device given by mistake), which has written nothing.
+    let scenario_text = match (&args.resume, &args.scenario) {
+        (None, Some(path)) => Some(
+            segforce_scenario::read_input(path)
+                .with_context(|| format!("reading {}", path.display()))?,
+        ),
+        _ => None,
+    };
     let interrupt = Arc::new(AtomicBool::new(false));
     for signal in [SIGINT, SIGTERM, SIGUSR1] {
         signal_hook::flag::register(signal, Arc::clone(&interrupt))
@@ -80,14 +89,13 @@ pub fn run(args: RunArgs) -> Result<Ended> {
             (scenario, run, system, state, lock)
         }
         None => {
-            let (text, name) = match &args.scenario {
-                Some(path) => (
-                    std::fs::read_to_string(path)
-                        .with_context(|| format!("reading {}", path.display()))?,
+            let (text, name) = match (&args.scenario, scenario_text) {
+                (Some(path), Some(text)) => (
+                    text,
                     path.file_stem()
                         .map_or("run".into(), |s| s.to_string_lossy().into_owned()),
                 ),
-                None => (DEFAULT_SCENARIO.to_string(), "default".to_string()),
+                _ => (DEFAULT_SCENARIO.to_string(), "default".to_string()),
             };
             let mut source = args
                 .scenario

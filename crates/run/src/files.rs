@@ -29,7 +29,7 @@ pub struct RunLock {
 impl RunLock {
     /// Writes this process's id into the lock file, for a second run to name the holder.
     /// Done once every check has passed, so that a refused resume changes nothing.
-    fn hold(mut self) -> Result<RunLock, RunError> {
+    pub fn hold(mut self) -> Result<RunLock, RunError> {
         self.file.set_len(0).map_err(io(&self.path))?;
         writeln!(self.file, "{}", std::process::id()).map_err(io(&self.path))?;
         Ok(self)
@@ -41,7 +41,13 @@ const LOCK_ATTEMPTS: u32 = 10;
 
 /// Takes the lock of the run directory `dir`, or says which process holds it.
 fn lock(dir: &Path) -> Result<RunLock, RunError> {
-    let path = dir.join(LOCK_FILE);
+    lock_directory(dir, LOCK_FILE, "segforce run")
+}
+
+/// Takes the lock of directory `dir` (the advisory lock of its file `lock_file`), or says
+/// which process holds it: a `holder` (`segforce run`, `segforce campaign run`) writes it.
+pub fn lock_directory(dir: &Path, lock_file: &str, holder: &str) -> Result<RunLock, RunError> {
+    let path = dir.join(lock_file);
     let file = std::fs::OpenOptions::new()
         .create(true)
         .truncate(false)
@@ -64,11 +70,11 @@ fn lock(dir: &Path) -> Result<RunLock, RunError> {
     match taken {
         Ok(()) => Ok(RunLock { file, path }),
         Err(std::fs::TryLockError::WouldBlock) => {
-            let holder = std::fs::read_to_string(&path).unwrap_or_default();
+            let holder_pid = std::fs::read_to_string(&path).unwrap_or_default();
             Err(RunError::Invalid(format!(
-                "{} is in use by another segforce run (process {}): wait for it, or stop it",
+                "{} is in use by another {holder} (process {}): wait for it, or stop it",
                 dir.display(),
-                holder.trim()
+                holder_pid.trim()
             )))
         }
         Err(std::fs::TryLockError::Error(e)) => Err(io(&path)(e)),
@@ -232,4 +238,32 @@ pub fn resume(
 /// Where a run directory's checkpoint lives.
 pub fn checkpoint_path(dir: &Path) -> PathBuf {
     dir.join(CHECKPOINT_FILE)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A directory's lock is held until its holder lets go, and a second taker is told who
+    /// holds it, in the words of the holder's kind.
+    #[test]
+    fn a_locked_directory_names_its_holder_until_released() {
+        let dir = tempfile::tempdir().unwrap();
+        let held = lock_directory(dir.path(), "campaign.lock", "segforce campaign run")
+            .unwrap()
+            .hold()
+            .unwrap();
+        let Err(RunError::Invalid(refusal)) =
+            lock_directory(dir.path(), "campaign.lock", "segforce campaign run")
+        else {
+            panic!("a second taker got the lock");
+        };
+        let pid = std::process::id().to_string();
+        assert!(
+            refusal.contains("another segforce campaign run") && refusal.contains(&pid),
+            "{refusal}"
+        );
+        drop(held);
+        assert!(lock_directory(dir.path(), "campaign.lock", "segforce campaign run").is_ok());
+    }
 }

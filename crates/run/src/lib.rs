@@ -25,8 +25,8 @@ pub mod target;
 
 pub use budget::{cost, Cost, Limits};
 pub use files::{
-    checkpoint_path, is_free, log, resume, start, RunLock, CHECKPOINT_FILE, LOCK_FILE, LOG_FILE,
-    SCENARIO_FILE,
+    checkpoint_path, is_free, lock_directory, log, resume, start, RunLock, CHECKPOINT_FILE,
+    LOCK_FILE, LOG_FILE, SCENARIO_FILE,
 };
 pub use production::{time_production, ProductionTiming};
 pub use runner::{run, Outcome, Progress, RunControl};

@@ -64,6 +64,37 @@ impl ScenarioError {
     }
 }
 
+/// The most bytes [`read_input`] takes from one file: a scenario is a few kilobytes, and a
+/// campaign of 100,000 listed values a few megabytes.
+pub const MAX_INPUT_BYTES: u64 = 64 << 20;
+
+/// The text of a scenario or campaign file (or `base` file) at `path`, refused, with the
+/// reason, beyond [`MAX_INPUT_BYTES`] (a `/dev/zero` given by mistake is not read to the
+/// end of memory) or where it is not UTF-8.
+pub fn read_input(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)?
+        .take(MAX_INPUT_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_INPUT_BYTES {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!(
+                "more than {} MiB: not a scenario or campaign file, which is text of a few \
+                 kilobytes",
+                MAX_INPUT_BYTES >> 20
+            ),
+        ));
+    }
+    String::from_utf8(bytes).map_err(|_| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            "not UTF-8 text: not a scenario or campaign file",
+        )
+    })
+}
+
 /// Reads and resolves a scenario from TOML text.
 pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario =
