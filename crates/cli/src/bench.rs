@@ -13,8 +13,8 @@ pub struct BenchArgs {
     /// 15 d × 10 d × 40 d tiles (about 7,000 particles each).
     #[arg(long, default_value_t = 7000)]
     particles: usize,
-    /// Steps timed.
-    #[arg(long, default_value_t = 2000)]
+    /// Steps timed (at least one).
+    #[arg(long, default_value_t = 2000, value_parser = clap::value_parser!(u64).range(1..))]
     steps: u64,
     /// Worker threads (default: all cores).
     #[arg(long, value_parser = crate::thread_count)]

@@ -633,7 +633,25 @@ pub(crate) fn submit(
 /// threads for 9.3e8. For a rough length of a campaign.
 const PARTICLE_STEPS_PER_CORE_SECOND: f64 = 8.5e6;
 
-/// Prints each case with its particles, simulated time and particle-steps, and the total.
+/// Hours as `plan` prints them: two significant figures, so that a small campaign does not
+/// read "about 0.0".
+fn core_hours(hours: f64) -> String {
+    if hours >= 10.0 {
+        format!("{hours:.0}")
+    } else if hours >= 1.0 {
+        format!("{hours:.1}")
+    } else if hours >= 0.1 {
+        format!("{hours:.2}")
+    } else {
+        format!("{hours:.1e}")
+    }
+}
+
+/// Cases `plan` shows at each end of a longer list.
+const PLAN_SHOWN: usize = 50;
+
+/// Prints each case with its particles, simulated time and particle-steps (the first and
+/// last [`PLAN_SHOWN`] of a longer list), and the total.
 fn plan(campaign: &Campaign) -> Result<()> {
     let width = campaign
         .cases
@@ -642,23 +660,29 @@ fn plan(campaign: &Campaign) -> Result<()> {
         .max()
         .unwrap_or(0);
     let mut total = 0.0;
-    for case in &campaign.cases {
+    let count = campaign.cases.len();
+    for (k, case) in campaign.cases.iter().enumerate() {
         let scenario = segforce_scenario::parse(&case.scenario)?;
         let particles = segforce_run::cost(&scenario).particles;
         let time = &scenario.time;
         let simulated = time.settling + time.shear_ramp + time.transient + time.averaging;
         let steps = particles * simulated / time.time_step;
         total += steps;
-        println!(
-            "{:<width$}  {particles:>9.0} particles  {simulated:>6.2} s  {steps:.2e} particle-steps",
-            case.name
-        );
+        // A long plan shows its first and last cases; the total counts them all.
+        if k < PLAN_SHOWN || k + PLAN_SHOWN >= count {
+            println!(
+                "{:<width$}  {particles:>9.0} particles  {simulated:>6.2} s  {steps:.2e} particle-steps",
+                case.name
+            );
+        } else if k == PLAN_SHOWN {
+            println!("… {} cases more …", count - 2 * PLAN_SHOWN);
+        }
     }
     println!(
-        "{} cases, {total:.2e} particle-steps: about {:.1} core-hours at {PARTICLE_STEPS_PER_CORE_SECOND:.1e} \
+        "{} cases, {total:.2e} particle-steps: about {} core-hours at {PARTICLE_STEPS_PER_CORE_SECOND:.1e} \
          particle-steps per core-second (a target error or a longer settling changes it)",
         campaign.cases.len(),
-        total / PARTICLE_STEPS_PER_CORE_SECOND / 3600.0
+        core_hours(total / PARTICLE_STEPS_PER_CORE_SECOND / 3600.0)
     );
     Ok(())
 }

@@ -73,6 +73,12 @@ const STOPPED: u8 = 3;
 pub(crate) const FAILED_CASES: u8 = 4;
 
 fn main() -> ExitCode {
+    // A file-size limit (`ulimit -f`, a quota) then fails the write, which stops the run with
+    // its last checkpoint and the file named, instead of killing the process mid-write.
+    // SAFETY: setting a signal's disposition to "ignore" at start-up, before any thread.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     let cli = match Cli::try_parse() {
         Ok(cli) => cli,
         Err(error) => return usage_error(error),

@@ -59,6 +59,13 @@ pub fn run(args: PlotArgs) -> Result<()> {
             args.path.display()
         );
     }
+    if !is_run && measured(&fits::read_rows(&table)?).next().is_none() {
+        bail!(
+            "{}: no row with a measured F_seg and its error (empty, or all NaN): nothing to \
+             draw; collect the campaign once cases have finished",
+            table.display()
+        );
+    }
     let out = args.output.unwrap_or_else(|| home.join("figures"));
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     let written = if is_run {

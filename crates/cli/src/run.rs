@@ -103,14 +103,19 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                 .map_or("the built-in scenario".into(), |p| p.display().to_string());
             let mut text = text;
             for (key, value) in &args.overrides {
-                text = segforce_scenario::with_override(&text, key, value)
-                    .with_context(|| format!("--set {key}={value}"))?;
+                text = segforce_scenario::with_override(&text, key, value).with_context(|| {
+                    format!(
+                        "--set {}={}",
+                        segforce_scenario::shortened(key),
+                        segforce_scenario::shortened(value)
+                    )
+                })?;
             }
             if !args.overrides.is_empty() {
                 let set: Vec<String> = args
                     .overrides
                     .iter()
-                    .map(|(k, v)| format!("{k}={v}"))
+                    .map(|(k, v)| segforce_scenario::shortened(&format!("{k}={v}")))
                     .collect();
                 source = format!("{source} with --set {}", set.join(" "));
             }
@@ -267,7 +272,8 @@ fn key_value(text: &str) -> Result<(String, String), String> {
             Ok((key.trim().to_string(), value.trim().to_string()))
         }
         _ => Err(format!(
-            "`{text}` is not KEY=VALUE (e.g. flow.overburden_pressure=2500)"
+            "`{}` is not KEY=VALUE (e.g. flow.overburden_pressure=2500)",
+            segforce_scenario::shortened(text)
         )),
     }
 }

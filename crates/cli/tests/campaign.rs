@@ -46,9 +46,11 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
         "overburden_pressure=1500.0_seed=7",
         "overburden_pressure=1500.0_seed=8",
     ];
-    // One case stopped part-way beforehand, as an interrupted campaign leaves it.
-    let scenario = "runs/sweep/stopped.toml";
+    // One case stopped part-way beforehand, as an interrupted campaign leaves it (beside
+    // its list of cases, which the campaign writes anew).
+    let scenario = "stopped.toml";
     std::fs::create_dir_all(here.join("runs/sweep")).unwrap();
+    std::fs::write(here.join("runs/sweep/cases.json"), "[]").unwrap();
     std::fs::write(
         here.join(scenario),
         BASE.replace("seed = 7", "seed = 8")

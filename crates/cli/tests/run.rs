@@ -889,3 +889,82 @@ fn samples_past_the_memory_bound_are_appended_between_checkpoints() {
     );
     resume_to_the_same_result(&parts, &whole);
 }
+
+/// `segforce run` under a file-size limit of `kib` KiB (bash's `ulimit -f`, standing in
+/// for a full disk or a quota).
+fn run_with_file_limit(kib: u64, args: &[&str]) -> Output {
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    Command::new("bash")
+        .args([
+            "-c",
+            &format!(
+                "ulimit -f {kib}; exec '{}' {}",
+                env!("CARGO_BIN_EXE_segforce"),
+                quoted.join(" ")
+            ),
+        ])
+        .output()
+        .expect("bash runs")
+}
+
+/// The temporary files (`.NAME.PID.tmp`) in `dir`.
+fn temporary_files(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|name| name.starts_with('.') && name.ends_with(".tmp"))
+        .collect()
+}
+
+/// Out of disk space (a file-size limit here): a run that cannot write its first checkpoint
+/// stops with exit 2 naming it, leaves no temporary file, and the next `run -o` into the
+/// same directory starts afresh (it held no result); one that cannot write a later one
+/// stops the same way keeping its last good checkpoint, from which it resumes to the
+/// result of a run that was never stopped.
+#[test]
+fn a_run_out_of_disk_stops_naming_the_file_and_loses_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let scenario = scenario.to_str().unwrap();
+    let (whole, parts) = (dir.path().join("whole"), dir.path().join("parts"));
+    let parts_arg = parts.to_str().unwrap();
+
+    let first = run_with_file_limit(16, &["run", scenario, "-o", parts_arg]);
+    let stderr = String::from_utf8_lossy(&first.stderr);
+    assert_eq!(first.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("checkpoint.bin") && stderr.contains("File too large"),
+        "{stderr}"
+    );
+    assert!(temporary_files(&parts).is_empty());
+    assert!(!parts.join("checkpoint.bin").exists());
+
+    // Started afresh in the same directory, stopped part-way, then out of space again.
+    exits_with(
+        &["run", scenario, "-o", parts_arg, "--stop-at-step", "27000"],
+        3,
+    );
+    let checkpoint = std::fs::read(parts.join("checkpoint.bin")).unwrap();
+    // A limit the tables reach as they grow, or the next checkpoint at once.
+    let largest = std::fs::read_dir(&parts)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.file_name() != "checkpoint.bin")
+        .map(|e| e.metadata().unwrap().len())
+        .max()
+        .unwrap();
+    let later = run_with_file_limit(largest / 1024 + 1, &["run", "--resume", parts_arg]);
+    let stderr = String::from_utf8_lossy(&later.stderr);
+    assert_eq!(later.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("File too large"), "{stderr}");
+    assert!(temporary_files(&parts).is_empty());
+    let kept = std::fs::read(parts.join("checkpoint.bin")).unwrap();
+    assert!(
+        kept == checkpoint || !stderr.contains("checkpoint.bin"),
+        "the checkpoint changed though writing it failed"
+    );
+
+    exits_with(&["run", scenario, "-o", whole.to_str().unwrap()], 0);
+    resume_to_the_same_result(&parts, &whole);
+}

@@ -310,11 +310,13 @@ pub fn write_checkpoint(path: &Path, system: &System, payload: &[u8]) -> Result<
             file.sync_all()
         });
     if let Err(e) = written {
-        // create_new failed on someone else's file: leave it; else remove our partial one.
-        if e.kind() != std::io::ErrorKind::AlreadyExists {
-            let _ = std::fs::remove_file(&tmp);
+        // create_new failed on someone else's file: leave it, and name it; else remove our
+        // partial one, and name the checkpoint that was not written (a full disk, a quota).
+        if e.kind() == std::io::ErrorKind::AlreadyExists {
+            return Err(io_error(&tmp, e));
         }
-        return Err(io_error(&tmp, e));
+        let _ = std::fs::remove_file(&tmp);
+        return Err(io_error(path, e));
     }
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);

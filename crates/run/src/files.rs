@@ -121,6 +121,21 @@ pub fn start(
     dir: &Path,
     limits: &Limits,
 ) -> Result<(RunDir, System, RunState, RunLock), RunError> {
+    // A run that died inside its first checkpoint (killed, or out of disk) left no result
+    // and nothing to resume: its files go, and this run starts afresh.
+    if !stillborn_run(dir)?.is_empty() {
+        // Not while that run (or another) still holds the directory.
+        let held = lock(dir)?;
+        for path in &stillborn_run(dir)? {
+            let removed = if path.is_dir() {
+                std::fs::remove_dir(path)
+            } else {
+                std::fs::remove_file(path)
+            };
+            removed.map_err(io(path))?;
+        }
+        drop(held);
+    }
     if !is_free(dir) {
         let why = if dir.join(SCENARIO_FILE).exists() || checkpoint_path(dir).exists() {
             "already holds a run: resume it with --resume, or choose another directory"
@@ -178,6 +193,68 @@ pub fn start(
     Ok((run, system, state, held))
 }
 
+/// Whether `name` is one of a run's temporary files (`.NAME.PID.tmp`, written then renamed).
+fn is_temporary(name: &str) -> bool {
+    name.starts_with('.') && name.ends_with(".tmp")
+}
+
+/// The entries of `dir`, deepest first, if it holds a run that never wrote its first
+/// checkpoint: its resolved scenario and no checkpoint, and nothing but what a run writes
+/// before its first checkpoint (the log, the lock, the tables' first rows, the first
+/// snapshot, temporary files). Empty otherwise: a directory with anything else in it is left
+/// to [`start`]'s refusal.
+fn stillborn_run(dir: &Path) -> Result<Vec<PathBuf>, RunError> {
+    if !dir.join(SCENARIO_FILE).exists() || checkpoint_path(dir).exists() {
+        return Ok(Vec::new());
+    }
+    let stems = [
+        segforce_analysis::run_dir::PROFILES_RAW,
+        segforce_analysis::run_dir::INTRUDER,
+        segforce_analysis::run_dir::GLOBAL,
+    ];
+    let a_runs = |name: &str| {
+        [SCENARIO_FILE, LOG_FILE, LOCK_FILE].contains(&name)
+            || is_temporary(name)
+            || stems.iter().any(|stem| {
+                name.strip_prefix(stem)
+                    .is_some_and(|rest| [".csv", ".parquet", ".units.csv"].contains(&rest))
+            })
+    };
+    let entries = |dir: &Path| -> Result<Vec<(String, PathBuf)>, RunError> {
+        std::fs::read_dir(dir)
+            .map_err(io(dir))?
+            .map(|entry| {
+                let entry = entry.map_err(io(dir))?;
+                Ok((
+                    entry.file_name().to_string_lossy().into_owned(),
+                    entry.path(),
+                ))
+            })
+            .collect()
+    };
+    let mut found = Vec::new();
+    for (name, path) in entries(dir)? {
+        if name == "snapshots" && path.is_dir() {
+            for (inner, inner_path) in entries(&path)? {
+                let snapshot = ["particles", "frame", "cell"]
+                    .iter()
+                    .any(|stem| inner.starts_with(stem))
+                    || is_temporary(&inner);
+                if !snapshot {
+                    return Ok(Vec::new());
+                }
+                found.push(inner_path);
+            }
+            found.push(path);
+        } else if a_runs(&name) {
+            found.push(path);
+        } else {
+            return Ok(Vec::new());
+        }
+    }
+    Ok(found)
+}
+
 /// Reads a run directory written by [`start`] back, locked: scenario, system and state.
 pub fn resume(
     dir: &Path,
@@ -232,6 +309,13 @@ pub fn resume(
     let held = held.hold()?;
     state.recorder.reopen(&run)?;
     state.read_window_forces(&scenario, &run)?;
+    // A checkpoint that a kill interrupted left its temporary file: the lock is ours, so no
+    // writer is behind it.
+    for entry in std::fs::read_dir(dir).map_err(io(dir))?.flatten() {
+        if is_temporary(&entry.file_name().to_string_lossy()) {
+            std::fs::remove_file(entry.path()).map_err(io(&entry.path()))?;
+        }
+    }
     Ok((scenario, run, system, state, held))
 }
 

@@ -43,6 +43,7 @@ pub fn bed_builder(scenario: &Scenario) -> BedBuilder {
 
 /// Builds the bed, the walls and the intruder of `scenario`.
 pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), RunError> {
+    check_loads(scenario)?;
     let d = scenario.bed.diameter;
     let [lx, ly, h] = scenario.domain.map(|v| v * d);
     let mut built = bed_builder(scenario).build()?;
@@ -174,6 +175,7 @@ fn characteristic_speed(scenario: &Scenario) -> f64 {
 /// or an intruder of R d, whichever limits it more. [`build`] checks the particles it made
 /// again; this lets a campaign refuse such a case when it is planned.
 pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> {
+    check_loads(scenario)?;
     let b = scenario.bed;
     let contact = contact_model(scenario);
     let guards = guards(scenario);
@@ -201,6 +203,117 @@ pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> 
         _ => bed,
     };
     Ok(binding.checked(&guards)?)
+}
+
+/// Time steps a tether's period 2π sqrt(m_i / k) must hold at least (velocity Verlet is
+/// unstable beyond dt = T/π; twenty keeps the spring's force smooth at the step).
+pub const TETHER_STEPS: f64 = 20.0;
+
+/// Refuses, before anything is built, what the scenario adds to the contacts that the step
+/// could not hold (each in one line naming its key): a tether whose period is under
+/// [`TETHER_STEPS`] steps; a lid so light that its contacts with the bed last less than the
+/// step allows, or so damped against its mass that its drive is faster than the step; and a
+/// load (P₀ and the bed's weight) that would press Hertz spheres into each other past half
+/// the overlap guard.
+pub fn check_loads(scenario: &Scenario) -> Result<(), RunError> {
+    let (b, dt) = (scenario.bed, scenario.time.time_step);
+    let guards = guards(scenario);
+    let refuse = |key: &str, value: String, reason: String| {
+        Err(RunError::Invalid(format!("{key} = {value}: {reason}")))
+    };
+    let volume = |diameter: f64| std::f64::consts::PI / 6.0 * diameter.powi(3);
+    let intruder = &scenario.intruder;
+    let k = intruder.spring_stiffness;
+    if intruder.count() > 0 && k > 0.0 {
+        let mass = intruder.density_ratio * b.density * volume(intruder.size_ratio * b.diameter);
+        let period = 2.0 * std::f64::consts::PI * (mass / k).sqrt();
+        if period.is_nan() || period < TETHER_STEPS * dt {
+            return refuse(
+                "intruder.spring_stiffness",
+                format!("{k:e} N/m"),
+                format!(
+                    "the tether's period 2π sqrt(m_i/k) = {period:.3e} s holds fewer than \
+                     {TETHER_STEPS} time steps of {dt:e} s: the spring would oscillate faster \
+                     than the step resolves (at most {:.3e} N/m at this step)",
+                    mass * (2.0 * std::f64::consts::PI / (TETHER_STEPS * dt)).powi(2)
+                ),
+            );
+        }
+    }
+    let contact = contact_model(scenario);
+    let pair = contact.pair(0, 0);
+    // Hertz under a pressure p: F ≈ p d² on a pair of R* = d/4, so δ/d = (1.5 p / Y*)^(2/3).
+    let weight =
+        b.density * 0.6 * gravity(scenario, false).z.abs() * scenario.domain[2] * b.diameter;
+    let p0 = scenario.flow.overburden_pressure().unwrap_or(0.0);
+    let load = p0 + weight;
+    let overlap = 2.0 * (1.5 * load / pair.y_star).powf(2.0 / 3.0);
+    let allowed = 0.5 * guards.max_overlap_fraction;
+    if overlap.is_nan() || overlap > allowed {
+        let (key, value) = if p0 >= weight {
+            ("flow.overburden_pressure", format!("{p0:e} Pa"))
+        } else {
+            ("bed.density", format!("{:e} kg/m³", b.density))
+        };
+        return refuse(
+            key,
+            value,
+            format!(
+                "the load at the bottom ({load:.3e} Pa, P₀ and the bed's weight) would press the \
+                 spheres {overlap:.3} of a radius into each other against Y* = {:.3e} Pa (the run \
+                 stops at {}): at most {:.3e} Pa",
+                pair.y_star,
+                guards.max_overlap_fraction,
+                pair.y_star / 1.5 * (0.5 * allowed).powf(1.5)
+            ),
+        );
+    }
+    if let (Some(p0), Some(lid)) = (scenario.flow.overburden_pressure(), scenario.lid) {
+        // Each bed sphere under the lid meets about one d² of it.
+        let (sphere, lid_share) = (
+            b.density * volume(b.diameter),
+            lid.mass * b.diameter.powi(2),
+        );
+        let m_star = 1.0 / (1.0 / sphere + 1.0 / lid_share);
+        let t_c = contact.normal.collision_time(
+            pair,
+            0.25 * b.diameter,
+            m_star,
+            characteristic_speed(scenario),
+        );
+        let damping = (p0 / LID_SPEED_LIMIT).max(lid.damping);
+        // Only where the lid, not the bed's own pairs, binds the step (those are checked
+        // with the time step itself).
+        let t_c_bed = contact.normal.collision_time(
+            pair,
+            0.25 * b.diameter,
+            0.5 * sphere,
+            characteristic_speed(scenario),
+        );
+        if t_c.is_nan() || (t_c < t_c_bed && dt > guards.max_collision_fraction * t_c) {
+            return refuse(
+                "lid.mass",
+                format!("{:e} kg/m²", lid.mass),
+                format!(
+                    "so light a lid touches the bed for {t_c:.3e} s a contact, and the step \
+                     {dt:e} s may be at most {} of that",
+                    guards.max_collision_fraction
+                ),
+            );
+        }
+        if damping * dt > lid.mass {
+            return refuse(
+                "lid.mass",
+                format!("{:e} kg/m²", lid.mass),
+                format!(
+                    "its damping ({damping:.3e} Pa s/m) would change its speed by more than \
+                     itself in one step of {dt:e} s: at least {:.3e} kg/m²",
+                    damping * dt
+                ),
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Terminal speed g τ of the pour under the settling drag [m/s].

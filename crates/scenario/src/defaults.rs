@@ -102,6 +102,8 @@ pub mod sampling {
     pub const SNAPSHOT_INTERVAL: f64 = 0.1;
     /// Between checkpoints, wall-clock [s].
     pub const CHECKPOINT_INTERVAL: f64 = 60.0;
+    /// The shortest interval between checkpoints a scenario may ask for [s].
+    pub const MIN_CHECKPOINT_INTERVAL: f64 = 1.0;
 }
 
 /// `[engine]`.

@@ -57,11 +57,29 @@ impl ScenarioError {
         reason: impl Into<String>,
     ) -> Self {
         ScenarioError::Invalid {
-            field: field.to_string(),
-            value: value.to_string(),
+            field: shortened(field),
+            value: shortened(&value.to_string()),
             reason: reason.into(),
         }
     }
+}
+
+/// `text` as a message quotes it: whole where it is short, else its start and its length
+/// (a value of 100 MB given by mistake is not echoed back).
+pub fn shortened(text: &str) -> String {
+    cut(text, 60)
+}
+
+/// `text` whole up to twice `shown` bytes, else its first `shown` and its length.
+fn cut(text: &str, shown: usize) -> String {
+    if text.len() <= 2 * shown {
+        return text.to_string();
+    }
+    let end = (0..=shown)
+        .rev()
+        .find(|&k| text.is_char_boundary(k))
+        .unwrap_or(0);
+    format!("{}… ({} bytes)", &text[..end], text.len())
 }
 
 /// The most bytes [`read_input`] takes from one file: a scenario is a few kilobytes, and a
@@ -141,7 +159,8 @@ pub fn with_override(text: &str, key: &str, value: &str) -> Result<String, Scena
 
 /// toml's message (which names the key) with its line, on one line.
 fn one_line(e: &toml::de::Error, text: &str) -> String {
-    let message = e.message().trim().replace('\n', " ");
+    // A parser's message may quote the value (an unknown variant of a megabyte).
+    let message = cut(&e.message().trim().replace('\n', " "), 300);
     match e.span() {
         Some(span) => {
             let line = text[..span.start.min(text.len())].matches('\n').count() + 1;

@@ -346,6 +346,17 @@ impl RawScenario {
                     .unwrap_or(defaults::sampling::CHECKPOINT_INTERVAL),
             )?,
         };
+        if sampling.checkpoint_interval < defaults::sampling::MIN_CHECKPOINT_INTERVAL {
+            return Err(ScenarioError::invalid(
+                "sampling.checkpoint_interval",
+                Number(sampling.checkpoint_interval),
+                format!(
+                    "seconds of wall-clock time between checkpoints: under {} s a full-size \
+                     bed would write its whole state at nearly every step",
+                    defaults::sampling::MIN_CHECKPOINT_INTERVAL
+                ),
+            ));
+        }
         for (name, v) in [
             ("sampling.intruder_interval", sampling.intruder_interval),
             ("sampling.profile_interval", sampling.profile_interval),

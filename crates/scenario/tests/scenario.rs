@@ -215,3 +215,23 @@ fn an_override_sets_a_key_with_the_checks_of_the_file() {
         .to_string()
         .contains("`flow.overburden_pressure` is a value, not a table")));
 }
+
+/// A value of a megabyte given by mistake is quoted by its start and length, not echoed
+/// back whole, whether the parser or a check refuses it (and `--set`'s value alike).
+#[test]
+fn a_huge_value_is_not_echoed_back() {
+    let huge = "a".repeat(1 << 20);
+    for text in [
+        format!("version = 1\n[flow]\ntype = \"{huge}\"\n"),
+        format!("version = 1\n[engine]\ntangential_scheme = \"{huge}\"\n"),
+    ] {
+        let message = error(&text);
+        assert!(message.len() < 1000, "{} bytes", message.len());
+        assert!(message.contains(" bytes)"), "{message}");
+    }
+    let set = segforce_scenario::with_override("version = 1\n", "seed", &huge)
+        .map(|t| error(&t))
+        .unwrap_or_else(|e| e.to_string());
+    assert!(set.len() < 1000, "{} bytes", set.len());
+    assert_eq!(segforce_scenario::shortened("short"), "short");
+}
