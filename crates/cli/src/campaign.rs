@@ -206,7 +206,7 @@ pub fn run(args: CampaignArgs) -> Result<ExitCode> {
             let name = match (name, list, index) {
                 (Some(name), _, _) => name,
                 (None, Some(list), Some(index)) => {
-                    let text = std::fs::read_to_string(&list)
+                    let text = segforce_scenario::read_input(&list)
                         .with_context(|| format!("reading {}", list.display()))?;
                     let Some(name) = text.lines().nth(index) else {
                         bail!(

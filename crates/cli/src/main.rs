@@ -111,11 +111,25 @@ fn main() -> ExitCode {
         // A reader that stops early (`| head`) is not a failure of ours.
         Err(error) if is_broken_pipe(&error) => ExitCode::SUCCESS,
         Err(error) => {
-            // `{:#}` joins the context chain with ": ", keeping the message on one line.
-            eprintln!("error: {error:#}");
+            eprintln!("error: {}", one_line(&error));
             ExitCode::from(2)
         }
     }
+}
+
+/// The error and its causes joined by ": " on one line, leaving out a cause whose words the
+/// message already holds (an error that quotes its own source).
+fn one_line(error: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in error.chain() {
+        let cause = cause.to_string();
+        if line.is_empty() {
+            line = cause;
+        } else if !line.contains(&cause) {
+            line = format!("{line}: {cause}");
+        }
+    }
+    line.replace('\n', " ")
 }
 
 /// Help and version as clap prints them; a usage error on one line (clap's message, its

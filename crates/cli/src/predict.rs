@@ -365,7 +365,7 @@ fn read_input(path: &Path) -> Result<FlowFields> {
 }
 
 fn read(path: &Path) -> Result<String> {
-    std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))
+    segforce_scenario::read_input(path).with_context(|| format!("cannot read {}", path.display()))
 }
 
 /// The SI unit of each JSON key (dimensionless ones are marked so).

@@ -43,7 +43,7 @@ pub fn bed_builder(scenario: &Scenario) -> BedBuilder {
 
 /// Builds the bed, the walls and the intruder of `scenario`.
 pub fn build(scenario: &Scenario) -> Result<(System, RunState, TimeStepReport), RunError> {
-    check_loads(scenario)?;
+    check_time_step(scenario)?;
     let d = scenario.bed.diameter;
     let [lx, ly, h] = scenario.domain.map(|v| v * d);
     let mut built = bed_builder(scenario).build()?;
@@ -175,7 +175,6 @@ fn characteristic_speed(scenario: &Scenario) -> f64 {
 /// or an intruder of R d, whichever limits it more. [`build`] checks the particles it made
 /// again; this lets a campaign refuse such a case when it is planned.
 pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> {
-    check_loads(scenario)?;
     let b = scenario.bed;
     let contact = contact_model(scenario);
     let guards = guards(scenario);
@@ -202,7 +201,10 @@ pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> 
         Some(intruder) if intruder.limit(&guards) < bed.limit(&guards) => intruder,
         _ => bed,
     };
-    Ok(binding.checked(&guards)?)
+    let report = binding.checked(&guards)?;
+    // After the spheres' own limits: a tiny intruder is refused for its size, not its tether.
+    check_loads(scenario)?;
+    Ok(report)
 }
 
 /// Time steps a tether's period 2π sqrt(m_i / k) must hold at least (velocity Verlet is

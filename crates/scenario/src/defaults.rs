@@ -15,6 +15,9 @@ pub mod bed {
     pub const POLYDISPERSITY: f64 = 0.1;
     /// Young's modulus Y [Pa].
     pub const YOUNGS_MODULUS: f64 = 5e7;
+    /// The Young's moduli a scenario may give [Pa]: beyond the upper end the contact law's
+    /// collision time underflows to nothing a time step can resolve.
+    pub const YOUNGS_MODULUS_RANGE: (f64, f64) = (1.0, 1e15);
     /// Poisson ratio ν [-].
     pub const POISSON_RATIO: f64 = 0.4;
     /// Coefficient of restitution e [-].

@@ -188,9 +188,12 @@ impl RawScenario {
                 0.4,
                 "a fraction of d",
             )?,
-            youngs_modulus: positive(
+            youngs_modulus: within(
                 "bed.youngs_modulus",
                 b.youngs_modulus.unwrap_or(defaults::bed::YOUNGS_MODULUS),
+                defaults::bed::YOUNGS_MODULUS_RANGE.0,
+                defaults::bed::YOUNGS_MODULUS_RANGE.1,
+                "Pa: a thousand times diamond's 1.2e12 at most",
             )?,
             poisson_ratio: within(
                 "bed.poisson_ratio",
@@ -370,14 +373,23 @@ impl RawScenario {
             }
         }
         if sampling.intruder_interval * defaults::sampling::MIN_INTRUDER_SAMPLES > time.averaging {
+            // Named by the one the user set away from its default (the window, else the
+            // interval).
+            let (field, value) = if self.time.averaging.is_some() {
+                ("time.averaging", time.averaging)
+            } else {
+                ("sampling.intruder_interval", sampling.intruder_interval)
+            };
             return Err(ScenarioError::invalid(
-                "sampling.intruder_interval",
-                Number(sampling.intruder_interval),
+                field,
+                Number(value),
                 format!(
-                    "the averaging window of {} s would hold fewer than {} intruder samples, \
-                     too few for a mean and its error",
-                    time.averaging,
-                    defaults::sampling::MIN_INTRUDER_SAMPLES
+                    "the averaging window of {} s would hold fewer than {} intruder samples \
+                     (one every sampling.intruder_interval = {} s), too few for a mean and its \
+                     error",
+                    Number(time.averaging),
+                    defaults::sampling::MIN_INTRUDER_SAMPLES,
+                    Number(sampling.intruder_interval)
                 ),
             ));
         }
