@@ -29,8 +29,10 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SEGFCKPT";
 /// Format version; a checkpoint of another version is refused, not misread. It changes
-/// with the physical state a [`System`] holds, not with the neighbour list's layout.
-pub const CHECKPOINT_VERSION: u32 = 16;
+/// with the physical state a [`System`] holds, and with which pairs the list holds (the
+/// saved pairs are checked against a rebuild; 17: a large sphere's pairs are listed out to
+/// a wider skin), not with the list's layout.
+pub const CHECKPOINT_VERSION: u32 = 17;
 
 /// The largest neighbour grid a checkpoint may ask for (4 bytes a cell: 400 MB).
 const MAX_CELLS: f64 = 1e8;

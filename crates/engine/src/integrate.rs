@@ -358,7 +358,7 @@ fn contact_forces_with<N: NormalForce, T: TangentialForce>(
         visit_order: &list.visit_order,
         build_gap: &list.build_gap,
         // A margin for the rounding of the bound itself (1e-12 of the largest contact distance).
-        reach: list.reach + 1e-12 * list.max_contact_distance,
+        reach: list.reach + 1e-12 * list.bulk_contact_distance,
         next: SharedMut::new(next_order),
         entries: SharedMut::new(&mut list.entries),
         history: SharedMut::new(&mut list.history),

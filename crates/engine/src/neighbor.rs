@@ -173,8 +173,11 @@ pub struct NeighborList {
     pub age: f64,
     /// Number of builds so far.
     pub builds: u64,
-    /// Largest contact distance r_i + r_j of any pair [m].
-    pub max_contact_distance: f64,
+    /// Largest contact distance r_i + r_j of two binned spheres (the bulk) [m]: the
+    /// rebuild rule's `c_max`. A pair whose contact distance c exceeds it (one of its
+    /// spheres is large) is listed out to the skin times c over this, and keeps its build
+    /// gap times this over c, so that the same rule and reach hold for it.
+    pub bulk_contact_distance: f64,
     /// Lipschitz constant L of the reference flow the list was built with [1/s] (0 without):
     /// the rule holds for that flow, whatever reference is set for the next build.
     pub build_lipschitz: f64,
@@ -205,7 +208,7 @@ impl NeighborList {
             return true;
         }
         let reach = 2.0 * max_fluctuation
-            + self.build_lipschitz * self.age * (self.max_contact_distance + settings.skin);
+            + self.build_lipschitz * self.age * (self.bulk_contact_distance + settings.skin);
         self.reach = self.reach.max(reach);
         reach >= settings.skin
     }
@@ -259,6 +262,8 @@ struct Candidate<'a> {
     domain: &'a Domain,
     shifts: &'a [Vec3; 27],
     skin: f64,
+    /// [`NeighborList::bulk_contact_distance`].
+    bulk: f64,
 }
 
 struct Grid {
@@ -321,10 +326,15 @@ pub(crate) fn rebuild(
 
     // Sorted by cell, so that neighbours sit close in memory: cell slot s holds particle s.
     particles.permute(&scratch.order, &mut scratch.permute);
-    // The two largest radii: the largest contact distance any pair can have.
-    let (r_max, r_second) = particles.two_largest_radii();
-    list.max_contact_distance = r_max + r_second;
-    search_pairs(particles, &cells, domain, settings.skin, scratch);
+    list.bulk_contact_distance = cells.bulk_contact_distance(particles);
+    search_pairs(
+        particles,
+        &cells,
+        domain,
+        settings.skin,
+        list.bulk_contact_distance,
+        scratch,
+    );
     assemble_entries(list, scratch);
     carry_history(particles, list, domain, scratch, had_list);
     list.reach = 0.0;
@@ -388,6 +398,40 @@ impl Cells {
     fn count(&self) -> usize {
         self.grid.n.iter().product()
     }
+
+    /// The largest contact distance of two binned spheres, [`NeighborList::
+    /// bulk_contact_distance`].
+    fn bulk_contact_distance(&self, particles: &Particles) -> f64 {
+        let (a, b) = crate::particles::two_largest(
+            particles
+                .radius
+                .iter()
+                .copied()
+                .filter(|&r| r <= self.large_limit),
+        );
+        a + b
+    }
+}
+
+/// The skin of a pair of contact distance `contact` [m]: `skin`, and for a pair beyond the
+/// bulk's contact distance `bulk` the skin times their ratio (see
+/// [`NeighborList::bulk_contact_distance`]).
+#[inline(always)]
+pub(crate) fn pair_skin(skin: f64, contact: f64, bulk: f64) -> f64 {
+    if contact > bulk {
+        skin * (contact / bulk)
+    } else {
+        skin
+    }
+}
+
+/// The largest neighbour cut-off of any pair of `particles`, contact distance plus its skin
+/// ([`pair_skin`]) [m]: a periodic box must be more than twice it.
+pub(crate) fn largest_cut_off(particles: &Particles, domain: &Domain, skin: f64) -> f64 {
+    let (r_max, r_second) = particles.two_largest_radii();
+    let contact = r_max + r_second;
+    let bulk = Cells::of(particles, domain, skin).bulk_contact_distance(particles);
+    contact + pair_skin(skin, contact, bulk)
 }
 
 /// The number of cells a build of `particles` in `domain` would bin them into, as a float
@@ -441,6 +485,7 @@ fn search_pairs(
     cells: &Cells,
     domain: &Domain,
     skin: f64,
+    bulk: f64,
     scratch: &mut RebuildScratch,
 ) {
     let n = p.len();
@@ -503,11 +548,13 @@ fn search_pairs(
                         domain,
                         shifts,
                         skin,
+                        bulk,
                     } = candidate;
                     if j <= i || (frozen_i && !p.is_free(j)) {
                         return;
                     }
-                    let cut = ri + p.radius[j] + skin;
+                    let contact = ri + p.radius[j];
+                    let cut = contact + pair_skin(skin, contact, bulk);
                     // The image and separation the force loop will use.
                     let raw = xi - p.position[j];
                     let image = domain.image_code(raw);
@@ -526,9 +573,11 @@ fn search_pairs(
                     domain,
                     shifts: &shifts,
                     skin,
+                    bulk,
                 };
                 let reach = if is_large(i) {
-                    ((ri + r_small_max + skin) / cell_size).ceil() as usize
+                    let contact = ri + r_small_max;
+                    ((contact + pair_skin(skin, contact, bulk)) / cell_size).ceil() as usize
                 } else {
                     1
                 };
@@ -612,6 +661,7 @@ fn carry_history(
     let n = p.len();
     let n_chunks = n.div_ceil(CHUNK);
     let shifts = domain.image_shifts();
+    let bulk = list.bulk_contact_distance;
     // Carry ξ over: new entry (i, j) is the old pair (old(i), old(j)), stored under the
     // smaller old index; seen from the other side, ξ changes sign. Then each entry's gap,
     // and the first visit order: touching pairs in list order, then the others by gap.
@@ -647,7 +697,15 @@ fn carry_history(
                 for k in offsets[i] as usize - base..offsets[i + 1] as usize - base {
                     let j = entries[k] as usize;
                     let r = (p.position[i] - p.position[j]) + shifts[image[base + k] as usize];
-                    gap[k] = gap_below(r.length() - (p.radius[i] + p.radius[j]));
+                    let contact = p.radius[i] + p.radius[j];
+                    let apart = r.length() - contact;
+                    // Beyond the bulk's contact distance the skin is wider: the gap is kept
+                    // on the bulk's scale, so the force loop's test against the reach holds.
+                    gap[k] = gap_below(if contact > bulk {
+                        apart * (bulk / contact)
+                    } else {
+                        apart
+                    });
                     if !had_list {
                         continue;
                     }

@@ -49,16 +49,7 @@ impl Particles {
     /// The largest and the second largest radius [m]: their sum is the largest contact
     /// distance any pair can have.
     pub fn two_largest_radii(&self) -> (f64, f64) {
-        self.radius.iter().fold(
-            (0.0, 0.0),
-            |(a, b), &r| {
-                if r > a {
-                    (r, a)
-                } else {
-                    (a, b.max(r))
-                }
-            },
-        )
+        two_largest(self.radius.iter().copied())
     }
 
     /// Adds a free sphere of density `density` [kg/m³]; returns its id.
@@ -156,4 +147,18 @@ pub(crate) struct PermuteBuffers {
     reals: Vec<f64>,
     indices: Vec<u32>,
     bytes: Vec<u8>,
+}
+
+/// The largest and the second largest of `radii` (0 where there are fewer).
+pub(crate) fn two_largest(radii: impl Iterator<Item = f64>) -> (f64, f64) {
+    radii.fold(
+        (0.0, 0.0),
+        |(a, b), r| {
+            if r > a {
+                (r, a)
+            } else {
+                (a, b.max(r))
+            }
+        },
+    )
 }

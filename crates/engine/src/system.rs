@@ -158,10 +158,10 @@ impl System {
             }
         }
         let l = self.domain.hi - self.domain.lo;
-        // The largest cut-off any pair can have: the two largest radii and the skin (one
+        // The largest cut-off any pair can have: the two largest radii and their skin (one
         // large intruder does not meet its own image).
-        let (r_max, r_second) = p.two_largest_radii();
-        let cut_off = r_max + r_second + self.neighbor_settings.skin;
+        let cut_off =
+            super::neighbor::largest_cut_off(p, &self.domain, self.neighbor_settings.skin);
         for d in 0..3 {
             if self.domain.periodic[d] && l[d] <= 2.0 * cut_off {
                 return Err(EngineError::Invalid(format!(

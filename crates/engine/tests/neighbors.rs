@@ -35,7 +35,11 @@ fn brute_force_pairs(s: &System, extra: f64) -> BTreeSet<(u32, u32)> {
             if i == j || (!p.is_free(i) && !p.is_free(j)) {
                 continue;
             }
-            let cut = p.radius[i] + p.radius[j] + extra;
+            // A pair with a sphere larger than the bulk's is listed out to a skin widened by
+            // its contact distance over the bulk's.
+            let contact = p.radius[i] + p.radius[j];
+            let bulk = s.neighbors.bulk_contact_distance;
+            let cut = contact + extra * (contact / bulk).max(1.0);
             let mut best = f64::INFINITY;
             for ix in -1..=1 {
                 for iy in -1..=1 {
@@ -148,6 +152,15 @@ proptest! {
         let mut s = build(&c);
         s.setup(&mut NoForcing);
         let skin = s.neighbor_settings.skin;
+        // The bulk: every bed sphere, and the intruder only where it is not larger.
+        let bed = c.spheres.iter().map(|sphere| sphere.3);
+        let radii: Vec<f64> = match c.intruder {
+            Some((.., r)) if r < 0.45 * D => bed.chain([r]).collect(),
+            _ => bed.collect(),
+        };
+        let mut sorted = radii.clone();
+        sorted.sort_by(|a, b| b.total_cmp(a));
+        prop_assert_eq!(s.neighbors.bulk_contact_distance, sorted[0] + sorted[1]);
         prop_assert_eq!(listed_pairs(&s), brute_force_pairs(&s, skin));
     }
 }
