@@ -504,8 +504,16 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
     };
     let checks: Vec<usize> = (0..=20).map(|c| 501 + 50 * c).collect();
     let errors: Vec<f64> = checks.iter().map(|&n| error_after(n)).collect();
-    let target = errors[12];
+    // A target first met at a check after the second one, whatever the trajectory: the
+    // first later error below both of the first two.
+    let floor = errors[0].min(errors[1]);
+    let met = 2 + errors[2..]
+        .iter()
+        .position(|&e| e < floor)
+        .expect("the error falls below its first two checks' within the window");
+    let target = errors[met];
     let first = errors.iter().position(|&e| e <= target).unwrap();
+    assert_eq!(first, met);
     eprintln!("errors at the checks {errors:?}: target {target:.4e} N first met at check {first}");
     let to_target = write(
         "target.toml",
@@ -533,7 +541,14 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
         (averaging - (0.05 + 0.005 * first as f64)).abs() < 1e-9,
         "{averaging} s"
     );
-    assert_eq!(outcome["error"].as_f64().unwrap(), errors[first]);
+    // The run's error comes from its series in memory, this one from the table read back:
+    // the same to rounding, not always to the bit.
+    let error = outcome["error"].as_f64().unwrap();
+    assert!(
+        (error - errors[first]).abs() <= 1e-12 * errors[first],
+        "{error} against {}",
+        errors[first]
+    );
     // The target run is the fixed run cut at that check.
     let cut = |path: &Path, rows: usize| -> Vec<String> {
         read(path).lines().take(rows).map(str::to_owned).collect()
@@ -549,7 +564,10 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
         cut(&long.join("intruder.csv"), rows)
     );
     // Stopped after the first check and resumed: the window's series is read back from the
-    // table, and the run ends at the same check.
+    // table, and the run ends at the same check. The first check is 0.05 s into the window,
+    // the met one `first` checks of 500 steps (Δt = 1e-5 s) later: stopped half-way.
+    let first_check = ((info.steady_start + 0.05) / 1e-5).round() as u64;
+    let stop = (first_check + 250 * first as u64).to_string();
     let parts = dir.path().join("parts");
     exits_with(
         &[
@@ -558,7 +576,7 @@ fn a_run_to_a_target_error_stops_when_its_error_first_meets_it() {
             "-o",
             parts.to_str().unwrap(),
             "--stop-at-step",
-            "33700",
+            &stop,
         ],
         3,
     );

@@ -8,7 +8,9 @@
 //! `L = max |ds/dz|`), a pair that was farther apart than `c + skin` at the build cannot have
 //! come within contact distance `c` while
 //! `2 max_i |Δx_i − s(z_i⁰) t| + L t (c_max + skin) < skin`,
-//! where `Δx_i` is the displacement since the build and `c_max` the largest contact distance.
+//! where `Δx_i` is the displacement since the build and `c_max` the largest contact distance
+//! of two binned spheres (a pair with a larger sphere is listed out to a proportionally
+//! wider skin, for which the same rule holds: docs/integration.md §4).
 //! With no reference flow (`s = 0`, `L = 0`) this is the textbook rule.
 
 use crate::domain::Domain;
