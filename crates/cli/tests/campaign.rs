@@ -463,7 +463,8 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
         &["campaign", "run", SMOKE, "-o", "local", "-j", "2"],
     ));
     ok(&segforce(here, &["campaign", "collect", "local"]));
-    // A one-minute limit less 57 s: every case stops at a checkpoint 3 s in.
+    // A one-minute limit less 59 s: every case stops at a checkpoint 1 s in (a smoke case
+    // now finishes within 3 s on this machine).
     let out = segforce(
         here,
         &[
@@ -475,7 +476,7 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
             "--time",
             "1",
             "--stop-before",
-            "57",
+            "59",
         ],
     );
     let text = ok(&out);
@@ -485,7 +486,7 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
     );
     let script = std::fs::read_to_string(here.join("slurm/slurm/array-1.sh")).unwrap();
     assert!(
-        script.contains("#SBATCH --time=1") && script.contains("--max-wall-time 3"),
+        script.contains("#SBATCH --time=1") && script.contains("--max-wall-time 1"),
         "{script}"
     );
     let status = settled(here, "slurm");
