@@ -141,7 +141,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         let summary: Value = std::fs::read_to_string(&summary_path)
             .map_err(|source| CampaignError::Io {
                 path: summary_path.clone(),
-                error: source,
+                source,
             })
             .and_then(|t| {
                 serde_json::from_str(&t).map_err(|e| CampaignError::File {
@@ -163,7 +163,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         let flow_type = std::fs::read_to_string(&scenario_path)
             .map_err(|source| CampaignError::Io {
                 path: scenario_path.clone(),
-                error: source,
+                source,
             })
             .and_then(|text| {
                 segforce_scenario::parse(&text).map_err(|e| CampaignError::File {

@@ -11,7 +11,7 @@ use crate::{Campaign, CampaignError};
 pub fn record_cost(path: &Path, cpu_seconds: f64, wall_seconds: f64) -> Result<(), CampaignError> {
     let io = |source| CampaignError::Io {
         path: path.to_path_buf(),
-        error: source,
+        source,
     };
     let mut file = std::fs::OpenOptions::new()
         .create(true)
@@ -31,7 +31,7 @@ pub fn cpu_seconds(path: &Path) -> Result<f64, CampaignError> {
         Err(source) => {
             return Err(CampaignError::Io {
                 path: path.to_path_buf(),
-                error: source,
+                source,
             })
         }
     };

@@ -23,10 +23,10 @@ pub fn check_campaign_dir(dir: &Path) -> Result<(), CampaignError> {
         Ok(entries) => entries,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
         Err(_) if dir.exists() && !dir.is_dir() => return Err(foreign("not a directory")),
-        Err(error) => {
+        Err(source) => {
             return Err(CampaignError::Io {
                 path: dir.to_path_buf(),
-                error,
+                source,
             })
         }
     };
@@ -53,11 +53,10 @@ pub enum CampaignError {
     File { path: PathBuf, reason: String },
     #[error("case `{case}`: {reason}")]
     Case { case: String, reason: String },
-    /// (`error` is not the error's `source`: the message holds it once.)
-    #[error("{path}: {error}")]
+    #[error("{path}: {source}")]
     Io {
         path: PathBuf,
-        error: std::io::Error,
+        source: std::io::Error,
     },
     #[error(transparent)]
     Analysis(#[from] segforce_analysis::AnalysisError),
@@ -217,7 +216,7 @@ impl Campaign {
         };
         let text = segforce_scenario::read_input(path).map_err(|source| CampaignError::Io {
             path: path.to_path_buf(),
-            error: source,
+            source,
         })?;
         let one_line = |e: toml::de::Error| file(e.message().trim().replace('\n', " "));
         let mut table: toml::Table = toml::from_str(&text).map_err(one_line)?;
@@ -290,7 +289,7 @@ impl Campaign {
     pub fn write_cases(&self, dir: &Path) -> Result<(), CampaignError> {
         std::fs::create_dir_all(dir).map_err(|source| CampaignError::Io {
             path: dir.to_path_buf(),
-            error: source,
+            source,
         })?;
         let text = serde_json::to_string_pretty(&self.cases).expect("cases serialize");
         segforce_samplers::write_atomically(&dir.join(CASES_FILE), text.as_bytes())?;
@@ -304,7 +303,7 @@ pub fn read_cases(dir: &Path) -> Result<Vec<Case>, CampaignError> {
     let path = dir.join(CASES_FILE);
     let text = std::fs::read_to_string(&path).map_err(|source| CampaignError::Io {
         path: path.clone(),
-        error: source,
+        source,
     })?;
     serde_json::from_str(&text).map_err(|e| CampaignError::File {
         path,

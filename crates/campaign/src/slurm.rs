@@ -181,10 +181,7 @@ pub fn submissions(campaign_dir: &Path) -> Result<Vec<Submission>, CampaignError
             reason: format!("not a record of Slurm submissions: {e}"),
         }),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Vec::new()),
-        Err(source) => Err(CampaignError::Io {
-            path,
-            error: source,
-        }),
+        Err(source) => Err(CampaignError::Io { path, source }),
     }
 }
 
