@@ -71,6 +71,11 @@ fn read(path: &Path) -> String {
 /// resolved scenario are those of `whole`, a run that never stopped.
 fn resume_to_the_same_result(parts: &Path, whole: &Path) {
     exits_with(&["run", "--resume", parts.to_str().unwrap()], 0);
+    same_result(parts, whole);
+}
+
+/// The tables, summary and resolved scenario of the run in `parts` are those of `whole`.
+fn same_result(parts: &Path, whole: &Path) {
     for file in [
         "intruder.csv",
         "global.csv",
@@ -985,4 +990,80 @@ fn a_run_out_of_disk_stops_naming_the_file_and_loses_nothing() {
 
     exits_with(&["run", scenario, "-o", whole.to_str().unwrap()], 0);
     resume_to_the_same_result(&parts, &whole);
+}
+
+/// A full filesystem, a real one: a 64 MiB tmpfs mounted in a mount namespace of the test's
+/// own (`unshare`), the run stopped part-way there, the rest of the space filled. The resume
+/// stops with exit 2 in one line naming the file it could not write, keeps its checkpoint
+/// and leaves no temporary file; once space is freed it resumes to the result of a run that
+/// never stopped.
+#[test]
+fn a_run_on_a_full_filesystem_stops_naming_the_file_and_resumes_once_freed() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = dir.path().join("s.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let (fs, out) = (dir.path().join("fs"), dir.path().join("out"));
+    std::fs::create_dir_all(&fs).unwrap();
+    std::fs::create_dir_all(&out).unwrap();
+    let script = r#"
+        mount -t tmpfs -o size=64m tmpfs "$FS" || exit 90
+        "$BIN" run "$SCENARIO" -o "$FS/parts" --stop-at-step 27000 2>/dev/null; echo $? > "$OUT/stop.rc"
+        cp "$FS/parts/checkpoint.bin" "$OUT/checkpoint.before"
+        cat /dev/zero > "$FS/filler" 2>/dev/null
+        "$BIN" run --resume "$FS/parts" 2> "$OUT/full.stderr"; echo $? > "$OUT/full.rc"
+        cp "$FS/parts/checkpoint.bin" "$OUT/checkpoint.after"
+        ls -A "$FS/parts" > "$OUT/listing"
+        rm "$FS/filler"
+        "$BIN" run --resume "$FS/parts" 2> "$OUT/resume.stderr"; echo $? > "$OUT/resume.rc"
+        cp -r "$FS/parts" "$OUT/parts"
+    "#;
+    // As root a mount namespace alone; otherwise a user namespace maps the caller to root.
+    let status = Command::new("unshare")
+        .args(["--mount", "--map-root-user", "bash", "-c", script])
+        .env("FS", &fs)
+        .env("OUT", &out)
+        .env("BIN", env!("CARGO_BIN_EXE_segforce"))
+        .env("SCENARIO", &scenario)
+        .status()
+        .expect("unshare (util-linux) runs");
+    assert_ne!(
+        status.code(),
+        Some(90),
+        "this test needs a mount namespace (`unshare --mount --map-root-user`) to mount its \
+         small tmpfs; this machine refused it"
+    );
+    assert!(status.success(), "the script failed: {status}");
+    let text = |name: &str| read(&out.join(name)).trim().to_string();
+    assert_eq!(text("stop.rc"), "3");
+    let stderr = text("full.stderr");
+    assert_eq!(text("full.rc"), "2", "{stderr}");
+    let errors: Vec<&str> = stderr.lines().filter(|l| l.starts_with("error")).collect();
+    assert_eq!(errors.len(), 1, "{stderr}");
+    assert!(
+        errors[0].contains("No space left on device") && errors[0].contains("/parts/"),
+        "the message names neither the cause nor the file: {stderr}"
+    );
+    assert_eq!(
+        std::fs::read(out.join("checkpoint.before")).unwrap(),
+        std::fs::read(out.join("checkpoint.after")).unwrap(),
+        "the checkpoint changed though the filesystem was full"
+    );
+    let listing = text("listing");
+    assert!(
+        !listing.lines().any(|f| f.ends_with(".tmp")),
+        "temporary files left on the full filesystem: {listing}"
+    );
+    assert_eq!(text("resume.rc"), "0", "{}", text("resume.stderr"));
+
+    let whole = dir.path().join("whole");
+    exits_with(
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "-o",
+            whole.to_str().unwrap(),
+        ],
+        0,
+    );
+    same_result(&out.join("parts"), &whole);
 }

@@ -63,7 +63,8 @@ pub struct Built {
 impl BedBuilder {
     fn diameter_sample(&self, rng: &mut ChaCha8Rng) -> f64 {
         let p = self.polydispersity;
-        if p > 0.0 {
+        // Below the rounding of 1 ± p the range is empty: such a bed is monodisperse.
+        if 1.0 - p < 1.0 + p {
             self.diameter * rng.random_range(1.0 - p..1.0 + p)
         } else {
             self.diameter
@@ -414,6 +415,26 @@ impl Built {
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    /// A polydispersity below the rounding of 1 ± p (1e-300) gives the mean diameter, as
+    /// p = 0 does, instead of sampling an empty range.
+    #[test]
+    fn a_polydispersity_below_rounding_samples_the_mean_diameter() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        for polydispersity in [0.0, 1e-300] {
+            let builder = BedBuilder {
+                length: 1.0,
+                width: 1.0,
+                depth: 1.0,
+                diameter: 0.005,
+                polydispersity,
+                density: 2500.0,
+                top_wall: false,
+                seed: 1,
+            };
+            assert_eq!(builder.diameter_sample(&mut rng), 0.005);
+        }
+    }
 
     /// No point of a rough wall's plane is farther from every wall centre than the hole the
     /// filling allows, checked on a probe grid finer than the filling's and offset from it.

@@ -211,6 +211,15 @@ pub fn check_time_step(scenario: &Scenario) -> Result<TimeStepReport, RunError> 
 /// unstable beyond dt = T/π; twenty keeps the spring's force smooth at the step).
 pub const TETHER_STEPS: f64 = 20.0;
 
+/// The most a tether may stretch under the intruder's own weight, as a fraction of the bed's
+/// depth (beyond it the intruder would not sit near its tether height).
+pub const TETHER_STRETCH: f64 = 0.25;
+
+/// The most the stabilizing force A (u(z) − u_p) may change a sphere's speed difference
+/// in one step, A dt / m (an explicit relaxation overshoots past 1; the paper's fig. 8 at R = 0.2
+/// needs 0.27).
+pub const STABILIZING_CHANGE: f64 = 0.5;
+
 /// Refuses, before anything is built, what the scenario adds to the contacts that the step
 /// could not hold (each in one line naming its key): a tether whose period is under
 /// [`TETHER_STEPS`] steps; a lid so light that its contacts with the bed last less than the
@@ -303,6 +312,19 @@ pub fn check_loads(scenario: &Scenario) -> Result<(), RunError> {
                 ),
             );
         }
+        let response = lid.mass / damping;
+        if response > scenario.time.transient {
+            return refuse(
+                "lid.mass",
+                format!("{:e} kg/m²", lid.mass),
+                format!(
+                    "so heavy a lid answers the bed's dilation in m/c = {response:.3e} s (c = \
+                     {damping:.3e} Pa s/m), longer than time.transient ({} s): the bed would \
+                     not reach P₀ before the averaging starts",
+                    scenario.time.transient
+                ),
+            );
+        }
         if damping * dt > lid.mass {
             return refuse(
                 "lid.mass",
@@ -311,6 +333,79 @@ pub fn check_loads(scenario: &Scenario) -> Result<(), RunError> {
                     "its damping ({damping:.3e} Pa s/m) would change its speed by more than \
                      itself in one step of {dt:e} s: at least {:.3e} kg/m²",
                     damping * dt
+                ),
+            );
+        }
+    }
+    if intruder.count() > 0 && k > 0.0 {
+        let mass = intruder.density_ratio * b.density * volume(intruder.size_ratio * b.diameter);
+        let weight = mass * gravity(scenario, true).length();
+        let (stretch, depth) = (weight / k, scenario.domain[2] * b.diameter);
+        // A heavy intruder is named for its density, a light one's tether for its spring.
+        let (key, value) = if intruder.density_ratio > 1.0 {
+            ("intruder.density_ratio", intruder.density_ratio.to_string())
+        } else {
+            ("intruder.spring_stiffness", format!("{k:e} N/m"))
+        };
+        if stretch > TETHER_STRETCH * depth {
+            return refuse(
+                key,
+                value,
+                format!(
+                    "the intruder's weight ({weight:.3e} N) would stretch its tether of \
+                     {k:e} N/m by {stretch:.3e} m, more than {TETHER_STRETCH} of the bed's \
+                     depth ({depth:.3e} m)"
+                ),
+            );
+        }
+        let period = 2.0 * std::f64::consts::PI * (mass / k).sqrt();
+        if period > scenario.time.averaging {
+            return refuse(
+                key,
+                value,
+                format!(
+                    "the tether's period 2π sqrt(m_i/k) = {period:.3e} s (k = {k:e} N/m) is \
+                     longer than the averaging window ({} s): the intruder would not settle on \
+                     its mean force within it (a spring of at least {:.3e} N/m)",
+                    scenario.time.averaging,
+                    mass * (2.0 * std::f64::consts::PI / scenario.time.averaging).powi(2)
+                ),
+            );
+        }
+    }
+    if scenario.time.shear_ramp > scenario.time.transient {
+        return refuse(
+            "time.shear_ramp",
+            format!("{} s", scenario.time.shear_ramp),
+            format!(
+                "longer than time.transient ({} s), within which the shear ramps up: the \
+                 averaging would start before the shear reached its full rate",
+                scenario.time.transient
+            ),
+        );
+    }
+    if let Some((_, coefficient)) =
+        physics(&scenario.flow).imposed_profile(scenario.domain[2] * b.diameter, b.diameter)
+    {
+        // F = A (u(z) − u_p) relaxes a sphere's speed at the rate A/m: an explicit step of
+        // more than a small part of 1/that rate overshoots.
+        let lightest = (b.density * volume(b.diameter * (1.0 - b.polydispersity))).min(
+            if intruder.count() > 0 {
+                intruder.density_ratio * b.density * volume(intruder.size_ratio * b.diameter)
+            } else {
+                f64::INFINITY
+            },
+        );
+        let change = coefficient * dt / lightest;
+        if change.is_nan() || change > STABILIZING_CHANGE {
+            return refuse(
+                "flow.stabilizing_coefficient",
+                format!("{coefficient:e} N s/m"),
+                format!(
+                    "the stabilizing force would change the lightest sphere's speed ({lightest:.3e} \
+                     kg) by {change:.3e} of its difference from u(z) in one step of {dt:e} s: at \
+                     most {STABILIZING_CHANGE} (at most {:.3e} N s/m)",
+                    STABILIZING_CHANGE * lightest / dt
                 ),
             );
         }
