@@ -423,6 +423,18 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
         path: path.to_path_buf(),
         reason,
     };
+    // One key in two of set, vary and zip: which value a case runs would be a guess.
+    let tables = [("set", &part.set), ("vary", &part.vary), ("zip", &part.zip)];
+    for (i, (a, first)) in tables.iter().enumerate() {
+        for (b, second) in &tables[i + 1..] {
+            if let Some(key) = first.keys().find(|k| second.contains_key(*k)) {
+                return Err(file(format!(
+                    "`{}` is in both [{a}] and [{b}]: give each key in one of them",
+                    segforce_scenario::shortened(key)
+                )));
+            }
+        }
+    }
     let base = match (&part.base, &part.scenario) {
         (Some(base), None) => {
             let base = path.parent().unwrap_or(Path::new(".")).join(base);
@@ -444,7 +456,13 @@ fn expand(path: &Path, part: &RawPart) -> Result<Vec<Case>, CampaignError> {
         base = segforce_scenario::with_override(&base, key, &value.to_string())
             .map_err(|e| file(format!("[set] {key}: {e}")))?;
     }
-    let base_seed = segforce_scenario::parse(&base)
+    // The base file's own lines where nothing was set in it.
+    let parse = if part.set.is_empty() {
+        segforce_scenario::parse
+    } else {
+        segforce_scenario::parse_generated
+    };
+    let base_seed = parse(&base)
         .map_err(|e| file(format!("the base scenario: {e}")))?
         .seed;
     let mut axes: Vec<Vec<Vec<(String, toml::Value)>>> = Vec::new();
@@ -577,7 +595,8 @@ fn case(
         scenario = segforce_scenario::with_override(&scenario, key, &value.to_string())
             .map_err(|e| refuse(e.to_string()))?;
     }
-    let resolved = segforce_scenario::parse(&scenario).map_err(|e| refuse(e.to_string()))?;
+    let resolved =
+        segforce_scenario::parse_generated(&scenario).map_err(|e| refuse(e.to_string()))?;
     // The step's limit is known from the scenario: refused here, before any case runs.
     segforce_run::setup::check_time_step(&resolved).map_err(|e| refuse(e.to_string()))?;
     Ok(Case {

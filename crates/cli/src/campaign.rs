@@ -662,7 +662,7 @@ fn plan(campaign: &Campaign) -> Result<()> {
     let mut total = 0.0;
     let count = campaign.cases.len();
     for (k, case) in campaign.cases.iter().enumerate() {
-        let scenario = segforce_scenario::parse(&case.scenario)?;
+        let scenario = segforce_scenario::parse_generated(&case.scenario)?;
         let particles = segforce_run::cost(&scenario).particles;
         let time = &scenario.time;
         let simulated = time.settling + time.shear_ramp + time.transient + time.averaging;

@@ -119,8 +119,13 @@ pub fn run(args: RunArgs) -> Result<Ended> {
                     .collect();
                 source = format!("{source} with --set {}", set.join(" "));
             }
-            let mut scenario: Scenario =
-                segforce_scenario::parse(&text).with_context(|| source.clone())?;
+            // With --set the text is no longer the file's: its lines mean nothing to the user.
+            let parse = if args.overrides.is_empty() {
+                segforce_scenario::parse
+            } else {
+                segforce_scenario::parse_generated
+            };
+            let mut scenario: Scenario = parse(&text).with_context(|| source.clone())?;
             if args.quick {
                 scenario = scenario.quick();
             }

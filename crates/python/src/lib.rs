@@ -219,7 +219,12 @@ fn run(
                 scenario.ok_or_else(|| value_error("a scenario is needed to start a run"))?,
                 json,
             )?;
-            let mut scenario = segforce_scenario::parse(&text).map_err(value_error)?;
+            let parse = if json {
+                segforce_scenario::parse_generated
+            } else {
+                segforce_scenario::parse
+            };
+            let mut scenario = parse(&text).map_err(value_error)?;
             if quick {
                 scenario = scenario.quick();
             }

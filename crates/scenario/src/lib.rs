@@ -113,10 +113,19 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<String> {
     })
 }
 
-/// Reads and resolves a scenario from TOML text.
+/// Reads and resolves a scenario from TOML text a user wrote: a parser's error names the key
+/// and its line.
 pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario =
-        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text)))?;
+        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text, true)))?;
+    raw.resolve()
+}
+
+/// As [`parse`], for a text segforce put together (a file with `--set` applied, a campaign's
+/// case, a Python dict): its lines are not the user's, so an error names the key alone.
+pub fn parse_generated(text: &str) -> Result<Scenario, ScenarioError> {
+    let raw: RawScenario =
+        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text, false)))?;
     raw.resolve()
 }
 
@@ -126,7 +135,7 @@ pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
 /// refused there as in a file, naming it.
 pub fn with_override(text: &str, key: &str, value: &str) -> Result<String, ScenarioError> {
     let mut table: toml::Table =
-        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text)))?;
+        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text, true)))?;
     let value: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
         Ok(mut t) => t.remove("v").expect("the key just parsed"),
         Err(_) => toml::Value::String(value.to_string()),
@@ -157,15 +166,53 @@ pub fn with_override(text: &str, key: &str, value: &str) -> Result<String, Scena
     Ok(toml::to_string(&table).expect("a TOML table writes"))
 }
 
-/// toml's message (which names the key) with its line, on one line.
-fn one_line(e: &toml::de::Error, text: &str) -> String {
+/// toml's message on one line, with the dotted key it is about (`flow.shear_rate`) where
+/// its place in `text` shows one, and that place's line where `with_line`.
+fn one_line(e: &toml::de::Error, text: &str, with_line: bool) -> String {
     // A parser's message may quote the value (an unknown variant of a megabyte).
     let message = cut(&e.message().trim().replace('\n', " "), 300);
-    match e.span() {
-        Some(span) => {
-            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
-            format!("line {line}: {message}")
-        }
-        None => message,
+    let Some(span) = e.span() else {
+        return message;
+    };
+    let start = span.start.min(text.len());
+    let line = text[..start].matches('\n').count() + 1;
+    match (key_at(text, start), with_line) {
+        (Some(key), true) => format!("`{key}` (line {line}): {message}"),
+        (Some(key), false) => format!("`{key}`: {message}"),
+        (None, true) => format!("line {line}: {message}"),
+        (None, false) => message,
     }
+}
+
+/// The dotted key whose line holds byte `at` of the TOML `text` (or, in a value written over
+/// several lines, the last key before it), under the table header before it.
+fn key_at(text: &str, at: usize) -> Option<String> {
+    let line_end = text[at..].find('\n').map_or(text.len(), |k| at + k);
+    let lines: Vec<&str> = text[..line_end].lines().collect();
+    let name = |s: &str| {
+        let s = s.trim().trim_matches('"');
+        (!s.is_empty()
+            && s.chars()
+                .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.')))
+        .then(|| s.to_string())
+    };
+    let header = |line: &str| {
+        let t = line.trim();
+        t.starts_with('[')
+            .then(|| name(t.trim_start_matches('[').split(']').next().unwrap_or("")))
+            .flatten()
+    };
+    let here = lines.last().copied().unwrap_or("");
+    if let Some(table) = header(here) {
+        return Some(table);
+    }
+    let key_line = lines
+        .iter()
+        .rposition(|l| header(l).is_none() && l.contains('='))?;
+    let key = name(lines[key_line].split('=').next().unwrap_or(""))?;
+    let table = lines[..key_line].iter().rev().find_map(|l| header(l));
+    Some(match table {
+        Some(table) => format!("{table}.{key}"),
+        None => key,
+    })
 }

@@ -368,7 +368,7 @@ impl RawScenario {
                 return Err(ScenarioError::invalid(
                     name,
                     Number(v),
-                    format!("shorter than the time step {} s", Number(time.time_step)),
+                    format!("shorter than time.time_step = {} s", Number(time.time_step)),
                 ));
             }
         }

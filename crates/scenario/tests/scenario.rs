@@ -41,9 +41,20 @@ fn each_mistake_names_the_field_and_the_reason() {
         ),
         (
             "version = 1\n[bed]\ndensity = \"heavy\"\n",
-            &["line 3", "invalid type"],
+            &["`bed.density` (line 3)", "invalid type"],
         ),
-        ("version = 1\n[bed]\ncolour = 3\n", &["line 3", "colour"]),
+        (
+            "version = 1\n[bed]\ncolour = 3\n",
+            &["`bed.colour` (line 3)", "unknown field"],
+        ),
+        (
+            "version = 1\nflow = 1\n",
+            &["`flow` (line 2)", "the table [flow]"],
+        ),
+        (
+            "version = 1\n[intruder]\ntether_heights = [\n  0.3,\n  \"x\",\n]\n",
+            &["`intruder.tether_heights` (line 5)", "invalid type"],
+        ),
         (
             "version = 1\n[flow]\noverburden_pressure = -10\n",
             &["flow.overburden_pressure", "-10", "positive"],
@@ -207,6 +218,23 @@ fn an_override_sets_a_key_with_the_checks_of_the_file() {
         .unwrap_err()
         .to_string()
         .contains("overburdn_pressure"));
+    // A text put together from overrides is refused naming the key, not its own lines.
+    let generated = |key: &str, value: &str| {
+        with_override(base, key, value)
+            .and_then(|t| segforce_scenario::parse_generated(&t))
+            .unwrap_err()
+            .to_string()
+    };
+    let typed = generated("flow.shear_rate", "\"x\"");
+    assert!(
+        typed.contains("`flow.shear_rate`: invalid type") && !typed.contains("line"),
+        "{typed}"
+    );
+    let unknown = generated("flow.bogus", "1");
+    assert!(
+        unknown.contains("`flow.bogus`: unknown field") && !unknown.contains("line"),
+        "{unknown}"
+    );
     assert!(set("flow.", "5")
         .unwrap_err()
         .to_string()
