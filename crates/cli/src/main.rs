@@ -15,10 +15,8 @@ use clap::{Parser, Subcommand};
 mod analyze;
 mod bench;
 mod campaign;
-mod figures;
 mod fit;
 mod limits;
-mod paper_figures;
 mod plot;
 mod predict;
 mod run;
@@ -56,7 +54,7 @@ enum Command {
     Fit(fit::FitArgs),
     /// The paper's figures as PNG and SVG: a run's depth profiles and F_seg(t), or a
     /// campaign table's figs. 4b, 5b, 6a, 8, 10 and μ(I); beside each, the CSV it plots.
-    Plot(paper_figures::PlotArgs),
+    Plot(plot::PlotArgs),
     /// The study's headline numbers again from segforce's own runs (campaigns/validation/):
     /// runs what is not done, collects, fits, and writes validation/results.json and
     /// VALIDATION.md; resumable, as any campaign.
@@ -93,7 +91,7 @@ fn main() -> ExitCode {
         Command::Analyze(args) => analyze::run(args).map(|()| ExitCode::SUCCESS),
         Command::Campaign(args) => campaign::run(args),
         Command::Fit(args) => fit::run(args).map(|()| ExitCode::SUCCESS),
-        Command::Plot(args) => paper_figures::run(args).map(|()| ExitCode::SUCCESS),
+        Command::Plot(args) => plot::run(args).map(|()| ExitCode::SUCCESS),
         Command::Validate(args) => validate::run(args).map(|()| ExitCode::SUCCESS),
         Command::Completions { shell } => {
             use clap::CommandFactory;

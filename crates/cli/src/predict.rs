@@ -18,7 +18,7 @@ use segforce_model::{
 use serde::Deserialize;
 use serde_json::json;
 
-use crate::plot;
+use segforce_study::plot;
 
 /// `g_z` when neither a file, an example nor a flag gives one: upright gravity, θ = 0.
 const DEFAULT_GRAVITY_Z: f64 = 9.81;

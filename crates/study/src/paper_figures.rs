@@ -1,9 +1,8 @@
-//! `segforce plot PATH`: the paper's figure types, from a run directory (its depth profiles,
-//! fig. 3a–e, and its F_seg(t)) or from a campaign's table (figs. 4b, 5b, 6a, 8, 10 and the
-//! local μ(I) against the reference curve).
+//! The paper's figure types, from a run directory (its depth profiles, fig. 3a–e, and its
+//! F_seg(t)) or from a campaign's table (figs. 4b, 5b, 6a, 8, 10 and the local μ(I) against
+//! the reference curve): what `segforce plot` and `segforce validate` draw.
 
-use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
+use anyhow::{Context, Result};
 use plotters::style::{RGBColor, BLACK, RED};
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
@@ -13,73 +12,13 @@ use std::path::{Path, PathBuf};
 
 use crate::figures::{write_figure, write_panels, Band, Curve, Figure, Panels, Point, Series};
 
-#[derive(Args)]
-pub struct PlotArgs {
-    /// A run directory, or a campaign's table (`results.csv`) or directory.
-    path: PathBuf,
-    /// Where the figures go [default: figures/ in the run or campaign directory].
-    #[arg(short, long, value_name = "DIR")]
-    output: Option<PathBuf>,
-    /// The image format(s).
-    #[arg(long, value_enum, default_value_t = Format::Both)]
-    format: Format,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum Format {
-    Png,
-    Svg,
-    Both,
-}
-
 const ORANGE: RGBColor = RGBColor(230, 120, 20);
 const GREY: RGBColor = RGBColor(110, 110, 110);
 const INERTIAL_NUMBER: &str = "inertial number I";
 
-pub fn run(args: PlotArgs) -> Result<()> {
-    let formats: &[&str] = match args.format {
-        Format::Png => &["png"],
-        Format::Svg => &["svg"],
-        Format::Both => &["png", "svg"],
-    };
-    let is_run =
-        args.path.join("summary.json").exists() && args.path.join("run_info.json").exists();
-    let home = if args.path.is_dir() {
-        args.path.clone()
-    } else {
-        args.path
-            .parent()
-            .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
-    };
-    let table = crate::fit::table_path(&args.path);
-    if !is_run && !table.exists() {
-        bail!(
-            "{}: neither a run directory (summary.json, run_info.json) nor a campaign's table \
-             (run `segforce campaign collect` first)",
-            args.path.display()
-        );
-    }
-    if !is_run && measured(&fits::read_rows(&table)?).next().is_none() {
-        bail!(
-            "{}: no row with a measured F_seg and its error (empty, or all NaN): nothing to \
-             draw; collect the campaign once cases have finished",
-            table.display()
-        );
-    }
-    let out = args.output.unwrap_or_else(|| home.join("figures"));
-    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
-    let written = if is_run {
-        run_figures(&args.path, &out, formats)?
-    } else {
-        table_figures(&table, &out, formats)?
-    };
-    for path in written {
-        println!("{}", path.display());
-    }
-    Ok(())
-}
-
-pub(crate) fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
+/// The paper's figures of a campaign table (figs. 4a, 4b, 5b, 6a, 8, 10 and μ(I)) in `out`, in
+/// each of `formats` (`png`, `svg`); returns the files written.
+pub fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
     let rows = fits::read_rows(table)?;
     let fits = fits::fit(&table.display().to_string(), &rows);
     let mut written = Vec::new();
@@ -105,7 +44,8 @@ pub(crate) fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Resul
     Ok(written)
 }
 
-fn measured(rows: &[Row]) -> impl Iterator<Item = &Row> {
+/// The rows whose F_seg is measured (finite, with a positive error).
+pub fn measured(rows: &[Row]) -> impl Iterator<Item = &Row> {
     rows.iter()
         .filter(|r| r.force.is_finite() && r.force_error > 0.0)
 }
@@ -440,8 +380,9 @@ fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
     })
 }
 
-/// A run's figures: its depth profiles (fig. 3a–e) and each tethered intruder's F_seg(t).
-fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
+/// A run's figures: its depth profiles (fig. 3a–e) and each tethered intruder's F_seg(t), in
+/// `out`, in each of `formats`; returns the files written.
+pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathBuf>> {
     let run = segforce_analysis::RunDir::new(dir);
     let profiles_path = run.csv_path("profiles");
     let profiles = Table::read_csv(&profiles_path)?;
