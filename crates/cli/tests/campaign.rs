@@ -446,16 +446,15 @@ fn ok_or_unfinished(out: &Output) -> String {
 /// The smoke campaign on the one-node Slurm cluster `.ci/run` starts (scripts/slurm-cluster):
 /// submitted with a time limit that stops every case at a checkpoint, submitted again to
 /// resume them, and then the same table as the campaign run here; status, collect, fit and
-/// plot on it. Needs `SEGFORCE_TEST_SLURM=1` and a cluster (`SLURM_CONF`); without them it
-/// says so and checks nothing.
+/// plot on it. Ignored unless asked for (`--ignored`), as scripts/test does once it has
+/// started the cluster; asked for without one (`SLURM_CONF` unset), it fails.
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/test starts one and runs the Slurm tests"]
 fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_same_table() {
-    if std::env::var("SEGFORCE_TEST_SLURM").as_deref() != Ok("1") {
-        eprintln!(
-            "SKIPPED: set SEGFORCE_TEST_SLURM=1 with a Slurm cluster (scripts/slurm-cluster start)"
-        );
-        return;
-    }
+    assert!(
+        std::env::var_os("SLURM_CONF").is_some(),
+        "no Slurm cluster (SLURM_CONF unset): start one with scripts/slurm-cluster start"
+    );
     let dir = tempfile::tempdir().unwrap();
     let here = dir.path();
     ok(&segforce(

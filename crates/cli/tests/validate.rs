@@ -57,16 +57,15 @@ fn the_quick_validation_measures_every_entry_and_a_rerun_changes_nothing() {
 /// `validate --slurm` submits each campaign's unfinished cases to the one-node cluster that
 /// scripts/test starts (scripts/slurm-cluster) and reports what has finished; once the jobs
 /// are done, `--report-only` reports the very numbers of the campaign run here: each case's
-/// summary is the same file. Needs `SEGFORCE_TEST_SLURM=1` and the cluster; without them it
-/// says so and checks nothing.
+/// summary is the same file. Ignored unless asked for (`--ignored`), as scripts/test does
+/// once it has started the cluster; asked for without one (`SLURM_CONF` unset), it fails.
 #[test]
+#[ignore = "needs a Slurm cluster: scripts/test starts one and runs the Slurm tests"]
 fn the_quick_coverage_on_slurm_reports_what_it_reports_here() {
-    if std::env::var("SEGFORCE_TEST_SLURM").as_deref() != Ok("1") {
-        eprintln!(
-            "SKIPPED: set SEGFORCE_TEST_SLURM=1 with a Slurm cluster (scripts/slurm-cluster start)"
-        );
-        return;
-    }
+    assert!(
+        std::env::var_os("SLURM_CONF").is_some(),
+        "no Slurm cluster (SLURM_CONF unset): start one with scripts/slurm-cluster start"
+    );
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
     let here = tempfile::tempdir().unwrap();
     let validate = |out: &str, extra: &[&str]| {
