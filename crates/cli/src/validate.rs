@@ -18,7 +18,8 @@ pub struct ValidateArgs {
     /// Report from the cases finished so far, without running any.
     #[arg(long)]
     report_only: bool,
-    /// Only these campaigns (repeatable): force-scales, flows, chute-sweep, coverage.
+    /// Only these campaigns (repeatable): force-scales, flows, chute-sweep, coverage,
+    /// size-ratio.
     #[arg(long, value_name = "NAME")]
     only: Vec<String>,
     /// Where the campaigns, results.json and VALIDATION.md go [default: the repository's

@@ -32,6 +32,10 @@ fn the_quick_validation_measures_every_entry_and_a_rerun_changes_nothing() {
         "f_g_R2",
         "fig6_sign_agreement",
         "coverage_1sigma",
+        "f_k_R1",
+        "f_g_R1",
+        "f_k_R3",
+        "f_g_R3",
     ] {
         let entry = &results["entries"][name];
         for key in ["value", "stderr", "core_hours"] {

@@ -5,4 +5,5 @@
 pub mod figures;
 pub mod paper_figures;
 pub mod plot;
+pub mod size_ratio;
 pub mod validation;

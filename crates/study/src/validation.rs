@@ -14,12 +14,16 @@
 //! Each fitted slope's error is a jackknife over cases: the intruders that share a bed
 //! share its fluctuations (docs/intruders.md §5), so rows of one case are not independent.
 
+use crate::size_ratio::{self, FormFit, Point};
 use anyhow::{bail, Context, Result};
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Row, Slope};
 use segforce_campaign::{collect, core_hours, cpu_seconds, Campaign, Case, CaseState, COLLECTED};
 use segforce_model::rheology::MuIRheology;
-use segforce_model::{Coefficients, LocalConditions, PaperFlow, R2_FIT};
+use segforce_model::{
+    Coefficients, GravityFactor, KinematicFactor, LocalConditions, PaperFlow, SizeRatioFactor,
+    R2_FIT,
+};
 use serde::Serialize;
 use serde_json::{json, Value};
 use std::collections::BTreeMap;
@@ -31,7 +35,8 @@ const FORCE_SCALES: &str = "force-scales";
 const FLOWS: &str = "flows";
 const CHUTE: &str = "chute-sweep";
 const COVERAGE: &str = "coverage";
-pub const CAMPAIGNS: [&str; 4] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE];
+const SIZE_RATIO: &str = "size-ratio";
+pub const CAMPAIGNS: [&str; 5] = [FORCE_SCALES, FLOWS, CHUTE, COVERAGE, SIZE_RATIO];
 
 /// The force-scales parts of one intruder a bed and of three at the same P₀, γ̇₀ and C₀ (and
 /// the same 8 s window): whether three intruders 5 d apart bias F_seg.
@@ -156,15 +161,15 @@ pub fn validate(
             },
         );
     }
-    let mut entries: BTreeMap<&str, Entry> = BTreeMap::new();
+    let mut entries: BTreeMap<String, Entry> = BTreeMap::new();
     let mut notes: Vec<String> = Vec::new();
     let relative = |dir: &Path| dir.strip_prefix(root).unwrap_or(dir).display().to_string();
     if let Some(c) = done.get(FORCE_SCALES) {
         let source = relative(&c.dir);
-        let mut add = |name, value: f64, stderr: f64, paper, about: &str, cases: &[i64]| {
+        let mut add = |name: &str, value: f64, stderr: f64, paper, about: &str, cases: &[i64]| {
             let (runs, core_hours) = c.usage(cases.iter().copied());
             entries.insert(
-                name,
+                name.to_string(),
                 Entry {
                     value,
                     stderr,
@@ -241,6 +246,7 @@ pub fn validate(
             }
         }
     }
+    let fits = size_ratio_entries(&done, &mut entries, &mut notes, &relative);
     if let Some(c) = done.get(FLOWS) {
         let rows: Vec<&Row> = c
             .rows
@@ -268,7 +274,7 @@ pub fn validate(
                 .filter_map(|r| c.cases.get(usize::try_from(r.case).ok()?))
                 .map(|case| case.part.as_deref().unwrap_or(&case.name))
                 .collect();
-            entries.insert("fig6_sign_agreement", Entry {
+            entries.insert("fig6_sign_agreement".into(), Entry {
                 value: share,
                 stderr: (share * (1.0 - share) / rows.len() as f64).sqrt(),
                 paper: Some(1.0),
@@ -290,7 +296,7 @@ pub fn validate(
                 match measured.last() {
                     Some(&(value, stderr)) => {
                         entries.insert(
-                            "chute_crossover_R",
+                            "chute_crossover_R".into(),
                             Entry {
                                 value,
                                 stderr,
@@ -311,7 +317,7 @@ pub fn validate(
     if let Some(c) = done.get(COVERAGE) {
         match coverage(&c.rows) {
             Some((share, n)) => {
-                entries.insert("coverage_1sigma", Entry {
+                entries.insert("coverage_1sigma".into(), Entry {
                     value: share,
                     stderr: (0.6827 * (1.0 - 0.6827) / n as f64).sqrt(),
                     paper: Some(0.6827),
@@ -329,6 +335,10 @@ pub fn validate(
     let liggghts = if quick { None } else { side_by_side(root)? };
     let total_core_hours: f64 = done.values().map(|c| c.core_hours).sum();
     let total_runs: usize = done.values().map(|c| c.runs).sum();
+    let mut all_entries = serde_json::to_value(&entries)?;
+    for (name, fit) in &fits {
+        all_entries[*name] = serde_json::to_value(fit)?;
+    }
     let results = json!({
         "schema": "segforce-validation",
         "schema_version": 1,
@@ -336,7 +346,7 @@ pub fn validate(
         "quick": quick,
         "runs": total_runs,
         "core_hours": total_core_hours,
-        "entries": entries,
+        "entries": all_entries,
         "liggghts": liggghts.clone().unwrap_or(Value::Null),
         "notes": notes,
     });
@@ -345,9 +355,193 @@ pub fn validate(
         &out.join("results.json"),
         format!("{}\n", serde_json::to_string_pretty(&results)?).as_bytes(),
     )?;
-    let report = report(&entries, &done, &notes, liggghts.as_ref(), root, out, quick)?;
+    let report = report(
+        &entries,
+        &fits,
+        &done,
+        &notes,
+        liggghts.as_ref(),
+        root,
+        out,
+        quick,
+    )?;
     segforce_samplers::write_atomically(report_path, report.as_bytes())?;
     Ok(())
+}
+
+/// A form of eq. (3.4) or (3.5) fitted across R, as `results.json` holds it.
+#[derive(Serialize)]
+struct FitEntry {
+    #[serde(flatten)]
+    fit: FormFit,
+    /// The paper's parameters, by the same names.
+    paper: BTreeMap<String, f64>,
+    runs: usize,
+    core_hours: f64,
+    about: String,
+}
+
+/// The size-ratio campaign's entries: `f_k_R<R>` and `f_g_R<R>` for each of its R (R = 2
+/// is force-scales' `f_k_R2`, `f_g_R2`), and eqs. (3.4)–(3.5) fitted to those with R = 2
+/// (`f_g_fit`, `f_k_fit`, and `f_k_fit_P0ge1000` on the cases at P₀ ≥ 1000 Pa alone).
+fn size_ratio_entries(
+    done: &BTreeMap<&str, Done>,
+    entries: &mut BTreeMap<String, Entry>,
+    notes: &mut Vec<String>,
+    relative: &dyn Fn(&Path) -> String,
+) -> BTreeMap<&'static str, FitEntry> {
+    let mut fits = BTreeMap::new();
+    let Some(c) = done.get(SIZE_RATIO) else {
+        return fits;
+    };
+    let paper = Coefficients::jing2021();
+    let two = done.get(FORCE_SCALES);
+    let r2 = |r: &&Row| (r.size_ratio - 2.0).abs() < 1e-9;
+    // P₀ of a row's case, from the scenario its campaign file makes.
+    let pressure_at_least = |c: &Done, r: &Row, least: f64| {
+        least == f64::NEG_INFINITY
+            || usize::try_from(r.case)
+                .ok()
+                .and_then(|k| c.cases.get(k))
+                .and_then(|case| segforce_scenario::parse_generated(&case.scenario).ok())
+                .and_then(|s| s.flow.overburden_pressure())
+                .is_some_and(|p| p >= least)
+    };
+    // The points of both campaigns, each with the campaign it costs.
+    let points = |least: f64| {
+        let ours: Vec<&Row> = c
+            .rows
+            .iter()
+            .filter(|r| pressure_at_least(c, r, least))
+            .collect();
+        let theirs: Vec<&Row> = two.map_or_else(Vec::new, |t| {
+            t.rows
+                .iter()
+                .filter(r2)
+                .filter(|r| pressure_at_least(t, r, least))
+                .collect()
+        });
+        let kinematic = size_ratio::kinematic_points(ours.iter().copied());
+        let gravity = size_ratio::gravity_points(ours.iter().copied(), &kinematic);
+        let kinematic_two = size_ratio::kinematic_points(theirs.iter().copied());
+        let gravity_two = size_ratio::gravity_points(theirs.iter().copied(), &kinematic_two);
+        (kinematic, gravity, kinematic_two, gravity_two)
+    };
+    let (kinematic, gravity, kinematic_two, gravity_two) = points(f64::NEG_INFINITY);
+    let usage = |ours: &[Point], theirs: &[Point]| {
+        let (runs, hours) = c.usage(ours.iter().flat_map(|p| p.slope.cases.iter().copied()));
+        let (runs_two, hours_two) = two.map_or((0, 0.0), |t| {
+            t.usage(theirs.iter().flat_map(|p| p.slope.cases.iter().copied()))
+        });
+        (runs + runs_two, hours + hours_two)
+    };
+    for (points, which, symbol, law) in [
+        (&kinematic, "f_k", "(p/γ̇)(∂γ̇/∂z)V_i", "3.5"),
+        (&gravity, "f_g", "−(∂p/∂z)V_i", "3.4"),
+    ] {
+        for p in points.iter() {
+            let name = format!("{which}_R{}", size_ratio::size_ratio_name(p.size_ratio));
+            let (runs, core_hours) = c.usage(p.slope.cases.iter().copied());
+            let fit = &p.slope.fit;
+            entries.insert(
+                name,
+                Entry {
+                    value: p.value(),
+                    stderr: p.stderr(),
+                    paper: Some(if which == "f_k" {
+                        paper.f_k.value(p.size_ratio)
+                    } else {
+                        paper.f_g.value(p.size_ratio)
+                    }),
+                    runs,
+                    core_hours,
+                    about: format!(
+                        "R = {}: slope of F_seg{} against {symbol} through the origin, {} rows of {} cases (fig. 8); error a jackknife over cases (points' own {:.3}, χ²/dof {:.2}, intercept {}); paper: eq. {law}",
+                        p.size_ratio,
+                        if which == "f_g" { " − f_k F_k" } else { "" },
+                        fit.points,
+                        p.slope.cases.len(),
+                        fit.stderr,
+                        fit.reduced_chi_squared,
+                        fit.intercept.zip(fit.intercept_stderr).map_or("—".into(), |(i, e)| format!("{i:.2e} ± {e:.2e} N")),
+                    ),
+                    source: relative(&c.dir),
+                },
+            );
+        }
+    }
+    let with_two = |ours: &[Point], theirs: &[Point]| {
+        let mut all: Vec<Point> = ours.iter().chain(theirs).cloned().collect();
+        all.sort_by(|a, b| a.size_ratio.total_cmp(&b.size_ratio));
+        all
+    };
+    let (k_ours_1000, _, k_two_1000, _) = points(1000.0);
+    let paper_parameters = |names: [&str; 4], values: [f64; 4]| {
+        names
+            .iter()
+            .zip(values)
+            .map(|(n, v)| (n.to_string(), v))
+            .collect::<BTreeMap<_, _>>()
+    };
+    let forms: [(&'static str, &[Point], &[Point], &str); 3] = [
+        (
+            "f_g_fit",
+            &gravity,
+            &gravity_two,
+            "eq. (3.4), f_g(R) = [1 − c1 exp(−R/R1)] [1 + c2 exp(−R/R2)]",
+        ),
+        (
+            "f_k_fit",
+            &kinematic,
+            &kinematic_two,
+            "eq. (3.5), f_k(R) = f_inf tanh((R − 1)/R1) [1 + c2 exp(−R/R2)]",
+        ),
+        (
+            "f_k_fit_P0ge1000",
+            &k_ours_1000,
+            &k_two_1000,
+            "eq. (3.5) on the cases at P₀ ≥ 1000 Pa alone (the paper's second fit of f_k)",
+        ),
+    ];
+    for (name, ours, theirs, form) in forms {
+        let all = with_two(ours, theirs);
+        let fitted = if name == "f_g_fit" {
+            size_ratio::fit_form(&all, &paper.f_g).map(|f| {
+                (
+                    f,
+                    paper_parameters(GravityFactor::PARAMETER_NAMES, paper.f_g.parameters()),
+                )
+            })
+        } else {
+            size_ratio::fit_form(&all, &paper.f_k).map(|f| {
+                (
+                    f,
+                    paper_parameters(KinematicFactor::PARAMETER_NAMES, paper.f_k.parameters()),
+                )
+            })
+        };
+        match fitted {
+            Ok((fit, paper)) => {
+                let (runs, core_hours) = usage(ours, theirs);
+                let about = format!(
+                    "{form} fitted to the measured factor at R = {} (R = 2 from force-scales), each weighted by its jackknifed error; parameters' errors and correlation a jackknife over all {} cases ({} refits converged)",
+                    list(&fit.size_ratios), fit.cases, fit.jackknife_fits
+                );
+                fits.insert(
+                    name,
+                    FitEntry {
+                        fit,
+                        paper,
+                        runs,
+                        core_hours,
+                        about,
+                    },
+                );
+            }
+            Err(e) => notes.push(format!("{name} ({form}): {e}")),
+        }
+    }
+    fits
 }
 
 fn list(values: &[f64]) -> String {
@@ -366,12 +560,15 @@ fn list(values: &[f64]) -> String {
 /// by a segforce before parts were recorded).
 fn cases_with_parts(campaign: &Campaign, dir: &Path) -> Result<Vec<Case>> {
     let mut cases = segforce_campaign::read_cases(dir)?;
-    for case in cases.iter_mut().filter(|c| c.part.is_none()) {
-        case.part = campaign
-            .cases
-            .iter()
-            .find(|c| c.name == case.name)
-            .and_then(|c| c.part.clone());
+    for case in cases.iter_mut() {
+        let planned = campaign.cases.iter().find(|c| c.name == case.name);
+        if case.part.is_none() {
+            case.part = planned.and_then(|c| c.part.clone());
+        }
+        // cases.json keeps the parameters, the campaign file the scenario they make.
+        if let Some(planned) = planned {
+            case.scenario.clone_from(&planned.scenario);
+        }
     }
     Ok(cases)
 }
@@ -429,6 +626,27 @@ fn matched_fits(
 /// A slope fitted on all rows, its error a jackknife over the cases (leave one case out),
 /// and the full fit; `None` when fewer than three cases fit.
 fn jackknifed(rows: &[&Row], fit: impl Fn(&[&Row]) -> Option<Slope>) -> Option<(f64, f64, Slope)> {
+    jackknife(rows, fit).map(|j| (j.fit.slope, j.stderr, j.fit))
+}
+
+/// A slope of rows with its jackknife over cases: what a fit across R needs to carry the
+/// same jackknife on.
+#[derive(Clone, Debug)]
+pub struct Jackknifed {
+    /// The fit on all rows.
+    pub fit: Slope,
+    /// The jackknife's standard error.
+    pub stderr: f64,
+    /// The cases, and the slope with each left out, in the same order.
+    pub cases: Vec<i64>,
+    pub leave_out: Vec<f64>,
+}
+
+/// [`jackknifed`], keeping each case's leave-one-out slope.
+pub(crate) fn jackknife(
+    rows: &[&Row],
+    fit: impl Fn(&[&Row]) -> Option<Slope>,
+) -> Option<Jackknifed> {
     let all = fit(rows)?;
     let mut cases: Vec<i64> = rows.iter().map(|r| r.case).collect();
     cases.sort_unstable();
@@ -436,20 +654,25 @@ fn jackknifed(rows: &[&Row], fit: impl Fn(&[&Row]) -> Option<Slope>) -> Option<(
     if cases.len() < 3 {
         return None;
     }
-    let leave_out: Vec<f64> = cases
+    let (cases, leave_out): (Vec<i64>, Vec<f64>) = cases
         .iter()
         .filter_map(|&c| {
             let kept: Vec<&Row> = rows.iter().copied().filter(|r| r.case != c).collect();
-            fit(&kept).map(|s| s.slope)
+            fit(&kept).map(|s| (c, s.slope))
         })
-        .collect();
+        .unzip();
     let n = leave_out.len() as f64;
     let mean = leave_out.iter().sum::<f64>() / n;
     let variance = (n - 1.0) / n * leave_out.iter().map(|s| (s - mean).powi(2)).sum::<f64>();
-    Some((all.slope, variance.sqrt(), all))
+    Some(Jackknifed {
+        fit: all,
+        stderr: variance.sqrt(),
+        cases,
+        leave_out,
+    })
 }
 
-fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
+pub(crate) fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
     fits::slope_through_origin(rows.iter().map(|r| {
         (
             r.kinematic_scale,
@@ -461,7 +684,7 @@ fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
     .ok()
 }
 
-fn gravity_slope(rows: &[&Row], f_k: f64, f_k_error: f64) -> Option<Slope> {
+pub(crate) fn gravity_slope(rows: &[&Row], f_k: f64, f_k_error: f64) -> Option<Slope> {
     fits::slope_through_origin(rows.iter().map(|r| {
         let (ordinate, error) = r.gravity_ordinate(f_k, f_k_error);
         (r.gravity_scale, r.gravity_scale_error, ordinate, error)
@@ -804,8 +1027,10 @@ fn liggghts_section(md: &mut String, c: &Value) -> Result<()> {
     Ok(())
 }
 
+#[allow(clippy::too_many_arguments)]
 fn report(
-    entries: &BTreeMap<&str, Entry>,
+    entries: &BTreeMap<String, Entry>,
+    fits: &BTreeMap<&str, FitEntry>,
     done: &BTreeMap<&str, Done>,
     notes: &[String],
     liggghts: Option<&Value>,
@@ -839,6 +1064,28 @@ fn report(
     writeln!(md)?;
     for (name, e) in entries {
         writeln!(md, "- `{name}`: {}.", e.about)?;
+    }
+    for (name, f) in fits {
+        writeln!(
+            md,
+            "- `{name}`: {}; χ²/dof {:.2}, the paper's curve against the same points {:.2}:\n",
+            f.about, f.fit.chi2_per_dof, f.fit.paper_curve_chi2_per_dof
+        )?;
+        writeln!(
+            md,
+            "  | parameter | paper | segforce ± 1σ |\n  |---|---|---|"
+        )?;
+        for (parameter, p) in &f.fit.parameters {
+            let paper = f
+                .paper
+                .get(parameter)
+                .map_or("—".to_string(), |v| format!("{v:.3}"));
+            writeln!(
+                md,
+                "  | `{parameter}` | {paper} | {:.3} ± {:.3} |",
+                p.value, p.stderr
+            )?;
+        }
     }
     if !notes.is_empty() {
         writeln!(md, "\nNot measured (yet):\n")?;
@@ -881,10 +1128,17 @@ fn report(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
-    fn row(case: i64, size_ratio: f64, force: f64, force_error: f64, weight: f64) -> Row {
+    /// A chute row: F_seg ± its error against a gravity scale of 1 N.
+    pub(crate) fn row(
+        case: i64,
+        size_ratio: f64,
+        force: f64,
+        force_error: f64,
+        weight: f64,
+    ) -> Row {
         Row {
             case,
             flow: "chute".into(),
