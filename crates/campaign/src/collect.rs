@@ -76,7 +76,7 @@ const LOCAL: [(&str, &str); 7] = [
     ("pressure", "Pa"),
     ("pressure_gradient", "Pa/m"),
     ("shear_rate", "1/s"),
-    ("shear_rate_gradient", "1/(s m)"),
+    ("shear_rate_gradient", "1/(m s)"),
     ("packing_fraction", "1"),
     ("inertial_number", "1"),
     ("friction", "1"),
@@ -101,7 +101,8 @@ fn fields() -> Vec<(String, String, &'static str)> {
 }
 
 /// Gathers every finished case of the campaign in `dir` into `results.{csv,parquet}` there:
-/// the case's number in `cases.json`, its numeric parameters (by key; a text parameter
+/// the case's name and its number in `cases.json`, its numeric parameters (by key, with the
+/// key's unit; a text parameter
 /// such as `flow.type` is in `cases.json` only), the intruder, its `[[part]]` where the
 /// campaign names them, and [`fields`]. Returns the
 /// rows and the cases left out (not finished).
@@ -217,12 +218,21 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
         }
     }
     let rows = case_column.len();
+    let names = case_column
+        .iter()
+        .map(|&k| cases[k as usize].name.clone())
+        .collect();
     let mut columns = vec![
-        Column::integer("case", case_column),
+        Column::text("case", names),
+        Column::integer("case_number", case_column),
         Column::integer("intruder", intruder_column),
     ];
     for (column, &i) in parameters.into_iter().zip(&numeric) {
-        columns.push(Column::float(keys[i].clone(), "", column));
+        columns.push(Column::float(
+            keys[i].clone(),
+            segforce_scenario::unit_of(&keys[i]),
+            column,
+        ));
     }
     if cases.iter().any(|c| c.part.is_some()) {
         columns.push(Column::text("part", part));

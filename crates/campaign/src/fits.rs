@@ -68,12 +68,24 @@ impl Row {
     }
 }
 
+/// Each row's case number: the `case_number` column, or the `case` column of a table
+/// collected before `case` held the case's name.
+pub fn case_numbers(table: &Table, path: &Path) -> Result<Vec<f64>, CampaignError> {
+    match table.floats("case_number") {
+        Some(numbers) => Ok(numbers),
+        None => Ok(table.require("case", path)?),
+    }
+}
+
 /// Reads the rows of a table `segforce campaign collect` wrote.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
     let table = Table::read_csv(path)?;
     let column = |name: &str| table.require(name, path);
-    let (case, size_ratio, gravity_z) =
-        (column("case")?, column("size_ratio")?, column("gravity_z")?);
+    let (case, size_ratio, gravity_z) = (
+        case_numbers(&table, path)?,
+        column("size_ratio")?,
+        column("gravity_z")?,
+    );
     let (force, force_error) = (
         column("segregation_force")?,
         column("segregation_force_stderr")?,

@@ -93,16 +93,24 @@ fn a_campaign_runs_its_cases_resumes_them_and_gathers_one_table() {
     let (header, rows) = csv_table(&here.join("runs/sweep/results.csv"));
     let header: Vec<&str> = header.iter().map(String::as_str).collect();
     assert_eq!(
-        &header[..4],
-        ["case", "intruder", "flow.overburden_pressure", "seed"]
+        &header[..5],
+        [
+            "case",
+            "case_number",
+            "intruder",
+            "flow.overburden_pressure",
+            "seed"
+        ]
     );
     assert!(header.contains(&"segregation_force") && header.contains(&"predicted_force"));
     assert!(!header.contains(&"part"), "one unnamed part: {header:?}");
     let units = std::fs::read_to_string(here.join("runs/sweep/results.units.csv")).unwrap();
     assert!(units.contains("\nsegregation_force,N\n"), "{units}");
+    assert!(units.contains("\nflow.overburden_pressure,Pa\n"), "{units}");
     assert_eq!(rows.len(), 4);
-    assert_eq!(rows[2][2].parse::<f64>().unwrap(), 1500.0);
-    assert_eq!(rows[3][3].parse::<f64>().unwrap(), 8.0);
+    assert_eq!(rows[2][0], "overburden_pressure=1500.0_seed=7");
+    assert_eq!(rows[2][3].parse::<f64>().unwrap(), 1500.0);
+    assert_eq!(rows[3][4].parse::<f64>().unwrap(), 8.0);
     assert!(here.join("runs/sweep/results.parquet").exists());
 }
 

@@ -113,6 +113,67 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<String> {
     })
 }
 
+/// The unit of each scenario key's value, as a table's column of it carries (`d`: bed
+/// diameters; `1`: dimensionless).
+pub const KEY_UNITS: [(&str, &str); 48] = [
+    ("version", "1"),
+    ("seed", "1"),
+    ("bed.diameter", "m"),
+    ("bed.density", "kg/m^3"),
+    ("bed.polydispersity", "1"),
+    ("bed.youngs_modulus", "Pa"),
+    ("bed.poisson_ratio", "1"),
+    ("bed.restitution", "1"),
+    ("bed.friction", "1"),
+    ("domain.length", "d"),
+    ("domain.width", "d"),
+    ("domain.depth", "d"),
+    ("flow.type", "1"),
+    ("flow.overburden_pressure", "Pa"),
+    ("flow.shear_rate", "1/s"),
+    ("flow.normalized_curvature", "1"),
+    ("flow.profile", "1"),
+    ("flow.exponent", "1"),
+    ("flow.length", "d"),
+    ("flow.stabilizing_coefficient", "N s/m"),
+    ("flow.gravity", "m/s^2"),
+    ("flow.angle", "deg"),
+    ("lid.mass", "kg/m^2"),
+    ("lid.damping", "Pa s/m"),
+    ("intruder.size_ratio", "1"),
+    ("intruder.density_ratio", "1"),
+    ("intruder.spring_stiffness", "N/m"),
+    ("intruder.tether_height", "1"),
+    ("intruder.count", "1"),
+    ("intruder.tether_heights", "1"),
+    ("intruder.min_separation", "d"),
+    ("time.time_step", "s"),
+    ("time.settling", "s"),
+    ("time.shear_ramp", "s"),
+    ("time.transient", "s"),
+    ("time.averaging", "s"),
+    ("time.target_error", "N"),
+    ("time.max_averaging", "s"),
+    ("sampling.intruder_interval", "s"),
+    ("sampling.profile_interval", "s"),
+    ("sampling.bin_width", "d"),
+    ("sampling.snapshot_interval", "s"),
+    ("sampling.checkpoint_interval", "s"),
+    ("engine.skin", "d"),
+    ("engine.tangential_scheme", "1"),
+    ("engine.threads", "1"),
+    ("engine.max_overlap_fraction", "1"),
+    ("engine.max_rayleigh_fraction", "1"),
+];
+
+/// The unit of the scenario key `key` ([`KEY_UNITS`]); empty for a key it does not list.
+pub fn unit_of(key: &str) -> &'static str {
+    KEY_UNITS
+        .iter()
+        .find(|(k, _)| *k == key)
+        .map_or("", |(_, unit)| unit)
+}
+
 /// Reads and resolves a scenario from TOML text a user wrote: a parser's error names the key
 /// and its line.
 pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {

@@ -263,3 +263,39 @@ fn a_huge_value_is_not_echoed_back() {
     assert!(set.len() < 1000, "{} bytes", set.len());
     assert_eq!(segforce_scenario::shortened("short"), "short");
 }
+
+/// Every key a resolved scenario writes, of each flow and profile, has its unit listed.
+#[test]
+fn every_key_of_a_resolved_scenario_has_a_unit() {
+    fn leaves(table: &toml::Table, prefix: &str, out: &mut Vec<String>) {
+        for (key, value) in table {
+            let name = if prefix.is_empty() {
+                key.clone()
+            } else {
+                format!("{prefix}.{key}")
+            };
+            match value {
+                toml::Value::Table(t) => leaves(t, &name, out),
+                _ => out.push(name),
+            }
+        }
+    }
+    for flow in [
+        "[flow]\ntype = \"controlled-velocity\"\nprofile = \"power-law\"\nexponent = 2\n",
+        "[flow]\ntype = \"controlled-velocity\"\nprofile = \"exponential\"\nlength = 5\n",
+        "[flow]\ntype = \"wall-driven\"\nangle = 30\n",
+        "[flow]\ntype = \"chute\"\n",
+        "[intruder]\ntether_heights = [0.3, 0.7]\n[time]\ntarget_error = 1e-3\n[engine]\nthreads = 2\n",
+    ] {
+        let scenario = parse(&format!("version = 1\n{flow}")).unwrap();
+        let table: toml::Table = toml::from_str(&scenario.to_toml()).unwrap();
+        let mut keys = Vec::new();
+        leaves(&table, "", &mut keys);
+        for key in keys {
+            assert!(
+                !segforce_scenario::unit_of(&key).is_empty(),
+                "{key} has no unit in KEY_UNITS"
+            );
+        }
+    }
+}

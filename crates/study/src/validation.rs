@@ -724,7 +724,7 @@ struct FrictionDeviation {
 
 fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
     let law = MuIRheology::default();
-    let cases = c.table.require("case", &c.dir)?;
+    let cases = fits::case_numbers(&c.table, &c.dir)?;
     let gravity = c.table.require("gravity_z", &c.dir)?;
     let curvature = c.table.floats("flow.normalized_curvature");
     let mut runs: Vec<i64> = cases
