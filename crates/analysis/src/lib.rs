@@ -17,6 +17,7 @@
 
 pub mod averaging;
 mod error;
+mod nullable;
 mod recorder;
 pub mod run_dir;
 pub mod statistics;
@@ -29,6 +30,7 @@ pub use recorder::{each_global_sample, each_intruder_sample, each_profile, OnDis
 pub use run_dir::{IntruderInfo, RunDir, RunInfo, SampleCounts, TargetOutcome};
 pub use statistics::{mean_estimate, MeanEstimate};
 pub use summary::{
-    analyze, pooled_series, AnalysisOptions, IntruderSummary, PooledForce, SegregationForce,
-    Summary, STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT,
+    analyze, pooled_series, read_summary, AnalysisOptions, IntruderSummary, Local, PooledForce,
+    PredictionSummary, SegregationForce, Summary, SummaryRecord, STEADY_KINETIC_ENERGY_DRIFT,
+    STEADY_LID_DRIFT, SUMMARY_SCHEMA, SUMMARY_SCHEMA_VERSION,
 };

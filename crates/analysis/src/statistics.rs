@@ -35,20 +35,27 @@ pub struct MeanEstimate {
     /// Number of samples `n`.
     pub samples: usize,
     /// Sample mean `x̄`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub mean: f64,
     /// Zhang's standard error of the mean, `sqrt(Var(x̄))`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub stderr: f64,
     /// `s/√n`, what the samples would give if they were independent.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub naive_stderr: f64,
     /// `g = 1 + 2 Σ (1 − k/n) ρ_k`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub statistical_inefficiency: f64,
     /// `n_eff = n / g`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub effective_samples: f64,
     /// `τ_int = Δt (½ + Σ ρ_k)` [s].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub correlation_time: f64,
     /// Lags `K` in the sum.
     pub lags: usize,
     /// Blocking estimate of the standard error.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub block_stderr: f64,
     /// Samples per block at the reported blocking level.
     pub block_size: usize,

@@ -9,7 +9,7 @@ use segforce_model::{
     Prediction, Verdict, JING2021, R2_FIT, VERDICT_SIGMAS,
 };
 use segforce_samplers::{field_names, GlobalSample, IntruderSample};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 use crate::averaging::{derive, TimeMean};
@@ -50,36 +50,45 @@ pub struct AnalysisOptions {
 
 /// The reported segregation force: the spring-displacement estimator when the intruder is
 /// tethered, else the mean contact force (SI units).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SegregationForce {
     /// `spring` or `contact`.
-    pub estimator: &'static str,
+    pub estimator: String,
     /// `F_seg` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub mean: f64,
     /// The standard error [N]: the larger of Zhang's and the blocking estimate, since
     /// neither has been shown to cover the spread of independent runs' means by itself.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub stderr: f64,
     /// Zhang's standard error [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub zhang_stderr: f64,
     /// Blocking standard error [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub block_stderr: f64,
     /// `s/√n` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub naive_stderr: f64,
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub effective_samples: f64,
     /// `τ_int` [s].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub correlation_time: f64,
     pub samples: usize,
     /// The intruder's weight `m_i g_z` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub weight: f64,
     /// `F_seg / (m_i g_z)`; null when `g_z = 0`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub ratio: f64,
     /// `rise`, `sink`, or `undecided` when `F_seg − m_i g_z` is within 2 standard errors
     /// of zero; `withheld` when the flow drifts through the window.
-    pub verdict: &'static str,
+    pub verdict: String,
 }
 
 /// Each estimator of `F_seg` the run gives (docs/tether.md §4).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Estimators {
     /// `k (z_i − z_0) + m_i g_z` [N]; null without a tether.
     pub spring: Option<MeanEstimate>,
@@ -88,68 +97,89 @@ pub struct Estimators {
 }
 
 /// The local flow at `z_eq`, interpolated in the averaged profile; null outside it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Local {
     /// `z_eq`, the mean intruder height over the window [m].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub z_eq: f64,
     /// `p` [Pa].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub pressure: f64,
     /// `∂p/∂z` [Pa/m].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub pressure_gradient: f64,
     /// `γ̇` [1/s].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub shear_rate: f64,
     /// `∂γ̇/∂z` [1/(m s)].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub shear_rate_gradient: f64,
     /// `τ = −σ_xz` [Pa].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub shear_stress: f64,
     /// `∂τ/∂z` [Pa/m].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub shear_stress_gradient: f64,
     /// `φ` [-].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub packing_fraction: f64,
     /// `I = γ̇ d sqrt(ρ/p)` [-].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub inertial_number: f64,
     /// `μ = τ/p` [-].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub friction: f64,
 }
 
 /// The model's two force scales at `z_eq` [N].
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ForceScales {
     /// `−(∂p/∂z) V_i`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub gravity: f64,
     /// `(p/γ̇)(∂γ̇/∂z) V_i`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub kinematic: f64,
 }
 
 /// The scaling law's prediction from the measured local flow; numbers are null where the
 /// local flow is not one the law takes (`p ≤ 0` or `γ̇ ≤ 0`).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PredictionSummary {
     /// The coefficient set (`jing2021` or a file).
     pub coefficients: String,
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub f_g: f64,
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub f_k: f64,
     /// `F_g = −f_g (∂p/∂z) V_i` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub gravity: f64,
     /// `F_k = f_k (p/γ̇)(∂γ̇/∂z) V_i` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub kinematic: f64,
     /// `F_g + F_k` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub total: f64,
     /// The model's `m_i g_z` [N] (nominal intruder mass).
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub weight: f64,
     pub ratio: Option<f64>,
     /// Rise or sink where `total − weight` is beyond 2 of `stderr` (the sign alone where
     /// the blocks give no error), else undecided.
     pub verdict: Option<Verdict>,
     /// The standard error of `total` [N], from the blocks' local values.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub stderr: f64,
     /// The measured `F_seg` less `total` [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub difference: f64,
     /// Its standard error, both errors in quadrature [N].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub difference_stderr: f64,
     /// `agrees` when `difference` is within 2 of `difference_stderr`, `differs` beyond,
     /// `unknown` without an error on either side.
-    pub agreement: &'static str,
+    pub agreement: String,
 }
 
 impl PredictionSummary {
@@ -172,21 +202,26 @@ impl PredictionSummary {
             "agrees"
         } else {
             "differs"
-        };
+        }
+        .into();
     }
 }
 
 /// The time window used [s].
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Window {
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub start: f64,
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub end: f64,
     pub snapshots: usize,
     pub intruder_samples: usize,
     /// The lid's drift over the window, the least-squares slope times its span [m]; null
     /// without a lid.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub lid_drift: f64,
     /// The kinetic energy's drift over the window, relative to its mean [-].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub kinetic_energy_drift: f64,
     /// For a run to a target error: how its window ended; absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -194,11 +229,13 @@ pub struct Window {
 }
 
 /// How the profiles were averaged.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Averaging {
     /// Bin width of the raw profiles [m].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub raw_bin_width: f64,
     /// Bin width analysed [m].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub bin_width: f64,
     /// The smoothing, in words.
     pub smoothing: String,
@@ -207,21 +244,25 @@ pub struct Averaging {
 }
 
 /// Means of the global series over the window.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GlobalMeans {
     /// [Pa]; null without a top wall.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub top_wall_pressure: f64,
     /// [Pa].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub bottom_wall_pressure: f64,
     /// [J].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub kinetic_energy: f64,
     /// The lid's mean plane above the bottom wall's plane over the window [m]; null without
     /// a lid.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub lid_height: f64,
 }
 
 /// Everything `summary.json` holds (SI units; NaN is written as null).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary {
     /// One entry per intruder, in the order of their numbers in the intruder table.
     pub intruders: Vec<IntruderSummary>,
@@ -229,6 +270,7 @@ pub struct Summary {
     pub pooled: Vec<PooledForce>,
     /// The flow depth h held through the averaging window [m] (`global.lid_height` is the
     /// lid's mean plane over it); null for a run of an older version.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub flow_depth: f64,
     pub window: Window,
     pub averaging: Averaging,
@@ -237,15 +279,17 @@ pub struct Summary {
 }
 
 /// What one intruder measured, and what the model predicts for it.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct IntruderSummary {
     /// Its number in the intruder table.
     pub intruder: u32,
     /// Its tether height `z₀ / h` [-].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub tether_height: f64,
     pub segregation_force: SegregationForce,
     pub estimators: Estimators,
     /// `z_eq` [m], as in `local`.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub z_eq: f64,
     pub local: Local,
     /// The standard error of each local value (`z_eq`'s is null: it is where they are
@@ -265,18 +309,21 @@ pub struct IntruderSummary {
 /// The intruders of one tether height taken together: the mean of their F_seg series at
 /// each sample time, whose error (Zhang's and the blocking one, the larger reported) holds
 /// whatever correlation there is between them.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PooledForce {
     /// `z₀ / h` [-].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub tether_height: f64,
     /// The intruders' numbers.
     pub intruders: Vec<u32>,
     /// Their mean `z_eq` [m].
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub z_eq: f64,
     pub segregation_force: SegregationForce,
     /// How many independent intruders the pooled error is worth, `mean_k(σ_k²) / σ²` with
     /// `σ_k` each member's error and `σ` the pooled one [-]: the member count where their
     /// forces are independent, fewer where they are correlated.
+    #[serde(deserialize_with = "crate::nullable::f64")]
     pub equivalent_intruders: f64,
 }
 
@@ -625,6 +672,59 @@ impl<'a> SummaryFile<'a> {
     }
 }
 
+/// `summary.json` as a reader takes it: what [`SummaryFile`] wrote, typed.
+#[derive(Clone, Debug)]
+pub struct SummaryRecord {
+    pub segforce_version: String,
+    pub units: BTreeMap<String, String>,
+    /// The run's resolved scenario, every key written out; null where the run has none.
+    pub scenario: serde_json::Value,
+    pub summary: Summary,
+}
+
+/// Reads the run's `summary.json`, refusing one of another schema or version, or one whose
+/// fields do not match, naming the file and the field.
+pub fn read_summary(run: &RunDir) -> Result<SummaryRecord, AnalysisError> {
+    let path = run.summary_path();
+    let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::io(&path, e))?;
+    let refuse = |why: String| AnalysisError::table(&path, why);
+    let mut value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| refuse(format!("not a run summary (JSON): {e}")))?;
+    let mut take = |key: &str| value.as_object_mut().and_then(|o| o.remove(key));
+    let (schema, version) = (take("schema"), take("schema_version"));
+    let (segforce_version, units, scenario) = (
+        take("segforce_version"),
+        take("units"),
+        take("scenario").unwrap_or_default(),
+    );
+    if schema.as_ref().and_then(|s| s.as_str()) != Some(SUMMARY_SCHEMA)
+        || version.as_ref().and_then(|v| v.as_u64()) != Some(SUMMARY_SCHEMA_VERSION.into())
+    {
+        let shown = |v: Option<serde_json::Value>| v.map_or("(none)".into(), |v| v.to_string());
+        return Err(refuse(format!(
+            "a summary of schema {} version {}, not {SUMMARY_SCHEMA} version \
+             {SUMMARY_SCHEMA_VERSION}: rerun `segforce analyze` on the run",
+            shown(schema),
+            shown(version),
+        )));
+    }
+    let typed = |e: serde_path_to_error::Error<serde_json::Error>| {
+        refuse(format!(
+            "`{}`: {}; not a summary this segforce reads: rerun `segforce analyze` on the run",
+            e.path(),
+            e.inner()
+        ))
+    };
+    Ok(SummaryRecord {
+        segforce_version: segforce_version
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default(),
+        units: serde_path_to_error::deserialize(units.unwrap_or_default()).map_err(typed)?,
+        scenario,
+        summary: serde_path_to_error::deserialize(value).map_err(typed)?,
+    })
+}
+
 /// What every intruder's analysis shares.
 struct Context<'a> {
     info: &'a RunInfo,
@@ -641,7 +741,7 @@ struct Context<'a> {
 
 /// F_seg's estimate of `series` with its conservative error, weight and verdict.
 fn segregation_force(
-    estimator: &'static str,
+    estimator: &str,
     chosen: &MeanEstimate,
     weight: f64,
     drifting: bool,
@@ -659,7 +759,7 @@ fn segregation_force(
         }
     };
     SegregationForce {
-        estimator,
+        estimator: estimator.into(),
         mean: chosen.mean,
         stderr,
         zhang_stderr: chosen.stderr,
@@ -674,7 +774,7 @@ fn segregation_force(
         } else {
             f64::NAN
         },
-        verdict,
+        verdict: verdict.into(),
     }
 }
 
@@ -974,7 +1074,7 @@ fn pooled_forces(c: &Context, intruders: &[IntruderSummary], pools: Vec<Pool>) -
         .filter_map(|pool| {
             let members = pool.members;
             let n = members.len() as f64;
-            let estimator = intruders[members[0]].segregation_force.estimator;
+            let estimator = intruders[members[0]].segregation_force.estimator.as_str();
             let series = if estimator == "spring" {
                 pool.spring
             } else {
@@ -1156,7 +1256,7 @@ fn prediction(
                 stderr: f64::NAN,
                 difference: f64::NAN,
                 difference_stderr: f64::NAN,
-                agreement: "unknown",
+                agreement: "unknown".into(),
             };
             (
                 none(info.coefficients.clone()),
@@ -1180,7 +1280,7 @@ fn summarize(coefficients: String, p: &Prediction) -> PredictionSummary {
         stderr: f64::NAN,
         difference: f64::NAN,
         difference_stderr: f64::NAN,
-        agreement: "unknown",
+        agreement: "unknown".into(),
     }
 }
 

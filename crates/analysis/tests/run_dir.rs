@@ -147,6 +147,36 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         .all(|g| g.top_wall_pressure.is_nan() && g.contacts >= 3000));
 
     let summary = analyze(&run, &AnalysisOptions::default()).unwrap();
+    // summary.json reads back to the summary written (NaN as null both ways), and one
+    // lacking a field or of another version is refused naming it.
+    let record = segforce_analysis::read_summary(&run).unwrap();
+    assert_eq!(
+        serde_json::to_value(&record.summary).unwrap(),
+        serde_json::to_value(&summary).unwrap()
+    );
+    let written = std::fs::read_to_string(run.summary_path()).unwrap();
+    let damaged = written.replacen("\"z_eq\":", "\"z_equilibrium\":", 1);
+    std::fs::write(run.summary_path(), &damaged).unwrap();
+    let error = segforce_analysis::read_summary(&run)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("summary.json") && error.contains("intruders[0]") && error.contains("z_eq"),
+        "{error}"
+    );
+    std::fs::write(
+        run.summary_path(),
+        written.replacen("\"schema_version\": 2", "\"schema_version\": 1", 1),
+    )
+    .unwrap();
+    let error = segforce_analysis::read_summary(&run)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("version 1, not segforce-summary version 2"),
+        "{error}"
+    );
+    std::fs::write(run.summary_path(), &written).unwrap();
     // The spring estimator over the steady window, computed here from the samples.
     let window: Vec<_> = recorder
         .intruder

@@ -3,53 +3,51 @@
 use crate::plan::{read_cases, CampaignError, Case, CaseState};
 use segforce_analysis::table::{Column, Table};
 use segforce_analysis::RunDir;
+use segforce_analysis::{IntruderSummary, Local, PredictionSummary};
 use segforce_run::SCENARIO_FILE;
-use serde_json::Value;
 use std::path::Path;
 
 /// The table `collect` writes in the campaign directory, as CSV and Parquet.
 pub const COLLECTED: &str = "results";
 
-/// What a row takes from an intruder's entry of `summary.json`: its path there, its column
-/// and unit.
-const FIELDS: [(&str, &str, &str); 16] = [
-    ("tether_height", "tether_height", "1"),
-    ("z_eq", "z_eq", "m"),
-    ("segregation_force.mean", "segregation_force", "N"),
-    ("segregation_force.stderr", "segregation_force_stderr", "N"),
-    ("segregation_force.weight", "weight", "N"),
-    (
-        "segregation_force.effective_samples",
-        "effective_samples",
-        "1",
-    ),
-    ("force_scales.gravity", "gravity_force_scale", "N"),
-    ("force_scales.kinematic", "kinematic_force_scale", "N"),
-    (
-        "force_scales_stderr.gravity",
-        "gravity_force_scale_stderr",
-        "N",
-    ),
-    (
-        "force_scales_stderr.kinematic",
-        "kinematic_force_scale_stderr",
-        "N",
-    ),
-    ("prediction.f_g", "f_g", "1"),
-    ("prediction.f_k", "f_k", "1"),
-    ("prediction.total", "predicted_force", "N"),
-    ("prediction.stderr", "predicted_force_stderr", "N"),
-    ("prediction_r2_fit.total", "predicted_force_r2_fit", "N"),
-    (
-        "prediction_r2_fit.stderr",
-        "predicted_force_r2_fit_stderr",
-        "N",
-    ),
-];
+/// What a row takes from an intruder's entry of `summary.json`: its column, unit and value.
+type Field = (&'static str, &'static str, fn(&IntruderSummary) -> f64);
 
-/// The one entry of [`FIELDS`] a summary may lack: the R = 2 fits' prediction, written for
-/// R = 2 intruders only.
-const OPTIONAL: &str = "prediction_r2_fit.";
+/// The R = 2 fits' prediction, written for R = 2 intruders only: NaN for the others.
+fn r2_fit(i: &IntruderSummary) -> Option<&PredictionSummary> {
+    i.prediction_r2_fit.as_ref()
+}
+
+const FIELDS: [Field; 16] = [
+    ("tether_height", "1", |i| i.tether_height),
+    ("z_eq", "m", |i| i.z_eq),
+    ("segregation_force", "N", |i| i.segregation_force.mean),
+    ("segregation_force_stderr", "N", |i| {
+        i.segregation_force.stderr
+    }),
+    ("weight", "N", |i| i.segregation_force.weight),
+    ("effective_samples", "1", |i| {
+        i.segregation_force.effective_samples
+    }),
+    ("gravity_force_scale", "N", |i| i.force_scales.gravity),
+    ("kinematic_force_scale", "N", |i| i.force_scales.kinematic),
+    ("gravity_force_scale_stderr", "N", |i| {
+        i.force_scales_stderr.gravity
+    }),
+    ("kinematic_force_scale_stderr", "N", |i| {
+        i.force_scales_stderr.kinematic
+    }),
+    ("f_g", "1", |i| i.prediction.f_g),
+    ("f_k", "1", |i| i.prediction.f_k),
+    ("predicted_force", "N", |i| i.prediction.total),
+    ("predicted_force_stderr", "N", |i| i.prediction.stderr),
+    ("predicted_force_r2_fit", "N", |i| {
+        r2_fit(i).map_or(f64::NAN, |p| p.total)
+    }),
+    ("predicted_force_r2_fit_stderr", "N", |i| {
+        r2_fit(i).map_or(f64::NAN, |p| p.stderr)
+    }),
+];
 
 /// The value case `case` gives `key`, if it sets it.
 fn value<'a>(case: &'a Case, key: &str) -> Option<&'a str> {
@@ -71,31 +69,48 @@ const RUN: [(&str, &str); 6] = [
     ("intruder_mass", "kg"),
 ];
 
-/// The local values at `z_eq` a row takes, each with its error: name and unit.
-const LOCAL: [(&str, &str); 7] = [
-    ("pressure", "Pa"),
-    ("pressure_gradient", "Pa/m"),
-    ("shear_rate", "1/s"),
-    ("shear_rate_gradient", "1/(m s)"),
-    ("packing_fraction", "1"),
-    ("inertial_number", "1"),
-    ("friction", "1"),
+/// A local value at `z_eq` of an intruder's entry.
+type LocalValue = fn(&Local) -> f64;
+
+/// The local values at `z_eq` a row takes, each with its error: name, unit and value.
+const LOCAL: [(&str, &str, LocalValue); 7] = [
+    ("pressure", "Pa", |l| l.pressure),
+    ("pressure_gradient", "Pa/m", |l| l.pressure_gradient),
+    ("shear_rate", "1/s", |l| l.shear_rate),
+    ("shear_rate_gradient", "1/(m s)", |l| l.shear_rate_gradient),
+    ("packing_fraction", "1", |l| l.packing_fraction),
+    ("inertial_number", "1", |l| l.inertial_number),
+    ("friction", "1", |l| l.friction),
 ];
+
+/// Where a column's value comes from in an intruder's entry.
+#[derive(Clone, Copy)]
+enum Source {
+    Field(fn(&IntruderSummary) -> f64),
+    /// A local value, or (`true`) its error.
+    Local(LocalValue, bool),
+}
+
+impl Source {
+    fn of(self, intruder: &IntruderSummary) -> f64 {
+        match self {
+            Source::Field(get) => get(intruder),
+            Source::Local(get, false) => get(&intruder.local),
+            Source::Local(get, true) => get(&intruder.local_stderr),
+        }
+    }
+}
 
 /// Every column a row takes from an intruder's entry: [`FIELDS`], then each of [`LOCAL`]
 /// and its error.
-fn fields() -> Vec<(String, String, &'static str)> {
-    let mut all: Vec<(String, String, &str)> = FIELDS
+fn fields() -> Vec<(String, &'static str, Source)> {
+    let mut all: Vec<(String, &str, Source)> = FIELDS
         .iter()
-        .map(|&(at, name, unit)| (at.to_string(), name.to_string(), unit))
+        .map(|&(name, unit, get)| (name.to_string(), unit, Source::Field(get)))
         .collect();
-    for (name, unit) in LOCAL {
-        all.push((format!("local.{name}"), name.to_string(), unit));
-        all.push((
-            format!("local_stderr.{name}"),
-            format!("{name}_stderr"),
-            unit,
-        ));
+    for (name, unit, get) in LOCAL {
+        all.push((name.to_string(), unit, Source::Local(get, false)));
+        all.push((format!("{name}_stderr"), unit, Source::Local(get, true)));
     }
     all
 }
@@ -138,27 +153,8 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
             left_out.push(case.name.clone());
             continue;
         }
-        let summary_path = case.dir(dir).join("summary.json");
-        let summary: Value = std::fs::read_to_string(&summary_path)
-            .map_err(|source| CampaignError::Io {
-                path: summary_path.clone(),
-                source,
-            })
-            .and_then(|t| {
-                serde_json::from_str(&t).map_err(|e| CampaignError::File {
-                    path: summary_path.clone(),
-                    reason: format!("not a run summary: {e}"),
-                })
-            })?;
-        let intruders = summary["intruders"]
-            .as_array()
-            .ok_or_else(|| CampaignError::File {
-                path: summary_path.clone(),
-                reason: "has no `intruders`: written by another segforce version; rerun \
-                         `segforce analyze` on the case"
-                    .into(),
-            })?;
         let run = RunDir::new(case.dir(dir));
+        let intruders = segforce_analysis::read_summary(&run)?.summary.intruders;
         let info = run.read_run_info()?;
         let scenario_path = run.root().join(SCENARIO_FILE);
         let flow_type = std::fs::read_to_string(&scenario_path)
@@ -196,24 +192,8 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
                     value(case, &keys[i]).map_or(f64::NAN, |v| v.parse().expect("checked numeric")),
                 );
             }
-            for (column, (at, _, _)) in fields.iter_mut().zip(&wanted) {
-                // A value that could not be computed is written as null (NaN here); a
-                // field that is not there at all means another writer, refused by name.
-                let found = at.split('.').try_fold(intruder, |v, part| v.get(part));
-                let value = match found {
-                    Some(v) => v.as_f64().unwrap_or(f64::NAN),
-                    None if at.starts_with(OPTIONAL) => f64::NAN,
-                    None => {
-                        return Err(CampaignError::File {
-                            path: summary_path.clone(),
-                            reason: format!(
-                                "has no `intruders[{k}].{at}`: not a summary this segforce \
-                                 reads; rerun `segforce analyze` on the case"
-                            ),
-                        })
-                    }
-                };
-                column.push(value);
+            for (column, (_, _, source)) in fields.iter_mut().zip(&wanted) {
+                column.push(source.of(intruder));
             }
         }
     }
@@ -241,7 +221,7 @@ pub fn collect(dir: &Path) -> Result<(usize, Vec<String>), CampaignError> {
     for (column, (name, unit)) in run_columns.into_iter().zip(RUN) {
         columns.push(Column::float(name, unit, column));
     }
-    for (column, (_, name, unit)) in fields.into_iter().zip(wanted) {
+    for (column, (name, unit, _)) in fields.into_iter().zip(wanted) {
         columns.push(Column::float(name, unit, column));
     }
     Table { columns }.write_both(dir, COLLECTED)?;

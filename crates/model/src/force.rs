@@ -2,7 +2,7 @@
 
 use std::fmt;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::coefficients::{Coefficients, GravityFactor, SizeRatioFactor};
 use crate::error::ModelError;
@@ -13,7 +13,7 @@ use crate::flow::{gravity_force_scale, Bed, Intruder, LocalConditions, LocalFlow
 pub const VERDICT_SIGMAS: f64 = 2.0;
 
 /// Whether the segregation force beats the intruder's weight.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Verdict {
     /// `F_seg > m_i g_z`: the intruder is pushed up.

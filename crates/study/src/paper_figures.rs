@@ -2,7 +2,7 @@
 //! F_seg(t)) or from a campaign's table (figs. 4b, 5b, 6a, 8, 10 and the local μ(I) against
 //! the reference curve): what `segforce plot` and `segforce validate` draw.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use plotters::style::{RGBColor, BLACK, RED};
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
@@ -389,29 +389,19 @@ pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathB
     let column = |name: &str| profiles.require(name, &profiles_path);
     let z = column("z")?;
     let in_bed = column("in_bed")?;
-    let summary: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(run.summary_path())
-            .with_context(|| format!("reading {}", run.summary_path().display()))?,
-    )
-    .with_context(|| format!("reading {}", run.summary_path().display()))?;
+    let summary = segforce_analysis::read_summary(&run)?.summary;
     // Heights marked on every panel: each intruder's z_eq, and the lid (or the free
     // surface's flow depth).
-    let mut marks: Vec<(String, f64, RGBColor)> = summary["intruders"]
-        .as_array()
-        .map(|all| {
-            all.iter()
-                .filter_map(|i| i["z_eq"].as_f64())
-                .map(|z| ("intruder z_eq".to_string(), z, RED))
-                .collect()
-        })
-        .unwrap_or_default();
-    if let Some(lid) = summary["global"]["lid_height"]
-        .as_f64()
-        .filter(|h| h.is_finite())
-    {
-        marks.push(("lid".into(), lid, GREY));
-    } else if let Some(depth) = summary["flow_depth"].as_f64() {
-        marks.push(("flow depth".into(), depth, GREY));
+    let mut marks: Vec<(String, f64, RGBColor)> = summary
+        .intruders
+        .iter()
+        .filter(|i| i.z_eq.is_finite())
+        .map(|i| ("intruder z_eq".to_string(), i.z_eq, RED))
+        .collect();
+    if summary.global.lid_height.is_finite() {
+        marks.push(("lid".into(), summary.global.lid_height, GREY));
+    } else if summary.flow_depth.is_finite() {
+        marks.push(("flow depth".into(), summary.flow_depth, GREY));
     }
     let panel = |title: &str, name: &str, unit: &str| -> Result<Figure> {
         let values = column(name)?;
@@ -461,17 +451,19 @@ pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathB
         columns: 4,
     };
     let mut written = write_panels(&out.join("profiles"), &panels, formats)?;
-    let start = summary["window"]["start"]
-        .as_f64()
-        .unwrap_or(f64::NEG_INFINITY);
-    let intruders = summary["intruders"].as_array().cloned().unwrap_or_default();
-    for entry in intruders {
-        let Some(k) = entry["intruder"].as_u64() else {
-            continue;
+    let start = summary.window.start;
+    for entry in &summary.intruders {
+        let k = u64::from(entry.intruder);
+        let inefficiency = entry
+            .estimators
+            .spring
+            .as_ref()
+            .map_or(1.0, |s| s.statistical_inefficiency);
+        let inefficiency = if inefficiency.is_finite() {
+            inefficiency
+        } else {
+            1.0
         };
-        let inefficiency = entry["estimators"]["spring"]["statistical_inefficiency"]
-            .as_f64()
-            .unwrap_or(1.0);
         if let Some(figure) = force_series(&run.csv_path("intruder"), k, start, inefficiency)? {
             written.extend(write_figure(
                 &out.join(format!("force-series-{k}")),

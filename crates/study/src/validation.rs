@@ -743,23 +743,20 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
             .with_context(|| format!("{}: no case {case}", c.dir.display()))?
             .dir(&c.dir);
         let profiles = Table::read_csv(&run.join("profiles.csv"))?;
-        let summary: Value =
-            serde_json::from_str(&std::fs::read_to_string(run.join("summary.json"))?)?;
-        let info: Value =
-            serde_json::from_str(&std::fs::read_to_string(run.join("run_info.json"))?)?;
-        let d = info["bed_diameter"]
-            .as_f64()
-            .context("run_info.json: bed_diameter")?;
-        let floor = info["bins"]["z_lo"]
-            .as_f64()
-            .context("run_info.json: bins.z_lo")?;
-        let lid = summary["global"]["lid_height"]
-            .as_f64()
-            .context("summary.json: global.lid_height")?;
-        let radius = 0.5 * d * info["size_ratio"].as_f64().unwrap_or(1.0);
-        let z_eq: Vec<f64> = summary["intruders"].as_array().map_or(Vec::new(), |a| {
-            a.iter().filter_map(|i| i["z_eq"].as_f64()).collect()
-        });
+        let run_dir = segforce_analysis::RunDir::new(&run);
+        let summary = segforce_analysis::read_summary(&run_dir)?.summary;
+        let info = run_dir.read_run_info()?;
+        let (d, floor, lid) = (info.bed_diameter, info.bins.z_lo, summary.global.lid_height);
+        if !lid.is_finite() {
+            bail!("{}: summary.json: no global.lid_height", run.display());
+        }
+        let radius = 0.5 * d * info.size_ratio;
+        let z_eq: Vec<f64> = summary
+            .intruders
+            .iter()
+            .map(|i| i.z_eq)
+            .filter(|z| z.is_finite())
+            .collect();
         let column = |name: &str| profiles.require(name, &run.join("profiles.csv"));
         let (z, mu, mu_err, i, i_err) = (
             column("z")?,
