@@ -21,6 +21,7 @@
 
 mod collect;
 mod cost;
+pub mod executor;
 pub mod fits;
 mod plan;
 pub mod slurm;

@@ -62,6 +62,17 @@ pub enum CampaignError {
     Analysis(#[from] segforce_analysis::AnalysisError),
     #[error(transparent)]
     Write(#[from] segforce_samplers::SamplerError),
+    /// A process, a signal handler: the system refused, not a file.
+    #[error("{what}: {source}")]
+    System {
+        what: &'static str,
+        source: std::io::Error,
+    },
+    /// Slurm's options, its script or `sbatch` (the message says which).
+    #[error("{0}")]
+    Slurm(String),
+    #[error(transparent)]
+    Run(#[from] segforce_run::RunError),
 }
 
 /// What the file says besides its `version`: one base scenario and its keys to vary, or

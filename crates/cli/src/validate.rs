@@ -77,7 +77,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
     validation::validate(&paths, args.quick, |name, campaign, dir| {
         let selected = args.only.is_empty() || args.only.iter().any(|o| o == name);
         if selected && args.slurm {
-            crate::campaign::submit(
+            segforce_campaign::executor::submit(
                 campaign,
                 dir,
                 &format!("segforce-validate-{name}"),
@@ -90,7 +90,7 @@ pub fn run(args: ValidateArgs) -> Result<()> {
                 campaign.cases.len(),
                 dir.display()
             );
-            crate::campaign::run_cases(campaign, dir, args.jobs)?;
+            segforce_campaign::executor::run_cases(campaign, dir, args.jobs)?;
         }
         Ok(())
     })?;
