@@ -91,6 +91,7 @@ pub fn run_case(
         .append(true)
         .open(&stderr_path)
         .map_err(io(&stderr_path))?;
+    let already = stderr.metadata().map_err(io(&stderr_path))?.len();
     // A signal meant for the run (Slurm's ahead of the limit, Ctrl-C) is passed on, and
     // this process stays to record how the run ended.
     let signalled = Arc::new(AtomicBool::new(false));
@@ -133,6 +134,28 @@ pub fn run_case(
         started.elapsed().as_secs_f64(),
     )?;
     segforce_samplers::write_atomically(&exit_path, format!("{code}\n").as_bytes())?;
+    // What the run said this time, on this process's standard error too: a Slurm task's is
+    // the job's output file, where Slurm users look.
+    if let Ok(mut file) = std::fs::File::open(&stderr_path) {
+        use std::io::{Seek, SeekFrom};
+        if file.seek(SeekFrom::Start(already)).is_ok() {
+            let _ = std::io::copy(&mut file, &mut std::io::stderr());
+        }
+    }
+    eprintln!(
+        "case `{}`: {}",
+        case.name,
+        match code {
+            0 => "done".to_string(),
+            3 => "stopped at a checkpoint: submitting (or running) the campaign again \
+                  resumes it, `segforce campaign submit` or `segforce campaign run`"
+                .to_string(),
+            _ => format!(
+                "FAILED (exit status {code}); its output is in {}",
+                stderr_path.display()
+            ),
+        }
+    );
     Ok(code)
 }
 
@@ -365,7 +388,7 @@ pub fn submit(
     std::fs::create_dir_all(&slurm_dir).map_err(io(&slurm_dir))?;
     let (queue, _) = slurm::task_states(&slurm::submissions(dir)?);
     let mut cases = Vec::new();
-    let (mut done, mut held) = (0, 0);
+    let (mut done, mut held, mut resumed, mut again) = (0, 0, 0, 0);
     for case in &campaign.cases {
         let state = case.state(dir);
         if state == CaseState::Done {
@@ -373,6 +396,8 @@ pub fn submit(
         } else if state == CaseState::Running || queue.contains_key(&case.name) {
             held += 1;
         } else {
+            resumed += usize::from(state == CaseState::Resumable);
+            again += usize::from(state == CaseState::Failed);
             cases.push(case.name.clone());
         }
     }
@@ -411,8 +436,9 @@ pub fn submit(
         },
     )?;
     println!(
-        "submitted job array {job}: {} case(s) ({done} done, {held} queued or running \
-         before); `segforce campaign status {}` follows them",
+        "submitted job array {job}: {} case(s), {resumed} of them resuming from their \
+         checkpoints and {again} that failed before run again ({done} done, {held} queued or \
+         running before); `segforce campaign status {}` follows them",
         cases.len(),
         dir.display()
     );

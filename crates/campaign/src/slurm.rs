@@ -21,6 +21,10 @@ pub struct JobOptions {
     pub time: Option<String>,
     pub cpus_per_task: usize,
     pub account: Option<String>,
+    /// The quality of service, memory per node (`4G`) and node features a site asks for.
+    pub qos: Option<String>,
+    pub mem: Option<String>,
+    pub constraint: Option<String>,
     /// How long before the time limit a case writes its checkpoint and stops [s]; `None`:
     /// a tenth of the limit, at most 5 minutes.
     pub stop_before: Option<f64>,
@@ -30,20 +34,28 @@ impl JobOptions {
     /// Refuses what a job script cannot carry or Slurm cannot take, before anything is
     /// written.
     pub fn check(&self) -> Result<(), String> {
-        for (flag, value) in [
-            ("time", &self.time),
-            ("partition", &self.partition),
-            ("account", &self.account),
-        ] {
-            if let Some(value) = value {
-                if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c == '#') {
-                    return Err(format!(
-                        "--{flag} `{value}`: not a Slurm value (no spaces or #)"
-                    ));
-                }
+        for (flag, value) in self.site_options() {
+            if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c == '#') {
+                return Err(format!(
+                    "--{flag} `{value}`: not a Slurm value (no spaces or #)"
+                ));
             }
         }
         self.max_wall_time().map(|_| ())
+    }
+
+    /// The options given that go into the script's `#SBATCH` lines as they are.
+    fn site_options(&self) -> impl Iterator<Item = (&'static str, &String)> {
+        [
+            ("time", &self.time),
+            ("partition", &self.partition),
+            ("account", &self.account),
+            ("qos", &self.qos),
+            ("mem", &self.mem),
+            ("constraint", &self.constraint),
+        ]
+        .into_iter()
+        .filter_map(|(flag, value)| value.as_ref().map(|v| (flag, v)))
     }
 
     /// The wall time a case may run, from the time limit: `None` without one (Slurm's
@@ -125,19 +137,8 @@ pub fn job_script(
             campaign_dir.join(SLURM_FILES).join("%A_%a.out").display()
         ),
     ];
-    for (flag, value) in [
-        ("time", &options.time),
-        ("partition", &options.partition),
-        ("account", &options.account),
-    ] {
-        if let Some(value) = value {
-            if value.is_empty() || value.chars().any(|c| c.is_whitespace() || c == '#') {
-                return Err(format!(
-                    "--{flag} `{value}`: not a Slurm value (no spaces or #)"
-                ));
-            }
-            header.push(format!("--{flag}={value}"));
-        }
+    for (flag, value) in options.site_options() {
+        header.push(format!("--{flag}={value}"));
     }
     let mut script = String::from("#!/bin/bash\n");
     for line in header {
@@ -350,6 +351,9 @@ mod tests {
             time: Some("1:00:00".into()),
             cpus_per_task: 4,
             account: Some("grains".into()),
+            qos: Some("long".into()),
+            mem: Some("4G".into()),
+            constraint: Some("avx512".into()),
             stop_before: None,
         };
         let script = job_script(
@@ -367,6 +371,9 @@ mod tests {
             "#SBATCH --time=1:00:00\n",
             "#SBATCH --partition=short\n",
             "#SBATCH --account=grains\n",
+            "#SBATCH --qos=long\n",
+            "#SBATCH --mem=4G\n",
+            "#SBATCH --constraint=avx512\n",
             "#SBATCH --output=/scratch/it's/fig4/slurm/%A_%a.out\n",
             "exec '/opt/segforce' campaign case '/scratch/it'\\''s/fig4' --list \
              '/scratch/it'\\''s/fig4/slurm/array-1.cases' --index \"$SLURM_ARRAY_TASK_ID\" \

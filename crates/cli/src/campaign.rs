@@ -97,6 +97,15 @@ pub(crate) struct SlurmArgs {
     /// The account to charge [default: yours].
     #[arg(long)]
     account: Option<String>,
+    /// The quality of service to run under (`sbatch --qos`).
+    #[arg(long)]
+    qos: Option<String>,
+    /// Memory per node, as sbatch takes it (`4G`, `--mem`).
+    #[arg(long)]
+    mem: Option<String>,
+    /// Node features the cases need (`sbatch --constraint`).
+    #[arg(long)]
+    constraint: Option<String>,
     /// Seconds before the time limit at which a case stops [default: a tenth of the
     /// limit, at most 300].
     #[arg(long, value_name = "SECONDS", value_parser = crate::run::positive_seconds)]
@@ -111,6 +120,9 @@ impl SlurmArgs {
             (self.time.is_some(), "--time"),
             (self.cpus_per_task != 1, "--cpus-per-task"),
             (self.account.is_some(), "--account"),
+            (self.qos.is_some(), "--qos"),
+            (self.mem.is_some(), "--mem"),
+            (self.constraint.is_some(), "--constraint"),
             (self.stop_before.is_some(), "--stop-before"),
         ]
         .into_iter()
@@ -123,6 +135,9 @@ impl SlurmArgs {
             time: self.time.clone(),
             cpus_per_task: self.cpus_per_task,
             account: self.account.clone(),
+            qos: self.qos.clone(),
+            mem: self.mem.clone(),
+            constraint: self.constraint.clone(),
             stop_before: self.stop_before,
         }
     }

@@ -501,9 +501,26 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
         status.contains("stopped"),
         "no case stopped at its limit: {status}"
     );
+    // Each task's output file holds its run's output and how the case ended.
+    let outputs: String = std::fs::read_dir(here.join("slurm/slurm"))
+        .unwrap()
+        .filter_map(Result::ok)
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".out"))
+        .map(|e| std::fs::read_to_string(e.path()).unwrap())
+        .collect();
+    assert!(
+        outputs.contains("stopped at a checkpoint: submitting")
+            && outputs.contains("segforce campaign submit"),
+        "{outputs}"
+    );
     let out = segforce(here, &["campaign", "submit", SMOKE, "-o", "slurm"]);
     let text = ok(&out);
-    assert!(text.contains("submitted job array"), "{text}");
+    assert!(
+        text.contains("submitted job array")
+            && text.contains("of them resuming from their checkpoints")
+            && !text.contains(" 0 of them resuming"),
+        "{text}"
+    );
     let status = settled(here, "slurm");
     assert!(status.contains("6 cases: 6 done"), "{status}");
     // Nothing left: a third submit submits nothing.
