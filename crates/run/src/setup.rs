@@ -359,16 +359,18 @@ pub fn check_loads(scenario: &Scenario) -> Result<(), RunError> {
             );
         }
         let period = 2.0 * std::f64::consts::PI * (mass / k).sqrt();
-        if period > scenario.time.averaging {
+        // The tether acts from the shear's start: the transient and the window together.
+        let sheared = scenario.time.transient + scenario.time.averaging;
+        if period > sheared {
             return refuse(
                 key,
                 value,
                 format!(
                     "the tether's period 2π sqrt(m_i/k) = {period:.3e} s (k = {k:e} N/m) is \
-                     longer than the averaging window ({} s): the intruder would not settle on \
-                     its mean force within it (a spring of at least {:.3e} N/m)",
-                    scenario.time.averaging,
-                    mass * (2.0 * std::f64::consts::PI / scenario.time.averaging).powi(2)
+                     longer than the transient and the averaging window together ({sheared} \
+                     s): the intruder would not settle on its mean force (a spring of at least \
+                     {:.3e} N/m)",
+                    mass * (2.0 * std::f64::consts::PI / sheared).powi(2)
                 ),
             );
         }
