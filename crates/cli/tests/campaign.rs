@@ -319,7 +319,6 @@ fn fit_and_plot(here: &Path, dir: &str) {
         "fig4b-kinematic",
         "fig5b-gravity",
         "fig6a-predicted",
-        "fig8-size-ratio",
         "fig10-rise-sink",
         "mu-of-i",
     ] {
@@ -331,6 +330,10 @@ fn fit_and_plot(here: &Path, dir: &str) {
             png.len()
         );
     }
+    assert!(
+        !figures.join("fig8-size-ratio.png").exists(),
+        "a fig. 8 drawn from one size ratio"
+    );
     let table = std::fs::read_to_string(here.join(dir).join("results.csv")).unwrap();
     let mut lines = table.lines();
     let header: Vec<&str> = lines.next().unwrap().split(',').collect();

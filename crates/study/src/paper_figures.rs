@@ -309,13 +309,16 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
 }
 
 /// Fig. 8: f_g and f_k of each size ratio with the fitted forms and the paper's.
+/// Size ratios a table needs before its fig. 8 is drawn: fewer show no dependence on R.
+pub const FIG8_SIZE_RATIOS: usize = 5;
+
 fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
     let combined: Vec<_> = fits
         .size_ratios
         .iter()
         .filter_map(|s| s.combined.as_ref().map(|c| (s.size_ratio, c)))
         .collect();
-    if combined.is_empty() {
+    if combined.len() < FIG8_SIZE_RATIOS {
         return None;
     }
     let paper = Coefficients::jing2021();
