@@ -323,6 +323,22 @@ fn status(dir: &Path) -> Result<bool> {
     }
     let summary: Vec<String> = counts.iter().map(|(s, n)| format!("{n} {s}")).collect();
     println!("{} cases: {}", cases.len(), summary.join(", "));
+    let left = ["stopped", "failed", "not started"]
+        .iter()
+        .filter_map(|s| counts.get(s))
+        .sum::<usize>();
+    if left > 0 {
+        // The campaign file is not in the directory: name it as the user would.
+        let again = if submissions.is_empty() {
+            "segforce campaign run FILE -o DIR"
+        } else {
+            "segforce campaign submit FILE -o DIR"
+        };
+        println!(
+            "{left} case(s) stopped, failed or not started: `{again}` with this campaign's \
+             file and directory runs them, resuming each stopped one from its checkpoint"
+        );
+    }
     if !submissions.is_empty() && finished.is_none() {
         println!("(sacct: this cluster keeps no accounting; states are from squeue and the run directories)");
     }

@@ -501,7 +501,7 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
     );
     let status = settled(here, "slurm");
     assert!(
-        status.contains("stopped"),
+        status.lines().any(|l| l.starts_with("stopped ")),
         "no case stopped at its limit: {status}"
     );
     // Each task's output file holds its run's output and how the case ended.
@@ -515,6 +515,10 @@ fn the_same_campaign_on_slurm_stops_at_its_time_limit_resumes_and_ends_with_the_
         outputs.contains("stopped at a checkpoint: submitting")
             && outputs.contains("segforce campaign submit"),
         "{outputs}"
+    );
+    assert!(
+        status.contains("`segforce campaign submit FILE -o DIR` with this campaign's file"),
+        "{status}"
     );
     let out = segforce(here, &["campaign", "submit", SMOKE, "-o", "slurm"]);
     let text = ok(&out);
