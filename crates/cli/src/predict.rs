@@ -12,8 +12,8 @@ use std::path::{Path, PathBuf};
 use anyhow::{bail, ensure, Context, Result};
 use clap::{Args, ValueEnum};
 use segforce_model::{
-    parse_toml, predict, rise_sink_transitions, Bed, Coefficients, Intruder, LocalConditions,
-    LocalFlow, LocalFlowErrors, PaperFlow, Prediction, JING2021,
+    built_in_set_text, parse_toml, predict, rise_sink_transitions, Bed, Coefficients, Intruder,
+    LocalConditions, LocalFlow, LocalFlowErrors, PaperFlow, Prediction, BUILT_IN_SETS, JING2021,
 };
 use serde::Deserialize;
 use serde_json::json;
@@ -42,10 +42,15 @@ pub struct PredictArgs {
     #[arg(long, value_enum)]
     example: Option<Example>,
 
-    /// TOML file with your own f_g/f_k coefficients, in the format of
-    /// crates/model/coefficients/jing2021.toml [default: the paper's set, jing2021]
-    #[arg(long, value_name = "FILE.toml")]
+    /// The f_g/f_k coefficients: a built-in set's name (jing2021, the paper's) or a TOML file
+    /// of your own in the format `--print-coefficients` shows [default: jing2021]
+    #[arg(long, value_name = "NAME|FILE.toml")]
     coefficients: Option<PathBuf>,
+
+    /// Print the built-in coefficient set (`--coefficients NAME`, default jing2021) as TOML,
+    /// to copy into a set of your own, and stop.
+    #[arg(long)]
+    print_coefficients: bool,
 
     /// Print JSON (SI units) instead of a table.
     #[arg(long)]
@@ -273,8 +278,28 @@ pub fn run(args: PredictArgs) -> Result<()> {
     if args.plot.is_some() && args.sweep_r.is_none() {
         bail!("--plot draws a sweep: give --sweep-r MIN:MAX:STEP instead of --size-ratio");
     }
+    if args.print_coefficients {
+        let name = args
+            .coefficients
+            .as_deref()
+            .map_or(JING2021.into(), Path::to_string_lossy);
+        Coefficients::built_in(&name)?;
+        print!("{}", built_in_set_text(&name).unwrap_or_default());
+        return Ok(());
+    }
     let (coefficients, coefficients_name) = match &args.coefficients {
-        Some(path) => (read_coefficients(path)?, path.display().to_string()),
+        Some(path) => match path.to_str().and_then(built_in_set_text) {
+            Some(_) => {
+                let name = path.display().to_string();
+                (Coefficients::built_in(&name)?, name)
+            }
+            None if !path.exists() => bail!(
+                "--coefficients {}: neither a built-in set ({}) nor a file",
+                path.display(),
+                BUILT_IN_SETS.map(|(name, _)| name).join(", ")
+            ),
+            None => (read_coefficients(path)?, path.display().to_string()),
+        },
         None => (Coefficients::jing2021(), JING2021.to_owned()),
     };
     let base = match (&args.input, args.example) {

@@ -378,6 +378,34 @@ fn user_coefficients_change_the_answer() {
     );
 }
 
+/// A built-in set goes by its name, prints as the TOML a set of one's own copies (and that
+/// copy gives the same answer), and a name that is neither a set nor a file is refused.
+#[test]
+fn a_built_in_set_goes_by_name_and_prints_as_a_file_to_copy() {
+    let chute = ["--example", "chute-24deg", "--size-ratio", "3", "--json"];
+    let by_name = stdout(&segforce(
+        &[&chute[..], &["--coefficients", "jing2021"]].concat(),
+    ));
+    let default = stdout(&segforce(&chute));
+    let copied = scratch("jing2021-copy.toml");
+    std::fs::write(&copied, stdout(&segforce(&["--print-coefficients"]))).unwrap();
+    let from_copy = stdout(&segforce(
+        &[&chute[..], &["--coefficients", copied.to_str().unwrap()]].concat(),
+    ));
+    let force = |text: &str| -> f64 {
+        serde_json::from_str::<serde_json::Value>(text).unwrap()["total"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(force(&by_name), force(&default));
+    assert_eq!(force(&from_copy), force(&default));
+    let stderr = rejected(&["--size-ratio", "2", "--coefficients", "jing2020"]);
+    assert!(
+        stderr.contains("jing2020: neither a built-in set (jing2021) nor a file"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn unknown_key_in_an_input_file_is_named() {
     let path = scratch("typo.toml");

@@ -180,12 +180,35 @@ pub struct Coefficients {
 /// The name under which the paper's set is known in output.
 pub const JING2021: &str = "jing2021";
 
+/// The coefficient sets segforce carries, by name, as the TOML text a user's own set copies.
+pub const BUILT_IN_SETS: [(&str, &str); 1] =
+    [(JING2021, include_str!("../coefficients/jing2021.toml"))];
+
+/// The TOML text of the built-in set `name`, if there is one.
+pub fn built_in_set_text(name: &str) -> Option<&'static str> {
+    BUILT_IN_SETS
+        .iter()
+        .find(|(known, _)| *known == name)
+        .map(|(_, text)| *text)
+}
+
 impl Coefficients {
     /// The set printed in the paper: `R1g=0.92, R2g=2.94, c1g=1.43, c2g=3.55` and
     /// `fk_inf=0.19, R1k=0.59, R2k=5.48, c2k=3.63`.
     pub fn jing2021() -> Self {
-        Self::from_toml_str(include_str!("../coefficients/jing2021.toml"))
-            .expect("the bundled jing2021 coefficient file is valid (checked by a test)")
+        Self::built_in(JING2021).expect("the bundled jing2021 coefficient file is valid")
+    }
+
+    /// The built-in set `name` ([`BUILT_IN_SETS`]); another name is an error listing them.
+    pub fn built_in(name: &str) -> Result<Self, ModelError> {
+        let text = built_in_set_text(name).ok_or_else(|| {
+            let names: Vec<&str> = BUILT_IN_SETS.iter().map(|(known, _)| *known).collect();
+            ModelError::Toml(format!(
+                "no built-in coefficient set {name:?}: segforce has {}",
+                names.join(", ")
+            ))
+        })?;
+        Self::from_toml_str(text)
     }
 
     /// Reads a set from TOML text and validates it (length scales `R1`, `R2` > 0, every value
@@ -229,6 +252,18 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn every_built_in_set_reads_and_another_name_is_refused_naming_them() {
+        for (name, _) in BUILT_IN_SETS {
+            Coefficients::built_in(name).unwrap();
+        }
+        let refused = Coefficients::built_in("jing2020").unwrap_err().to_string();
+        assert_eq!(
+            refused,
+            "no built-in coefficient set \"jing2020\": segforce has jing2021"
+        );
     }
 
     #[test]

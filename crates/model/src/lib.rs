@@ -29,7 +29,8 @@ pub mod rheology;
 pub mod rise_sink;
 
 pub use coefficients::{
-    Coefficients, GravityFactor, KinematicFactor, SizeRatioFactor, JING2021, R2_FIT,
+    built_in_set_text, Coefficients, GravityFactor, KinematicFactor, SizeRatioFactor,
+    BUILT_IN_SETS, JING2021, R2_FIT,
 };
 pub use error::{parse_toml, ModelError};
 pub use flow::{Bed, Intruder, LocalConditions, LocalFlow, LocalFlowErrors};

@@ -7,7 +7,8 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::{Duration, Instant};
+use std::sync::{mpsc, Mutex};
+use std::time::Duration;
 
 use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
@@ -17,7 +18,7 @@ use segforce_model::rheology::MuIRheology;
 use segforce_model::{
     Bed, Coefficients, Intruder, LocalConditions, LocalFlow, LocalFlowErrors, SizeRatioFactor,
 };
-use segforce_run::{Limits, Outcome, Progress, RunControl};
+use segforce_run::{Limits, Outcome, Progress, RunControl, RunError};
 
 /// The least wall-clock time between two calls of a run's progress callback: each takes
 /// the GIL from Python's threads.
@@ -30,11 +31,21 @@ fn value_error(e: impl std::fmt::Display) -> PyErr {
 }
 
 /// The paper's coefficient set, or a user's from TOML text (the format of
-/// `crates/model/coefficients/jing2021.toml`).
+/// [`coefficient_sets`]'s).
 fn coefficients(toml_text: Option<&str>) -> PyResult<Coefficients> {
     toml_text.map_or(Ok(Coefficients::jing2021()), |text| {
         Coefficients::from_toml_str(text).map_err(value_error)
     })
+}
+
+/// The built-in coefficient sets as `{name: TOML text}`.
+#[pyfunction]
+fn coefficient_sets(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
+    let sets = PyDict::new(py);
+    for (name, text) in segforce_model::BUILT_IN_SETS {
+        sets.set_item(name, text)?;
+    }
+    Ok(sets)
 }
 
 /// `(f_g(R), f_k(R))` for each size ratio `R = d_i/d` (paper eqs. 3.4–3.5).
@@ -194,7 +205,8 @@ fn scenario_text(text: &str, json: bool) -> PyResult<String> {
 /// Runs a scenario into `output` (a fresh directory), or continues the run in `resume`;
 /// returns the run directory and whether the run finished (else it stopped, resumable,
 /// with a checkpoint). `progress(step, end_step, time, phase)` is called about five times a
-/// second. Ctrl-C checkpoints and stops the run, then raises `KeyboardInterrupt`.
+/// second. Ctrl-C checkpoints and stops the run within a fraction of a second, then
+/// raises `KeyboardInterrupt`.
 #[pyfunction]
 #[pyo3(signature = (scenario=None, json=false, output=None, resume=None, quick=false, threads=None, progress=None))]
 #[allow(clippy::too_many_arguments)]
@@ -240,49 +252,85 @@ fn run(
         .num_threads(threads.clamp(1, cores))
         .build()
         .map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+    // The run goes on a thread of its own while this (Python's main) thread waits for it a
+    // fraction of a second at a time: only the main thread sees Ctrl-C (`check_signals`),
+    // and the progress callback is Python code, called here too.
     let interrupt = AtomicBool::new(false);
-    let mut callback_error: Option<PyErr> = None;
-    let mut last_call: Option<Instant> = None;
-    let mut on_progress = |p: Progress| {
-        if last_call.is_some_and(|t| t.elapsed() < PROGRESS_EVERY) {
-            return;
-        }
-        last_call = Some(Instant::now());
-        Python::attach(|py| {
-            let called = py.check_signals().and_then(|()| match &progress {
-                Some(f) => f.call1(py, (p.step, p.end_step, p.time, p.phase)).map(drop),
-                None => Ok(()),
+    let latest: Mutex<Option<(u64, u64, f64, String)>> = Mutex::new(None);
+    let mut python_error: Option<PyErr> = None;
+    let outcome = std::thread::scope(|scope| {
+        let (done, mut finished) = mpsc::channel();
+        let (system, state, interrupt, latest) = (&mut system, &mut state, &interrupt, &latest);
+        let (scenario, run_dir) = (&scenario, &run_dir);
+        scope.spawn(move || {
+            let mut on_progress = |p: Progress| {
+                if let Ok(mut latest) = latest.lock() {
+                    *latest = Some((p.step, p.end_step, p.time, p.phase.to_string()));
+                }
+            };
+            let outcome = pool.install(|| {
+                segforce_run::run(
+                    scenario,
+                    run_dir,
+                    system,
+                    state,
+                    RunControl {
+                        interrupt,
+                        stop_at_step: None,
+                        deadline: None,
+                        progress: &mut on_progress,
+                    },
+                )
+            });
+            // The receiver waits until this arrives, so sending cannot fail.
+            let _ = done.send(outcome);
+        });
+        loop {
+            // The receiver goes to the detached wait and comes back: it is not `Sync`.
+            let (receiver, received) = py.detach(move || {
+                let received = finished.recv_timeout(PROGRESS_EVERY);
+                (finished, received)
+            });
+            finished = receiver;
+            match received {
+                Ok(outcome) => return outcome,
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Disconnected) => {
+                    return Err(RunError::Invalid(
+                        "the run's thread ended without a result".into(),
+                    ))
+                }
+            }
+            if python_error.is_some() {
+                continue;
+            }
+            let shown = latest.lock().ok().and_then(|mut l| l.take());
+            let called = py.check_signals().and_then(|()| match (&progress, shown) {
+                (Some(f), Some((step, end_step, time, phase))) => {
+                    f.call1(py, (step, end_step, time, phase)).map(drop)
+                }
+                _ => Ok(()),
             });
             if let Err(e) = called {
-                callback_error.get_or_insert(e);
+                python_error = Some(e);
                 interrupt.store(true, Ordering::Relaxed);
             }
-        });
-    };
-    let outcome = py.detach(|| {
-        pool.install(|| {
-            segforce_run::run(
-                &scenario,
-                &run_dir,
-                &mut system,
-                &mut state,
-                RunControl {
-                    interrupt: &interrupt,
-                    stop_at_step: None,
-                    deadline: None,
-                    progress: &mut on_progress,
-                },
-            )
-        })
+        }
     });
     let root = run_dir.root().to_path_buf();
     let outcome = outcome.map_err(|e| failed(&e, &root))?;
-    if let Some(e) = callback_error {
+    if let Some(e) = python_error {
         if e.is_instance_of::<PyKeyboardInterrupt>(py) {
-            return Err(PyKeyboardInterrupt::new_err(format!(
-                "stopped with a checkpoint in {}; segforce.run(resume=...) continues it",
-                root.display()
-            )));
+            return Err(PyKeyboardInterrupt::new_err(match outcome {
+                Outcome::Finished(_) => format!(
+                    "the run had finished in {}; segforce.read_run reads it",
+                    root.display()
+                ),
+                Outcome::Stopped { .. } => format!(
+                    "stopped with a checkpoint in {}; segforce.run(resume=...) continues it",
+                    root.display()
+                ),
+            }));
         }
         return Err(e);
     }
@@ -293,6 +341,7 @@ fn run(
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("PREDICT_INPUTS", PREDICT_INPUTS.to_vec())?;
+    m.add_function(wrap_pyfunction!(coefficient_sets, m)?)?;
     m.add_function(wrap_pyfunction!(factors, m)?)?;
     m.add_function(wrap_pyfunction!(friction, m)?)?;
     m.add_function(wrap_pyfunction!(predict, m)?)?;

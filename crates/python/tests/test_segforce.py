@@ -4,8 +4,8 @@ environment (scripts/test-python), never against the source tree."""
 import json
 import math
 import os
-import re
 import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -144,6 +144,8 @@ def test_pandas_and_polars_read_a_run_alike(finished):
         assert list(run.table(name).columns) == list(polars_run.table(name).columns)
         np.testing.assert_array_equal(run.table(name)["time" if name != "profiles" else "z"],
                                       polars_run.table(name)["time" if name != "profiles" else "z"])
+        assert run.table(name).attrs["units"] == polars_run.table(name).attrs["units"]
+        assert run.table(name).attrs["units"] == run.units[name] != {}
     with pytest.raises(ValueError, match="backend"):
         segforce.read_run(run.path, backend="excel")
 
@@ -189,15 +191,72 @@ def test_a_run_stopped_by_its_callback_resumes_to_the_same_result(finished, tmp_
             == json.loads((run.path / "summary.json").read_text())["intruders"])
 
 
-def test_the_readmes_python_session_runs(finished, tmp_path, monkeypatch):
-    """The five lines of the README's Python section, on this run, draw their figure."""
-    readme = (Path(__file__).parents[3] / "README.md").read_text(encoding="utf-8")
-    session = re.search(r"## Python\n.*?```python\n(.*?)```", readme, re.S).group(1)
-    assert len(session.strip().splitlines()) == 5
+CTRL_C_CHILD = """
+import json, sys, segforce
+def first_call(step, end_step, time, phase):
+    print("running", flush=True)
+try:
+    segforce.run(json.loads(sys.argv[1]), sys.argv[2], quick=True, progress=first_call)
+except KeyboardInterrupt as e:
+    print("KeyboardInterrupt:", e, flush=True)
+"""
+
+
+def test_ctrl_c_stops_a_run_within_seconds_and_the_resume_finishes_it(finished, tmp_path):
+    """SIGINT to a Python process inside segforce.run, as Ctrl-C at a prompt sends it."""
+    import signal
+    import time
+
+    run, _ = finished
+    child = subprocess.Popen(
+        [sys.executable, "-c", CTRL_C_CHILD, json.dumps(SCENARIO), str(tmp_path / "stopped")],
+        stdout=subprocess.PIPE, text=True)
+    assert child.stdout.readline().strip() == "running"
+    child.send_signal(signal.SIGINT)
+    sent = time.monotonic()
+    out, _ = child.communicate(timeout=60)
+    took = time.monotonic() - sent
+    assert took < 3.0, f"{took:.1f} s from SIGINT to the end of the process"
+    assert "KeyboardInterrupt: stopped with a checkpoint in" in out, out
+    assert (tmp_path / "stopped" / "checkpoint.bin").exists()
+    assert not (tmp_path / "stopped" / "summary.json").exists()
+    resumed = segforce.run(resume=tmp_path / "stopped", progress=False)
+    np.testing.assert_array_equal(resumed.intruder["segregation_force"],
+                                  run.intruder["segregation_force"])
+
+
+def test_every_docstring_example_runs(finished, tmp_path, monkeypatch):
+    """The examples in the package's docstrings, as doctests, in a scratch directory."""
+    import doctest
+    import importlib
+
     run, _ = finished
     monkeypatch.chdir(tmp_path)
-    exec(session.replace('"runs/default"', repr(str(run.path))), {})
-    assert (tmp_path / "shear-rate.png").stat().st_size > 10_000
+    attempted = 0
+    for name in ("segforce", "segforce._law", "segforce._tables", "segforce._run"):
+        result = doctest.testmod(
+            importlib.import_module(name),
+            extraglobs={"segforce": segforce, "finished_run": str(run.path)},
+            optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+        assert result.failed == 0, f"{name}: {result.failed} examples failed (above)"
+        attempted += result.attempted
+    assert attempted >= 12
+
+
+def test_every_public_name_has_a_docstring():
+    for name in segforce.__all__:
+        assert getattr(segforce, name).__doc__, name
+    for name in ("table", "units", "profiles", "intruder", "global_", "profiles_raw",
+                 "scenario"):
+        assert getattr(segforce.Run, name).__doc__, f"Run.{name}"
+
+
+def test_built_in_coefficient_sets_go_by_name(tmp_path):
+    text = segforce.coefficient_sets()["jing2021"]
+    (tmp_path / "copy.toml").write_text(text)
+    r = np.array([0.5, 2.0, 5.0])
+    np.testing.assert_array_equal(segforce.f_k(r, "jing2021"), segforce.f_k(r))
+    np.testing.assert_array_equal(segforce.f_g(r, tmp_path / "copy.toml"), segforce.f_g(r))
 
 
 def test_a_campaign_table_reads_with_its_units(tmp_path):
@@ -207,6 +266,8 @@ def test_a_campaign_table_reads_with_its_units(tmp_path):
     table = segforce.read_table(tmp_path)
     assert table["segregation_force"].tolist() == [0.013]
     assert table.attrs["units"]["segregation_force"] == "N"
-    assert segforce.read_table(tmp_path / "results.csv", backend="polars").shape == (1, 3)
+    table = segforce.read_table(tmp_path / "results.csv", backend="polars")
+    assert table.shape == (1, 3)
+    assert table.attrs["units"]["segregation_force"] == "N"
     with pytest.raises(FileNotFoundError, match="campaign collect"):
         segforce.read_table(tmp_path / "missing")

@@ -3,21 +3,26 @@
 runs of a scenario.
 
     >>> import segforce
-    >>> segforce.f_g([1.5, 2.0, 3.0])            # eq. (3.4)
-    >>> run = segforce.run({"version": 1, "flow": {"kind": "controlled_velocity"}}, "runs/a")
-    >>> run.profiles.plot(x="shear_rate", y="z")
+    >>> segforce.f_g([1.5, 2.0, 3.0]).round(3)            # eq. (3.4)
+    array([2.254, 2.343, 2.155])
+    >>> run = segforce.run({"version": 1, "flow": {"type": "controlled-velocity"}},
+    ...                    "runs/a", quick=True, progress=False)
+    >>> run.intruder.attrs["units"]["segregation_force"]
+    'N'
+    >>> ax = run.profiles.plot(x="shear_rate", y="z")      # needs matplotlib
 
 SI units throughout (m, kg, s, N, Pa); every table's units are in ``Run.units`` and
 ``NAME.units.csv`` beside it.
 """
 
 from ._native import __version__
-from ._law import f_g, f_k, friction, predict
+from ._law import coefficient_sets, f_g, f_k, friction, predict
 from ._tables import Run, read_run, read_table
 from ._run import run
 
 __all__ = [
     "__version__",
+    "coefficient_sets",
     "f_g",
     "f_k",
     "friction",

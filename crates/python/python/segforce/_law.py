@@ -12,10 +12,26 @@ MU_S, MU_2, I_0 = 0.36, 0.94, 0.8
 BED_DIAMETER, BED_DENSITY = 0.005, 2500.0
 
 
+def coefficient_sets():
+    """The coefficient sets segforce carries, ``{name: TOML text}``: ``jing2021`` is the
+    paper's eqs. (3.4)-(3.5). A set of one's own copies that text with other numbers.
+
+    >>> print(segforce.coefficient_sets()["jing2021"])  # doctest: +ELLIPSIS
+    # Size-ratio factors of the segregation-force scaling law, ...
+    [f_g]
+    c1 = 1.43
+    ...
+    """
+    return _native.coefficient_sets()
+
+
 def _coefficients(coefficients):
-    """TOML text of a coefficient set: None (the paper's), a path, or the text itself."""
+    """TOML text of a coefficient set: None (the paper's), a built-in set's name, a path, or
+    the text itself."""
     if coefficients is None:
         return None
+    if isinstance(coefficients, str) and coefficients in _native.coefficient_sets():
+        return _native.coefficient_sets()[coefficients]
     if isinstance(coefficients, os.PathLike) or (
         isinstance(coefficients, str) and "\n" not in coefficients
     ):
@@ -36,23 +52,37 @@ def _shaped(values, shape):
 
 
 def f_g(size_ratio, coefficients=None):
-    """The gravity factor f_g(R) of eq. (3.4) for R = d_i/d (dimensionless).
+    """The gravity factor f_g(R) of eq. (3.4) for R = d_i/d (dimensionless), broadcast over
+    arrays as NumPy's operators are.
 
-    ``coefficients``: None for the paper's set, or a TOML file (or its text) in the format
-    of ``crates/model/coefficients/jing2021.toml``.
+    ``coefficients``: None or "jing2021" for the paper's set, another name of
+    :func:`coefficient_sets`, or a TOML file (or its text) in the format those sets show.
+
+    >>> segforce.f_g([1.0, 2.0, 4.0]).round(3)
+    array([1.826, 2.343, 1.875])
     """
     (r,), shape = _flat(size_ratio)
     return _shaped(_native.factors(r, _coefficients(coefficients))[0], shape)
 
 
 def f_k(size_ratio, coefficients=None):
-    """The kinematic factor f_k(R) of eq. (3.5) for R = d_i/d (dimensionless)."""
+    """The kinematic factor f_k(R) of eq. (3.5) for R = d_i/d (dimensionless); it changes
+    sign at R = 1. ``coefficients`` as for :func:`f_g`.
+
+    >>> segforce.f_k([0.5, 1.0, 2.0]).round(3)
+    array([-0.565,  0.   ,  0.625])
+    """
     (r,), shape = _flat(size_ratio)
     return _shaped(_native.factors(r, _coefficients(coefficients))[1], shape)
 
 
 def friction(inertial_number, mu_s=MU_S, mu_2=MU_2, i_0=I_0):
-    """mu(I) = mu_s + (mu_2 - mu_s) / (i_0/I + 1): by default the paper's reference curve."""
+    """mu(I) = mu_s + (mu_2 - mu_s) / (i_0/I + 1) (dimensionless, of the dimensionless
+    inertial number I): by default the paper's reference curve.
+
+    >>> round(float(segforce.friction(0.1)), 4)
+    0.4244
+    """
     (i,), shape = _flat(inertial_number)
     return _shaped(_native.friction(i, mu_s, mu_2, i_0), shape)
 
@@ -82,6 +112,12 @@ def predict(
     ``gravity`` and ``kinematic`` (the two parts) [N], ``segregation_force`` and its
     ``segregation_force_stderr`` [N], ``weight`` m_i g_z [N] and ``ratio`` F_seg/(m_i g_z)
     (NaN where g_z = 0). The intruder rises where ratio > 1.
+
+    >>> force = segforce.predict(size_ratio=[1.5, 3.0, 6.0], pressure=1000.0,
+    ...                          pressure_gradient=-13000.0, shear_rate=20.0,
+    ...                          shear_rate_gradient=-4000.0)
+    >>> force["ratio"].round(2)
+    array([...])
     """
     # The arguments by name, passed in the order the compiled half lists them.
     given = locals()

@@ -12,18 +12,25 @@ BACKENDS = ("pandas", "polars")
 
 
 def _read(path, backend):
-    """The table at ``path``: its Parquet beside it where there is one (exact types)."""
+    """The table at ``path`` (its Parquet beside it where there is one: exact types), with
+    its units by column in ``frame.attrs["units"]`` in either backend."""
     path = Path(path)
     parquet = path.with_suffix(".parquet")
     if backend == "pandas":
         import pandas
 
-        return pandas.read_parquet(parquet) if parquet.exists() else pandas.read_csv(path)
-    if backend == "polars":
+        frame = pandas.read_parquet(parquet) if parquet.exists() else pandas.read_csv(path)
+        frame.attrs["units"] = _units(path)
+    elif backend == "polars":
         import polars
 
-        return polars.read_parquet(parquet) if parquet.exists() else polars.read_csv(path)
-    raise ValueError(f"backend {backend!r}: must be one of {', '.join(BACKENDS)}")
+        frame = polars.read_parquet(parquet) if parquet.exists() else polars.read_csv(path)
+        # polars frames have no metadata of their own; this attribute is the same place as
+        # pandas' and stays with this frame (not with frames derived from it).
+        frame.attrs = {"units": _units(path)}
+    else:
+        raise ValueError(f"backend {backend!r}: must be one of {', '.join(BACKENDS)}")
+    return frame
 
 
 def _units(path):
@@ -36,12 +43,22 @@ def _units(path):
 
 
 class Run:
-    """A segforce run directory: its summary, resolved scenario and tables.
+    """A finished segforce run directory: its summary, resolved scenario and tables.
 
-    Tables are read when first asked for: ``run.profiles`` (averaged depth profiles with
-    their errors), ``run.intruder`` (each intruder's series, F_seg among them),
-    ``run.global_`` (the bed's series), ``run.profiles_raw`` (every snapshot's bins), or
-    ``run.table(NAME)``. ``run.units[NAME]`` gives each table's units by column.
+    Tables are read when first asked for, as pandas (default) or polars DataFrames with SI
+    units (m, kg, s, N, Pa), z measured up from the bottom wall's surface:
+    ``run.profiles`` (averaged depth profiles with their standard errors), ``run.intruder``
+    (each intruder's series: F_seg in ``segregation_force`` [N] among them), ``run.global_``
+    (the bed's series), ``run.profiles_raw`` (every snapshot's bins), or
+    ``run.table(NAME)``. Each frame's units by column are in ``frame.attrs["units"]``, and
+    all of them in ``run.units``. ``run.summary`` is ``summary.json`` as a dict: F_seg of
+    each intruder with its standard error [N], the local flow there and the law's prediction.
+
+    >>> run = segforce.read_run(finished_run)
+    >>> run.summary["schema"]
+    'segforce-summary'
+    >>> run.profiles.attrs["units"]["shear_rate"]
+    '1/s'
     """
 
     def __init__(self, path, backend="pandas"):
@@ -61,14 +78,23 @@ class Run:
 
     @property
     def scenario(self):
-        """The resolved scenario, as the run used it (a dict)."""
+        """The resolved scenario, as the run used it (a dict of the scenario file's keys)."""
         return self.summary["scenario"]
 
     @property
     def units(self):
+        """``{table: {column: unit}}`` for every table of the run, from ``NAME.units.csv``
+        (SI; an empty string for a dimensionless column).
+
+        >>> segforce.read_run(finished_run).units["intruder"]["segregation_force"]
+        'N'
+        """
         return {name: _units(self.path / f"{name}.csv") for name in TABLES}
 
     def table(self, name):
+        """The table ``name`` (one of ``profiles``, ``intruder``, ``global``,
+        ``profiles_raw``) as a DataFrame of this run's backend, units in
+        ``.attrs["units"]``; read once, then kept."""
         if name not in TABLES:
             raise ValueError(f"table {name!r}: a run has {', '.join(TABLES)}")
         if name not in self._tables:
@@ -77,18 +103,28 @@ class Run:
 
     @property
     def profiles(self):
+        """Depth profiles averaged over the run's window, one row per bin: ``z`` [m], packing
+        fraction, velocity [m/s], shear rate [1/s], pressure [Pa], their gradients, local μ
+        and I, each with its ``_stderr``."""
         return self.table("profiles")
 
     @property
     def intruder(self):
+        """Each intruder's series, one row per sample: ``time`` [s], its height ``z`` [m],
+        the tether's ``spring_force`` and the bed's ``contact_force_x/y/z`` on it [N], and
+        F_seg ``segregation_force`` [N] (NaN before it is tethered)."""
         return self.table("intruder")
 
     @property
     def global_(self):
+        """The bed's series, one row per sample: ``time`` [s], ``kinetic_energy`` [J], the
+        walls' pressures [Pa] and the lid's height ``top_wall_height`` [m]."""
         return self.table("global")
 
     @property
     def profiles_raw(self):
+        """Every snapshot's depth bins, unaveraged: time [s], ``z`` [m] and the profiles'
+        quantities, for averaging windows of one's own."""
         return self.table("profiles_raw")
 
     def __repr__(self):
@@ -96,20 +132,18 @@ class Run:
 
 
 def read_run(path, backend="pandas"):
-    """The run in directory ``path`` (what ``segforce run -o`` wrote)."""
+    """The finished run in directory ``path`` (what ``segforce run -o`` or
+    :func:`segforce.run` wrote) as a :class:`Run`; ``backend``: "pandas" or "polars"."""
     return Run(path, backend)
 
 
 def read_table(path, backend="pandas"):
     """A campaign's table (``results.csv`` of ``segforce campaign collect``, or the campaign
-    directory holding it) as a DataFrame, one row per intruder; units in ``.attrs['units']``
-    for pandas."""
+    directory holding it) as a DataFrame, one row per intruder of each case, the case's
+    name in ``case``; units by column (SI) in ``.attrs["units"]`` in either backend."""
     path = Path(path)
     if path.is_dir():
         path = path / "results.csv"
     if not path.exists():
         raise FileNotFoundError(f"{path}: no table (segforce campaign collect writes it)")
-    frame = _read(path, backend)
-    if backend == "pandas":
-        frame.attrs["units"] = _units(path)
-    return frame
+    return _read(path, backend)
