@@ -167,6 +167,13 @@ impl RunDir {
             .join(format!("particles_{index:06}.vtp"))
     }
 
+    /// `snapshots/particles_NNNNNN.dump`, the `index`-th snapshot as a LAMMPS-style dump.
+    pub fn dump_path(&self, index: u64) -> PathBuf {
+        self.root
+            .join("snapshots")
+            .join(format!("particles_{index:06}.dump"))
+    }
+
     /// `snapshots/frame_NNNNNN.vtm`, the `index`-th snapshot's particles and box.
     pub fn frame_path(&self, index: u64) -> PathBuf {
         self.root

@@ -1,8 +1,9 @@
 //! A run's outputs as researchers open them: the particle snapshots' `.pvd` series read with
 //! OVITO's own Python module (`ovito` on PyPI) and with VTK's XML readers, each frame with the
-//! run's particles, their radii and ids, and the periodic box as the cell; and a
-//! `summary.json` that says what it is, which segforce wrote it, the unit of each number and
-//! the scenario.
+//! run's particles, their radii and ids, and the periodic box as the cell; the same snapshots
+//! as a LAMMPS-style dump series that OVITO opens with named particle types, its own property
+//! names and a periodic cell; and a `summary.json` that says what it is, which segforce wrote
+//! it, the unit of each number and the scenario.
 //!
 //! Needs `python3` with `pip install vtk ovito` (scripts/test installs them).
 
@@ -125,6 +126,45 @@ fn ovito_and_vtk_read_the_snapshot_series_with_particles_radii_and_cell() {
         assert!((cell[2][2].as_f64().unwrap() - (bounds[5] - bounds[4])).abs() < 1e-9);
         assert_eq!(o["time"], v["time"], "OVITO reads the frame's time");
     }
+    // The LAMMPS-style dump series, as OVITO opens it with no remapping: named particle types,
+    // OVITO's own property names, a cell periodic in x and y, the time of each frame.
+    let dump = read["dump"].as_array().unwrap();
+    assert_eq!(dump.len(), vtk.len(), "a dump frame for each snapshot");
+    for (o, v) in dump.iter().zip(vtk) {
+        assert_eq!(o["count"], v["count"]);
+        assert_eq!(o["time"], v["time"], "the dump's time is the .pvd's");
+        let types = o["type_counts"].as_object().unwrap();
+        assert_eq!(
+            types.keys().collect::<Vec<_>>(),
+            ["bed", "intruder", "wall"],
+            "{types:?}"
+        );
+        assert_eq!(types["intruder"], 1);
+        assert!(types["wall"].as_u64().unwrap() > 50, "{types:?}");
+        let properties = o["properties"].to_string();
+        for property in [
+            "Position",
+            "Velocity",
+            "Force",
+            "Angular Velocity",
+            "Radius",
+            "Mass",
+            "Particle Identifier",
+            "Particle Type",
+        ] {
+            assert!(
+                properties.contains(&format!("\"{property}\"")),
+                "{property} not in {properties}"
+            );
+        }
+        assert_eq!(o["pbc"], serde_json::json!([true, true, false]));
+        let cell = o["cell"].as_array().unwrap();
+        assert!((cell[0][0].as_f64().unwrap() - 10.0 * d).abs() < 1e-9);
+        assert!((cell[1][1].as_f64().unwrap() - 8.0 * d).abs() < 1e-9);
+        let speeds = o["speed"].as_array().unwrap();
+        assert!(speeds.iter().any(|s| s.as_f64().unwrap() > 0.01));
+    }
+    assert!(dump[1]["timestep"].as_u64() > dump[0]["timestep"].as_u64());
 }
 
 /// Every number of `summary.json` has its unit in the file's `units` (by its path, with `[]`

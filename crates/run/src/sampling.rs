@@ -9,8 +9,8 @@ use segforce_engine::System;
 use segforce_flows::bed::{BOTTOM_WALL, TOP_WALL};
 use segforce_flows::physics;
 use segforce_samplers::{
-    depth_profile, sample_global, sample_intruder, write_cell, write_collection, write_frame,
-    write_vtp, ContactForce, VtkEncoding, Walls,
+    depth_profile, sample_global, sample_intruder, write_cell, write_collection, write_dump,
+    write_frame, write_vtp, ContactForce, VtkEncoding, Walls,
 };
 use segforce_scenario::Scenario;
 
@@ -87,6 +87,7 @@ pub fn sample(
         let index = state.snapshot_times.len() as u64;
         let particles = run.snapshot_path(index);
         write_vtp(&particles, system, &state.intruder_ids, VtkEncoding::Base64)?;
+        write_dump(&run.dump_path(index), system, &state.intruder_ids)?;
         if index == 0 {
             write_cell(&run.cell_path(), &system.domain)?;
         }

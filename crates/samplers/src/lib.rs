@@ -10,13 +10,15 @@
 //!   (Goldhirsch 2010; Weinhart et al. 2012), smooth enough to differentiate twice;
 //! - [`sample_global`]: kinetic energy, contact count, wall heights and pressures;
 //! - [`write_vtp`], [`write_cell`], [`write_frame`], [`write_collection`]: particle snapshots
-//!   as VTK PolyData, the periodic box, each frame and the time series (`.pvd`).
+//!   as VTK PolyData, the periodic box, each frame and the time series (`.pvd`);
+//! - [`write_dump`]: the same snapshot as a LAMMPS-style dump frame (OVITO, LIGGGHTS's tools).
 //!
 //! The samplers that need contact forces read `System::recorded_contacts`, the touching pairs
 //! of the last force evaluation with their branch vectors and forces, so they are called after
 //! a completed step (`Forcing::end_of_step`). Conventions (docs/README.md §2): SI units, z up,
 //! stress compressive-positive.
 
+mod dump;
 mod error;
 mod global;
 mod intruder;
@@ -25,6 +27,7 @@ mod profile;
 mod tensor;
 mod vtk;
 
+pub use dump::write_dump;
 pub use error::SamplerError;
 pub use global::{sample_global, GlobalSample, Walls};
 pub use intruder::{sample_intruder, ContactForce, IntruderSample, Tether};

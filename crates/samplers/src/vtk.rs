@@ -172,6 +172,22 @@ fn base64(bytes: &[u8]) -> String {
     out
 }
 
+/// The type of each particle of `system`; `intruders` are the intruders' ids.
+pub(crate) fn particle_types(system: &System, intruders: &[u32]) -> Vec<ParticleType> {
+    let p = &system.particles;
+    (0..p.len())
+        .map(|i| {
+            if intruders.contains(&p.id[i]) {
+                ParticleType::Intruder
+            } else if p.is_free(i) {
+                ParticleType::Free
+            } else {
+                ParticleType::Wall
+            }
+        })
+        .collect()
+}
+
 /// Writes all particles of `system` to `path` (atomically) as PolyData, with point data
 /// `id` (stable), `type` ([`ParticleType`]: 0 bed, 1 wall, 2 the particles whose ids are in
 /// `intruders`), `radius` and `diameter` [m], `mass` [kg], `velocity` [m/s],
@@ -185,17 +201,9 @@ pub fn write_vtp(
 ) -> Result<(), SamplerError> {
     let p = &system.particles;
     let n = p.len();
-    let kind: Vec<i32> = (0..n)
-        .map(|i| {
-            let kind = if intruders.contains(&p.id[i]) {
-                ParticleType::Intruder
-            } else if p.is_free(i) {
-                ParticleType::Free
-            } else {
-                ParticleType::Wall
-            };
-            kind as i32
-        })
+    let kind: Vec<i32> = particle_types(system, intruders)
+        .into_iter()
+        .map(|kind| kind as i32)
         .collect();
     let mut out = String::new();
     let _ = write!(

@@ -575,8 +575,9 @@ impl Scenario {
             s.intruder.tether_heights.pop();
         }
         s.sampling.profile_interval = self.sampling.profile_interval.min(0.01);
+        // Enough frames to watch the flow develop: about 30 over a quick run.
         s.sampling.snapshot_interval = if self.sampling.snapshot_interval > 0.0 {
-            0.1
+            0.025
         } else {
             0.0
         };

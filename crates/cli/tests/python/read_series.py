@@ -1,5 +1,6 @@
 """Reads a run's particle snapshot series with OVITO's Python module and VTK's XML readers
-and prints what each found as JSON.
+(the `.pvd` series), and the LAMMPS-style dump series with OVITO, and prints what each found
+as JSON.
 
 Usage: python3 read_series.py RUN_DIR/snapshots/particles.pvd
 Exits with a message naming the packages when either is missing.
@@ -34,6 +35,26 @@ for frame in range(pipeline.num_frames):
         "cell": None if cell is None else [[float(x) for x in row] for row in cell[...]],
     })
 
+dump = import_file(os.path.join(folder, "particles_*.dump"))
+dump_frames = []
+for frame in range(dump.num_frames):
+    data = dump.compute(frame)
+    particles = data.particles
+    types = particles.particle_types
+    names = {t.id: t.name for t in types.types}
+    kinds = [names[int(t)] for t in types[...]]
+    dump_frames.append({
+        "time": float(data.attributes["Time"]),
+        "timestep": int(data.attributes["Timestep"]),
+        "count": int(particles.count),
+        "type_counts": {name: kinds.count(name) for name in sorted(set(kinds))},
+        "properties": sorted(particles.keys()),
+        "pbc": [bool(p) for p in data.cell.pbc],
+        "cell": [[float(x) for x in row] for row in data.cell[...]],
+        "ids": [int(i) for i in particles["Particle Identifier"][...]],
+        "speed": [float(v) for v in particles["Velocity Magnitude"][...]],
+    })
+
 vtk_frames = []
 for dataset in ElementTree.parse(pvd).getroot().iter("DataSet"):
     reader = vtk.vtkXMLMultiBlockDataReader()
@@ -54,4 +75,4 @@ for dataset in ElementTree.parse(pvd).getroot().iter("DataSet"):
         "periodic": [int(p) for p in vtk_to_numpy(box.GetCellData().GetArray("periodic")).ravel()],
     })
 
-print(json.dumps({"ovito": ovito_frames, "vtk": vtk_frames}))
+print(json.dumps({"ovito": ovito_frames, "vtk": vtk_frames, "dump": dump_frames}))
