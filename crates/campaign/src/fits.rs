@@ -54,6 +54,13 @@ pub struct Row {
     /// `∂γ̇/∂z` [1/(m s)] at z_eq, and its error.
     pub shear_rate_gradient: f64,
     pub shear_rate_gradient_error: f64,
+    /// Errors of I and μ at z_eq, and the local p [Pa], ∂p/∂z [Pa/m] and γ̇ [1/s] there
+    /// (NaN in tables collected before they had them).
+    pub inertial_number_error: f64,
+    pub friction_error: f64,
+    pub pressure: f64,
+    pub pressure_gradient: f64,
+    pub shear_rate: f64,
 }
 
 impl Row {
@@ -122,6 +129,15 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
         column("shear_rate_gradient")?,
         column("shear_rate_gradient_stderr")?,
     );
+    let (inertial_number_error, friction_error) = (
+        optional("inertial_number_stderr"),
+        optional("friction_stderr"),
+    );
+    let (pressure, pressure_gradient, shear_rate) = (
+        optional("pressure"),
+        optional("pressure_gradient"),
+        optional("shear_rate"),
+    );
     let flow = table.texts("flow").map(<[String]>::to_vec);
     Ok((0..table.rows())
         .map(|i| Row {
@@ -145,6 +161,11 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
             intruder_volume: intruder_volume[i],
             shear_rate_gradient: shear_rate_gradient[i],
             shear_rate_gradient_error: shear_rate_gradient_error[i],
+            inertial_number_error: inertial_number_error[i],
+            friction_error: friction_error[i],
+            pressure: pressure[i],
+            pressure_gradient: pressure_gradient[i],
+            shear_rate: shear_rate[i],
         })
         .collect())
 }
@@ -548,6 +569,11 @@ mod tests {
             intruder_volume: 5.2e-7,
             shear_rate_gradient: f64::NAN,
             shear_rate_gradient_error: f64::NAN,
+            inertial_number_error: f64::NAN,
+            friction_error: f64::NAN,
+            pressure: f64::NAN,
+            pressure_gradient: f64::NAN,
+            shear_rate: f64::NAN,
         }
     }
 

@@ -2,15 +2,19 @@
 //! F_seg(t)) or from a campaign's table (figs. 4b, 5b, 6a, 8, 10 and the local μ(I) against
 //! the reference curve): what `segforce plot` and `segforce validate` draw.
 
-use anyhow::Result;
-use plotters::style::{RGBColor, BLACK, RED};
+use anyhow::{Context, Result};
+use plotters::style::{RGBColor, BLACK, CYAN, GREEN, MAGENTA, RED};
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
 use segforce_model::rheology::MuIRheology;
-use segforce_model::{Coefficients, SizeRatioFactor};
+use segforce_model::{
+    predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, SizeRatioFactor,
+};
 use std::path::{Path, PathBuf};
 
-use crate::figures::{write_figure, write_panels, Band, Curve, Figure, Panels, Point, Series};
+use crate::figures::{
+    write_figure, write_panels, Band, Curve, Figure, Marker, Panels, Point, Series,
+};
 
 const ORANGE: RGBColor = RGBColor(230, 120, 20);
 const GREY: RGBColor = RGBColor(110, 110, 110);
@@ -129,6 +133,7 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         curves,
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
+        y_range: None,
     })
 }
 
@@ -154,6 +159,7 @@ fn curvature_figure(rows: &[Row]) -> Option<Figure> {
         curves: Vec::new(),
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
+        y_range: None,
     })
 }
 
@@ -195,6 +201,7 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         curves,
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
+        y_range: None,
     })
 }
 
@@ -205,16 +212,23 @@ fn prediction_figure(rows: &[Row]) -> Figure {
         title: "Measured against predicted F_seg (fig. 6a)".into(),
         x_label: "predicted F_seg [N]".into(),
         y_label: "measured F_seg [N]".into(),
-        series: vec![Series::filled(
-            "runs",
-            rows.iter()
-                .map(|r| {
-                    Point::new(r.predicted, r.force)
-                        .errors(r.predicted_error, r.force_error)
-                        .coloured(r.inertial_number)
-                })
-                .collect(),
-        )],
+        series: by_flow(&rows)
+            .into_iter()
+            .zip(Marker::ALL.iter().cycle())
+            .map(|((flow, rows), &marker)| Series {
+                marker,
+                ..Series::filled(
+                    flow,
+                    rows.iter()
+                        .map(|r| {
+                            Point::new(r.predicted, r.force)
+                                .errors(r.predicted_error, r.force_error)
+                                .coloured(r.inertial_number)
+                        })
+                        .collect(),
+                )
+            })
+            .collect(),
         curves: vec![Curve {
             label: "measured = predicted".into(),
             xy: line_through_origin(rows.iter().flat_map(|r| [r.predicted, r.force]), 1.0),
@@ -223,7 +237,26 @@ fn prediction_figure(rows: &[Row]) -> Figure {
         }],
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
+        y_range: None,
     }
+}
+
+/// The rows of each flow, in the order flows first appear; a row without a flow name is
+/// under "runs".
+fn by_flow<'a>(rows: &[&'a Row]) -> Vec<(String, Vec<&'a Row>)> {
+    let mut groups: Vec<(String, Vec<&Row>)> = Vec::new();
+    for &row in rows {
+        let name = if row.flow.is_empty() {
+            "runs"
+        } else {
+            &row.flow
+        };
+        match groups.iter_mut().find(|(flow, _)| flow == name) {
+            Some((_, members)) => members.push(row),
+            None => groups.push((name.to_string(), vec![row])),
+        }
+    }
+    groups
 }
 
 /// The local μ(I) at z_eq against the simple-shear reference curve.
@@ -232,7 +265,10 @@ fn friction_figure(rows: &[Row]) -> Figure {
     let points: Vec<Point> = rows
         .iter()
         .filter(|r| r.inertial_number.is_finite() && r.friction.is_finite())
-        .map(|r| Point::new(r.inertial_number, r.friction))
+        .map(|r| {
+            Point::new(r.inertial_number, r.friction)
+                .errors(r.inertial_number_error, r.friction_error)
+        })
         .collect();
     let (_, hi) = crate::plot::bounds(points.iter().map(|p| p.x).chain([0.5]));
     let curve = (1..=200)
@@ -254,6 +290,7 @@ fn friction_figure(rows: &[Row]) -> Figure {
         }],
         bands: Vec::new(),
         colour_label: None,
+        y_range: None,
     }
 }
 
@@ -268,6 +305,46 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
     }
     let (lo, hi) = crate::plot::bounds(rows.iter().map(|r| r.size_ratio));
     let span = (hi - lo).max(0.5);
+    let (r_lo, r_hi) = (lo - 0.1 * span, hi + 0.1 * span);
+    let rs: Vec<f64> = (0..=100)
+        .map(|k| r_lo.max(0.05) + (r_hi - r_lo.max(0.05)) * k as f64 / 100.0)
+        .collect();
+    let mut curves: Vec<Curve> = by_flow(&rows)
+        .into_iter()
+        .zip([RED, MAGENTA, CYAN, GREEN])
+        .filter_map(|((flow, rows), colour)| {
+            Some(Curve {
+                label: format!("law (Jing et al. 2021), median local flow of {flow}"),
+                xy: law_ratio_curve(&rows, &rs)?,
+                colour,
+                dashed: false,
+            })
+        })
+        .collect();
+    curves.push(Curve {
+        label: "F_seg = m_i g_z: rise above, sink below".into(),
+        xy: vec![(r_lo, 1.0), (r_hi, 1.0)],
+        colour: BLACK,
+        dashed: true,
+    });
+    // The axis holds the law, the predictions and the points known to better than ±1 in
+    // F_seg/(m_i g_z); points with larger errors (small R) are cut off rather than
+    // squeezing the crossing into a line.
+    let shown = rows
+        .iter()
+        .filter(|r| r.force_error / r.weight <= 1.0)
+        .flat_map(|r| {
+            [
+                (r.force - r.force_error) / r.weight,
+                (r.force + r.force_error) / r.weight,
+            ]
+        })
+        .chain(rows.iter().map(|r| r.predicted / r.weight))
+        .chain(curves.iter().flat_map(|c| c.xy.iter().map(|p| p.1)))
+        .chain([1.0])
+        .filter(|v| v.is_finite());
+    let (y_lo, y_hi) = crate::plot::bounds(shown);
+    let pad = 0.1 * (y_hi - y_lo).max(0.5);
     Some(Figure {
         title: "Segregation force over the intruder's weight (fig. 10)".into(),
         x_label: "size ratio R = d_i/d".into(),
@@ -295,17 +372,55 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
                 colour: ORANGE,
                 hollow: true,
                 dots: false,
+                marker: Marker::Circle,
             },
         ],
-        curves: vec![Curve {
-            label: "F_seg = m_i g_z: rise above, sink below".into(),
-            xy: vec![(lo - 0.1 * span, 1.0), (hi + 0.1 * span, 1.0)],
-            colour: BLACK,
-            dashed: true,
-        }],
+        curves,
         bands: Vec::new(),
         colour_label: None,
+        y_range: Some((y_lo - pad, y_hi + pad)),
     })
+}
+
+/// The law's F_seg/(m_i g_z) with the paper's coefficients at each size ratio of `rs`, at
+/// the median local flow (p, ∂p/∂z, γ̇, ∂γ̇/∂z, g_z) of `rows`, for an intruder of the bed's
+/// density; none where the rows lack the local values.
+fn law_ratio_curve(rows: &[&Row], rs: &[f64]) -> Option<Vec<(f64, f64)>> {
+    let median = |value: &dyn Fn(&Row) -> f64| -> Option<f64> {
+        let mut values: Vec<f64> = rows
+            .iter()
+            .map(|r| value(r))
+            .filter(|v| v.is_finite())
+            .collect();
+        values.sort_by(f64::total_cmp);
+        values.get(values.len() / 2).copied()
+    };
+    let flow = LocalFlow::new(
+        median(&|r| r.pressure)?,
+        median(&|r| r.pressure_gradient)?,
+        median(&|r| r.shear_rate)?,
+        median(&|r| r.shear_rate_gradient)?,
+    )
+    .ok()?;
+    // The bed's d from V_i = π (R d)³/6, its density from m_i g_z = ρ V_i g_z.
+    let diameter =
+        median(&|r| (6.0 * r.intruder_volume / std::f64::consts::PI).cbrt() / r.size_ratio)?;
+    let density = median(&|r| r.weight / (r.intruder_volume * r.gravity_z))?;
+    let conditions = LocalConditions::new(
+        flow,
+        Bed::new(diameter, density).ok()?,
+        median(&|r| r.gravity_z)?,
+    )
+    .ok()?;
+    let paper = Coefficients::jing2021();
+    rs.iter()
+        .map(|&r| {
+            let intruder = Intruder::new(r, 1.0).ok()?;
+            predict(&paper, &conditions, &intruder)
+                .ratio
+                .map(|ratio| (r, ratio))
+        })
+        .collect()
 }
 
 /// Fig. 8: f_g and f_k of each size ratio with the fitted forms and the paper's.
@@ -355,6 +470,7 @@ fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
             curves,
             bands: Vec::new(),
             colour_label: None,
+            y_range: None,
         }
     };
     let fitted = |form: &Option<fits::Form>, evaluate: fn(&[f64; 4], f64) -> f64| {
@@ -392,26 +508,47 @@ pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathB
     let column = |name: &str| profiles.require(name, &profiles_path);
     let z = column("z")?;
     let in_bed = column("in_bed")?;
-    let summary = segforce_analysis::read_summary(&run)?.summary;
+    let record = segforce_analysis::read_summary(&run)?;
+    let summary = record.summary;
+    // Heights in bed diameters, as the paper draws them.
+    let d = record
+        .scenario
+        .pointer("/bed/diameter")
+        .and_then(serde_json::Value::as_f64)
+        .context("summary.json: the scenario has no bed.diameter")?;
+    // The bins next to a wall or the surface, where smoothing and differencing are not exact
+    // (`edge_bins` at each end of the bed), are left out.
+    let bed: Vec<usize> = (0..z.len()).filter(|&i| in_bed[i] > 0.0).collect();
+    let edge = summary.averaging.edge_bins;
+    let shown: Vec<usize> = bed
+        .iter()
+        .copied()
+        .skip(edge)
+        .take(bed.len().saturating_sub(2 * edge))
+        .collect();
     // Heights marked on every panel: each intruder's z_eq, and the lid (or the free
     // surface's flow depth).
     let mut marks: Vec<(String, f64, RGBColor)> = summary
         .intruders
         .iter()
         .filter(|i| i.z_eq.is_finite())
-        .map(|i| ("intruder z_eq".to_string(), i.z_eq, RED))
+        .map(|i| ("intruder z_eq".to_string(), i.z_eq / d, RED))
         .collect();
     if summary.global.lid_height.is_finite() {
-        marks.push(("lid".into(), summary.global.lid_height, GREY));
+        marks.push(("lid".into(), summary.global.lid_height / d, GREY));
     } else if summary.flow_depth.is_finite() {
-        marks.push(("flow depth".into(), summary.flow_depth, GREY));
+        marks.push(("flow depth".into(), summary.flow_depth / d, GREY));
     }
     let panel = |title: &str, name: &str, unit: &str| -> Result<Figure> {
         let values = column(name)?;
         let errors = profiles.floats(&format!("{name}_stderr"));
-        let points: Vec<Point> = (0..z.len())
-            .filter(|&i| in_bed[i] > 0.0 && values[i].is_finite())
-            .map(|i| Point::new(values[i], z[i]).errors(errors.as_ref().map_or(0.0, |e| e[i]), 0.0))
+        let points: Vec<Point> = shown
+            .iter()
+            .copied()
+            .filter(|&i| values[i].is_finite())
+            .map(|i| {
+                Point::new(values[i], z[i] / d).errors(errors.as_ref().map_or(0.0, |e| e[i]), 0.0)
+            })
             .collect();
         let (lo, hi) = crate::plot::bounds(points.iter().map(|p| p.x));
         let curves = marks
@@ -432,9 +569,14 @@ pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathB
             .collect();
         Ok(Figure {
             title: title.into(),
-            x_label: format!("{title} [{unit}]"),
-            y_label: "z [m]".into(),
-            series: vec![Series::filled(name, points)],
+            x_label: if unit.is_empty() {
+                title.into()
+            } else {
+                format!("{title} [{unit}]")
+            },
+            y_label: "z/d".into(),
+            // The panel's heading names the quantity: its points need no legend entry.
+            series: vec![Series::filled("", points)],
             curves,
             ..Figure::default()
         })
@@ -447,9 +589,9 @@ pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathB
             panel("∂γ̇/∂z", "shear_rate_gradient", "1/(m s)")?,
             panel("p", "pressure", "Pa")?,
             panel("τ", "shear_stress", "Pa")?,
-            panel("φ", "packing_fraction", "1")?,
-            panel("μ = τ/p", "friction", "1")?,
-            panel("I", "inertial_number", "1")?,
+            panel("φ", "packing_fraction", "")?,
+            panel("μ = τ/p", "friction", "")?,
+            panel("I", "inertial_number", "")?,
         ],
         columns: 4,
     };
@@ -506,6 +648,9 @@ fn force_series(path: &Path, k: u64, start: f64, inefficiency: f64) -> Result<Op
             band.push((t, m - error, m + error));
         }
     }
+    // The axis spans the samples: the band of the first few samples' mean is far wider.
+    let (lo, hi) = crate::plot::bounds(samples.iter().map(|s| s.1));
+    let pad = 0.05 * (hi - lo).max(f64::MIN_POSITIVE);
     Ok(Some(Figure {
         title: format!("F_seg(t) of intruder {k} over the averaging window"),
         x_label: "t [s]".into(),
@@ -520,6 +665,7 @@ fn force_series(path: &Path, k: u64, start: f64, inefficiency: f64) -> Result<Op
             colour: RGBColor(120, 120, 190),
             hollow: false,
             dots: true,
+            marker: Marker::Circle,
         }],
         curves: vec![Curve {
             label: format!("running mean: {mean:.4e} N at the end"),
@@ -532,5 +678,6 @@ fn force_series(path: &Path, k: u64, start: f64, inefficiency: f64) -> Result<Op
             xs: band,
         }],
         colour_label: None,
+        y_range: Some((lo - pad, hi + pad)),
     }))
 }

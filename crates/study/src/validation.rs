@@ -104,6 +104,9 @@ pub struct Paths {
     pub report: PathBuf,
 }
 
+/// The validation's figures: PNG to look at, SVG for a paper.
+const FIGURE_FORMATS: &[&str] = &["png", "svg"];
+
 /// Loads each campaign of [`CAMPAIGNS`], hands it to `run_campaign` (which runs, submits or
 /// leaves its unfinished cases), then collects the finished cases, draws their figures,
 /// fits the entries and writes `results.json` and the report; `quick` marks the smoke
@@ -133,14 +136,14 @@ pub fn validate(
         let table_path = dir.join(format!("{COLLECTED}.csv"));
         let figures = dir.join("figures");
         std::fs::create_dir_all(&figures)?;
-        crate::paper_figures::table_figures(&table_path, &figures, &["png"])?;
+        crate::paper_figures::table_figures(&table_path, &figures, FIGURE_FORMATS)?;
         let rows = fits::read_rows(&table_path)?;
         if name == COVERAGE {
             if let Some(figure) = coverage_figure(&rows) {
                 crate::figures::write_figure(
                     &figures.join("coverage-replicas"),
                     &figure,
-                    &["png"],
+                    FIGURE_FORMATS,
                 )?;
             }
         }
@@ -932,6 +935,7 @@ fn coverage_figure(rows: &[Row]) -> Option<crate::figures::Figure> {
                 .collect(),
         }],
         colour_label: None,
+        y_range: None,
     })
 }
 
@@ -1157,6 +1161,11 @@ pub(crate) mod tests {
             intruder_volume: 1.0,
             shear_rate_gradient: 0.0,
             shear_rate_gradient_error: 0.0,
+            inertial_number_error: f64::NAN,
+            friction_error: f64::NAN,
+            pressure: f64::NAN,
+            pressure_gradient: f64::NAN,
+            shear_rate: f64::NAN,
         }
     }
 
