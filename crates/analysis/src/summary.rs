@@ -560,7 +560,8 @@ pub const SUMMARY_SCHEMA: &str = "segforce-summary";
 pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
 
 /// The unit of every number of `summary.json`, by its path (`[]` for each element of a
-/// list, `*` for each estimator); counts have none.
+/// list), written out in the file by [`resolved_units`]: here `*` stands for each of
+/// [`ESTIMATOR_NAMES`] and `as P` for the entries of `P`. Counts have none.
 const UNITS: &[(&str, &str)] = &[
     ("intruders[].tether_height", "1"),
     ("intruders[].segregation_force.mean", "N"),
@@ -631,6 +632,37 @@ const UNITS: &[(&str, &str)] = &[
     ("global.lid_height", "m"),
 ];
 
+/// The estimators of `intruders[].estimators`.
+const ESTIMATOR_NAMES: [&str; 2] = ["spring", "contact"];
+
+/// [`UNITS`] with its shorthand written out: each key the path of one number as the file
+/// has it, so that a reader looks a unit up without rules of its own.
+fn resolved_units() -> BTreeMap<String, &'static str> {
+    let mut units = BTreeMap::new();
+    let mut insert = |path: &str, unit: &'static str| {
+        if path.contains('*') {
+            for name in ESTIMATOR_NAMES {
+                units.insert(path.replace('*', name), unit);
+            }
+        } else {
+            units.insert(path.to_string(), unit);
+        }
+    };
+    for &(path, unit) in UNITS {
+        match unit.strip_prefix("as ") {
+            Some(source) => {
+                for &(other, unit) in UNITS {
+                    if let Some(rest) = other.strip_prefix(source).filter(|r| r.starts_with('.')) {
+                        insert(&format!("{path}{rest}"), unit);
+                    }
+                }
+            }
+            None => insert(path, unit),
+        }
+    }
+    units
+}
+
 /// `summary.json` as written: what it is and which segforce wrote it, the unit of every
 /// number, the run's resolved scenario, then the [`Summary`]; a reader needs no other file.
 #[derive(Serialize)]
@@ -638,7 +670,7 @@ struct SummaryFile<'a> {
     schema: &'static str,
     schema_version: u32,
     segforce_version: &'static str,
-    units: BTreeMap<&'static str, &'static str>,
+    units: BTreeMap<String, &'static str>,
     /// `scenario.resolved.toml`, every key written out; null where the run has none.
     scenario: serde_json::Value,
     #[serde(flatten)]
@@ -665,7 +697,7 @@ impl<'a> SummaryFile<'a> {
             schema: SUMMARY_SCHEMA,
             schema_version: SUMMARY_SCHEMA_VERSION,
             segforce_version: env!("CARGO_PKG_VERSION"),
-            units: UNITS.iter().copied().collect(),
+            units: resolved_units(),
             scenario,
             summary,
         })

@@ -167,9 +167,9 @@ fn ovito_and_vtk_read_the_snapshot_series_with_particles_radii_and_cell() {
     assert!(dump[1]["timestep"].as_u64() > dump[0]["timestep"].as_u64());
 }
 
-/// Every number of `summary.json` has its unit in the file's `units` (by its path, with `[]`
-/// for list elements and `*` for each estimator, or through a parent's "as ..." entry),
-/// except counts; and the file carries its schema, segforce's version and the scenario.
+/// Every number of `summary.json` has its unit in the file's `units` under its own path (`[]`
+/// for list elements, nothing to resolve), except counts; and the file carries its schema,
+/// segforce's version and the scenario.
 #[test]
 fn the_summary_says_what_it_is_and_the_unit_of_every_number() {
     let dir = tempfile::tempdir().unwrap();
@@ -249,20 +249,8 @@ fn the_summary_says_what_it_is_and_the_unit_of_every_number() {
         if counts.contains(&last) {
             continue;
         }
-        // `intruders[].estimators.spring.mean` is listed as `intruders[].estimators.*.mean`.
-        let general = path
-            .replace("estimators.spring", "estimators.*")
-            .replace("estimators.contact", "estimators.*");
-        let mut prefix = general.as_str();
-        let found = loop {
-            if units.contains_key(prefix) {
-                break true;
-            }
-            match prefix.rfind('.') {
-                Some(i) => prefix = &prefix[..i],
-                None => break false,
-            }
-        };
+        // Each number's own path is a key: no wildcards to resolve.
+        let found = units.contains_key(&path);
         if !found {
             unitless.push(path);
         }
