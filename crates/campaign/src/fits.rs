@@ -33,6 +33,8 @@ pub const SCALE_ERRORS: &str = "each point is weighted by its effective variance
 pub struct Row {
     pub case: i64,
     pub flow: String,
+    /// The campaign part the case belongs to (a geometry of the flow); empty without parts.
+    pub part: String,
     pub size_ratio: f64,
     pub gravity_z: f64,
     pub force: f64,
@@ -139,10 +141,12 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
         optional("shear_rate"),
     );
     let flow = table.texts("flow").map(<[String]>::to_vec);
+    let part = table.texts("part").map(<[String]>::to_vec);
     Ok((0..table.rows())
         .map(|i| Row {
             case: case[i] as i64,
             flow: flow.as_ref().map_or_else(String::new, |f| f[i].clone()),
+            part: part.as_ref().map_or_else(String::new, |p| p[i].clone()),
             size_ratio: size_ratio[i],
             gravity_z: gravity_z[i],
             force: force[i],
@@ -547,6 +551,7 @@ mod tests {
         Row {
             case: 0,
             flow: "controlled-velocity".into(),
+            part: String::new(),
             size_ratio,
             gravity_z,
             force,

@@ -4,6 +4,7 @@
 //! data against the table it came from.
 
 use anyhow::{anyhow, Result};
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::colors::colormaps::ViridisRGB;
@@ -132,6 +133,8 @@ pub struct Figure {
     pub colour_label: Option<String>,
     /// The y axis's range where the data's own would not do (points beyond are cut off).
     pub y_range: Option<(f64, f64)>,
+    /// A logarithmic x axis (the size ratio's, as the paper draws it); x must be positive.
+    pub log_x: bool,
 }
 
 /// Charts side by side, `columns` to a row.
@@ -180,8 +183,19 @@ impl Figure {
             let span = (hi - lo).max(1e-12 * lo.abs().max(hi.abs())).max(1e-300);
             (lo - 0.05 * span, hi + 0.05 * span)
         };
+        let x_range = if self.log_x {
+            let (lo, hi) = bounds(xs.filter(|v| v.is_finite() && *v > 0.0));
+            if lo > hi {
+                (0.1, 10.0)
+            } else {
+                let factor = (hi / lo).powf(0.05).max(1.05);
+                (lo / factor, hi * factor)
+            }
+        } else {
+            pad(bounds(xs.filter(|v| v.is_finite())))
+        };
         (
-            pad(bounds(xs.filter(|v| v.is_finite()))),
+            x_range,
             self.y_range
                 .unwrap_or_else(|| pad(bounds(ys.filter(|v| v.is_finite())))),
         )
@@ -201,14 +215,81 @@ impl Figure {
             }
             None => (area.clone(), None),
         };
-        let ((x0, x1), (y0, y1)) = self.ranges();
-        let mut chart = ChartBuilder::on(&chart_area)
+        let ((x0, x1), y_range) = self.ranges();
+        if self.log_x {
+            self.draw_chart(
+                &chart_area,
+                (x0..x1).log_scale(),
+                (x0, x1),
+                y_range,
+                text,
+                colours,
+            )?;
+        } else {
+            self.draw_chart(&chart_area, x0..x1, (x0, x1), y_range, text, colours)?;
+        }
+        if let (Some(bar), Some((lo, hi))) = (bar_area, colours) {
+            let bar_ticks = TickFormat::for_axis(lo, hi);
+            let mut scale = ChartBuilder::on(&bar)
+                .margin_top(60)
+                .margin_bottom(text * 3 + 15)
+                .margin_right(40)
+                .y_label_area_size(75)
+                .caption(
+                    self.colour_label.as_deref().unwrap_or(""),
+                    ("sans-serif", text - 5),
+                )
+                .build_cartesian_2d(0.0..1.0, lo..hi)
+                .map_err(failed)?;
+            scale
+                .configure_mesh()
+                .disable_x_mesh()
+                .disable_x_axis()
+                .y_label_style(("sans-serif", text - 4))
+                .y_label_formatter(&|v| bar_ticks.format(*v))
+                .draw()
+                .map_err(failed)?;
+            let steps = 64;
+            scale
+                .draw_series((0..steps).map(|k| {
+                    let a = lo + (hi - lo) * k as f64 / steps as f64;
+                    let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
+                    Rectangle::new(
+                        [(0.0, a), (1.0, b)],
+                        ViridisRGB::get_color_normalized(0.5 * (a + b), lo, hi).filled(),
+                    )
+                }))
+                .map_err(failed)?;
+        }
+        Ok(())
+    }
+
+    /// The chart itself on `chart_area`, its x axis by `x_spec` (linear or logarithmic
+    /// over `x0..x1`): bands, curves, points with their errors, the typeset axis labels and
+    /// the legend.
+    fn draw_chart<DB, XS>(
+        &self,
+        chart_area: &DrawingArea<DB, Shift>,
+        x_spec: XS,
+        (x0, x1): (f64, f64),
+        (y0, y1): (f64, f64),
+        text: u32,
+        colours: Option<(f64, f64)>,
+    ) -> Result<()>
+    where
+        DB: DrawingBackend,
+        DB::ErrorType: 'static,
+        XS: AsRangedCoord<Value = f64>,
+        XS::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    {
+        let failed = |error: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{error}");
+        let mut chart = ChartBuilder::on(chart_area)
             .margin(15)
             // Room above the plot for the y axis's label, which reads horizontally there.
             .margin_top(text * 2)
             .x_label_area_size(text * 3)
             .y_label_area_size(text * 4)
-            .build_cartesian_2d(x0..x1, y0..y1)
+            .build_cartesian_2d(x_spec, y0..y1)
             .map_err(failed)?;
         let (x_ticks, y_ticks) = (TickFormat::for_axis(x0, x1), TickFormat::for_axis(y0, y1));
         chart
@@ -298,7 +379,14 @@ impl Figure {
                     }))
                     .map_err(failed)?,
             };
-            let colour = series.colour;
+            // Points coloured by a value take a neutral swatch: their shape is what it names.
+            let by_value =
+                colours.is_some() && series.points.iter().any(|p| p.colour_value.is_finite());
+            let colour = if by_value {
+                RGBColor(90, 90, 90)
+            } else {
+                series.colour
+            };
             legend.push((
                 Swatch::Marker {
                     colour,
@@ -318,17 +406,17 @@ impl Figure {
             xr.start - base.0..xr.end - base.0,
             yr.start - base.1..yr.end - base.1,
         );
-        let x_label_width = rich_width(&chart_area, &self.x_label, text)?;
+        let x_label_width = rich_width(chart_area, &self.x_label, text)?;
         let at = (
             (xr.start + xr.end - x_label_width) / 2,
             yr.end + 2 * text as i32,
         );
-        draw_rich(&chart_area, &self.x_label, at, text)?;
+        draw_rich(chart_area, &self.x_label, at, text)?;
         let at = (
             (xr.start - 4 * text as i32).max(2),
             yr.start - 7 * text as i32 / 4,
         );
-        draw_rich(&chart_area, &self.y_label, at, text)?;
+        draw_rich(chart_area, &self.y_label, at, text)?;
         let data: Vec<(i32, i32)> = self
             .series
             .iter()
@@ -344,40 +432,7 @@ impl Figure {
             .map(|xy| chart.backend_coord(&xy))
             .map(|(x, y)| (x - base.0, y - base.1))
             .collect();
-        draw_legend(&chart_area, &legend, (xr, yr), &data, text - 3)?;
-        if let (Some(bar), Some((lo, hi))) = (bar_area, colours) {
-            let bar_ticks = TickFormat::for_axis(lo, hi);
-            let mut scale = ChartBuilder::on(&bar)
-                .margin_top(60)
-                .margin_bottom(text * 3 + 15)
-                .margin_right(40)
-                .y_label_area_size(75)
-                .caption(
-                    self.colour_label.as_deref().unwrap_or(""),
-                    ("sans-serif", text - 5),
-                )
-                .build_cartesian_2d(0.0..1.0, lo..hi)
-                .map_err(failed)?;
-            scale
-                .configure_mesh()
-                .disable_x_mesh()
-                .disable_x_axis()
-                .y_label_style(("sans-serif", text - 4))
-                .y_label_formatter(&|v| bar_ticks.format(*v))
-                .draw()
-                .map_err(failed)?;
-            let steps = 64;
-            scale
-                .draw_series((0..steps).map(|k| {
-                    let a = lo + (hi - lo) * k as f64 / steps as f64;
-                    let b = lo + (hi - lo) * (k + 1) as f64 / steps as f64;
-                    Rectangle::new(
-                        [(0.0, a), (1.0, b)],
-                        ViridisRGB::get_color_normalized(0.5 * (a + b), lo, hi).filled(),
-                    )
-                }))
-                .map_err(failed)?;
-        }
+        draw_legend(chart_area, &legend, (xr, yr), &data, text - 3)?;
         Ok(())
     }
 

@@ -134,6 +134,7 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
         y_range: None,
+        log_x: false,
     })
 }
 
@@ -160,6 +161,7 @@ fn curvature_figure(rows: &[Row]) -> Option<Figure> {
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
         y_range: None,
+        log_x: false,
     })
 }
 
@@ -202,6 +204,7 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
         y_range: None,
+        log_x: false,
     })
 }
 
@@ -238,22 +241,23 @@ fn prediction_figure(rows: &[Row]) -> Figure {
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
         y_range: None,
+        log_x: false,
     }
 }
 
-/// The rows of each flow, in the order flows first appear; a row without a flow name is
-/// under "runs".
+/// The rows of each geometry (the flow, and the campaign's part where it names one), in the
+/// order they first appear; a row without a flow name is under "runs".
 fn by_flow<'a>(rows: &[&'a Row]) -> Vec<(String, Vec<&'a Row>)> {
     let mut groups: Vec<(String, Vec<&Row>)> = Vec::new();
     for &row in rows {
-        let name = if row.flow.is_empty() {
-            "runs"
-        } else {
-            &row.flow
+        let name = match (row.flow.as_str(), row.part.as_str()) {
+            ("", _) => "runs".to_string(),
+            (flow, part) if part.is_empty() || part == flow => flow.to_string(),
+            (flow, part) => format!("{flow}: {part}"),
         };
-        match groups.iter_mut().find(|(flow, _)| flow == name) {
+        match groups.iter_mut().find(|(geometry, _)| *geometry == name) {
             Some((_, members)) => members.push(row),
-            None => groups.push((name.to_string(), vec![row])),
+            None => groups.push((name, vec![row])),
         }
     }
     groups
@@ -291,6 +295,7 @@ fn friction_figure(rows: &[Row]) -> Figure {
         bands: Vec::new(),
         colour_label: None,
         y_range: None,
+        log_x: false,
     }
 }
 
@@ -304,11 +309,9 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
         return None;
     }
     let (lo, hi) = crate::plot::bounds(rows.iter().map(|r| r.size_ratio));
-    let span = (hi - lo).max(0.5);
-    let (r_lo, r_hi) = (lo - 0.1 * span, hi + 0.1 * span);
-    let rs: Vec<f64> = (0..=100)
-        .map(|k| r_lo.max(0.05) + (r_hi - r_lo.max(0.05)) * k as f64 / 100.0)
-        .collect();
+    // Over the measured size ratios and a little beyond, evenly on the figure's log R axis.
+    let (r_lo, r_hi) = (lo / 1.15, hi * 1.15);
+    let rs = geometric(r_lo, r_hi, 100);
     let mut curves: Vec<Curve> = by_flow(&rows)
         .into_iter()
         .zip([RED, MAGENTA, CYAN, GREEN])
@@ -379,7 +382,15 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
         bands: Vec::new(),
         colour_label: None,
         y_range: Some((y_lo - pad, y_hi + pad)),
+        log_x: true,
     })
+}
+
+/// `n + 1` values from `lo` to `hi` evenly spaced in log: a curve's points on a log axis.
+fn geometric(lo: f64, hi: f64, n: usize) -> Vec<f64> {
+    (0..=n)
+        .map(|k| lo * (hi / lo).powf(k as f64 / n as f64))
+        .collect()
 }
 
 /// The law's F_seg/(m_i g_z) with the paper's coefficients at each size ratio of `rs`, at
@@ -438,9 +449,7 @@ fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
     }
     let paper = Coefficients::jing2021();
     let (lo, hi) = crate::plot::bounds(combined.iter().map(|c| c.0).chain([0.5, 4.0]));
-    let rs: Vec<f64> = (0..=200)
-        .map(|k| lo + (hi - lo) * k as f64 / 200.0)
-        .collect();
+    let rs = geometric(lo, hi, 200);
     let curve_of = |label: &str, f: &dyn Fn(f64) -> f64, colour, dashed| Curve {
         label: label.into(),
         xy: rs.iter().map(|&r| (r, f(r))).collect(),
@@ -471,6 +480,7 @@ fn size_ratio_panels(fits: &Fits) -> Option<Panels> {
             bands: Vec::new(),
             colour_label: None,
             y_range: None,
+            log_x: true,
         }
     };
     let fitted = |form: &Option<fits::Form>, evaluate: fn(&[f64; 4], f64) -> f64| {
@@ -679,5 +689,6 @@ fn force_series(path: &Path, k: u64, start: f64, inefficiency: f64) -> Result<Op
         }],
         colour_label: None,
         y_range: Some((lo - pad, hi + pad)),
+        log_x: false,
     }))
 }

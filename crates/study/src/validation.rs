@@ -936,6 +936,7 @@ fn coverage_figure(rows: &[Row]) -> Option<crate::figures::Figure> {
         }],
         colour_label: None,
         y_range: None,
+        log_x: false,
     })
 }
 
@@ -1143,6 +1144,7 @@ pub(crate) mod tests {
         Row {
             case,
             flow: "chute".into(),
+            part: String::new(),
             size_ratio,
             gravity_z: 9.81,
             force,
