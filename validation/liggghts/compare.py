@@ -1,6 +1,7 @@
 """segforce beside LIGGGHTS 3.8 on one state (validation item 7): profiles, lid, contacts, F_seg.
 
-Usage: python compare.py WORK OUT
+Usage: python compare.py WORK OUT      (or: python compare.py --replot OUT, the figure again
+from OUT/comparison.json)
 
 WORK holds `segforce/` (the segforce run, resumed to its end from the exported checkpoint) and
 `liggghts/` (export.json, LIGGGHTS's dumps and series.txt). Both codes' packing fraction,
@@ -8,7 +9,7 @@ velocity, contacts per particle and lid height come from their particle frames t
 same functions below; the contact pressure comes from segforce's own profiles and from
 LIGGGHTS's per-atom pair stress, binned by centre and smoothed as segforce smooths its
 profiles; F_seg from each code's tether force, −F_spring − m g_z, averaged the same way.
-Writes OUT/comparison.json and OUT/side-by-side.png.
+Writes OUT/comparison.json and OUT/side-by-side.png and .svg.
 """
 
 import base64
@@ -258,42 +259,62 @@ def main(work, out):
         "segregation_force_mean": mean_force,
         "profiles": {
             "z_above_bottom_wall": (z - z_bottom).tolist(),
-            **{f"{name}_{q}": [None if not np.isfinite(v) else float(v) for v in profiles[name][q][0]]
-               for name in profiles for q in ("phi", "u", "p", "zz")},
+            "diameter": d,
+            "bulk": [bool(b) for b in bulk],
+            **{f"{name}_{q}{part}": [None if not np.isfinite(v) else float(v)
+                                     for v in profiles[name][q][k]]
+               for name in profiles for q in ("phi", "u", "p", "zz")
+               for k, part in ((0, ""), (1, "_stderr"))},
         },
     }
     os.makedirs(out, exist_ok=True)
     with open(os.path.join(out, "comparison.json"), "w") as f:
         json.dump(result, f, indent=1)
         f.write("\n")
-    plot(result, z - z_bottom, profiles, bulk, os.path.join(out, "side-by-side.png"), d)
+    plot(result, out)
 
 
-def plot(result, z, profiles, bulk, path, d):
+def plot(result, out):
+    """side-by-side.png and .svg from comparison.json's numbers: the bulk profiles of both
+    codes with their errors, and each intruder's F_seg."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    fig, axes = plt.subplots(1, 4, figsize=(13, 4.2))
-    labels = {"phi": "packing fraction φ", "u": "u [m/s]", "p": "contact pressure p [Pa]"}
+    profiles = result["profiles"]
+    column = lambda key: np.array([np.nan if v is None else v for v in profiles[key]])
+    z, d = column("z_above_bottom_wall"), profiles["diameter"]
+    bulk = np.array(profiles["bulk"])
+    names = {"segforce": "segforce", "liggghts": "LIGGGHTS 3.8"}
+    fig, axes = plt.subplots(1, 4, figsize=(13, 4.2), sharey=False)
+    labels = {"phi": r"$\varphi$", "u": r"$u$ [m/s]", "p": r"contact pressure $p$ [Pa]"}
     for ax, q in zip(axes, ("phi", "u", "p")):
         for name, style in (("segforce", "-"), ("liggghts", "--")):
-            mean, err = profiles[name][q]
-            ax.errorbar(mean[bulk], z[bulk] / d, xerr=err[bulk], fmt=style, label=name if name == "segforce" else "LIGGGHTS 3.8", capsize=0)
+            ax.errorbar(column(f"{name}_{q}")[bulk], z[bulk] / d,
+                        xerr=column(f"{name}_{q}_stderr")[bulk], fmt=style, label=names[name],
+                        capsize=0, lw=1.2)
         ax.set_xlabel(labels[q])
-    axes[0].set_ylabel("height above the bottom wall / d")
-    axes[0].legend()
+        ax.grid(alpha=0.15)
+    axes[0].set_ylabel(r"$z/d$ above the bottom wall")
     f = result["segregation_force"]
     k = np.arange(len(f))
-    for name, shift in (("segforce", -0.1), ("liggghts", 0.1)):
-        axes[3].errorbar([v[name][0] for v in f], k + shift, xerr=[v[name][1] for v in f], fmt="o",
-                         label=name if name == "segforce" else "LIGGGHTS 3.8")
-    axes[3].set_xlabel("F_seg [N], intruders 0–2")
-    axes[3].legend()
-    axes[3].set_yticks([])
-    fig.suptitle("segforce beside LIGGGHTS 3.8 from one state: bulk bins (≥ 5 d from the walls)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    for name, shift, marker in (("segforce", -0.12, "o"), ("liggghts", 0.12, "s")):
+        axes[3].errorbar([v[name][0] for v in f], k + shift, xerr=[v[name][1] for v in f],
+                         fmt=marker, capsize=0, label=names[name])
+    axes[3].set_yticks(k, [f"intruder {v['intruder']}" for v in f])
+    axes[3].set_ylim(-0.6, len(f) - 0.4)
+    axes[3].set_xlabel(r"$F_\mathrm{seg}$ [N]")
+    axes[3].grid(alpha=0.15)
+    # One legend for the figure, above the panels, clear of every curve.
+    handles, legend_labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, legend_labels, loc="upper center", ncol=2, frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, 0.93))
+    for extension in ("png", "svg"):
+        fig.savefig(os.path.join(out, f"side-by-side.{extension}"), dpi=150)
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])
+    if sys.argv[1] == "--replot":
+        # The figure again from a comparison.json of this format: python3 compare.py --replot DIR
+        plot(json.load(open(os.path.join(sys.argv[2], "comparison.json"))), sys.argv[2])
+    else:
+        main(sys.argv[1], sys.argv[2])

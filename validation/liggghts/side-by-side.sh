@@ -44,4 +44,4 @@ cp "$work/liggghts/in.segforce" "$work/liggghts/export.json" validation/liggghts
 mkdir -p validation/liggghts/segforce-run validation/liggghts/liggghts-run
 cp "$work"/segforce/{summary.json,profiles.csv,profiles.units.csv,scenario.resolved.toml,run_info.json,log.txt} validation/liggghts/segforce-run/
 cp "$work"/liggghts/{series.txt,log.liggghts} validation/liggghts/liggghts-run/
-echo "wrote validation/liggghts/comparison.json and side-by-side.png"
+echo "wrote validation/liggghts/comparison.json and side-by-side.png, .svg"

@@ -104,8 +104,10 @@ def test_predict_names_the_bad_quantity_and_its_element():
 def test_a_bad_scenario_is_refused_naming_the_key(tmp_path):
     bad = json.loads(json.dumps(SCENARIO))
     bad["flow"]["overburden_presure"] = 1000.0
-    with pytest.raises(ValueError, match="overburden_presure"):
+    with pytest.raises(ValueError, match="overburden_presure") as refused:
         segforce.run(bad, tmp_path / "bad", quick=True)
+    # A dict has no lines: the message names the key, not a line of a TOML text.
+    assert "line" not in str(refused.value) and "TOML" not in str(refused.value), refused.value
     assert not (tmp_path / "bad").exists()
     with pytest.raises(ValueError, match="output"):
         segforce.run(SCENARIO)

@@ -12,7 +12,7 @@ use segforce_engine::{
 use segforce_flows::bed::{BedBuilder, LID_SPEED_LIMIT, SETTLING_DRAG_TIME, TOP_WALL};
 use segforce_flows::physics;
 use segforce_samplers::BinGrid;
-use segforce_scenario::{defaults, Scenario, TangentialScheme};
+use segforce_scenario::{defaults, NormalModel, Scenario, TangentialScheme};
 
 /// The pour, at its terminal speed, must take at most this fraction of the drag phase: the
 /// rest is for the packing to compact. (The quick default bed inserted at φ = 0.35, 17.4 d
@@ -146,7 +146,16 @@ fn contact_model(scenario: &Scenario) -> ContactModel {
         TangentialScheme::Plain => segforce_engine::TangentialScheme::Plain,
         TangentialScheme::Synchronized => segforce_engine::TangentialScheme::Synchronized,
     };
-    ContactModel::new(vec![material], scheme)
+    let mut model = ContactModel::new(vec![material], scheme);
+    model.normal = match scenario.engine.normal_model {
+        NormalModel::Hertz => segforce_engine::NormalModel::Hertz,
+        NormalModel::Hooke {
+            characteristic_velocity,
+        } => segforce_engine::NormalModel::Hooke {
+            characteristic_velocity,
+        },
+    };
+    model
 }
 
 /// The engine's guards with `scenario`'s fractions.

@@ -17,7 +17,8 @@ pub use flow::{Chute, ControlledVelocity, Flow, FlowSpec, ProfileShape, WallDriv
 pub use intruders::{IntruderSpec, Placement};
 pub use raw::{RawScenario, FORMAT_VERSION};
 pub use resolve::{
-    BedMaterial, Durations, EngineOptions, LidSpec, Sampling, Scenario, TangentialScheme,
+    BedMaterial, Durations, EngineOptions, LidSpec, NormalModel, Sampling, Scenario,
+    TangentialScheme,
 };
 
 use thiserror::Error;
@@ -115,7 +116,7 @@ pub fn read_input(path: &std::path::Path) -> std::io::Result<String> {
 
 /// The unit of each scenario key's value, as a table's column of it carries (`d`: bed
 /// diameters; `1`: dimensionless).
-pub const KEY_UNITS: [(&str, &str); 48] = [
+pub const KEY_UNITS: [(&str, &str); 50] = [
     ("version", "1"),
     ("seed", "1"),
     ("bed.diameter", "m"),
@@ -161,6 +162,8 @@ pub const KEY_UNITS: [(&str, &str); 48] = [
     ("sampling.checkpoint_interval", "s"),
     ("engine.skin", "d"),
     ("engine.tangential_scheme", "1"),
+    ("engine.normal_model", "1"),
+    ("engine.characteristic_velocity", "m/s"),
     ("engine.threads", "1"),
     ("engine.max_overlap_fraction", "1"),
     ("engine.max_rayleigh_fraction", "1"),

@@ -171,6 +171,11 @@ pub struct RawEngine {
     pub skin: Option<f64>,
     /// `plain` (LIGGGHTS) or `synchronized` (Vyas et al. 2025); default synchronized for R > 3.
     pub tangential_scheme: Option<String>,
+    /// The normal contact law: `hertz` (the study's, LIGGGHTS `model hertz`) or `hooke`
+    /// (LIGGGHTS `model hooke`, which needs `characteristic_velocity`).
+    pub normal_model: Option<String>,
+    /// Hooke's characteristic impact speed V [m/s] (LIGGGHTS `characteristicVelocity`).
+    pub characteristic_velocity: Option<f64>,
     /// Worker threads; default all cores.
     pub threads: Option<usize>,
     /// Largest overlap, as a fraction of the smaller radius, before the run stops.

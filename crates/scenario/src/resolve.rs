@@ -73,12 +73,25 @@ pub enum TangentialScheme {
     Synchronized,
 }
 
+/// The normal contact law (docs/contact-law.md §2).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum NormalModel {
+    /// k_n = 4/3 Y* sqrt(R* δ), the study's law.
+    Hertz,
+    /// A linear spring whose stiffness is Hertz's at the characteristic impact speed V.
+    Hooke {
+        /// V [m/s].
+        characteristic_velocity: f64,
+    },
+}
+
 /// Numerical options.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct EngineOptions {
     /// In bed diameters.
     pub skin: f64,
     pub tangential_scheme: TangentialScheme,
+    pub normal_model: NormalModel,
     /// None: all cores.
     pub threads: Option<usize>,
     pub max_overlap_fraction: f64,
@@ -432,6 +445,34 @@ impl RawScenario {
                 ))
             }
         };
+        let normal_model = match (e.normal_model.as_deref(), e.characteristic_velocity) {
+            (None | Some("hertz"), None) => NormalModel::Hertz,
+            (None | Some("hertz"), Some(v)) => {
+                return Err(ScenarioError::invalid(
+                    "engine.characteristic_velocity",
+                    Number(v),
+                    "is Hooke's: set engine.normal_model = \"hooke\" with it, or leave it out",
+                ))
+            }
+            (Some("hooke"), Some(v)) => NormalModel::Hooke {
+                characteristic_velocity: positive("engine.characteristic_velocity", v)?,
+            },
+            (Some("hooke"), None) => {
+                return Err(ScenarioError::invalid(
+                    "engine.normal_model",
+                    "hooke",
+                    "needs engine.characteristic_velocity, the impact speed [m/s] that sets \
+                     its stiffness",
+                ))
+            }
+            (Some(other), _) => {
+                return Err(ScenarioError::invalid(
+                    "engine.normal_model",
+                    other,
+                    "must be `hertz` or `hooke`",
+                ))
+            }
+        };
         let engine = EngineOptions {
             skin: within(
                 "engine.skin",
@@ -441,6 +482,7 @@ impl RawScenario {
                 "a fraction of d",
             )?,
             tangential_scheme,
+            normal_model,
             threads: match e.threads {
                 Some(0) => {
                     return Err(ScenarioError::invalid(
@@ -535,6 +577,19 @@ impl Scenario {
                     }
                     .into(),
                 ),
+                normal_model: Some(
+                    match self.engine.normal_model {
+                        NormalModel::Hertz => "hertz",
+                        NormalModel::Hooke { .. } => "hooke",
+                    }
+                    .into(),
+                ),
+                characteristic_velocity: match self.engine.normal_model {
+                    NormalModel::Hertz => None,
+                    NormalModel::Hooke {
+                        characteristic_velocity,
+                    } => Some(characteristic_velocity),
+                },
                 threads: self.engine.threads,
                 max_overlap_fraction: Some(self.engine.max_overlap_fraction),
                 max_rayleigh_fraction: Some(self.engine.max_rayleigh_fraction),

@@ -107,6 +107,25 @@ fn each_mistake_names_the_field_and_the_reason() {
             "version = 1\n[engine]\ntangential_scheme = \"fast\"\n",
             &["engine.tangential_scheme", "fast"],
         ),
+        (
+            "version = 1\n[engine]\nnormal_model = \"hooke\"\n",
+            &[
+                "engine.normal_model",
+                "needs engine.characteristic_velocity",
+            ],
+        ),
+        (
+            "version = 1\n[engine]\ncharacteristic_velocity = 1.0\n",
+            &["engine.characteristic_velocity", "Hooke's"],
+        ),
+        (
+            "version = 1\n[engine]\nnormal_model = \"hooke\"\ncharacteristic_velocity = -1\n",
+            &["engine.characteristic_velocity", "positive"],
+        ),
+        (
+            "version = 1\n[engine]\nnormal_model = \"jkr\"\n",
+            &["engine.normal_model", "jkr", "`hertz` or `hooke`"],
+        ),
     ];
     for (text, words) in cases {
         let message = error(text);
@@ -115,6 +134,25 @@ fn each_mistake_names_the_field_and_the_reason() {
             assert!(message.contains(w), "{text:?}: `{message}` lacks `{w}`");
         }
     }
+}
+
+/// Hertz is the default; Hooke with its impact speed reads and round-trips.
+#[test]
+fn the_normal_law_is_hertz_unless_hooke_is_asked_for() {
+    use segforce_scenario::NormalModel;
+    let hertz = parse("version = 1\n").unwrap();
+    assert_eq!(hertz.engine.normal_model, NormalModel::Hertz);
+    assert!(hertz.to_toml().contains("normal_model = \"hertz\""));
+    let hooke =
+        parse("version = 1\n[engine]\nnormal_model = \"hooke\"\ncharacteristic_velocity = 0.5\n")
+            .unwrap();
+    assert_eq!(
+        hooke.engine.normal_model,
+        NormalModel::Hooke {
+            characteristic_velocity: 0.5
+        }
+    );
+    assert_eq!(parse(&hooke.to_toml()).unwrap(), hooke);
 }
 
 #[test]
