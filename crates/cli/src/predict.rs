@@ -312,6 +312,28 @@ pub fn run(args: PredictArgs) -> Result<()> {
     let errors = fields.errors()?;
     let density_ratio = fields.density_ratio();
     let mut out = io::stdout().lock();
+    // A size ratio beyond those the set was fitted over: the law is extrapolated there.
+    let extrapolated = |size_ratios: &[f64]| -> Option<String> {
+        let outside: Vec<f64> = size_ratios
+            .iter()
+            .copied()
+            .filter(|&r| coefficients.outside_measured(r).is_some())
+            .collect();
+        let [lo, hi] = coefficients.measured_size_ratios?;
+        let (first, last) = (outside.first()?, outside.last()?);
+        let which = if first == last {
+            format!("R = {first} lies")
+        } else {
+            format!(
+                "{} size ratios from R = {first} to {last} lie",
+                outside.len()
+            )
+        };
+        Some(format!(
+            "{which} outside the size ratios the coefficients {coefficients_name} were \
+             fitted over ({lo} to {hi}): the law is extrapolated there"
+        ))
+    };
     match args.sweep_r {
         Some(sweep) => {
             let size_ratios = sweep.size_ratios()?;
@@ -328,6 +350,10 @@ pub fn run(args: PredictArgs) -> Result<()> {
                 .collect::<Result<Vec<_>>>()?;
             let transitions =
                 rise_sink_transitions(&coefficients, &conditions, density_ratio, &size_ratios)?;
+            // Said once the answer stands: a refused input needs no warning beside its error.
+            if let Some(warning) = extrapolated(&size_ratios) {
+                eprintln!("warning: {warning}");
+            }
             if let Some(path) = &args.plot {
                 let title = args.example.map_or_else(
                     || format!("Jing et al. (2021) scaling law, coefficients {coefficients_name}"),
@@ -355,6 +381,10 @@ pub fn run(args: PredictArgs) -> Result<()> {
                 &intruder,
                 &errors,
             ))?;
+            let warning = extrapolated(&[size_ratio]);
+            if let Some(warning) = &warning {
+                eprintln!("warning: {warning}");
+            }
             if args.json {
                 let mut inputs = serde_json::to_value(conditions)?;
                 inputs["intruder"] = serde_json::to_value(intruder)?;
@@ -362,6 +392,7 @@ pub fn run(args: PredictArgs) -> Result<()> {
                 let mut report = serde_json::to_value(prediction)?;
                 report["inputs"] = inputs;
                 report["coefficients"] = json!(coefficients_name);
+                report["warnings"] = json!(warning.as_slice());
                 report["units"] = units();
                 writeln!(out, "{}", serde_json::to_string_pretty(&report)?)?;
             } else {

@@ -406,6 +406,35 @@ fn a_built_in_set_goes_by_name_and_prints_as_a_file_to_copy() {
     );
 }
 
+/// Beyond the size ratios the set was fitted over, the answer comes with a warning on
+/// stderr (and in the JSON); within them, with none.
+#[test]
+fn a_size_ratio_beyond_the_fitted_ones_is_answered_with_a_warning() {
+    let far = segforce(&["--example", "chute-24deg", "--size-ratio", "9", "--json"]);
+    let stderr = String::from_utf8(far.stderr.clone()).unwrap();
+    assert!(
+        stderr.contains(
+            "warning: R = 9 lies outside the size ratios the coefficients jing2021 \
+             were fitted over (0.2 to 7)"
+        ),
+        "{stderr}"
+    );
+    let report: serde_json::Value = serde_json::from_str(&stdout(&far)).unwrap();
+    assert_eq!(report["warnings"].as_array().unwrap().len(), 1);
+    let near = segforce(&["--example", "chute-24deg", "--size-ratio", "2", "--json"]);
+    assert!(
+        near.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&near.stderr)
+    );
+    let sweep = segforce(&["--example", "chute-24deg", "--sweep-r", "5:9:1"]);
+    let stderr = String::from_utf8(sweep.stderr).unwrap();
+    assert!(
+        stderr.contains("2 size ratios from R = 8 to 9 lie outside"),
+        "{stderr}"
+    );
+}
+
 #[test]
 fn unknown_key_in_an_input_file_is_named() {
     let path = scratch("typo.toml");

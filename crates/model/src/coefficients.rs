@@ -167,10 +167,15 @@ impl SizeRatioFactor for KinematicFactor {
 /// A complete coefficient set: both size-ratio factors of the scaling law.
 ///
 /// TOML form (see `coefficients/jing2021.toml`): a `[f_g]` table with `c1`, `R1`, `c2`, `R2`
-/// and an `[f_k]` table with `f_inf`, `R1`, `c2`, `R2`; unknown keys are errors.
+/// and an `[f_k]` table with `f_inf`, `R1`, `c2`, `R2`, and optionally
+/// `measured_size_ratios = [min, max]` before them; unknown keys are errors.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Coefficients {
+    /// The size ratios `R` the set was fitted over, where one is known: beyond them the law
+    /// is extrapolated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub measured_size_ratios: Option<[f64; 2]>,
     /// The gravity-induced factor `f_g(R)`.
     pub f_g: GravityFactor,
     /// The kinematics-induced factor `f_k(R)`.
@@ -215,10 +220,25 @@ impl Coefficients {
     /// finite). A missing or unknown key is an error naming the key and its line.
     pub fn from_toml_str(text: &str) -> Result<Self, ModelError> {
         let raw: Self = parse_toml(text)?;
+        if let Some([lo, hi]) = raw.measured_size_ratios {
+            if !(lo > 0.0 && lo < hi && hi.is_finite()) {
+                return Err(ModelError::Toml(format!(
+                    "measured_size_ratios = [{lo}, {hi}]: must be [min, max] with 0 < min < max"
+                )));
+            }
+        }
         Ok(Self {
+            measured_size_ratios: raw.measured_size_ratios,
             f_g: GravityFactor::from_parameters(raw.f_g.parameters())?,
             f_k: KinematicFactor::from_parameters(raw.f_k.parameters())?,
         })
+    }
+
+    /// The measured range `[min, max]` where `size_ratio` lies outside it (the law is then
+    /// extrapolated); none inside it, or for a set that states no range.
+    pub fn outside_measured(&self, size_ratio: f64) -> Option<[f64; 2]> {
+        self.measured_size_ratios
+            .filter(|[lo, hi]| !(*lo..=*hi).contains(&size_ratio))
     }
 }
 
@@ -264,6 +284,21 @@ mod tests {
             refused,
             "no built-in coefficient set \"jing2020\": segforce has jing2021"
         );
+    }
+
+    #[test]
+    fn the_papers_set_knows_the_size_ratios_it_was_fitted_over() {
+        let paper = Coefficients::jing2021();
+        assert_eq!(paper.outside_measured(2.0), None);
+        assert_eq!(paper.outside_measured(9.0), Some([0.2, 7.0]));
+        assert_eq!(paper.outside_measured(0.1), Some([0.2, 7.0]));
+        let backwards = "measured_size_ratios = [7.0, 0.2]\n\
+            [f_g]\nc1 = 1.43\nR1 = 0.92\nc2 = 3.55\nR2 = 2.94\n\
+            [f_k]\nf_inf = 0.19\nR1 = 0.59\nc2 = 3.63\nR2 = 5.48\n";
+        let refused = Coefficients::from_toml_str(backwards)
+            .unwrap_err()
+            .to_string();
+        assert!(refused.contains("measured_size_ratios"), "{refused}");
     }
 
     #[test]

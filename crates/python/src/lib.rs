@@ -48,6 +48,15 @@ fn coefficient_sets(py: Python<'_>) -> PyResult<Bound<'_, PyDict>> {
     Ok(sets)
 }
 
+/// The size ratios `(min, max)` the set was fitted over, or None where it states none.
+#[pyfunction]
+#[pyo3(signature = (coefficients_toml=None))]
+fn measured_size_ratios(coefficients_toml: Option<&str>) -> PyResult<Option<(f64, f64)>> {
+    Ok(coefficients(coefficients_toml)?
+        .measured_size_ratios
+        .map(|[lo, hi]| (lo, hi)))
+}
+
 /// `(f_g(R), f_k(R))` for each size ratio `R = d_i/d` (paper eqs. 3.4–3.5).
 #[pyfunction]
 #[pyo3(signature = (size_ratio, coefficients_toml=None))]
@@ -343,6 +352,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PREDICT_INPUTS", PREDICT_INPUTS.to_vec())?;
     m.add_function(wrap_pyfunction!(coefficient_sets, m)?)?;
     m.add_function(wrap_pyfunction!(factors, m)?)?;
+    m.add_function(wrap_pyfunction!(measured_size_ratios, m)?)?;
     m.add_function(wrap_pyfunction!(friction, m)?)?;
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;

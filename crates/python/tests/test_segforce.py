@@ -253,6 +253,18 @@ def test_every_public_name_has_a_docstring():
         assert getattr(segforce.Run, name).__doc__, f"Run.{name}"
 
 
+def test_a_size_ratio_beyond_the_fitted_ones_warns():
+    with pytest.warns(UserWarning, match=r"R = 9 outside .* fitted over \(0.2 to 7\)"):
+        segforce.f_k([2.0, 9.0])
+    with pytest.warns(UserWarning, match="extrapolated"):
+        segforce.predict(size_ratio=0.1, pressure=1000.0, pressure_gradient=-13000.0,
+                         shear_rate=20.0, shear_rate_gradient=-4000.0)
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        segforce.f_g([0.5, 2.0, 6.0])
+
+
 def test_built_in_coefficient_sets_go_by_name(tmp_path):
     text = segforce.coefficient_sets()["jing2021"]
     (tmp_path / "copy.toml").write_text(text)

@@ -1,6 +1,7 @@
 """The scaling law on NumPy arrays: arguments broadcast as NumPy's operators do."""
 
 import os
+import warnings
 
 import numpy as np
 
@@ -40,6 +41,22 @@ def _coefficients(coefficients):
     return coefficients
 
 
+def _warn_if_extrapolated(size_ratio, coefficients_text):
+    """A warning where a size ratio lies beyond those the set was fitted over."""
+    measured = _native.measured_size_ratios(coefficients_text)
+    if measured is None:
+        return
+    lo, hi = measured
+    r = np.asarray(size_ratio, dtype=np.float64)
+    outside = r[(r < lo) | (r > hi)]
+    if outside.size:
+        warnings.warn(
+            f"R = {', '.join(f'{v:g}' for v in np.unique(outside)[:5])} outside the size ratios "
+            f"the coefficients were fitted over ({lo:g} to {hi:g}): the law is extrapolated there",
+            stacklevel=3,
+        )
+
+
 def _flat(*arrays):
     """The arrays broadcast together, each as a contiguous float64 vector, and the shape."""
     broadcast = np.broadcast_arrays(*[np.asarray(a, dtype=np.float64) for a in arrays])
@@ -62,7 +79,9 @@ def f_g(size_ratio, coefficients=None):
     array([1.826, 2.343, 1.875])
     """
     (r,), shape = _flat(size_ratio)
-    return _shaped(_native.factors(r, _coefficients(coefficients))[0], shape)
+    text = _coefficients(coefficients)
+    _warn_if_extrapolated(r, text)
+    return _shaped(_native.factors(r, text)[0], shape)
 
 
 def f_k(size_ratio, coefficients=None):
@@ -73,7 +92,9 @@ def f_k(size_ratio, coefficients=None):
     array([-0.565,  0.   ,  0.625])
     """
     (r,), shape = _flat(size_ratio)
-    return _shaped(_native.factors(r, _coefficients(coefficients))[1], shape)
+    text = _coefficients(coefficients)
+    _warn_if_extrapolated(r, text)
+    return _shaped(_native.factors(r, text)[1], shape)
 
 
 def friction(inertial_number, mu_s=MU_S, mu_2=MU_2, i_0=I_0):
@@ -111,7 +132,8 @@ def predict(
     of the broadcast shape: ``f_g``, ``f_k``, ``gravity_scale`` and ``kinematic_scale`` [N],
     ``gravity`` and ``kinematic`` (the two parts) [N], ``segregation_force`` and its
     ``segregation_force_stderr`` [N], ``weight`` m_i g_z [N] and ``ratio`` F_seg/(m_i g_z)
-    (NaN where g_z = 0). The intruder rises where ratio > 1.
+    (NaN where g_z = 0). The intruder rises where ratio > 1. A size ratio beyond those the
+    coefficient set was fitted over (0.2 to 7 for jing2021) is answered with a warning.
 
     >>> force = segforce.predict(size_ratio=[1.5, 3.0, 6.0], pressure=1000.0,
     ...                          pressure_gradient=-13000.0, shear_rate=20.0,
@@ -122,5 +144,7 @@ def predict(
     # The arguments by name, passed in the order the compiled half lists them.
     given = locals()
     columns, shape = _flat(*[given[name] for name in _native.PREDICT_INPUTS])
-    result = _native.predict(columns, _coefficients(coefficients))
+    text = _coefficients(coefficients)
+    _warn_if_extrapolated(columns[0], text)
+    result = _native.predict(columns, text)
     return {name: _shaped(values, shape) for name, values in result.items()}
