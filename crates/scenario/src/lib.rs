@@ -28,6 +28,10 @@ use thiserror::Error;
 pub enum ScenarioError {
     #[error("scenario is not valid TOML or has a wrong type: {0}")]
     Parse(String),
+    /// As [`ScenarioError::Parse`], for a text segforce put together (a Python dict, a
+    /// campaign's case): its syntax is segforce's, so only a key or a type can be wrong.
+    #[error("scenario has an unknown key or a wrong type: {0}")]
+    Generated(String),
     #[error("scenario field `{field}` = {value}: {reason}")]
     Invalid {
         field: String,
@@ -189,7 +193,7 @@ pub fn parse(text: &str) -> Result<Scenario, ScenarioError> {
 /// case, a Python dict): its lines are not the user's, so an error names the key alone.
 pub fn parse_generated(text: &str) -> Result<Scenario, ScenarioError> {
     let raw: RawScenario =
-        toml::from_str(text).map_err(|e| ScenarioError::Parse(one_line(&e, text, false)))?;
+        toml::from_str(text).map_err(|e| ScenarioError::Generated(one_line(&e, text, false)))?;
     raw.resolve()
 }
 
