@@ -5,7 +5,7 @@
 use std::io::Write;
 use std::path::Path;
 
-use crate::{Campaign, CampaignError};
+use crate::{Campaign, CampaignError, Case};
 
 /// Appends one stretch of a case's run to its cost file.
 pub fn record_cost(path: &Path, cpu_seconds: f64, wall_seconds: f64) -> Result<(), CampaignError> {
@@ -74,5 +74,40 @@ mod tests {
         std::fs::write(&path, "10 6\nten 6\n").unwrap();
         let error = cpu_seconds(&path).unwrap_err().to_string();
         assert!(error.contains("line 2"), "{error}");
+    }
+}
+
+/// Particle-steps a second of one core of this 2-core machine, the whole run included
+/// (building the bed, sampling, analysis): the default run with 3 intruders took 55 s on two
+/// threads for 9.3e8. For a rough length of a campaign.
+pub const PARTICLE_STEPS_PER_CORE_SECOND: f64 = 8.5e6;
+
+/// A case's size, as `campaign plan` estimates it.
+#[derive(Clone, Copy, Debug)]
+pub struct CaseEstimate {
+    /// Particles, walls included.
+    pub particles: f64,
+    /// Simulated time from settling to the end of averaging [s].
+    pub simulated_time: f64,
+    pub particle_steps: f64,
+}
+
+impl Case {
+    /// The case's particles, simulated time and particle-steps.
+    pub fn estimate(&self) -> Result<CaseEstimate, CampaignError> {
+        let scenario = segforce_scenario::parse_generated(&self.scenario).map_err(|e| {
+            CampaignError::Case {
+                case: self.name.clone(),
+                reason: e.to_string(),
+            }
+        })?;
+        let particles = segforce_run::cost(&scenario).particles;
+        let time = &scenario.time;
+        let simulated_time = time.settling + time.shear_ramp + time.transient + time.averaging;
+        Ok(CaseEstimate {
+            particles,
+            simulated_time,
+            particle_steps: particles * simulated_time / time.time_step,
+        })
     }
 }

@@ -27,7 +27,9 @@ mod plan;
 pub mod slurm;
 
 pub use collect::{collect, COLLECTED};
-pub use cost::{core_hours, cpu_seconds, record_cost};
+pub use cost::{
+    core_hours, cpu_seconds, record_cost, CaseEstimate, PARTICLE_STEPS_PER_CORE_SECOND,
+};
 pub use plan::{
     check_campaign_dir, read_cases, Campaign, CampaignError, Case, CaseState, CAMPAIGN_LOCK_FILE,
     CASES_FILE, CASE_FILES, MAX_CASES,

@@ -3,6 +3,7 @@
 //! ahead of the job's time limit; and where each submitted case stands in the queue.
 
 use crate::plan::CampaignError;
+use crate::{Case, CaseState};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -306,6 +307,46 @@ fn by_case(submissions: &[Submission], text: &str) -> BTreeMap<String, TaskState
         }
     }
     states
+}
+
+/// A case's state for `status`, and what more is known of it.
+pub fn case_status(
+    dir: &Path,
+    case: &Case,
+    queued: Option<&TaskState>,
+    finished: Option<&BTreeMap<String, TaskState>>,
+) -> (&'static str, String) {
+    let slurm_said = |task: Option<&TaskState>| {
+        task.map_or(String::new(), |t| format!("slurm {} {}", t.job, t.state))
+    };
+    let progress = || {
+        std::fs::read_to_string(case.dir(dir).join(segforce_run::LOG_FILE))
+            .ok()
+            .and_then(|log| {
+                log.lines()
+                    .rev()
+                    .find_map(|l| l.strip_prefix("progress: ").map(str::to_string))
+            })
+            .unwrap_or_default()
+    };
+    match case.state(dir) {
+        CaseState::Done => ("done", String::new()),
+        CaseState::Running => ("running", format!("{} {}", slurm_said(queued), progress())),
+        _ if queued.is_some_and(|t| t.state == "RUNNING") => ("running", slurm_said(queued)),
+        _ if queued.is_some() => ("queued", slurm_said(queued)),
+        CaseState::Failed => ("failed", case.failure(dir).unwrap_or_default()),
+        CaseState::Resumable => (
+            "stopped",
+            format!(
+                "resumable {}",
+                slurm_said(finished.and_then(|f| f.get(&case.name)))
+            ),
+        ),
+        CaseState::Pending => (
+            "not started",
+            slurm_said(finished.and_then(|f| f.get(&case.name))),
+        ),
+    }
 }
 
 #[cfg(test)]

@@ -1,11 +1,10 @@
 //! `segforce bench`: particle-steps per second and peak memory on the study's sheared bed.
 
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::Args;
 use segforce_flows::bench::{prepared_tile, BenchBed, TILE};
 use segforce_run::Cost;
 use std::path::PathBuf;
-use std::time::Instant;
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -62,42 +61,6 @@ pub struct BenchArgs {
 /// The files `--export-liggghts` writes.
 const LIGGGHTS_DATA: &str = "bench.data";
 const LIGGGHTS_SCRIPT: &str = "in.bench";
-/// The files `--run --export-liggghts` writes.
-const RUN_DATA: &str = "segforce.data";
-const RUN_SCRIPT: &str = "in.segforce";
-const RUN_MANIFEST: &str = "export.json";
-
-/// What `export.json` says of itself.
-const MANIFEST_MARK: &[u8] = br#""segforce": "liggghts export""#;
-
-/// Refuses an export folder holding one of `names` that segforce did not write (each of
-/// ours begins with "segforce" or "# segforce", or is a JSON object holding
-/// [`MANIFEST_MARK`]), before any work.
-fn check_export_folder(dir: &std::path::Path, names: &[&str]) -> Result<()> {
-    if dir.exists() && !dir.is_dir() {
-        bail!("--export-liggghts: {} is not a folder", dir.display());
-    }
-    for name in names {
-        let path = dir.join(name);
-        let ours = |old: &[u8]| {
-            old.starts_with(b"segforce")
-                || old.starts_with(b"# segforce")
-                || (old.starts_with(b"{")
-                    && old.windows(MANIFEST_MARK.len()).any(|w| w == MANIFEST_MARK))
-        };
-        let foreign = match std::fs::read(&path) {
-            Ok(old) => !ours(&old),
-            Err(e) => e.kind() != std::io::ErrorKind::NotFound,
-        };
-        if foreign {
-            bail!(
-                "--export-liggghts: {} exists and was not written by segforce: choose another folder",
-                path.display()
-            );
-        }
-    }
-    Ok(())
-}
 
 /// `--kernel NAME`: one of the kernels (whether this CPU runs it is checked before work).
 fn kernel_name(text: &str) -> Result<segforce_engine::Kernel, String> {
@@ -120,7 +83,8 @@ pub fn run(args: BenchArgs) -> Result<()> {
         return pool.install(|| production(&args, dir, threads));
     }
     if let Some(dir) = &args.export_liggghts {
-        check_export_folder(dir, &[LIGGGHTS_DATA, LIGGGHTS_SCRIPT])?;
+        segforce_run::liggghts::check_export_folder(dir, &[LIGGGHTS_DATA, LIGGGHTS_SCRIPT])
+            .context("--export-liggghts")?;
     }
     // Before the tile is prepared: a bed beyond the limits is refused at once.
     args.limits
@@ -157,14 +121,7 @@ fn tile(args: &BenchArgs) -> Result<BenchBed> {
 
 fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
     let tile = tile(args)?;
-    let per_tile = tile.system.particles.len();
-    let tiles = ((args.particles as f64 / per_tile as f64).round() as usize).max(1);
-    // Keep the tiled bed as square as the 3:2 tile allows.
-    let tiles_y = (1..=tiles)
-        .rev()
-        .find(|&ty| tiles.is_multiple_of(ty) && ty * ty <= tiles)
-        .unwrap_or(1);
-    let tiles_x = tiles / tiles_y;
+    let (tiles_x, tiles_y) = BenchBed::tiles_for(args.particles, tile.system.particles.len());
     let mut bed = tile.tiled(tiles_x, tiles_y)?;
     if let Some(dir) = &args.export_liggghts {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -175,85 +132,49 @@ fn bench(args: &BenchArgs, threads: usize) -> Result<()> {
             segforce_samplers::write_atomically(&dir.join(name), text.as_bytes())?;
         }
     }
-    bed.system.run(args.warmup_steps, &mut bed.forcing)?;
-    let bed_ke = |s: &segforce_engine::System| -> f64 {
-        let p = &s.particles;
-        (0..p.len())
-            .filter(|&i| p.is_free(i))
-            .map(|i| 0.5 * p.mass[i] * p.velocity[i].length_squared())
-            .sum()
-    };
-    let ke_start = bed_ke(&bed.system);
-    let builds_before = bed.system.neighbors.builds;
-    let start = Instant::now();
-    bed.system.run(args.steps, &mut bed.forcing)?;
-    let seconds = start.elapsed().as_secs_f64();
-    let ke_end = bed_ke(&bed.system);
-    let n = bed.system.particles.len();
-    let rate = (n as u64 * args.steps) as f64 / seconds;
-    let rebuilds = bed.system.neighbors.builds - builds_before;
-    let contacts = 2.0 * bed.system.neighbors.contact_count() as f64 / n as f64;
-    let peak = peak_memory_bytes();
-    let l = bed.system.domain.hi - bed.system.domain.lo;
-    let d = segforce_flows::bench::DIAMETER;
+    let t = bed.time(args.warmup_steps, args.steps)?;
+    let kernel = segforce_engine::selected_kernel();
     if args.json {
-        let value = serde_json::json!({
-            "particles": n, "steps": args.steps, "threads": threads, "seconds": seconds,
-            "kernel": segforce_engine::selected_kernel().name(),
-            "particle_steps_per_second": rate, "neighbor_rebuilds": rebuilds,
-            "contacts_per_particle": contacts, "peak_memory_bytes": peak,
-            "box_in_bed_diameters": [l.x / d, l.y / d, l.z / d],
-            "bed_translational_kinetic_energy": [ke_start, ke_end],
-        });
+        let mut value = serde_json::to_value(&t)?;
+        value["threads"] = threads.into();
+        value["kernel"] = kernel.name().into();
         println!("{value}");
-    } else {
-        println!(
-            "bed: {n} particles ({tiles_x} × {tiles_y} tiles of {:?} d), {threads} thread(s), \
-             the {} contact kernel",
-            TILE,
-            segforce_engine::selected_kernel()
-        );
-        println!(
-            "{} steps in {seconds:.3} s: {rate:.4e} particle-steps/s",
-            args.steps
-        );
-        println!(
-            "neighbour rebuilds: {rebuilds} ({:.0} steps each)",
-            args.steps as f64 / rebuilds.max(1) as f64
-        );
-        println!("contacts per particle: {contacts:.2}");
-        println!("bed translational kinetic energy: {ke_start:.4} J → {ke_end:.4} J");
-        match peak {
-            Some(bytes) => println!("peak memory: {:.1} MiB", bytes as f64 / (1024.0 * 1024.0)),
-            None => println!("peak memory: unknown on this system"),
-        }
+        return Ok(());
+    }
+    let [ke_start, ke_end] = t.bed_translational_kinetic_energy;
+    println!(
+        "bed: {} particles ({tiles_x} × {tiles_y} tiles of {TILE:?} d), {threads} thread(s), \
+         the {kernel} contact kernel",
+        t.particles
+    );
+    println!(
+        "{} steps in {:.3} s: {:.4e} particle-steps/s",
+        t.steps, t.seconds, t.particle_steps_per_second
+    );
+    println!(
+        "neighbour rebuilds: {} ({:.0} steps each)",
+        t.neighbor_rebuilds,
+        t.steps as f64 / t.neighbor_rebuilds.max(1) as f64
+    );
+    println!("contacts per particle: {:.2}", t.contacts_per_particle);
+    println!("bed translational kinetic energy: {ke_start:.4} J → {ke_end:.4} J");
+    match t.peak_memory_bytes {
+        Some(bytes) => println!("peak memory: {:.1} MiB", bytes as f64 / (1024.0 * 1024.0)),
+        None => println!("peak memory: unknown on this system"),
     }
     Ok(())
 }
 
 /// `--run RUN_DIR --export-liggghts DIR`: the run's state for LIGGGHTS, nothing timed.
 fn export_run(args: &BenchArgs, run: &std::path::Path, dir: &std::path::Path) -> Result<()> {
-    check_export_folder(dir, &[RUN_DATA, RUN_SCRIPT, RUN_MANIFEST])?;
-    let (data, script, exported) =
-        segforce_run::liggghts::export(run, &args.limits.limits(), RUN_DATA, RUN_SCRIPT)
-            .with_context(|| format!("bench --run {} --export-liggghts", run.display()))?;
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let manifest = serde_json::json!({ "segforce": "liggghts export", "export": exported });
-    for (name, text) in [
-        (RUN_DATA, data),
-        (RUN_SCRIPT, script),
-        (
-            RUN_MANIFEST,
-            serde_json::to_string_pretty(&manifest)? + "\n",
-        ),
-    ] {
-        segforce_samplers::write_atomically(&dir.join(name), text.as_bytes())?;
-    }
+    let exported = segforce_run::liggghts::write_export(run, &args.limits.limits(), dir)
+        .with_context(|| format!("bench --run {} --export-liggghts", run.display()))?;
     println!(
-        "wrote {} ({} steps from t = {} s): run it with `liggghts -in {RUN_SCRIPT}` there",
+        "wrote {} ({} steps from t = {} s): run it with `liggghts -in {}` there",
         dir.display(),
         exported.steps,
-        exported.start_time
+        exported.start_time,
+        exported.script_file
     );
     Ok(())
 }
@@ -289,12 +210,4 @@ fn production(args: &BenchArgs, dir: &std::path::Path, threads: usize) -> Result
         println!("run loop / engine: {ratio:.3}");
     }
     Ok(())
-}
-
-/// Peak resident set size of this process (Linux `VmHWM`).
-fn peak_memory_bytes() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
 }

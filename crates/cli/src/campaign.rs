@@ -6,8 +6,10 @@
 use anyhow::{bail, Context, Result};
 use clap::{Args, Subcommand};
 use segforce_campaign::executor::{run_case, run_cases, submit};
-use segforce_campaign::slurm::{self, JobOptions, TaskState};
-use segforce_campaign::{collect, read_cases, Campaign, Case, CaseState, COLLECTED};
+use segforce_campaign::slurm::{self, JobOptions};
+use segforce_campaign::{
+    collect, read_cases, Campaign, CaseEstimate, COLLECTED, PARTICLE_STEPS_PER_CORE_SECOND,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -250,11 +252,6 @@ pub fn run(args: CampaignArgs) -> Result<ExitCode> {
     }
 }
 
-/// Particle-steps a second of one core of this 2-core machine, the whole run included
-/// (building the bed, sampling, analysis): the default run with 3 intruders took 55 s on two
-/// threads for 9.3e8. For a rough length of a campaign.
-const PARTICLE_STEPS_PER_CORE_SECOND: f64 = 8.5e6;
-
 /// Hours as `plan` prints them: two significant figures, so that a small campaign does not
 /// read "about 0.0".
 fn core_hours(hours: f64) -> String {
@@ -284,11 +281,11 @@ fn plan(campaign: &Campaign) -> Result<()> {
     let mut total = 0.0;
     let count = campaign.cases.len();
     for (k, case) in campaign.cases.iter().enumerate() {
-        let scenario = segforce_scenario::parse_generated(&case.scenario)?;
-        let particles = segforce_run::cost(&scenario).particles;
-        let time = &scenario.time;
-        let simulated = time.settling + time.shear_ramp + time.transient + time.averaging;
-        let steps = particles * simulated / time.time_step;
+        let CaseEstimate {
+            particles,
+            simulated_time: simulated,
+            particle_steps: steps,
+        } = case.estimate()?;
         total += steps;
         // A long plan shows its first and last cases; the total counts them all.
         if k < PLAN_SHOWN || k + PLAN_SHOWN >= count {
@@ -317,7 +314,8 @@ fn status(dir: &Path) -> Result<bool> {
     let mut counts: BTreeMap<&str, usize> = BTreeMap::new();
     let width = cases.iter().map(|c| c.name.len()).max().unwrap_or(0);
     for case in &cases {
-        let (state, detail) = case_status(dir, case, queue.get(&case.name), finished.as_ref());
+        let (state, detail) =
+            slurm::case_status(dir, case, queue.get(&case.name), finished.as_ref());
         *counts.entry(state).or_default() += 1;
         println!("{state:<12} {:<width$} {detail}", case.name);
     }
@@ -343,44 +341,4 @@ fn status(dir: &Path) -> Result<bool> {
         println!("(sacct: this cluster keeps no accounting; states are from squeue and the run directories)");
     }
     Ok(counts.get("done") == Some(&cases.len()))
-}
-
-/// A case's state for `status`, and what more is known of it.
-fn case_status(
-    dir: &Path,
-    case: &Case,
-    queued: Option<&TaskState>,
-    finished: Option<&BTreeMap<String, TaskState>>,
-) -> (&'static str, String) {
-    let slurm_said = |task: Option<&TaskState>| {
-        task.map_or(String::new(), |t| format!("slurm {} {}", t.job, t.state))
-    };
-    let progress = || {
-        std::fs::read_to_string(case.dir(dir).join(segforce_run::LOG_FILE))
-            .ok()
-            .and_then(|log| {
-                log.lines()
-                    .rev()
-                    .find_map(|l| l.strip_prefix("progress: ").map(str::to_string))
-            })
-            .unwrap_or_default()
-    };
-    match case.state(dir) {
-        CaseState::Done => ("done", String::new()),
-        CaseState::Running => ("running", format!("{} {}", slurm_said(queued), progress())),
-        _ if queued.is_some_and(|t| t.state == "RUNNING") => ("running", slurm_said(queued)),
-        _ if queued.is_some() => ("queued", slurm_said(queued)),
-        CaseState::Failed => ("failed", case.failure(dir).unwrap_or_default()),
-        CaseState::Resumable => (
-            "stopped",
-            format!(
-                "resumable {}",
-                slurm_said(finished.and_then(|f| f.get(&case.name)))
-            ),
-        ),
-        CaseState::Pending => (
-            "not started",
-            slurm_said(finished.and_then(|f| f.get(&case.name))),
-        ),
-    }
 }

@@ -14,7 +14,7 @@
 //! out differently.
 
 use crate::body::RigidBody;
-use crate::contact::ContactModel;
+use crate::contact::{ContactHistory, ContactModel};
 use crate::domain::Domain;
 use crate::error::EngineError;
 use crate::neighbor::{cell_count, NeighborSettings, PairLoad, INDEX_MASK, TOUCHING};
@@ -80,8 +80,9 @@ struct SavedPair {
     touching: bool,
     /// In contact when the list was built (looked at whatever its build gap).
     touching_at_build: bool,
-    /// Contact history seen from the owner (the tangential displacement ξ [m]).
-    history: Vec3,
+    /// Contact history seen from the owner (the tangential displacement ξ [m], after what
+    /// the normal law keeps).
+    history: ContactHistory,
     /// Force on the owner [N] and torque on the other [N m] at the last evaluation.
     load: PairLoad,
 }

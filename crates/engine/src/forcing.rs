@@ -1,6 +1,10 @@
-//! The caller's hooks into a step: the flow's own forces and its once-per-step work.
+//! The caller's hooks into a step: the flow's own forces and its once-per-step work. Each
+//! hook sees what it needs of the state, not the whole [`crate::System`]: the step's clock,
+//! the rigid bodies, the particles read-only.
 
-use crate::system::System;
+use crate::body::RigidBody;
+use crate::domain::Domain;
+use crate::particles::Particles;
 use crate::Vec3;
 
 /// What [`Forcing::particle_force`] sees of a free particle.
@@ -14,15 +18,40 @@ pub struct ParticleState {
     pub mass: f64,
 }
 
-/// The flow's own forces. `pre_force` runs once per step with the whole state
-/// (orchestration: a wall's speed, a cached value); `particle_force` is evaluated for every
-/// free particle inside the engine's parallel force pass, monomorphized, so a forcing costs
-/// no pass of its own; `end_of_step` samples.
+/// The step's clock: steps done and the time they make.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepClock {
+    /// Steps done before this hook's step completes.
+    pub step: u64,
+    /// Simulated time step · Δt [s].
+    pub time: f64,
+    /// Time step Δt [s].
+    pub dt: f64,
+}
+
+/// What [`Forcing::pre_force`] may change: the rigid bodies' prescribed motion. Particles
+/// are out of its reach, since the drift has already measured how far they went, which
+/// decides both the rebuild and which pairs the force loop may pass by.
+pub struct PreForce<'a> {
+    pub clock: StepClock,
+    pub bodies: &'a mut [RigidBody],
+}
+
+/// What [`Forcing::end_of_step`] sees of the completed step.
+pub struct EndOfStep<'a> {
+    pub clock: StepClock,
+    pub particles: &'a Particles,
+    pub bodies: &'a [RigidBody],
+    pub domain: &'a Domain,
+}
+
+/// The flow's own forces. `pre_force` runs once per step (orchestration: a wall's speed, a
+/// cached value); `particle_force` is evaluated for every free particle inside the engine's
+/// parallel force pass, monomorphized, so a forcing costs no pass of its own; `end_of_step`
+/// samples.
 pub trait Forcing: Sync {
-    /// Before the contact forces of the step. It must not move particles: the drift has
-    /// already measured how far they went, which decides both the rebuild and which pairs
-    /// the force loop may pass by.
-    fn pre_force(&mut self, _system: &mut System) {}
+    /// Before the contact forces of the step.
+    fn pre_force(&mut self, _step: PreForce) {}
     /// Extra force on a free particle [N] (stabilizing force, tether, drag), added to its
     /// contact force before the second half kick; it must not depend on contact forces.
     #[inline(always)]
@@ -35,7 +64,7 @@ pub trait Forcing: Sync {
         Vec3::ZERO
     }
     /// After the step is complete.
-    fn end_of_step(&mut self, _system: &System) {}
+    fn end_of_step(&mut self, _step: EndOfStep) {}
 }
 
 /// No extra forcing.

@@ -4,8 +4,8 @@
 
 use crate::body::RigidBody;
 use crate::contact::{
-    contact_force, ContactInput, ContactModel, LaneVec, Lanes, NormalForce, PairParameters,
-    TangentialForce, WithLaws,
+    contact_force, ContactHistory, ContactInput, ContactModel, LaneVec, Lanes, NormalForce,
+    PairParameters, TangentialForce, WithLaws, HISTORY_VALUES,
 };
 use crate::domain::Domain;
 use crate::forcing::{Forcing, ParticleState};
@@ -123,9 +123,11 @@ struct ContactBatch {
     owner: [u32; BATCH],
     /// Index of the pair's [`PairParameters`] in [`ContactModel::pairs`].
     pair: [u32; BATCH],
-    /// r, v_rel, ω_i, ω_j, ξ: x, y, z each. Contact `l` is at `[l]` (lane l % L of group
+    /// r, v_rel, ω_i, ω_j: x, y, z each. Contact `l` is at `[l]` (lane l % L of group
     /// l / L), one store with a constant offset per value.
-    vectors: [[[f64; BATCH]; 3]; 5],
+    vectors: [[[f64; BATCH]; 3]; 4],
+    /// The contact history, value by value.
+    history: [[f64; BATCH]; HISTORY_VALUES],
     /// |r|², r_i, r_j, 1/m_i + 1/m_j (the root is taken a group at a time).
     scalars: [[f64; BATCH]; 4],
 }
@@ -137,7 +139,8 @@ impl ContactBatch {
             entry: [0; BATCH],
             owner: [0; BATCH],
             pair: [0; BATCH],
-            vectors: [[[0.0; BATCH]; 3]; 5],
+            vectors: [[[0.0; BATCH]; 3]; 4],
+            history: [[0.0; BATCH]; HISTORY_VALUES],
             // Unused lanes of a last, partial group compute harmless finite values.
             scalars: [[1.0; BATCH]; 4],
         }
@@ -149,7 +152,8 @@ impl ContactBatch {
         entry: usize,
         owner: usize,
         pair: usize,
-        vectors: [Vec3; 5],
+        vectors: [Vec3; 4],
+        history: ContactHistory,
         scalars: [f64; 4],
     ) {
         let l = self.len;
@@ -160,6 +164,9 @@ impl ContactBatch {
             field[0][l] = v.x;
             field[1][l] = v.y;
             field[2][l] = v.z;
+        }
+        for (field, h) in self.history.iter_mut().zip(history) {
+            field[l] = h;
         }
         for (field, s) in self.scalars.iter_mut().zip(scalars) {
             field[l] = s;
@@ -194,7 +201,7 @@ fn group<const L: usize>(values: &[f64; BATCH], g: usize) -> [f64; L] {
 
 /// Where the results of a chunk's contacts go: its list entries and its particles.
 struct ChunkOutput<'a> {
-    history: &'a mut [Vec3],
+    history: &'a mut [ContactHistory],
     pair_load: &'a mut [PairLoad],
     force: &'a mut [Vec3],
     torque: &'a mut [Vec3],
@@ -237,25 +244,26 @@ fn evaluate<N: NormalForce, T: TangentialForce, const L: usize>(
             inv_mass_sum: batch.lane(3, g),
             friction: pair_lane(|p| p.friction),
         };
-        let mut xi = batch.lane_vec(4, g);
+        let mut history: [Lanes<L>; HISTORY_VALUES] =
+            std::array::from_fn(|k| Lanes::from_array(group(&batch.history[k], g)));
         let result = contact_force::<N, T, L>(
             &input,
             normal,
             &N::pair_lanes(pair_lane),
             model.limit_normal_force,
             history_dt,
-            &mut xi,
+            &mut history,
         );
         // Rounded to single precision a group at a time (one conversion per component, not
         // one per contact), and i takes the rounded force back, as j will.
         let narrow = |v: LaneVec<L>| components(v).map(|c| c.map(|x| x as f32));
         let (f, t_j) = (narrow(result.force), narrow(result.torque_j));
         let f_rounded = f.map(|c| c.map(f64::from));
-        let (t_i, xi) = (components(result.torque_i), components(xi));
+        let (t_i, history) = (components(result.torque_i), history.map(Lanes::to_array));
         for l in 0..L.min(batch.len - g * L) {
             let b = g * L + l;
             let (e, k) = (batch.entry[b] as usize, batch.owner[b] as usize);
-            out.history[e] = Vec3::new(xi[0][l], xi[1][l], xi[2][l]);
+            out.history[e] = std::array::from_fn(|k| history[k][l]);
             out.pair_load[e] = PairLoad {
                 force: [f[0][l], f[1][l], f[2][l]],
                 torque_j: [t_j[0][l], t_j[1][l], t_j[2][l]],
@@ -326,7 +334,7 @@ struct ForcePassState<'a, N> {
     reach: f64,
     next: SharedMut<u32>,
     entries: SharedMut<u32>,
-    history: SharedMut<Vec3>,
+    history: SharedMut<ContactHistory>,
     pair_load: SharedMut<PairLoad>,
     force: SharedMut<Vec3>,
     torque: SharedMut<Vec3>,
@@ -496,7 +504,7 @@ fn contact_chunk<N: NormalForce, T: TangentialForce, const L: usize>(
         if d2 >= contact * contact {
             if entry & TOUCHING != 0 {
                 entries[e] = entry & INDEX_MASK;
-                out.history[e] = Vec3::ZERO;
+                out.history[e] = [0.0; HISTORY_VALUES];
                 out.pair_load[e] = PairLoad::ZERO;
             }
             back -= 1;
@@ -516,7 +524,8 @@ fn contact_chunk<N: NormalForce, T: TangentialForce, const L: usize>(
                 Some(_) => 0,
                 None => s.model.pair_index(material[i], material[j]),
             },
-            [r, v[i] - v[j], w[i], w[j], out.history[e]],
+            [r, v[i] - v[j], w[i], w[j]],
+            out.history[e],
             [d2, ri, rj, inv_mass[i] + inv_mass[j]],
         );
         if batch.len == BATCH {
@@ -656,10 +665,11 @@ mod tests {
             &mut list,
             &domain,
             &NeighborSettings::default(),
+            &model.history_layout(),
             &mut RebuildScratch::default(),
         );
         for xi in &mut list.history {
-            *xi = 1e-6 * (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5);
+            *xi = (1e-6 * (Vec3::new(rng.random(), rng.random(), rng.random()) - 0.5)).into();
         }
         (p, list, domain, model)
     }
@@ -725,13 +735,13 @@ mod tests {
                     omega_j: splat(p.angular_velocity[j]),
                     friction: Lanes::splat(pair.friction),
                 };
-                let mut xi = splat(xi_before);
+                let mut xi = splat(Vec3::from(xi_before));
                 let alone = crate::contact::contact_force_of(&model, pair, &input, dt, &mut xi);
                 let force = alone.force.get(0);
                 let f32s = |v: Vec3| [v.x as f32, v.y as f32, v.z as f32];
                 assert_eq!(list.pair_load[e].force, f32s(force), "entry {e}");
                 assert_eq!(list.pair_load[e].torque_j, f32s(alone.torque_j.get(0)));
-                assert_eq!(list.history[e], xi.get(0));
+                assert_eq!(list.history[e], <[f64; 3]>::from(xi.get(0)));
             }
         }
         assert!(contacts > 100, "only {contacts} contacts");

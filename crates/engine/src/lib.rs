@@ -36,7 +36,7 @@ pub use checkpoint::{
 pub use contact::{ContactModel, Material, NormalModel, PairParameters, TangentialScheme};
 pub use domain::Domain;
 pub use error::EngineError;
-pub use forcing::{Forcing, NoForcing, ParticleState};
+pub use forcing::{EndOfStep, Forcing, NoForcing, ParticleState, PreForce, StepClock};
 pub use kernel::{select_kernel, selected as selected_kernel, Kernel};
 pub use neighbor::{NeighborList, NeighborSettings, ReferenceFlow};
 pub use particles::{Particles, BODY_FREE};

@@ -13,6 +13,7 @@
 //! wider skin, for which the same rule holds: docs/integration.md §4).
 //! With no reference flow (`s = 0`, `L = 0`) this is the textbook rule.
 
+use crate::contact::{ContactHistory, HistoryLayout, HISTORY_VALUES};
 use crate::domain::Domain;
 use crate::particles::{Particles, PermuteBuffers};
 use crate::workers::{chunk_range, for_each_chunk, over_chunks, SharedMut, CHUNK};
@@ -155,8 +156,10 @@ pub struct NeighborList {
     /// 2 max|Δx − u t| + L t (d_max + skin), the quantity the rebuild rule compares with the
     /// skin.
     pub reach: f64,
-    /// Tangential displacement ξ [m] of each entry, seen from i; zero while not touching.
-    pub history: Vec<Vec3>,
+    /// Contact history of each entry, seen from i (the tangential displacement ξ [m], after
+    /// whatever the normal law keeps: [`crate::contact::HistoryLayout`]); zero while not
+    /// touching.
+    pub history: Vec<ContactHistory>,
     /// Entries whose `j` is particle i: `reverse_entries[reverse_offsets[i]..reverse_offsets[i+1]]`.
     pub reverse_offsets: Vec<u32>,
     pub reverse_entries: Vec<u32>,
@@ -224,7 +227,7 @@ pub(crate) struct RebuildScratch {
     cell_start: Vec<u32>,
     old_offsets: Vec<u32>,
     old_entries: Vec<u32>,
-    old_history: Vec<Vec3>,
+    old_history: Vec<ContactHistory>,
     permute: PermuteBuffers,
     /// Running fill positions of a counting sort.
     fill: Vec<u32>,
@@ -313,6 +316,7 @@ pub(crate) fn rebuild(
     list: &mut NeighborList,
     domain: &Domain,
     settings: &NeighborSettings,
+    history: &HistoryLayout,
     scratch: &mut RebuildScratch,
 ) {
     let n = particles.len();
@@ -338,7 +342,7 @@ pub(crate) fn rebuild(
         scratch,
     );
     assemble_entries(list, scratch);
-    carry_history(particles, list, domain, scratch, had_list);
+    carry_history(particles, list, domain, history, scratch, had_list);
     list.reach = 0.0;
     reverse_index(list, n, &mut scratch.fill);
     record_build(particles, list, settings);
@@ -644,7 +648,8 @@ fn assemble_entries(list: &mut NeighborList, scratch: &RebuildScratch) {
     }
     places_in_chunk(&list.offsets, &mut list.entry_owner);
     list.history.clear();
-    list.history.resize(list.entries.len(), Vec3::ZERO);
+    list.history
+        .resize(list.entries.len(), [0.0; HISTORY_VALUES]);
     list.visit_order.clear();
     list.visit_order.resize(list.entries.len(), 0);
     list.build_gap.clear();
@@ -657,6 +662,7 @@ fn carry_history(
     p: &Particles,
     list: &mut NeighborList,
     domain: &Domain,
+    layout: &HistoryLayout,
     scratch: &RebuildScratch,
     had_list: bool,
 ) {
@@ -664,8 +670,9 @@ fn carry_history(
     let n_chunks = n.div_ceil(CHUNK);
     let shifts = domain.image_shifts();
     let bulk = list.bulk_contact_distance;
-    // Carry ξ over: new entry (i, j) is the old pair (old(i), old(j)), stored under the
-    // smaller old index; seen from the other side, ξ changes sign. Then each entry's gap,
+    // Carry the history over: new entry (i, j) is the old pair (old(i), old(j)), stored
+    // under the smaller old index; seen from the other side, each value by its rule (ξ
+    // changes sign). Then each entry's gap,
     // and the first visit order: touching pairs in list order, then the others by gap.
     {
         let old_index = |k: usize| scratch.order[k] as usize;
@@ -715,11 +722,11 @@ fn carry_history(
                     let carried = if oi < oj {
                         find(oi, oj).map(|ok| old_history[ok])
                     } else {
-                        find(oj, oi).map(|ok| -old_history[ok])
+                        find(oj, oi).map(|ok| layout.seen_from_other_side(old_history[ok]))
                     };
-                    if let Some(xi) = carried {
+                    if let Some(carried) = carried {
                         entries[k] |= TOUCHING;
-                        history[k] = xi;
+                        history[k] = carried;
                         // Touching at the last evaluation: looked at until it opens,
                         // whatever its gap now, so that its ξ is dropped when it does.
                         gap[k] = f32::NEG_INFINITY;

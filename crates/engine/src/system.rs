@@ -2,7 +2,7 @@ use crate::body::RigidBody;
 use crate::contact::ContactModel;
 use crate::domain::Domain;
 use crate::error::EngineError;
-use crate::forcing::Forcing;
+use crate::forcing::{EndOfStep, Forcing, PreForce, StepClock};
 use crate::integrate;
 use crate::neighbor::{self, NeighborList, NeighborSettings, PairLoad, RebuildScratch};
 use crate::particles::{Particles, BODY_FREE};
@@ -178,11 +178,27 @@ impl System {
         self.step as f64 * self.dt
     }
 
+    /// Steps done, time and time step.
+    pub fn clock(&self) -> StepClock {
+        StepClock {
+            step: self.step,
+            time: self.time(),
+            dt: self.dt,
+        }
+    }
+
+    fn pre_force_view(&mut self) -> PreForce<'_> {
+        PreForce {
+            clock: self.clock(),
+            bodies: &mut self.bodies,
+        }
+    }
+
     /// Builds the neighbour list and evaluates the forces of the initial state without
     /// advancing contact history. Done by the first [`System::step`] when needed.
     pub fn setup<F: Forcing>(&mut self, forcing: &mut F) {
         self.rebuild_neighbors();
-        forcing.pre_force(self);
+        forcing.pre_force(self.pre_force_view());
         self.compute_forces(0.0, forcing, 0.0);
     }
 
@@ -192,6 +208,7 @@ impl System {
             &mut self.neighbors,
             &self.domain,
             &self.neighbor_settings,
+            &self.contact.history_layout(),
             &mut self.scratch.rebuild,
         );
     }
@@ -260,7 +277,7 @@ impl System {
         {
             self.rebuild_neighbors();
         }
-        forcing.pre_force(self);
+        forcing.pre_force(self.pre_force_view());
         self.compute_forces(dt, forcing, 0.5 * dt);
         for body in &mut self.bodies {
             if let Some(zc) = body.z_control {
@@ -273,7 +290,12 @@ impl System {
         if self.guards.check_interval > 0 && self.step.is_multiple_of(self.guards.check_interval) {
             self.check()?;
         }
-        forcing.end_of_step(self);
+        forcing.end_of_step(EndOfStep {
+            clock: self.clock(),
+            particles: &self.particles,
+            bodies: &self.bodies,
+            domain: &self.domain,
+        });
         Ok(())
     }
 

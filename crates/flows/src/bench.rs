@@ -13,6 +13,7 @@ use segforce_engine::{
     TangentialScheme, Vec3, ZControl,
 };
 use segforce_scenario::{defaults, flow::controlled_velocity};
+use serde::Serialize;
 use std::path::Path;
 
 /// Bed diameter d [m], density ρ [kg/m³] and the flow of the benchmark: the study's
@@ -156,7 +157,78 @@ fn shear_forcing(
     }
 }
 
+/// What a timed stretch of the bench bed measured.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchTiming {
+    /// Particles, walls included.
+    pub particles: usize,
+    pub steps: u64,
+    /// Wall-clock time of the timed steps [s].
+    pub seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub neighbor_rebuilds: u64,
+    /// Contacts per particle at the end (each pair counted for both).
+    pub contacts_per_particle: f64,
+    /// Box edges in bed diameters.
+    pub box_in_bed_diameters: [f64; 3],
+    /// The bed's translational kinetic energy before and after the timed steps [J].
+    pub bed_translational_kinetic_energy: [f64; 2],
+    /// Peak resident set of the process so far (Linux `VmHWM`), where the system says.
+    pub peak_memory_bytes: Option<u64>,
+}
+
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// Translational kinetic energy of the free particles [J].
+fn bed_kinetic_energy(s: &System) -> f64 {
+    let p = &s.particles;
+    (0..p.len())
+        .filter(|&i| p.is_free(i))
+        .map(|i| 0.5 * p.mass[i] * p.velocity[i].length_squared())
+        .sum()
+}
+
 impl BenchBed {
+    /// The number of tiles in x and y that come nearest to `particles` for a tile of
+    /// `per_tile`, the bed as square as the 3:2 tile allows.
+    pub fn tiles_for(particles: usize, per_tile: usize) -> (usize, usize) {
+        let tiles = ((particles as f64 / per_tile as f64).round() as usize).max(1);
+        let tiles_y = (1..=tiles)
+            .rev()
+            .find(|&ty| tiles.is_multiple_of(ty) && ty * ty <= tiles)
+            .unwrap_or(1);
+        (tiles / tiles_y, tiles_y)
+    }
+
+    /// Runs `warmup` untimed steps, then times `steps`.
+    pub fn time(&mut self, warmup: u64, steps: u64) -> Result<BenchTiming, EngineError> {
+        self.system.run(warmup, &mut self.forcing)?;
+        let ke_start = bed_kinetic_energy(&self.system);
+        let builds_before = self.system.neighbors.builds;
+        let start = std::time::Instant::now();
+        self.system.run(steps, &mut self.forcing)?;
+        let seconds = start.elapsed().as_secs_f64();
+        let s = &self.system;
+        let n = s.particles.len();
+        let l = (s.domain.hi - s.domain.lo) / DIAMETER;
+        Ok(BenchTiming {
+            particles: n,
+            steps,
+            seconds,
+            particle_steps_per_second: (n as u64 * steps) as f64 / seconds,
+            neighbor_rebuilds: s.neighbors.builds - builds_before,
+            contacts_per_particle: 2.0 * s.neighbors.contact_count() as f64 / n as f64,
+            box_in_bed_diameters: l.to_array(),
+            bed_translational_kinetic_energy: [ke_start, bed_kinetic_energy(s)],
+            peak_memory_bytes: peak_memory_bytes(),
+        })
+    }
+
     /// Repeats the bed `tiles_x` × `tiles_y` times in x and y and fixes the lid's height.
     pub fn tiled(&self, tiles_x: usize, tiles_y: usize) -> Result<BenchBed, EngineError> {
         let s = &self.system;

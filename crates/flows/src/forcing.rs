@@ -2,7 +2,7 @@
 //! (engine stage `post_force`).
 
 use crate::profile::VelocityProfile;
-use segforce_engine::{Forcing, ParticleState, System, Vec3};
+use segforce_engine::{Forcing, ParticleState, PreForce, Vec3};
 use segforce_samplers::Tether;
 
 /// The controlled-velocity stabilizing force `A (u(z_p) − u_p)` along x on every free
@@ -62,10 +62,10 @@ impl FlowForcing {
 }
 
 impl Forcing for FlowForcing {
-    fn pre_force(&mut self, system: &mut System) {
-        self.fraction = self.shear_fraction(system.time());
+    fn pre_force(&mut self, step: PreForce) {
+        self.fraction = self.shear_fraction(step.clock.time);
         if let Some(lid) = &self.lid {
-            system.bodies[lid.body as usize].velocity.x = self.fraction * lid.speed;
+            step.bodies[lid.body as usize].velocity.x = self.fraction * lid.speed;
         }
     }
 

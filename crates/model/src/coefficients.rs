@@ -240,6 +240,30 @@ impl Coefficients {
         self.measured_size_ratios
             .filter(|[lo, hi]| !(*lo..=*hi).contains(&size_ratio))
     }
+
+    /// A warning naming the size ratios among `size_ratios` that lie beyond those the set,
+    /// called `name`, was fitted over; none where all lie within.
+    pub fn extrapolation_warning(&self, name: &str, size_ratios: &[f64]) -> Option<String> {
+        let outside: Vec<f64> = size_ratios
+            .iter()
+            .copied()
+            .filter(|&r| self.outside_measured(r).is_some())
+            .collect();
+        let [lo, hi] = self.measured_size_ratios?;
+        let (first, last) = (outside.first()?, outside.last()?);
+        let which = if first == last {
+            format!("R = {first} lies")
+        } else {
+            format!(
+                "{} size ratios from R = {first} to {last} lie",
+                outside.len()
+            )
+        };
+        Some(format!(
+            "{which} outside the size ratios the coefficients {name} were fitted over \
+             ({lo} to {hi}): the law is extrapolated there"
+        ))
+    }
 }
 
 impl Default for Coefficients {

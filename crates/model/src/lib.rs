@@ -17,7 +17,8 @@
 //! - [`rheology`]: the inertial number and the `μ(I)` laws;
 //! - [`guillard`]: Appendix A, the equivalent stress-gradient form of Guillard et al. (2016);
 //! - [`fit`]: the fits that produce the law's coefficients from measurements;
-//! - [`rise_sink`]: the paper's two validation flows of fig. 10.
+//! - [`rise_sink`]: the paper's two validation flows of fig. 10;
+//! - [`report`]: predictions as a table and a sweep as CSV.
 
 pub mod coefficients;
 pub mod error;
@@ -25,6 +26,7 @@ pub mod fit;
 pub mod flow;
 pub mod force;
 pub mod guillard;
+pub mod report;
 pub mod rheology;
 pub mod rise_sink;
 

@@ -53,10 +53,77 @@ pub struct Exported {
     pub script_file: String,
 }
 
+/// The files [`write_export`] writes: the data file, the script, the manifest.
+pub const EXPORT_FILES: [&str; 3] = ["segforce.data", "in.segforce", "export.json"];
+
+/// What `export.json` says of itself.
+const MANIFEST_MARK: &[u8] = br#""segforce": "liggghts export""#;
+
+/// Refuses a folder holding one of `names` that segforce did not write (each of ours
+/// begins with "segforce" or "# segforce", or is a JSON object holding the manifest's
+/// mark), before any work.
+pub fn check_export_folder(dir: &Path, names: &[&str]) -> Result<(), RunError> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(RunError::Invalid(format!(
+            "{} is not a folder",
+            dir.display()
+        )));
+    }
+    for name in names {
+        let path = dir.join(name);
+        let ours = |old: &[u8]| {
+            old.starts_with(b"segforce")
+                || old.starts_with(b"# segforce")
+                || (old.starts_with(b"{")
+                    && old.windows(MANIFEST_MARK.len()).any(|w| w == MANIFEST_MARK))
+        };
+        let foreign = match std::fs::read(&path) {
+            Ok(old) => !ours(&old),
+            Err(e) => e.kind() != std::io::ErrorKind::NotFound,
+        };
+        if foreign {
+            return Err(RunError::Invalid(format!(
+                "{} exists and was not written by segforce: choose another folder",
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Writes [`EXPORT_FILES`] for the run in `run` at its checkpoint into `dir` (created if
+/// need be; refused where it holds such a file segforce did not write). The run is only
+/// read.
+pub fn write_export(run: &Path, limits: &Limits, dir: &Path) -> Result<Exported, RunError> {
+    check_export_folder(dir, &EXPORT_FILES)?;
+    let [data_file, script_file, manifest_file] = EXPORT_FILES;
+    let (data, script, exported) = export(run, limits, data_file, script_file)?;
+    std::fs::create_dir_all(dir).map_err(crate::io(dir))?;
+    let manifest = Manifest {
+        segforce: "liggghts export",
+        export: &exported,
+    };
+    let manifest = serde_json::to_string_pretty(&manifest).expect("the manifest serializes") + "\n";
+    for (name, text) in [
+        (data_file, data),
+        (script_file, script),
+        (manifest_file, manifest),
+    ] {
+        segforce_samplers::write_atomically(&dir.join(name), text.as_bytes())?;
+    }
+    Ok(exported)
+}
+
+#[derive(Serialize)]
+struct Manifest<'a> {
+    segforce: &'static str,
+    export: &'a Exported,
+}
+
 /// The data file, the script and the manifest of the run in `dir` at its checkpoint, from a
 /// scratch copy (`dir` is only read). LIGGGHTS dumps its particles at the run's snapshot
 /// interval and writes its series at the run's intruder interval.
-pub fn export(
+fn export(
     dir: &Path,
     limits: &Limits,
     data_file: &str,

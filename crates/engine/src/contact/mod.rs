@@ -9,10 +9,12 @@
 //! gives forces that are exact negatives in floating point (only negation, commutative
 //! sums and products), so the result does not depend on which side the list stores.
 
+mod history;
 mod lanes;
 mod normal;
 mod tangential;
 
+pub use history::{Carry, ContactHistory, HistoryLayout, HISTORY_VALUES};
 pub(crate) use lanes::{Lanes, Mask};
 pub use normal::NormalModel;
 pub(crate) use normal::{Hertz, Hooke, NormalForce, NormalInput};
@@ -271,9 +273,10 @@ pub(crate) struct ContactOutput<const N: usize> {
     pub torque_j: LaneVec<N>,
 }
 
-/// Evaluates `N` contacts at once with normal sub-model `N` (its per-pair constants
-/// in `pair`) and tangential scheme `T`, advancing their tangential displacements `xi` in
-/// place. Branch-free: both sides of every choice are computed and one is kept per lane, so
+/// Evaluates `L` contacts at once with normal sub-model `N` (its per-pair constants
+/// in `pair`) and tangential scheme `T`, advancing their contact history in place, value
+/// by value (the normal sub-model's values first, then the tangential displacement ξ: see
+/// [`HistoryLayout`]). Branch-free: both sides of every choice are computed and one is kept per lane, so
 /// the lanes are independent and each gives what a contact evaluated alone gives.
 #[inline(always)]
 pub(crate) fn contact_force<N: NormalForce, T: TangentialForce, const L: usize>(
@@ -282,14 +285,13 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce, const L: usize>(
     pair: &N::PairLanes<L>,
     limit_normal_force: bool,
     dt: f64,
-    xi: &mut LaneVec<L>,
+    history: &mut [Lanes<L>; HISTORY_VALUES],
 ) -> ContactOutput<L> {
     const {
-        assert!(
-            N::HISTORY + T::HISTORY <= 3,
-            "the list keeps three values of history per contact"
-        )
+        HistoryLayout::of(N::HISTORY, T::HISTORY);
+        assert!(T::HISTORY.len() == 3, "a tangential scheme keeps ξ");
     };
+    let (normal_history, tangential_history) = history.split_at_mut(N::HISTORY.len());
     let half = Lanes::HALF;
     let inv_dist = Lanes::ONE / input.dist;
     let n = input.r.scale(inv_dist);
@@ -302,6 +304,7 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce, const L: usize>(
             m_star: Lanes::ONE / input.inv_mass_sum,
             v_n: input.v_rel.dot(n),
         },
+        normal_history,
     );
     let f_n = if limit_normal_force {
         response.force.max(Lanes::ZERO)
@@ -315,7 +318,12 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce, const L: usize>(
         input.radius_j - half * overlap,
     );
     let v_t = tangential::tangential_velocity(input, levers.0, levers.1, n);
-    let advanced = T::advance(input, levers, n, v_t, Lanes::splat(dt), *xi);
+    let xi = LaneVec {
+        x: tangential_history[0],
+        y: tangential_history[1],
+        z: tangential_history[2],
+    };
+    let advanced = T::advance(input, levers, n, v_t, Lanes::splat(dt), xi);
     let (f_t, truncated) = tangential::coulomb_spring(
         advanced,
         v_t,
@@ -324,7 +332,7 @@ pub(crate) fn contact_force<N: NormalForce, T: TangentialForce, const L: usize>(
         f_n,
         input.friction,
     );
-    *xi = truncated;
+    tangential_history[..3].copy_from_slice(&[truncated.x, truncated.y, truncated.z]);
     let n_cross_f_t = n.cross(f_t);
     ContactOutput {
         force: n.scale(f_n) + f_t,
@@ -341,6 +349,18 @@ pub(crate) trait WithLaws {
 }
 
 impl ContactModel {
+    /// How this model's contact history is laid out and carried across a rebuild.
+    pub fn history_layout(&self) -> HistoryLayout {
+        struct Layout;
+        impl WithLaws for Layout {
+            type Output = HistoryLayout;
+            fn run<N: NormalForce, T: TangentialForce>(self, _: N) -> HistoryLayout {
+                HistoryLayout::of(N::HISTORY, T::HISTORY)
+            }
+        }
+        self.with_laws(Layout)
+    }
+
     /// Runs `work` with this model's normal and tangential laws as types.
     #[inline(always)]
     pub(crate) fn with_laws<W: WithLaws>(&self, work: W) -> W::Output {
@@ -367,8 +387,9 @@ impl ContactModel {
     }
 }
 
-/// One lane group evaluated with `model`'s laws, chosen at run time: for tests that
-/// compare the batched loop with contacts evaluated alone.
+/// One lane group evaluated with `model`'s laws, chosen at run time, `xi` its tangential
+/// displacements (the laws tested keep no other history): for tests that compare the
+/// batched loop with contacts evaluated alone.
 #[cfg(test)]
 pub(crate) fn contact_force_of<const L: usize>(
     model: &ContactModel,
@@ -387,8 +408,24 @@ pub(crate) fn contact_force_of<const L: usize>(
     impl<const L: usize> WithLaws for Alone<'_, L> {
         type Output = ContactOutput<L>;
         fn run<N: NormalForce, T: TangentialForce>(self, normal: N) -> ContactOutput<L> {
+            assert!(N::HISTORY.is_empty(), "ξ is all the history tested");
             let lanes = N::pair_lanes(|field| Lanes::splat(field(self.pair)));
-            contact_force::<N, T, L>(self.input, &normal, &lanes, self.limit, self.dt, self.xi)
+            let xi = &mut *self.xi;
+            let mut history = [xi.x, xi.y, xi.z];
+            let out = contact_force::<N, T, L>(
+                self.input,
+                &normal,
+                &lanes,
+                self.limit,
+                self.dt,
+                &mut history,
+            );
+            *xi = LaneVec {
+                x: history[0],
+                y: history[1],
+                z: history[2],
+            };
+            out
         }
     }
     model.with_laws(Alone {

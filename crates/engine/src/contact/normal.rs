@@ -1,7 +1,7 @@
 //! Normal sub-models: the normal force of a contact, and the stiffness and damping it lends
 //! the tangential sub-model (docs/contact-law.md §2–§3).
 
-use super::{Lanes, PairParameters};
+use super::{Carry, Lanes, PairParameters};
 use serde::{Deserialize, Serialize};
 
 /// Which normal law the contacts follow; the force loop is compiled for each.
@@ -41,9 +41,10 @@ pub(crate) struct NormalInput<const L: usize> {
 
 /// A normal sub-model in the hot loop, chosen statically.
 pub(crate) trait NormalForce: Copy + Send + Sync {
-    /// Values of contact history this sub-model keeps per contact (none for these laws;
-    /// a hysteretic or cohesive law would keep e.g. the largest overlap).
-    const HISTORY: usize;
+    /// The contact history this sub-model keeps, one rule per value (none for these
+    /// laws; a hysteretic or cohesive law would keep e.g. the largest overlap,
+    /// [`Carry::Keep`]). [`NormalForce::respond`] gets these values, lane by lane.
+    const HISTORY: &'static [Carry];
     /// The per-pair constants it reads, lane by lane.
     type PairLanes<const L: usize>: Copy;
     fn pair_lanes<const L: usize>(
@@ -53,6 +54,7 @@ pub(crate) trait NormalForce: Copy + Send + Sync {
         &self,
         pair: &Self::PairLanes<L>,
         input: &NormalInput<L>,
+        history: &mut [Lanes<L>],
     ) -> NormalResponse<L>;
 }
 
@@ -69,7 +71,7 @@ pub(crate) struct HertzLanes<const L: usize> {
 }
 
 impl NormalForce for Hertz {
-    const HISTORY: usize = 0;
+    const HISTORY: &'static [Carry] = &[];
     type PairLanes<const L: usize> = HertzLanes<L>;
 
     #[inline(always)]
@@ -89,6 +91,7 @@ impl NormalForce for Hertz {
         &self,
         pair: &HertzLanes<L>,
         input: &NormalInput<L>,
+        _: &mut [Lanes<L>],
     ) -> NormalResponse<L> {
         let sqrt_rd = (input.r_star * input.overlap).sqrt();
         // S_n = 2 Y* sqrt(R* δ), k_n = 4/3 Y* sqrt(R* δ), k_t = S_t = 8 G* sqrt(R* δ).
@@ -127,7 +130,7 @@ impl Hooke {
 }
 
 impl NormalForce for Hooke {
-    const HISTORY: usize = 0;
+    const HISTORY: &'static [Carry] = &[];
     type PairLanes<const L: usize> = HookeLanes<L>;
 
     #[inline(always)]
@@ -145,6 +148,7 @@ impl NormalForce for Hooke {
         &self,
         pair: &HookeLanes<L>,
         input: &NormalInput<L>,
+        _: &mut [Lanes<L>],
     ) -> NormalResponse<L> {
         let (y, r, m) = (
             pair.y_star.to_array(),

@@ -2,7 +2,7 @@
 //! truncation (LIGGGHTS `tangential history`), ξ advanced by one of two schemes
 //! (docs/contact-law.md §4).
 
-use super::{ContactInput, LaneVec, Lanes};
+use super::{Carry, ContactInput, LaneVec, Lanes};
 use serde::{Deserialize, Serialize};
 
 /// How the tangential displacement ξ is advanced.
@@ -18,8 +18,9 @@ pub enum TangentialScheme {
 
 /// A scheme for ξ in the hot loop, chosen statically.
 pub(crate) trait TangentialForce: Copy + Send + Sync {
-    /// Values of contact history kept per contact: ξ's three components.
-    const HISTORY: usize = 3;
+    /// The contact history kept per contact: ξ's three components, seen from i (from j
+    /// they are the negatives).
+    const HISTORY: &'static [Carry] = &[Carry::Negate; 3];
     /// ξ advanced over `dt` for the full-step normal `n`, with the tangential velocity
     /// `v_t` at the contact point for that normal and the lever arms from each centre.
     fn advance<const L: usize>(

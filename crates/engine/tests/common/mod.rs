@@ -88,8 +88,8 @@ pub struct ImpactProbe {
 }
 
 impl Forcing for ImpactProbe {
-    fn end_of_step(&mut self, s: &System) {
-        let p = &s.particles;
+    fn end_of_step(&mut self, s: EndOfStep) {
+        let p = s.particles;
         let i = p.index_of(0).unwrap();
         self.max_force = self.max_force.max(p.force[i].length());
         let mut overlap: f64 = 0.0;
