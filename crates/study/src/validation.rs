@@ -48,14 +48,24 @@ const PAPER_F_G_R2: f64 = R2_FIT.0;
 const PAPER_F_K_R2: f64 = R2_FIT.1;
 /// Bins closer than this to the bottom wall or the lid [d] are not bulk (μ(I)).
 const BULK_MARGIN: f64 = 5.0;
+/// The chute's large-R rise-sink crossing as the paper reports it (§4, fig. 10: "for
+/// R > 4 the intruder tends to sink"), R ≈ 4.
+const PAPER_CHUTE_CROSSING: f64 = 4.0;
 
 /// One entry of `results.json`.
 #[derive(Serialize)]
 struct Entry {
     value: f64,
     stderr: f64,
-    /// The paper's value, where it gives one.
+    /// The value the paper reports, where it reports one (its figures' fits, its
+    /// crossings); null where it reports none.
     paper: Option<f64>,
+    /// The scaling law's value (eqs. 3.4–3.5 with the paper's coefficients, at the
+    /// conditions `about` names), where the entry measures something the law predicts.
+    law: Option<f64>,
+    /// A crossing's spread over the points' errors (`chute_crossover_R`).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    crossing: Option<CrossingSpread>,
     runs: usize,
     core_hours: f64,
     /// What it is and how it was measured.
@@ -169,7 +179,12 @@ pub fn validate(
     let relative = |dir: &Path| dir.strip_prefix(root).unwrap_or(dir).display().to_string();
     if let Some(c) = done.get(FORCE_SCALES) {
         let source = relative(&c.dir);
-        let mut add = |name: &str, value: f64, stderr: f64, paper, about: &str, cases: &[i64]| {
+        let mut add = |name: &str,
+                       value: f64,
+                       stderr: f64,
+                       [paper, law]: [Option<f64>; 2],
+                       about: &str,
+                       cases: &[i64]| {
             let (runs, core_hours) = c.usage(cases.iter().copied());
             entries.insert(
                 name.to_string(),
@@ -177,6 +192,8 @@ pub fn validate(
                     value,
                     stderr,
                     paper,
+                    law,
+                    crossing: None,
                     runs,
                     core_hours,
                     about: about.to_string(),
@@ -190,7 +207,7 @@ pub fn validate(
                     "mu_i_max_rel_dev",
                     mu.max_deviation,
                     mu.max_deviation_stderr,
-                    None,
+                    [None, None],
                     &format!(
                         "largest |μ/μ_ref(I) − 1| of {} g = 0, C₀ = 0 runs (bulk bins, ≥ {BULK_MARGIN} d from the walls), I from {:.3} to {:.3}; mean deviation {:+.4} ± {:.4}",
                         mu.points.len(), mu.inertial_range.0, mu.inertial_range.1, mu.mean_deviation, mu.mean_deviation_stderr
@@ -210,7 +227,7 @@ pub fn validate(
         let no_gravity_cases: Vec<i64> = no_gravity.iter().map(|r| r.case).collect();
         match &kinematic {
             Some((slope, stderr, fit)) => {
-                add("f_k_R2", *slope, *stderr, Some(PAPER_F_K_R2), &format!(
+                add("f_k_R2", *slope, *stderr, [Some(PAPER_F_K_R2), None], &format!(
                     "slope of F_seg against (p/γ̇)(∂γ̇/∂z)V_i through the origin, {} g = 0 rows (fig. 4b); error a jackknife over cases (points' own {:.3}, from the scatter {:.3}, χ²/dof {:.2})",
                     fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared), &no_gravity_cases);
                 if let Some((intercept, error)) = fit.intercept.zip(fit.intercept_stderr) {
@@ -218,20 +235,20 @@ pub fn validate(
                         "f_k_R2_intercept",
                         intercept,
                         error,
-                        Some(0.0),
-                        "intercept [N] of the same rows fitted with one (paper: zero)",
+                        [None, Some(0.0)],
+                        "intercept [N] of the same rows fitted with one (the law has none)",
                         &no_gravity_cases,
                     );
                 }
                 if let Some(collapse) = curvature_only_collapse(&no_gravity) {
-                    add("f_k_R2_curvature_only_chi2", collapse.0, 0.0, None, &format!(
+                    add("f_k_R2_curvature_only_chi2", collapse.0, 0.0, [None, None], &format!(
                         "χ²/dof of F_seg against (∂γ̇/∂z)V_i alone (no p/γ̇), against {:.2} with the kinematic scale: the failure to collapse of fig. 4a", collapse.1), &no_gravity_cases);
                 }
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
         match matched_fits(&c.cases, &no_gravity, ONE_INTRUDER, THREE_INTRUDERS) {
-            Some((lone, three)) => add("f_k_R2_lone", lone.slope, lone.stderr, Some(PAPER_F_K_R2), &format!(
+            Some((lone, three)) => add("f_k_R2_lone", lone.slope, lone.stderr, [Some(PAPER_F_K_R2), None], &format!(
                 "f_k(2) fitted as f_k_R2 is, on the {} beds of one intruder ({ONE_INTRUDER}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE_INTRUDERS}) give {:.3} ± {:.3}, {:+.1} σ from it (runs and core-hours count both)",
                 lone.cases.len(), three.cases.len(), three.slope, three.stderr,
                 (three.slope - lone.slope) / lone.stderr.hypot(three.stderr)),
@@ -241,7 +258,7 @@ pub fn validate(
         if let Some((f_k, f_k_error, _)) = kinematic {
             let gravity: Vec<&Row> = two.iter().copied().filter(|r| r.gravity_z > 0.0).collect();
             match jackknifed(&gravity, |rows| gravity_slope(rows, f_k, f_k_error)) {
-                Some((slope, stderr, fit)) => add("f_g_R2", slope, stderr, Some(PAPER_F_G_R2), &format!(
+                Some((slope, stderr, fit)) => add("f_g_R2", slope, stderr, [Some(PAPER_F_G_R2), None], &format!(
                     "slope of F_seg − f_k F_k against −(∂p/∂z)V_i through the origin, {} g > 0 rows (fig. 5b), f_k the g = 0 rows'; error a jackknife over cases (points' own {:.3}, from the scatter {:.3}, χ²/dof {:.2})",
                     fit.points, fit.stderr, fit.stderr_from_scatter, fit.reduced_chi_squared),
                     &two.iter().map(|r| r.case).collect::<Vec<_>>()),
@@ -280,7 +297,10 @@ pub fn validate(
             entries.insert("fig6_sign_agreement".into(), Entry {
                 value: share,
                 stderr: (share * (1.0 - share) / rows.len() as f64).sqrt(),
-                paper: Some(1.0),
+                // The paper reports no share; the law is what the signs are compared with.
+                paper: None,
+                law: None,
+                crossing: None,
                 runs: c.runs,
                 core_hours: c.core_hours,
                 about: format!("share of {} intruders ({}) whose measured F_seg has the sign of the R = 2 law's (f_g, f_k) = (2.28, 0.57) (fig. 6a); χ² per point against it {chi2:.2}", rows.len(), flows.into_iter().collect::<Vec<_>>().join(", ")),
@@ -291,19 +311,36 @@ pub fn validate(
     if let Some(c) = done.get(CHUTE) {
         match chute_crossings(&c.rows) {
             Ok((measured, model)) => {
+                let points = chute_points(&c.rows);
+                let sinking = sinking_crossing(points.iter().map(|&(r, y, _)| (r, y)));
+                // The law (the paper's coefficients) at each run's own local values, between
+                // the measured R as the points are.
+                let mut own: Vec<(f64, f64)> = c
+                    .rows
+                    .iter()
+                    .filter(|r| r.weight > 0.0 && r.force_error > 0.0)
+                    .map(|r| (r.size_ratio, r.predicted / r.weight))
+                    .collect();
+                own.sort_by(|a, b| a.0.total_cmp(&b.0));
+                let law = sinking_crossing(own.into_iter());
+                let spread = crossing_spread(&points);
                 let about = format!(
-                    "R where the measured F_seg/(m_i g_z) crosses 1 (the rise-sink transition) in the chute at θ = 24°, interpolated between neighbouring R; all crossings measured: {}; the law's (eqs. 3.4-3.5 at the paper's fig. 10 conditions): {}",
-                    list(&measured.iter().map(|m| m.0).collect::<Vec<_>>()), list(&model));
-                // The large-R crossing: where large intruders turn from rising to sinking.
-                let paper = model.last().copied();
-                match measured.last() {
-                    Some(&(value, stderr)) => {
+                    "R where the measured F_seg/(m_i g_z) passes from above 1 to below it (large intruders turn from rising to sinking) in the chute at θ = 24°, interpolated between neighbouring R (one intruder a bed), its error half the 68 % interval of {CROSSING_DRAWS} draws of the points over their errors, in which {} have no such crossing up to R = {}; every crossing of 1 measured: {}; the law's: {} at the runs' own local values (`law`), {} at the paper's fig. 10 conditions; paper: R ≈ 4 (§4)",
+                    spread.as_ref().map_or("all".into(), |s| format!("{:.1} %", 100.0 * s.no_crossing_probability)),
+                    points.last().map_or(f64::NAN, |p| p.0),
+                    list(&measured.iter().map(|m| m.0).collect::<Vec<_>>()),
+                    law.map_or("none".into(), |r| format!("{r:.2}")),
+                    list(&model));
+                match (sinking, spread) {
+                    (Some(value), Some(spread)) => {
                         entries.insert(
                             "chute_crossover_R".into(),
                             Entry {
                                 value,
-                                stderr,
-                                paper,
+                                stderr: 0.5 * (spread.interval_68[1] - spread.interval_68[0]),
+                                paper: Some(PAPER_CHUTE_CROSSING),
+                                law,
+                                crossing: Some(spread),
                                 runs: c.runs,
                                 core_hours: c.core_hours,
                                 about,
@@ -311,7 +348,7 @@ pub fn validate(
                             },
                         );
                     }
-                    None => notes.push(format!("chute: no crossing of 1 measured: {about}")),
+                    _ => notes.push(format!("chute: no sinking crossing measured: {about}")),
                 }
             }
             Err(e) => notes.push(format!("chute: {e}")),
@@ -323,7 +360,9 @@ pub fn validate(
                 entries.insert("coverage_1sigma".into(), Entry {
                     value: share,
                     stderr: (0.6827 * (1.0 - 0.6827) / n as f64).sqrt(),
-                    paper: Some(0.6827),
+                    paper: None,
+                    law: None,
+                    crossing: None,
                     runs: c.runs,
                     core_hours: c.core_hours,
                     about: format!("share of {n} replicas (seeds) whose F_seg is within its own 1σ of the pooled mean of the others; honest errors cover 68.3 % of a true value, and {:.1} % of the others' mean for {n} replicas of equal errors (the others' mean has its own error); the error given is the binomial spread at 68.3 %", 100.0 * expected_coverage(n)),
@@ -446,16 +485,20 @@ fn size_ratio_entries(
             let name = format!("{which}_R{}", size_ratio::size_ratio_name(p.size_ratio));
             let (runs, core_hours) = c.usage(p.slope.cases.iter().copied());
             let fit = &p.slope.fit;
+            let curve = if which == "f_k" {
+                paper.f_k.value(p.size_ratio)
+            } else {
+                paper.f_g.value(p.size_ratio)
+            };
             entries.insert(
                 name,
                 Entry {
                     value: p.value(),
                     stderr: p.stderr(),
-                    paper: Some(if which == "f_k" {
-                        paper.f_k.value(p.size_ratio)
-                    } else {
-                        paper.f_g.value(p.size_ratio)
-                    }),
+                    // The paper reports its fitted curves, so their value at R is both.
+                    paper: Some(curve),
+                    law: Some(curve),
+                    crossing: None,
                     runs,
                     core_hours,
                     about: format!(
@@ -824,13 +867,22 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
 /// A measured R with its error.
 type Measured = (f64, f64);
 
-fn chute_crossings(rows: &[Row]) -> Result<(Vec<Measured>, Vec<f64>)> {
+/// The chute's points `(R, F_seg/(m_i g_z), its error)` by R, one a bed.
+fn chute_points(rows: &[Row]) -> Vec<(f64, f64, f64)> {
     let mut points: Vec<(f64, f64, f64)> = rows
         .iter()
         .filter(|r| r.weight > 0.0 && r.force_error > 0.0)
         .map(|r| (r.size_ratio, r.force / r.weight, r.force_error / r.weight))
         .collect();
     points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points
+}
+
+/// Every R where the measured F_seg/(m_i g_z) crosses 1 between neighbouring R, linearly
+/// interpolated, each with the error its two ends give it; and the law's crossings at the
+/// paper's fig. 10 conditions.
+fn chute_crossings(rows: &[Row]) -> Result<(Vec<Measured>, Vec<f64>)> {
+    let points = chute_points(rows);
     if points.len() < 2 {
         bail!("fewer than two size ratios measured");
     }
@@ -851,6 +903,60 @@ fn chute_crossings(rows: &[Row]) -> Result<(Vec<Measured>, Vec<f64>)> {
     let model =
         segforce_model::rise_sink_transitions(&Coefficients::jing2021(), &conditions, 1.0, &grid)?;
     Ok((crossings, model))
+}
+
+/// The rise-sink crossing of large intruders: the largest R where `(R, ratio)` passes from
+/// above 1 to below it, linearly interpolated; none where the largest R measured still
+/// rises, or nothing passes from above 1 to below it.
+fn sinking_crossing(points: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
+    let points: Vec<(f64, f64)> = points.collect();
+    if points.last()?.1 >= 1.0 {
+        return None;
+    }
+    points.windows(2).rev().find_map(|w| {
+        let ((r0, y0), (r1, y1)) = (w[0], w[1]);
+        (y0 > 1.0 && y1 < 1.0).then(|| r0 + (1.0 - y0) / (y1 - y0) * (r1 - r0))
+    })
+}
+
+/// Draws of the sinking crossing over the measured points' errors.
+const CROSSING_DRAWS: usize = 20_000;
+
+/// The sinking crossing drawn over the points' errors, each point drawn from a normal of its
+/// own error (one intruder a bed: the beds' errors are independent): the 68 % interval
+/// (16th to 84th percentile) among the draws that have one, and the share of draws with
+/// none in the measured range.
+#[derive(Serialize)]
+struct CrossingSpread {
+    interval_68: [f64; 2],
+    no_crossing_probability: f64,
+}
+
+fn crossing_spread(points: &[(f64, f64, f64)]) -> Option<CrossingSpread> {
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut found: Vec<f64> = (0..CROSSING_DRAWS)
+        .filter_map(|_| {
+            let drawn: Vec<(f64, f64)> = points
+                .iter()
+                .map(|&(r, y, e)| {
+                    let z: f64 = StandardNormal.sample(&mut rng);
+                    (r, y + e * z)
+                })
+                .collect();
+            sinking_crossing(drawn.into_iter())
+        })
+        .collect();
+    if found.is_empty() {
+        return None;
+    }
+    found.sort_by(f64::total_cmp);
+    let quantile = |q: f64| found[((q * found.len() as f64) as usize).min(found.len() - 1)];
+    Some(CrossingSpread {
+        interval_68: [quantile(0.1587), quantile(0.8413)],
+        no_crossing_probability: 1.0 - found.len() as f64 / CROSSING_DRAWS as f64,
+    })
 }
 
 /// The share of `n` replicas of equal, honest errors σ within σ of the mean of the others:
@@ -1052,15 +1158,21 @@ fn report(
     }
     writeln!(
         md,
-        "| quantity | paper | segforce ± 1σ | runs | core-hours | from |"
+        "| quantity | paper | law | segforce ± 1σ | runs | core-hours | from |"
     )?;
-    writeln!(md, "|---|---|---|---|---|---|")?;
+    writeln!(md, "|---|---|---|---|---|---|---|")?;
     for (name, e) in entries {
-        let paper = e.paper.map_or("—".to_string(), |p| format!("{p:.3}"));
+        let shown = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
         writeln!(
             md,
-            "| `{name}` | {paper} | {:.4} ± {:.4} | {} | {:.2} | `{}` |",
-            e.value, e.stderr, e.runs, e.core_hours, e.source
+            "| `{name}` | {} | {} | {:.4} ± {:.4} | {} | {:.2} | `{}` |",
+            shown(e.paper),
+            shown(e.law),
+            e.value,
+            e.stderr,
+            e.runs,
+            e.core_hours,
+            e.source
         )?;
     }
     writeln!(md)?;
@@ -1320,6 +1432,33 @@ pub(crate) mod tests {
             (jackknife / fit.stderr - 1.0).abs() < 0.25,
             "{jackknife} vs {}",
             fit.stderr
+        );
+    }
+
+    /// The sinking crossing is the last passage from above 1 to below it, none where the
+    /// largest R still rises; drawn over the errors, a point known to ±0.1 that sits 1 σ
+    /// below 1 has no crossing before it in about 16 % of the draws, and the interval
+    /// narrows as the errors do.
+    #[test]
+    fn the_sinking_crossing_and_its_spread() {
+        let at = |points: &[(f64, f64)]| sinking_crossing(points.iter().copied());
+        assert_eq!(at(&[(1.0, 2.0), (2.0, 0.5)]), Some(1.0 + 1.0 / 1.5));
+        assert_eq!(at(&[(1.0, 0.5), (2.0, 2.0), (3.0, 0.0)]), Some(2.5));
+        assert_eq!(at(&[(1.0, 2.0), (2.0, 1.5)]), None);
+        assert_eq!(at(&[(1.0, 0.5), (2.0, 0.4)]), None);
+        let spread =
+            |error: f64| crossing_spread(&[(3.0, 2.0, 0.01), (4.0, 1.0 - error, error)]).unwrap();
+        let wide = spread(0.1);
+        assert!(
+            (wide.no_crossing_probability - 0.1587).abs() < 0.01,
+            "{}",
+            wide.no_crossing_probability
+        );
+        assert!(wide.interval_68[0] < 3.95 && wide.interval_68[1] > 3.95);
+        let narrow = spread(0.02);
+        assert!(
+            narrow.interval_68[1] - narrow.interval_68[0]
+                < 0.5 * (wide.interval_68[1] - wide.interval_68[0])
         );
     }
 }
