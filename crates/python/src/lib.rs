@@ -346,6 +346,15 @@ fn run(
     Ok((root, matches!(outcome, Outcome::Finished(_))))
 }
 
+/// The paper's fits of a campaign's table (`results.csv` of `segforce campaign collect`),
+/// as `segforce fit` writes them: JSON text.
+#[pyfunction]
+fn fit(table: PathBuf) -> PyResult<String> {
+    let rows = segforce_campaign::fits::read_rows(&table).map_err(value_error)?;
+    let fits = segforce_campaign::fits::fit(&table.display().to_string(), &rows);
+    serde_json::to_string(&fits).map_err(value_error)
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -356,5 +365,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(friction, m)?)?;
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
     Ok(())
 }

@@ -285,3 +285,25 @@ def test_a_campaign_table_reads_with_its_units(tmp_path):
     assert table.attrs["units"]["segregation_force"] == "N"
     with pytest.raises(FileNotFoundError, match="campaign collect"):
         segforce.read_table(tmp_path / "missing")
+
+
+# The repository this test file sits in: its committed validation campaigns are real tables.
+REPOSITORY = Path(__file__).resolve().parents[3]
+
+
+def test_fit_gives_what_the_cli_fit_writes(tmp_path):
+    """segforce.fit reaches the campaign crate's fits: on the committed force-scales table
+    f_k(2) is a slope with an error, and with SEGFORCE_BIN it is the CLI's fits.json."""
+    table = REPOSITORY / "validation" / "force-scales"
+    fits = segforce.fit(table)
+    two = next(s for s in fits["size_ratios"] if s["size_ratio"] == 2.0)
+    assert 0.3 < two["kinematic"]["slope"] < 1.0
+    assert 0.0 < two["kinematic"]["stderr"] < 0.2
+    with pytest.raises(FileNotFoundError, match="campaign collect"):
+        segforce.fit(tmp_path)
+    binary = os.environ.get("SEGFORCE_BIN")
+    if binary is None:
+        pytest.skip("SEGFORCE_BIN not set: no CLI to compare with")
+    subprocess.run([binary, "fit", str(table), "-o", str(tmp_path / "fits.json")],
+                   check=True, capture_output=True)
+    assert json.loads((tmp_path / "fits.json").read_text()) == fits

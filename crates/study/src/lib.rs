@@ -5,5 +5,6 @@
 pub mod figures;
 pub mod paper_figures;
 pub mod plot;
+pub mod rise_sink;
 pub mod size_ratio;
 pub mod validation;

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use crate::figures::{
     write_figure, write_panels, Band, Curve, Figure, Marker, Panels, Point, Series,
 };
+use crate::rise_sink;
 
 const ORANGE: RGBColor = RGBColor(230, 120, 20);
 const GREY: RGBColor = RGBColor(110, 110, 110);
@@ -348,6 +349,25 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
         .filter(|v| v.is_finite());
     let (y_lo, y_hi) = crate::plot::bounds(shown);
     let pad = 0.1 * (y_hi - y_lo).max(0.5);
+    let (y_lo, y_hi) = (y_lo - pad, y_hi + pad);
+    // A sweep, one bed at each R: its sinking crossing, shaded over its 68 % interval.
+    let points = rise_sink::sweep_points(rows.iter().copied());
+    let sweep = points.windows(2).all(|w| w[0].0 < w[1].0);
+    let crossing = sweep
+        .then(|| {
+            let at = rise_sink::sinking_crossing(points.iter().map(|&(r, y, _)| (r, y)))?;
+            Some((at, rise_sink::crossing_spread(&points)?))
+        })
+        .flatten();
+    let bands = crossing.map_or_else(Vec::new, |(at, spread)| {
+        let [lo, hi] = spread.interval_68;
+        vec![Band {
+            label: format!(
+                "measured sinking crossing R = {at:.2}, 68 % interval {lo:.2} to {hi:.2}"
+            ),
+            xs: vec![(lo, y_lo, y_hi), (hi, y_lo, y_hi)],
+        }]
+    });
     Some(Figure {
         title: "Segregation force over the intruder's weight (fig. 10)".into(),
         x_label: "size ratio R = d_i/d".into(),
@@ -379,9 +399,9 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
             },
         ],
         curves,
-        bands: Vec::new(),
+        bands,
         colour_label: None,
-        y_range: Some((y_lo - pad, y_hi + pad)),
+        y_range: Some((y_lo, y_hi)),
         log_x: true,
     })
 }

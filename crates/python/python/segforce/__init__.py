@@ -17,7 +17,7 @@ SI units throughout (m, kg, s, N, Pa); every table's units are in ``Run.units`` 
 
 from ._native import __version__
 from ._law import coefficient_sets, f_g, f_k, friction, predict
-from ._tables import Run, read_run, read_table
+from ._tables import Run, fit, read_run, read_table
 from ._run import run
 
 __all__ = [
@@ -25,6 +25,7 @@ __all__ = [
     "coefficient_sets",
     "f_g",
     "f_k",
+    "fit",
     "friction",
     "predict",
     "Run",

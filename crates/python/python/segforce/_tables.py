@@ -147,3 +147,25 @@ def read_table(path, backend="pandas"):
     if not path.exists():
         raise FileNotFoundError(f"{path}: no table (segforce campaign collect writes it)")
     return _read(path, backend)
+
+
+def fit(path):
+    """The paper's fits of a campaign's table (``results.csv`` of ``segforce campaign
+    collect``, or the campaign directory holding it), the same functions and numbers as
+    ``segforce fit`` writes to ``fits.json``, as a dict.
+
+    ``fits["size_ratios"]`` holds, per size ratio R: ``kinematic`` (f_k, the slope of F_seg
+    against (p/γ̇)(∂γ̇/∂z)V_i through the origin at g_z = 0, fig. 4b) and ``gravity`` (f_g,
+    the slope of F_seg − f_k F_k against −(∂p/∂z)V_i, fig. 5b), each with ``slope``,
+    ``stderr`` (the fit's), ``stderr_from_scatter``, ``reduced_chi_squared`` and
+    ``points``; both together in ``combined``. ``fits["f_g_form"]`` and ``fits["f_k_form"]``
+    are eqs. (3.4)–(3.5) fitted across R where at least five size ratios are measured.
+    """
+    from . import _native
+
+    path = Path(path)
+    if path.is_dir():
+        path = path / "results.csv"
+    if not path.exists():
+        raise FileNotFoundError(f"{path}: no table (segforce campaign collect writes it)")
+    return json.loads(_native.fit(os.fspath(path)))
