@@ -411,7 +411,7 @@ fn units() -> serde_json::Value {
         "shear_rate_gradient": "1/(m s)", "gravity_z": "m/s^2", "diameter": "m",
         "density": "kg/m^3", "size_ratio": "1", "density_ratio": "1", "f_g": "1", "f_k": "1",
         "gravity_scale": "N", "kinematic_scale": "N", "gravity": "N", "kinematic": "N",
-        "total": "N", "stderr": "N", "weight": "N", "ratio": "1",
+        "total": "N", "stderr": "N", "coefficient_stderr": "N", "weight": "N", "ratio": "1",
     })
 }
 

@@ -266,9 +266,8 @@ fn every_raw_table_has_an_integer_step_to_join_on() {
     use segforce_analysis::table::{Table, Values};
     let dir = tempfile::tempdir().unwrap();
     let run = run(dir.path());
-    let time_step = 1e-5; // the default, which the log states
-    let log = std::fs::read_to_string(run.join("log.txt")).unwrap();
-    assert!(log.contains("dt = 1.000e-5 s"), "{log}");
+    let resolved = std::fs::read_to_string(run.join("scenario.resolved.toml")).unwrap();
+    let time_step = segforce_scenario::parse(&resolved).unwrap().time.time_step;
     let mut steps_of = Vec::new();
     for table in ["intruder", "global", "profiles_raw"] {
         let t = Table::read_csv(&run.join(format!("{table}.csv"))).unwrap();

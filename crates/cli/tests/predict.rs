@@ -490,3 +490,66 @@ fn inputs_that_overflow_are_refused_not_a_panic() {
         "{stderr}"
     );
 }
+
+/// A set with parameter covariances (as `segforce validate` writes segforce's refit) gives
+/// the prediction the error they propagate, f_g's alone here: σ_F = σ_{f_g}(R) |F_g/f_g|, in
+/// quadrature with none from the flow; the same set without them gives no error.
+#[test]
+fn a_set_with_covariances_gives_the_prediction_its_error() {
+    let set = "[f_g]\nc1 = 1.43\nR1 = 0.92\nc2 = 3.55\nR2 = 2.94\n\
+               [f_k]\nf_inf = 0.19\nR1 = 0.59\nc2 = 3.63\nR2 = 5.48\n";
+    let with = scratch("with-covariance.toml");
+    std::fs::write(
+        &with,
+        format!(
+            "f_g_covariance = [[1e-4, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], \
+             [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]\n{set}"
+        ),
+    )
+    .unwrap();
+    let without = scratch("without-covariance.toml");
+    std::fs::write(&without, set).unwrap();
+    let json = |path: &std::path::Path| -> serde_json::Value {
+        serde_json::from_str(&stdout(&segforce(&[
+            "--example",
+            "chute-24deg",
+            "--size-ratio",
+            "3",
+            "--json",
+            "--coefficients",
+            path.to_str().unwrap(),
+        ])))
+        .unwrap()
+    };
+    let (a, b) = (json(&with), json(&without));
+    assert_eq!(a["total"], b["total"]);
+    assert_eq!(b["stderr"].as_f64(), Some(0.0));
+    // ∂f_g/∂c1 = −exp(−R/R1) (1 + c2 exp(−R/R2)), with σ_c1 = 0.01.
+    let d_c1 = -(-3.0f64 / 0.92).exp() * (1.0 + 3.55 * (-3.0f64 / 2.94).exp());
+    let expected = 0.01 * d_c1.abs() * a["gravity_scale"].as_f64().unwrap().abs();
+    let got = a["coefficient_stderr"].as_f64().unwrap();
+    assert!((got / expected - 1.0).abs() < 1e-9, "{got} vs {expected}");
+    assert_eq!(a["stderr"].as_f64(), Some(got));
+    assert_eq!(a["units"]["coefficient_stderr"], "N");
+    // A covariance that is not one is refused, naming it.
+    std::fs::write(
+        &with,
+        format!(
+            "f_k_covariance = [[-1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], \
+             [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]]\n{set}"
+        ),
+    )
+    .unwrap();
+    let stderr = rejected(&[
+        "--example",
+        "chute-24deg",
+        "--size-ratio",
+        "3",
+        "--coefficients",
+        with.to_str().unwrap(),
+    ]);
+    assert!(
+        stderr.contains("f_k_covariance: must be a symmetric"),
+        "{stderr}"
+    );
+}

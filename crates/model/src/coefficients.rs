@@ -167,8 +167,10 @@ impl SizeRatioFactor for KinematicFactor {
 /// A complete coefficient set: both size-ratio factors of the scaling law.
 ///
 /// TOML form (see `coefficients/jing2021.toml`): a `[f_g]` table with `c1`, `R1`, `c2`, `R2`
-/// and an `[f_k]` table with `f_inf`, `R1`, `c2`, `R2`, and optionally
-/// `measured_size_ratios = [min, max]` before them; unknown keys are errors.
+/// and an `[f_k]` table with `f_inf`, `R1`, `c2`, `R2`, and optionally, before them,
+/// `measured_size_ratios = [min, max]` and each factor's parameter covariance
+/// (`f_g_covariance`, `f_k_covariance`: 4 × 4, in the tables' order, of a set fitted with
+/// errors); unknown keys are errors.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Coefficients {
@@ -176,6 +178,13 @@ pub struct Coefficients {
     /// is extrapolated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measured_size_ratios: Option<[f64; 2]>,
+    /// The covariance of `f_g`'s parameters (`c1`, `R1`, `c2`, `R2`), where the set was
+    /// fitted with errors: predictions then carry the error it gives f_g(R).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_g_covariance: Option<[[f64; 4]; 4]>,
+    /// The covariance of `f_k`'s parameters (`f_inf`, `R1`, `c2`, `R2`), likewise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub f_k_covariance: Option<[[f64; 4]; 4]>,
     /// The gravity-induced factor `f_g(R)`.
     pub f_g: GravityFactor,
     /// The kinematics-induced factor `f_k(R)`.
@@ -227,11 +236,51 @@ impl Coefficients {
                 )));
             }
         }
+        for (name, covariance) in [
+            ("f_g_covariance", raw.f_g_covariance),
+            ("f_k_covariance", raw.f_k_covariance),
+        ] {
+            if let Some(c) = covariance {
+                let symmetric = (0..4).all(|i| (0..4).all(|k| c[i][k] == c[k][i]));
+                let sound =
+                    c.iter().flatten().all(|v| v.is_finite()) && (0..4).all(|i| c[i][i] >= 0.0);
+                if !(symmetric && sound) {
+                    return Err(ModelError::Toml(format!(
+                        "{name}: must be a symmetric 4 × 4 matrix of finite numbers with a \
+                         non-negative diagonal"
+                    )));
+                }
+            }
+        }
         Ok(Self {
             measured_size_ratios: raw.measured_size_ratios,
+            f_g_covariance: raw.f_g_covariance,
+            f_k_covariance: raw.f_k_covariance,
             f_g: GravityFactor::from_parameters(raw.f_g.parameters())?,
             f_k: KinematicFactor::from_parameters(raw.f_k.parameters())?,
         })
+    }
+
+    /// The standard errors of `f_g(R)` and `f_k(R)` from the parameters' covariances, to
+    /// first order (`σ² = ∇fᵀ C ∇f`); zero for a factor whose set gives none.
+    pub fn factor_errors(&self, size_ratio: f64) -> [f64; 2] {
+        fn propagated<F: SizeRatioFactor>(
+            factor: &F,
+            covariance: Option<[[f64; 4]; 4]>,
+            size_ratio: f64,
+        ) -> f64 {
+            covariance.map_or(0.0, |c| {
+                let g = F::parameter_gradient(&factor.parameters(), size_ratio);
+                let variance: f64 = (0..4)
+                    .map(|i| (0..4).map(|k| g[i] * c[i][k] * g[k]).sum::<f64>())
+                    .sum();
+                variance.max(0.0).sqrt()
+            })
+        }
+        [
+            propagated(&self.f_g, self.f_g_covariance, size_ratio),
+            propagated(&self.f_k, self.f_k_covariance, size_ratio),
+        ]
     }
 
     /// The measured range `[min, max]` where `size_ratio` lies outside it (the law is then

@@ -79,9 +79,13 @@ pub struct Prediction {
     pub weight: f64,
     /// `F_seg / (m_i g_z)`; `None` when `g_z = 0`, where it is undefined.
     pub ratio: Option<f64>,
-    /// The standard error of `total` [N] propagated from the local flow's errors; 0 when
-    /// none were given.
+    /// The standard error of `total` [N]: the coefficient set's own
+    /// (`coefficient_stderr`) and, once [`Prediction::with_errors`] gives them, the local
+    /// flow's, in quadrature; 0 when neither has any.
     pub stderr: f64,
+    /// The part of `stderr` from the coefficient set's parameter errors [N]
+    /// ([`Coefficients::factor_errors`]); 0 for a set without them, such as the paper's.
+    pub coefficient_stderr: f64,
     /// Rise above a ratio of 1, sink below; with `g_z = 0`, the sign of `F_seg`; undecided
     /// where `stderr` does not decide ([`Verdict::of`]).
     pub verdict: Verdict,
@@ -94,7 +98,8 @@ impl Prediction {
     }
 
     /// This prediction with the standard error of `total` propagated from independent
-    /// errors of the local flow, to first order, and the verdict that error allows:
+    /// errors of the local flow, to first order, in quadrature with the coefficients' own
+    /// (`coefficient_stderr`), and the verdict that error allows:
     ///
     /// `σ² = (f_g V_i σ_{∂p/∂z})² + (f_k V_i)² [(γ̇'/γ̇ σ_p)² + (p γ̇'/γ̇² σ_γ̇)² + (p/γ̇ σ_{γ̇'})²]`
     ///
@@ -119,7 +124,7 @@ impl Prediction {
             * (curvature / rate * errors.pressure)
                 .hypot(p * curvature / (rate * rate) * errors.shear_rate)
                 .hypot(p / rate * errors.shear_rate_gradient);
-        self.stderr = gravity.hypot(kinematic);
+        self.stderr = gravity.hypot(kinematic).hypot(self.coefficient_stderr);
         self.verdict = Verdict::of(self.net_force(), self.stderr);
         self
     }
@@ -136,12 +141,18 @@ pub fn predict(
     intruder: &Intruder,
 ) -> Prediction {
     let size_ratio = intruder.size_ratio();
-    predict_with_factors(
+    let mut prediction = predict_with_factors(
         coefficients.f_g.value(size_ratio),
         coefficients.f_k.value(size_ratio),
         conditions,
         intruder,
-    )
+    );
+    let [f_g_error, f_k_error] = coefficients.factor_errors(size_ratio);
+    let p = &mut prediction;
+    p.coefficient_stderr = (f_g_error * p.gravity_scale).hypot(f_k_error * p.kinematic_scale);
+    p.stderr = p.coefficient_stderr;
+    p.verdict = Verdict::of(p.net_force(), p.stderr);
+    prediction
 }
 
 /// [`predict`] with the factors `f_g`, `f_k` given as numbers: for fits at one size ratio,
@@ -173,6 +184,7 @@ pub fn predict_with_factors(
         weight,
         ratio,
         stderr: 0.0,
+        coefficient_stderr: 0.0,
         verdict: Verdict::of(total - weight, 0.0),
     }
 }

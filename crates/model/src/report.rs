@@ -106,6 +106,15 @@ pub fn write_prediction_table(
         &with(prediction.total, prediction.stderr),
         "N",
     )?;
+    if prediction.coefficient_stderr > 0.0 {
+        row(
+            out,
+            "  of its error, the",
+            "coefficients' own",
+            &Sci(prediction.coefficient_stderr),
+            "N",
+        )?;
+    }
     row(
         out,
         "intruder weight",

@@ -96,6 +96,11 @@ pub struct FormFit {
     /// The jackknife's correlation of the parameters, in the order of `names`.
     pub names: Vec<String>,
     pub correlation: Vec<Vec<f64>>,
+    /// The fit's own parameter covariance `(JᵀWJ)⁻¹`, the points weighted by their
+    /// jackknifed errors, in the order of `names`: what a prediction's error at R is
+    /// propagated from (the jackknife's refits wander along the nearly degenerate valleys
+    /// of a four-parameter form, where a linear propagation of their spread fails).
+    pub fit_covariance: [[f64; 4]; 4],
     /// χ² per degree of freedom of the fit, the points weighted by their jackknifed errors.
     pub chi2_per_dof: f64,
     /// The same points against the paper's curve: `Σ ((f(R) − value)/σ)² / n`.
@@ -200,12 +205,74 @@ pub fn fit_form<F: SizeRatioFactor>(points: &[Point], paper: &F) -> Result<FormF
             })
             .collect(),
         names,
+        fit_covariance: all.covariance,
         chi2_per_dof: all.reduced_chi_squared(),
         paper_curve_chi2_per_dof: paper_chi2,
         size_ratios: points.iter().map(|p| p.size_ratio).collect(),
         jackknife_fits: refits.len(),
         cases,
     })
+}
+
+/// The name of segforce's own coefficient set, refitted to its measured points, and the
+/// file `segforce validate` writes it to beside `results.json`.
+pub const REFIT_SET: &str = "segforce-refit";
+
+/// A coefficient set (the TOML `segforce predict --coefficients` and the Python package
+/// read) from fits of both factors: their parameters, the size ratios measured, and each
+/// factor's parameter covariance ([`FormFit::fit_covariance`]), so that predictions carry
+/// the set's own error. `source` says where the fits come from, in the file's header.
+pub fn coefficient_set_toml(f_g: &FormFit, f_k: &FormFit, source: &str) -> String {
+    fn covariance(fit: &FormFit) -> String {
+        // Symmetric to the bit, as a set requires.
+        let upper = fit.fit_covariance;
+        let c: [[f64; 4]; 4] =
+            std::array::from_fn(|i| std::array::from_fn(|k| upper[i.min(k)][i.max(k)]));
+        let rows: Vec<String> = c
+            .iter()
+            .map(|row| {
+                let row: Vec<String> = row.iter().map(|v| format!("{v:?}")).collect();
+                format!("  [{}],", row.join(", "))
+            })
+            .collect();
+        format!("[\n{}\n]", rows.join("\n"))
+    }
+    fn table(fit: &FormFit) -> String {
+        fit.names
+            .iter()
+            .map(|n| format!("{n} = {:?}\n", fit.parameters[n].value))
+            .collect()
+    }
+    let measured = f_g.size_ratios.iter().chain(&f_k.size_ratios);
+    let lo = measured.clone().copied().fold(f64::INFINITY, f64::min);
+    let hi = measured.copied().fold(f64::NEG_INFINITY, f64::max);
+    format!(
+        "# segforce's own size-ratio factors ({REFIT_SET}): eqs. (3.4) and (3.5) of Jing et al.\n\
+         # (2021) refitted to the factors segforce measured, {source}.\n\
+         # f_g at R = {}, chi2/dof {:.2}; f_k at R = {}, chi2/dof {:.2}. The covariances are\n\
+         # the fits' own, the points weighted by their errors jackknifed over cases, in each\n\
+         # table's order (results.json has the parameters' jackknifed errors and correlation).\n\
+         # Written by `segforce validate`.\n\
+         measured_size_ratios = [{lo:?}, {hi:?}]\n\
+         f_g_covariance = {}\n\
+         f_k_covariance = {}\n\n[f_g]\n{}\n[f_k]\n{}",
+        list(&f_g.size_ratios),
+        f_g.chi2_per_dof,
+        list(&f_k.size_ratios),
+        f_k.chi2_per_dof,
+        covariance(f_g),
+        covariance(f_k),
+        table(f_g),
+        table(f_k),
+    )
+}
+
+fn list(values: &[f64]) -> String {
+    values
+        .iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// R as an entry's name writes it: its shortest decimal (`0.5`, `3`, `1.5`).
@@ -300,5 +367,61 @@ mod tests {
         assert_eq!(size_ratio_name(0.5), "0.5");
         assert_eq!(size_ratio_name(3.0), "3");
         assert_eq!(size_ratio_name(0.75), "0.75");
+    }
+
+    /// The refit's coefficient set reads back as a set: its parameters exactly, its
+    /// range, and each factor's error at R propagated from its covariance.
+    #[test]
+    fn a_refit_becomes_a_coefficient_set_with_its_errors() {
+        use segforce_model::{GravityFactor, SizeRatioFactor};
+        let paper = Coefficients::jing2021();
+        let ratios = [0.5, 1.0, 2.0, 4.0, 6.0];
+        let all: Vec<Row> = ratios
+            .iter()
+            .enumerate()
+            .flat_map(|(k, &r)| rows(r, paper.f_k.value(r), 10 * k as i64, 4, 0.02))
+            .collect();
+        let f_k = fit_form(&kinematic_points(all.iter()), &paper.f_k).unwrap();
+        // f_g as a fit with uncorrelated parameters of known errors.
+        let stderr = [0.05, 0.04, 0.2, 0.3];
+        let f_g = FormFit {
+            parameters: GravityFactor::PARAMETER_NAMES
+                .iter()
+                .zip(paper.f_g.parameters())
+                .zip(stderr)
+                .map(|((n, value), stderr)| (n.to_string(), Parameter { value, stderr }))
+                .collect(),
+            names: GravityFactor::PARAMETER_NAMES.map(String::from).to_vec(),
+            correlation: (0..4)
+                .map(|i| (0..4).map(|k| if i == k { 1.0 } else { 0.0 }).collect())
+                .collect(),
+            fit_covariance: std::array::from_fn(|i| {
+                std::array::from_fn(|k| if i == k { stderr[i] * stderr[i] } else { 0.0 })
+            }),
+            chi2_per_dof: 1.0,
+            paper_curve_chi2_per_dof: 1.0,
+            size_ratios: vec![1.0, 2.0, 4.0, 8.0],
+            jackknife_fits: 10,
+            cases: 10,
+        };
+        let text = coefficient_set_toml(&f_g, &f_k, "a test");
+        let set = Coefficients::from_toml_str(&text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(set.measured_size_ratios, Some([0.5, 8.0]));
+        assert_eq!(set.f_g.parameters(), paper.f_g.parameters());
+        let f_k_values: Vec<f64> = f_k.names.iter().map(|n| f_k.parameters[n].value).collect();
+        assert_eq!(set.f_k.parameters().to_vec(), f_k_values);
+        let r = 3.0;
+        let gradient = GravityFactor::parameter_gradient(&paper.f_g.parameters(), r);
+        let expected = (0..4)
+            .map(|i| (gradient[i] * stderr[i]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        let [f_g_error, f_k_error] = set.factor_errors(r);
+        assert!(
+            (f_g_error / expected - 1.0).abs() < 1e-12,
+            "{f_g_error} vs {expected}"
+        );
+        assert!(f_k_error > 0.0 && f_k_error < 0.1, "{f_k_error} {f_k:?}");
+        assert_eq!(Coefficients::jing2021().factor_errors(r), [0.0, 0.0]);
     }
 }

@@ -396,6 +396,18 @@ pub fn validate(
         "notes": notes,
     });
     std::fs::create_dir_all(out)?;
+    // segforce's own coefficient set, once both factors are fitted across R.
+    if let (Some(f_g), Some(f_k)) = (fits.get("f_g_fit"), fits.get("f_k_fit")) {
+        let source = format!(
+            "{} cases of validation/size-ratio and validation/force-scales",
+            f_g.fit.cases.max(f_k.fit.cases)
+        );
+        let text = size_ratio::coefficient_set_toml(&f_g.fit, &f_k.fit, &source);
+        segforce_samplers::write_atomically(
+            &out.join(format!("{}.toml", size_ratio::REFIT_SET)),
+            text.as_bytes(),
+        )?;
+    }
     segforce_samplers::write_atomically(
         &out.join("results.json"),
         format!("{}\n", serde_json::to_string_pretty(&results)?).as_bytes(),
