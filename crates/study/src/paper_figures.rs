@@ -8,7 +8,7 @@ use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
 use segforce_model::rheology::MuIRheology;
 use segforce_model::{
-    predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, SizeRatioFactor,
+    predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, SizeRatioFactor, R2_FIT,
 };
 use std::path::{Path, PathBuf};
 
@@ -39,6 +39,9 @@ pub fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<P
     figure("fig6a-predicted", Some(prediction_figure(&rows)))?;
     figure("mu-of-i", Some(friction_figure(&rows)))?;
     figure("fig10-rise-sink", rise_sink_figure(&rows))?;
+    if let Some(panels) = breakdown_panels(&rows) {
+        written.extend(write_panels(&out.join("fig7-breakdown"), &panels, formats)?);
+    }
     if let Some(panels) = size_ratio_panels(&fits) {
         written.extend(write_panels(
             &out.join("fig8-size-ratio"),
@@ -212,39 +215,126 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
 /// Fig. 6a: measured against predicted, the line of perfect agreement.
 fn prediction_figure(rows: &[Row]) -> Figure {
     let rows: Vec<&Row> = measured(rows).filter(|r| r.predicted.is_finite()).collect();
-    Figure {
-        title: "Measured against predicted F_seg (fig. 6a)".into(),
-        x_label: "predicted F_seg [N]".into(),
-        y_label: "measured F_seg [N]".into(),
-        series: by_flow(&rows)
-            .into_iter()
-            .zip(Marker::ALL.iter().cycle())
-            .map(|((flow, rows), &marker)| Series {
-                marker,
-                ..Series::filled(
-                    flow,
-                    rows.iter()
-                        .map(|r| {
-                            Point::new(r.predicted, r.force)
-                                .errors(r.predicted_error, r.force_error)
-                                .coloured(r.inertial_number)
-                        })
-                        .collect(),
-                )
-            })
-            .collect(),
-        curves: vec![Curve {
+    by_geometry(
+        [
+            "Measured against predicted F_seg (fig. 6a)",
+            "predicted F_seg [N]",
+            "measured F_seg [N]",
+        ],
+        &by_flow(&rows),
+        |r| {
+            Point::new(r.predicted, r.force)
+                .errors(r.predicted_error, r.force_error)
+                .coloured(r.inertial_number)
+        },
+        Curve {
             label: "measured = predicted".into(),
             xy: line_through_origin(rows.iter().flat_map(|r| [r.predicted, r.force]), 1.0),
             colour: BLACK,
             dashed: false,
-        }],
+        },
+    )
+}
+
+/// Points of each geometry (`point` of each row), a marker a geometry and coloured by I,
+/// against one line; `[title, x label, y label]`.
+fn by_geometry(
+    [title, x_label, y_label]: [&str; 3],
+    geometries: &[(String, Vec<&Row>)],
+    point: impl Fn(&Row) -> Point,
+    line: Curve,
+) -> Figure {
+    Figure {
+        title: title.into(),
+        x_label: x_label.into(),
+        y_label: y_label.into(),
+        series: geometries
+            .iter()
+            .zip(Marker::ALL.iter().cycle())
+            .map(|((geometry, rows), &marker)| Series {
+                marker,
+                ..Series::filled(geometry.clone(), rows.iter().map(|r| point(r)).collect())
+            })
+            .collect(),
+        curves: vec![line],
         bands: Vec::new(),
         colour_label: Some(INERTIAL_NUMBER.into()),
         y_range: None,
         log_x: false,
     }
 }
+
+/// Fig. 7's breakdown (`fig:wall_chute` g, h) of a table of several geometries at R = 2:
+/// each term of the law measured with the other subtracted at the paper's R = 2 fits,
+/// F^g = F_seg − 0.57 F_k against the gravity scale and F^k = F_seg − 2.28 F_g against the
+/// kinematic scale, a marker per geometry, with the lines of slope 2.28 and 0.57.
+fn breakdown_panels(rows: &[Row]) -> Option<Panels> {
+    let rows: Vec<&Row> = measured(rows)
+        .filter(|r| same_ratio(r.size_ratio, 2.0) && r.gravity_scale.is_finite())
+        .collect();
+    let geometries = by_flow(&rows);
+    if geometries.len() < 2 {
+        return None;
+    }
+    let (f_g, f_k) = R2_FIT;
+    let gravity: WithError = (|r| r.gravity_scale, |r| r.gravity_scale_error);
+    let kinematic: WithError = (|r| r.kinematic_scale, |r| r.kinematic_scale_error);
+    // Each panel: its term, the term's scale and factor, the other term's, the labels.
+    let terms = [
+        (
+            "gravity term",
+            (gravity, f_g),
+            (kinematic, f_k),
+            [
+                "−(∂p/∂z) V_i [N]",
+                "F_seg − 0.57 (p/γ̇)(∂γ̇/∂z) V_i [N]",
+                "slope f_g = 2.28 (paper, R = 2)",
+            ],
+        ),
+        (
+            "kinematic term",
+            (kinematic, f_k),
+            (gravity, f_g),
+            [
+                "(p/γ̇)(∂γ̇/∂z) V_i [N]",
+                "F_seg + 2.28 (∂p/∂z) V_i [N]",
+                "slope f_k = 0.57 (paper, R = 2)",
+            ],
+        ),
+    ];
+    let panel = |(
+        term,
+        ((scale, scale_error), factor),
+        ((other, other_error), other_factor),
+        [x_label, y_label, line],
+    ): (&str, (WithError, f64), (WithError, f64), [&str; 3])| {
+        by_geometry(
+            [term, x_label, y_label],
+            &geometries,
+            |r| {
+                let y = r.force - other_factor * other(r);
+                let y_error = r.force_error.hypot(other_factor * other_error(r));
+                Point::new(scale(r), y)
+                    .errors(scale_error(r), y_error)
+                    .coloured(r.inertial_number)
+            },
+            Curve {
+                label: line.into(),
+                xy: line_through_origin(rows.iter().map(|r| scale(r)), factor),
+                colour: BLACK,
+                dashed: false,
+            },
+        )
+    };
+    Some(Panels {
+        title: "Each term of the law measured, the other subtracted (fig. 7 g, h)".into(),
+        figures: terms.into_iter().map(panel).collect(),
+        columns: 2,
+    })
+}
+
+/// A quantity of a row and its error.
+type WithError = (fn(&Row) -> f64, fn(&Row) -> f64);
 
 /// The rows of each geometry (the flow, and the campaign's part where it names one), in the
 /// order they first appear; a row without a flow name is under "runs".
