@@ -37,17 +37,17 @@ pub struct Row {
     pub part: String,
     pub size_ratio: f64,
     pub gravity_z: f64,
-    pub force: f64,
-    pub force_error: f64,
-    pub gravity_scale: f64,
-    pub gravity_scale_error: f64,
-    pub kinematic_scale: f64,
-    pub kinematic_scale_error: f64,
-    pub predicted: f64,
-    pub predicted_error: f64,
+    pub segregation_force: f64,
+    pub segregation_force_stderr: f64,
+    pub gravity_force_scale: f64,
+    pub gravity_force_scale_stderr: f64,
+    pub kinematic_force_scale: f64,
+    pub kinematic_force_scale_stderr: f64,
+    pub predicted_force: f64,
+    pub predicted_force_stderr: f64,
     /// With the paper's R = 2 fits (f_g, f_k) = (2.28, 0.57), as its fig. 6a; NaN for other R.
-    pub predicted_r2_fit: f64,
-    pub predicted_r2_fit_error: f64,
+    pub predicted_force_r2_fit: f64,
+    pub predicted_force_r2_fit_stderr: f64,
     pub inertial_number: f64,
     pub friction: f64,
     pub weight: f64,
@@ -55,11 +55,11 @@ pub struct Row {
     pub intruder_volume: f64,
     /// `∂γ̇/∂z` [1/(m s)] at z_eq, and its error.
     pub shear_rate_gradient: f64,
-    pub shear_rate_gradient_error: f64,
+    pub shear_rate_gradient_stderr: f64,
     /// Errors of I and μ at z_eq, and the local p [Pa], ∂p/∂z [Pa/m] and γ̇ [1/s] there
     /// (NaN in tables collected before they had them).
-    pub inertial_number_error: f64,
-    pub friction_error: f64,
+    pub inertial_number_stderr: f64,
+    pub friction_stderr: f64,
     pub pressure: f64,
     pub pressure_gradient: f64,
     pub shear_rate: f64,
@@ -69,11 +69,14 @@ impl Row {
     /// Fig. 5b's ordinate `F_seg − f_k F_k` [N] with its error, `f_k`'s error included:
     /// σ² = σ_F² + f_k² σ_Fk² + F_k² σ_fk².
     pub fn gravity_ordinate(&self, f_k: f64, f_k_error: f64) -> (f64, f64) {
-        let error = (self.force_error.powi(2)
-            + (f_k * self.kinematic_scale_error).powi(2)
-            + (self.kinematic_scale * f_k_error).powi(2))
+        let error = (self.segregation_force_stderr.powi(2)
+            + (f_k * self.kinematic_force_scale_stderr).powi(2)
+            + (self.kinematic_force_scale * f_k_error).powi(2))
         .sqrt();
-        (self.force - f_k * self.kinematic_scale, error)
+        (
+            self.segregation_force - f_k * self.kinematic_force_scale,
+            error,
+        )
     }
 }
 
@@ -89,57 +92,29 @@ pub fn case_numbers(table: &Table, path: &Path) -> Result<Vec<f64>, CampaignErro
 /// Reads the rows of a table `segforce campaign collect` wrote.
 pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
     let table = Table::read_csv(path)?;
-    let column = |name: &str| table.require(name, path);
-    let (case, size_ratio, gravity_z) = (
-        case_numbers(&table, path)?,
-        column("size_ratio")?,
-        column("gravity_z")?,
-    );
-    let (force, force_error) = (
-        column("segregation_force")?,
-        column("segregation_force_stderr")?,
-    );
-    let (gravity_scale, gravity_scale_error) = (
-        column("gravity_force_scale")?,
-        column("gravity_force_scale_stderr")?,
-    );
-    let (kinematic_scale, kinematic_scale_error) = (
-        column("kinematic_force_scale")?,
-        column("kinematic_force_scale_stderr")?,
-    );
-    let (predicted, predicted_error) = (
-        column("predicted_force")?,
-        column("predicted_force_stderr")?,
-    );
-    // Tables collected before these columns had them: NaN, and no R = 2 check.
-    let optional = |name: &str| {
-        table
+    // Each field of a row is the column of its own name: required, or (`optional`) NaN in
+    // tables collected before they had it.
+    let required = |name: &str| table.require(name, path);
+    let optional = |name: &str| -> Result<Vec<f64>, CampaignError> {
+        Ok(table
             .floats(name)
-            .unwrap_or_else(|| vec![f64::NAN; table.rows()])
+            .unwrap_or_else(|| vec![f64::NAN; table.rows()]))
     };
-    let (predicted_r2_fit, predicted_r2_fit_error) = (
-        optional("predicted_force_r2_fit"),
-        optional("predicted_force_r2_fit_stderr"),
-    );
-    let (inertial_number, friction, weight) = (
-        column("inertial_number")?,
-        column("friction")?,
-        column("weight")?,
-    );
-    let (intruder_volume, shear_rate_gradient, shear_rate_gradient_error) = (
-        column("intruder_volume")?,
-        column("shear_rate_gradient")?,
-        column("shear_rate_gradient_stderr")?,
-    );
-    let (inertial_number_error, friction_error) = (
-        optional("inertial_number_stderr"),
-        optional("friction_stderr"),
-    );
-    let (pressure, pressure_gradient, shear_rate) = (
-        optional("pressure"),
-        optional("pressure_gradient"),
-        optional("shear_rate"),
-    );
+    macro_rules! columns {
+        ($($read:ident: $($field:ident),+;)+) => {
+            $($(let $field = $read(stringify!($field))?;)+)+
+        };
+    }
+    columns! {
+        required: size_ratio, gravity_z, segregation_force, segregation_force_stderr,
+            gravity_force_scale, gravity_force_scale_stderr, kinematic_force_scale,
+            kinematic_force_scale_stderr, predicted_force, predicted_force_stderr,
+            inertial_number, friction, weight, intruder_volume, shear_rate_gradient,
+            shear_rate_gradient_stderr;
+        optional: predicted_force_r2_fit, predicted_force_r2_fit_stderr,
+            inertial_number_stderr, friction_stderr, pressure, pressure_gradient, shear_rate;
+    }
+    let case = case_numbers(&table, path)?;
     let flow = table.texts("flow").map(<[String]>::to_vec);
     let part = table.texts("part").map(<[String]>::to_vec);
     Ok((0..table.rows())
@@ -149,24 +124,24 @@ pub fn read_rows(path: &Path) -> Result<Vec<Row>, CampaignError> {
             part: part.as_ref().map_or_else(String::new, |p| p[i].clone()),
             size_ratio: size_ratio[i],
             gravity_z: gravity_z[i],
-            force: force[i],
-            force_error: force_error[i],
-            gravity_scale: gravity_scale[i],
-            gravity_scale_error: gravity_scale_error[i],
-            kinematic_scale: kinematic_scale[i],
-            kinematic_scale_error: kinematic_scale_error[i],
-            predicted: predicted[i],
-            predicted_error: predicted_error[i],
-            predicted_r2_fit: predicted_r2_fit[i],
-            predicted_r2_fit_error: predicted_r2_fit_error[i],
+            segregation_force: segregation_force[i],
+            segregation_force_stderr: segregation_force_stderr[i],
+            gravity_force_scale: gravity_force_scale[i],
+            gravity_force_scale_stderr: gravity_force_scale_stderr[i],
+            kinematic_force_scale: kinematic_force_scale[i],
+            kinematic_force_scale_stderr: kinematic_force_scale_stderr[i],
+            predicted_force: predicted_force[i],
+            predicted_force_stderr: predicted_force_stderr[i],
+            predicted_force_r2_fit: predicted_force_r2_fit[i],
+            predicted_force_r2_fit_stderr: predicted_force_r2_fit_stderr[i],
             inertial_number: inertial_number[i],
             friction: friction[i],
             weight: weight[i],
             intruder_volume: intruder_volume[i],
             shear_rate_gradient: shear_rate_gradient[i],
-            shear_rate_gradient_error: shear_rate_gradient_error[i],
-            inertial_number_error: inertial_number_error[i],
-            friction_error: friction_error[i],
+            shear_rate_gradient_stderr: shear_rate_gradient_stderr[i],
+            inertial_number_stderr: inertial_number_stderr[i],
+            friction_stderr: friction_stderr[i],
             pressure: pressure[i],
             pressure_gradient: pressure_gradient[i],
             shear_rate: shear_rate[i],
@@ -261,7 +236,9 @@ pub struct Fits {
 
 /// Rows whose force is measured (finite, with a positive error).
 fn measured(row: &Row) -> bool {
-    row.force.is_finite() && row.force_error.is_finite() && row.force_error > 0.0
+    row.segregation_force.is_finite()
+        && row.segregation_force_stderr.is_finite()
+        && row.segregation_force_stderr > 0.0
 }
 
 fn slope_of(points: &[ForcePoint<1>]) -> Result<Slope, String> {
@@ -360,13 +337,13 @@ pub fn fit(table: &str, rows: &[Row]) -> Fits {
     );
     let prediction = prediction_check(
         &usable,
-        |r| (r.predicted, r.predicted_error),
+        |r| (r.predicted_force, r.predicted_force_stderr),
         "",
         &mut notes,
     );
     let prediction_r2_fit = prediction_check(
         &usable,
-        |r| (r.predicted_r2_fit, r.predicted_r2_fit_error),
+        |r| (r.predicted_force_r2_fit, r.predicted_force_r2_fit_stderr),
         " with the R = 2 fits",
         &mut notes,
     );
@@ -393,10 +370,10 @@ fn size_ratio_fits(size_ratio: f64, rows: &[&Row]) -> SizeRatioFits {
         .iter()
         .filter(|r| r.gravity_z == 0.0)
         .map(|r| ForcePoint {
-            force: r.force,
-            force_error: r.force_error,
-            scales: [r.kinematic_scale],
-            scale_errors: [r.kinematic_scale_error],
+            force: r.segregation_force,
+            force_error: r.segregation_force_stderr,
+            scales: [r.kinematic_force_scale],
+            scale_errors: [r.kinematic_force_scale_stderr],
         })
         .collect();
     match slope_of(&no_gravity) {
@@ -415,8 +392,8 @@ fn size_ratio_fits(size_ratio: f64, rows: &[&Row]) -> SizeRatioFits {
                 ForcePoint {
                     force,
                     force_error,
-                    scales: [r.gravity_scale],
-                    scale_errors: [r.gravity_scale_error],
+                    scales: [r.gravity_force_scale],
+                    scale_errors: [r.gravity_force_scale_stderr],
                 }
             })
             .collect();
@@ -433,10 +410,10 @@ fn size_ratio_fits(size_ratio: f64, rows: &[&Row]) -> SizeRatioFits {
     let all: Vec<ForcePoint<2>> = rows
         .iter()
         .map(|r| ForcePoint {
-            force: r.force,
-            force_error: r.force_error,
-            scales: [r.gravity_scale, r.kinematic_scale],
-            scale_errors: [r.gravity_scale_error, r.kinematic_scale_error],
+            force: r.segregation_force,
+            force_error: r.segregation_force_stderr,
+            scales: [r.gravity_force_scale, r.kinematic_force_scale],
+            scale_errors: [r.gravity_force_scale_stderr, r.kinematic_force_scale_stderr],
         })
         .collect();
     match fit_force_scales(&all) {
@@ -496,7 +473,7 @@ fn prediction_check(
         .iter()
         .map(|r| {
             let (p, e) = predicted(r);
-            (r.force, r.force_error, p, e)
+            (r.segregation_force, r.segregation_force_stderr, p, e)
         })
         .filter(|(_, _, p, e)| p.is_finite() && e.is_finite())
         .collect();
@@ -554,28 +531,28 @@ mod tests {
             part: String::new(),
             size_ratio,
             gravity_z,
-            force,
-            force_error: 1e-3,
-            gravity_scale: gravity,
-            gravity_scale_error: 1e-5,
-            kinematic_scale: kinematic,
-            kinematic_scale_error: 1e-5,
-            predicted: 2.3 * gravity + 0.6 * kinematic,
-            predicted_error: 1e-4,
-            predicted_r2_fit: if size_ratio == 2.0 {
+            segregation_force: force,
+            segregation_force_stderr: 1e-3,
+            gravity_force_scale: gravity,
+            gravity_force_scale_stderr: 1e-5,
+            kinematic_force_scale: kinematic,
+            kinematic_force_scale_stderr: 1e-5,
+            predicted_force: 2.3 * gravity + 0.6 * kinematic,
+            predicted_force_stderr: 1e-4,
+            predicted_force_r2_fit: if size_ratio == 2.0 {
                 2.28 * gravity + 0.57 * kinematic
             } else {
                 f64::NAN
             },
-            predicted_r2_fit_error: 1e-4,
+            predicted_force_r2_fit_stderr: 1e-4,
             inertial_number: 0.1,
             friction: 0.4,
             weight: 0.01,
             intruder_volume: 5.2e-7,
             shear_rate_gradient: f64::NAN,
-            shear_rate_gradient_error: f64::NAN,
-            inertial_number_error: f64::NAN,
-            friction_error: f64::NAN,
+            shear_rate_gradient_stderr: f64::NAN,
+            inertial_number_stderr: f64::NAN,
+            friction_stderr: f64::NAN,
             pressure: f64::NAN,
             pressure_gradient: f64::NAN,
             shear_rate: f64::NAN,

@@ -55,7 +55,7 @@ pub fn table_figures(table: &Path, out: &Path, formats: &[&str]) -> Result<Vec<P
 /// The rows whose F_seg is measured (finite, with a positive error).
 pub fn measured(rows: &[Row]) -> impl Iterator<Item = &Row> {
     rows.iter()
-        .filter(|r| r.force.is_finite() && r.force_error > 0.0)
+        .filter(|r| r.segregation_force.is_finite() && r.segregation_force_stderr > 0.0)
 }
 
 /// The measured F_seg of `points`, each against its `abscissa` (value, error) and coloured
@@ -67,8 +67,8 @@ fn measured_force(points: &[&Row], abscissa: impl Fn(&Row) -> (f64, f64)) -> Ser
             .iter()
             .map(|r| {
                 let (x, x_error) = abscissa(r);
-                Point::new(x, r.force)
-                    .errors(x_error, r.force_error)
+                Point::new(x, r.segregation_force)
+                    .errors(x_error, r.segregation_force_stderr)
                     .coloured(r.inertial_number)
             })
             .collect(),
@@ -123,7 +123,7 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
             points
                 .iter()
                 .filter(|p| same_ratio(p.size_ratio, r))
-                .map(|p| p.kinematic_scale)
+                .map(|p| p.kinematic_force_scale)
                 .collect()
         },
     );
@@ -132,7 +132,7 @@ fn kinematic_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
         x_label: "(p/γ̇)(∂γ̇/∂z) V_i [N]".into(),
         y_label: "F_seg [N]".into(),
         series: vec![measured_force(&points, |r| {
-            (r.kinematic_scale, r.kinematic_scale_error)
+            (r.kinematic_force_scale, r.kinematic_force_scale_stderr)
         })],
         curves,
         bands: Vec::new(),
@@ -158,7 +158,7 @@ fn curvature_figure(rows: &[Row]) -> Option<Figure> {
         series: vec![measured_force(&points, |r| {
             (
                 r.shear_rate_gradient * r.intruder_volume,
-                r.shear_rate_gradient_error * r.intruder_volume,
+                r.shear_rate_gradient_stderr * r.intruder_volume,
             )
         })],
         curves: Vec::new(),
@@ -184,8 +184,8 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
             let (slope, slope_error) = f_k(r)?;
             let (ordinate, error) = r.gravity_ordinate(slope, slope_error);
             Some(
-                Point::new(r.gravity_scale, ordinate)
-                    .errors(r.gravity_scale_error, error)
+                Point::new(r.gravity_force_scale, ordinate)
+                    .errors(r.gravity_force_scale_stderr, error)
                     .coloured(r.inertial_number),
             )
         })
@@ -214,7 +214,9 @@ fn gravity_figure(rows: &[Row], fits: &Fits) -> Option<Figure> {
 
 /// Fig. 6a: measured against predicted, the line of perfect agreement.
 fn prediction_figure(rows: &[Row]) -> Figure {
-    let rows: Vec<&Row> = measured(rows).filter(|r| r.predicted.is_finite()).collect();
+    let rows: Vec<&Row> = measured(rows)
+        .filter(|r| r.predicted_force.is_finite())
+        .collect();
     by_geometry(
         [
             "Measured against predicted F_seg (fig. 6a)",
@@ -223,13 +225,17 @@ fn prediction_figure(rows: &[Row]) -> Figure {
         ],
         &by_flow(&rows),
         |r| {
-            Point::new(r.predicted, r.force)
-                .errors(r.predicted_error, r.force_error)
+            Point::new(r.predicted_force, r.segregation_force)
+                .errors(r.predicted_force_stderr, r.segregation_force_stderr)
                 .coloured(r.inertial_number)
         },
         Curve {
             label: "measured = predicted".into(),
-            xy: line_through_origin(rows.iter().flat_map(|r| [r.predicted, r.force]), 1.0),
+            xy: line_through_origin(
+                rows.iter()
+                    .flat_map(|r| [r.predicted_force, r.segregation_force]),
+                1.0,
+            ),
             colour: BLACK,
             dashed: false,
         },
@@ -264,21 +270,29 @@ fn by_geometry(
     }
 }
 
-/// Fig. 7's breakdown (`fig:wall_chute` g, h) of a table of several geometries at R = 2:
+/// Fig. 7's breakdown (`fig:wall_chute` g, h) of a table of several flows at R = 2:
 /// each term of the law measured with the other subtracted at the paper's R = 2 fits,
 /// F^g = F_seg − 0.57 F_k against the gravity scale and F^k = F_seg − 2.28 F_g against the
 /// kinematic scale, a marker per geometry, with the lines of slope 2.28 and 0.57.
 fn breakdown_panels(rows: &[Row]) -> Option<Panels> {
     let rows: Vec<&Row> = measured(rows)
-        .filter(|r| same_ratio(r.size_ratio, 2.0) && r.gravity_scale.is_finite())
+        .filter(|r| same_ratio(r.size_ratio, 2.0) && r.gravity_force_scale.is_finite())
         .collect();
-    let geometries = by_flow(&rows);
-    if geometries.len() < 2 {
+    // Geometries of more than one flow type: a table of one flow's parts (force-scales'
+    // g = 0 and g > 0 cases) has no breakdown to show.
+    let mut flow_types: Vec<&str> = rows.iter().map(|r| r.flow.as_str()).collect();
+    flow_types.sort_unstable();
+    flow_types.dedup();
+    if flow_types.len() < 2 {
         return None;
     }
+    let geometries = by_flow(&rows);
     let (f_g, f_k) = R2_FIT;
-    let gravity: WithError = (|r| r.gravity_scale, |r| r.gravity_scale_error);
-    let kinematic: WithError = (|r| r.kinematic_scale, |r| r.kinematic_scale_error);
+    let gravity: WithError = (|r| r.gravity_force_scale, |r| r.gravity_force_scale_stderr);
+    let kinematic: WithError = (
+        |r| r.kinematic_force_scale,
+        |r| r.kinematic_force_scale_stderr,
+    );
     // Each panel: its term, the term's scale and factor, the other term's, the labels.
     let terms = [
         (
@@ -312,8 +326,10 @@ fn breakdown_panels(rows: &[Row]) -> Option<Panels> {
             [term, x_label, y_label],
             &geometries,
             |r| {
-                let y = r.force - other_factor * other(r);
-                let y_error = r.force_error.hypot(other_factor * other_error(r));
+                let y = r.segregation_force - other_factor * other(r);
+                let y_error = r
+                    .segregation_force_stderr
+                    .hypot(other_factor * other_error(r));
                 Point::new(scale(r), y)
                     .errors(scale_error(r), y_error)
                     .coloured(r.inertial_number)
@@ -362,7 +378,7 @@ fn friction_figure(rows: &[Row]) -> Figure {
         .filter(|r| r.inertial_number.is_finite() && r.friction.is_finite())
         .map(|r| {
             Point::new(r.inertial_number, r.friction)
-                .errors(r.inertial_number_error, r.friction_error)
+                .errors(r.inertial_number_stderr, r.friction_stderr)
         })
         .collect();
     let (_, hi) = crate::plot::bounds(points.iter().map(|p| p.x).chain([0.5]));
@@ -426,14 +442,14 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
     // squeezing the crossing into a line.
     let shown = rows
         .iter()
-        .filter(|r| r.force_error / r.weight <= 1.0)
+        .filter(|r| r.segregation_force_stderr / r.weight <= 1.0)
         .flat_map(|r| {
             [
-                (r.force - r.force_error) / r.weight,
-                (r.force + r.force_error) / r.weight,
+                (r.segregation_force - r.segregation_force_stderr) / r.weight,
+                (r.segregation_force + r.segregation_force_stderr) / r.weight,
             ]
         })
-        .chain(rows.iter().map(|r| r.predicted / r.weight))
+        .chain(rows.iter().map(|r| r.predicted_force / r.weight))
         .chain(curves.iter().flat_map(|c| c.xy.iter().map(|p| p.1)))
         .chain([1.0])
         .filter(|v| v.is_finite());
@@ -467,8 +483,8 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
                 "measured",
                 rows.iter()
                     .map(|r| {
-                        Point::new(r.size_ratio, r.force / r.weight)
-                            .errors(0.0, r.force_error / r.weight)
+                        Point::new(r.size_ratio, r.segregation_force / r.weight)
+                            .errors(0.0, r.segregation_force_stderr / r.weight)
                     })
                     .collect(),
             ),
@@ -476,10 +492,10 @@ fn rise_sink_figure(rows: &[Row]) -> Option<Figure> {
                 label: "predicted (scaling law, local flow of each run)".into(),
                 points: rows
                     .iter()
-                    .filter(|r| r.predicted.is_finite())
+                    .filter(|r| r.predicted_force.is_finite())
                     .map(|r| {
-                        Point::new(r.size_ratio, r.predicted / r.weight)
-                            .errors(0.0, r.predicted_error / r.weight)
+                        Point::new(r.size_ratio, r.predicted_force / r.weight)
+                            .errors(0.0, r.predicted_force_stderr / r.weight)
                     })
                     .collect(),
                 colour: ORANGE,

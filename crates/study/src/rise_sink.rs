@@ -9,8 +9,14 @@ use serde::Serialize;
 pub fn sweep_points<'a>(rows: impl IntoIterator<Item = &'a Row>) -> Vec<(f64, f64, f64)> {
     let mut points: Vec<(f64, f64, f64)> = rows
         .into_iter()
-        .filter(|r| r.weight > 0.0 && r.force_error > 0.0)
-        .map(|r| (r.size_ratio, r.force / r.weight, r.force_error / r.weight))
+        .filter(|r| r.weight > 0.0 && r.segregation_force_stderr > 0.0)
+        .map(|r| {
+            (
+                r.size_ratio,
+                r.segregation_force / r.weight,
+                r.segregation_force_stderr / r.weight,
+            )
+        })
         .collect();
     points.sort_by(|a, b| a.0.total_cmp(&b.0));
     points

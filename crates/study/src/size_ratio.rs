@@ -297,8 +297,8 @@ mod tests {
                     Row {
                         flow: "controlled-velocity".into(),
                         gravity_z: 0.0,
-                        gravity_scale: 0.0,
-                        kinematic_scale: scale,
+                        gravity_force_scale: 0.0,
+                        kinematic_force_scale: scale,
                         weight: 0.0,
                         ..row(
                             first_case + c,

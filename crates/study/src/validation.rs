@@ -274,19 +274,20 @@ pub fn validate(
         let rows: Vec<&Row> = c
             .rows
             .iter()
-            .filter(|r| r.predicted_r2_fit.is_finite() && r.force_error > 0.0)
+            .filter(|r| r.predicted_force_r2_fit.is_finite() && r.segregation_force_stderr > 0.0)
             .collect();
         if !rows.is_empty() {
             let agree = rows
                 .iter()
-                .filter(|r| r.force.signum() == r.predicted_r2_fit.signum())
+                .filter(|r| r.segregation_force.signum() == r.predicted_force_r2_fit.signum())
                 .count();
             let share = agree as f64 / rows.len() as f64;
             let chi2 = rows
                 .iter()
                 .map(|r| {
-                    (r.force - r.predicted_r2_fit).powi(2)
-                        / (r.force_error.powi(2) + r.predicted_r2_fit_error.powi(2))
+                    (r.segregation_force - r.predicted_force_r2_fit).powi(2)
+                        / (r.segregation_force_stderr.powi(2)
+                            + r.predicted_force_r2_fit_stderr.powi(2))
                 })
                 .sum::<f64>()
                 / rows.len() as f64;
@@ -321,8 +322,8 @@ pub fn validate(
                 let mut own: Vec<(f64, f64)> = c
                     .rows
                     .iter()
-                    .filter(|r| r.weight > 0.0 && r.force_error > 0.0)
-                    .map(|r| (r.size_ratio, r.predicted / r.weight))
+                    .filter(|r| r.weight > 0.0 && r.segregation_force_stderr > 0.0)
+                    .map(|r| (r.size_ratio, r.predicted_force / r.weight))
                     .collect();
                 own.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let law = sinking_crossing(own.into_iter());
@@ -736,10 +737,10 @@ pub(crate) fn jackknife(
 pub(crate) fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
     fits::slope_through_origin(rows.iter().map(|r| {
         (
-            r.kinematic_scale,
-            r.kinematic_scale_error,
-            r.force,
-            r.force_error,
+            r.kinematic_force_scale,
+            r.kinematic_force_scale_stderr,
+            r.segregation_force,
+            r.segregation_force_stderr,
         )
     }))
     .ok()
@@ -748,7 +749,12 @@ pub(crate) fn kinematic_slope(rows: &[&Row]) -> Option<Slope> {
 pub(crate) fn gravity_slope(rows: &[&Row], f_k: f64, f_k_error: f64) -> Option<Slope> {
     fits::slope_through_origin(rows.iter().map(|r| {
         let (ordinate, error) = r.gravity_ordinate(f_k, f_k_error);
-        (r.gravity_scale, r.gravity_scale_error, ordinate, error)
+        (
+            r.gravity_force_scale,
+            r.gravity_force_scale_stderr,
+            ordinate,
+            error,
+        )
     }))
     .ok()
 }
@@ -761,9 +767,9 @@ fn curvature_only_collapse(rows: &[&Row]) -> Option<(f64, f64)> {
         let scale = r.shear_rate_gradient * r.intruder_volume;
         (
             scale,
-            r.shear_rate_gradient_error * r.intruder_volume,
-            r.force,
-            r.force_error,
+            r.shear_rate_gradient_stderr * r.intruder_volume,
+            r.segregation_force,
+            r.segregation_force_stderr,
         )
     }))
     .ok()?;
@@ -921,8 +927,8 @@ fn expected_coverage(n: usize) -> f64 {
 /// Each replica's F_seg and its own error, those with an error.
 fn replicas(rows: &[Row]) -> Vec<(f64, f64)> {
     rows.iter()
-        .filter(|r| r.force_error > 0.0)
-        .map(|r| (r.force, r.force_error))
+        .filter(|r| r.segregation_force_stderr > 0.0)
+        .map(|r| (r.segregation_force, r.segregation_force_stderr))
         .collect()
 }
 
@@ -1209,24 +1215,24 @@ pub(crate) mod tests {
             part: String::new(),
             size_ratio,
             gravity_z: 9.81,
-            force,
-            force_error,
-            gravity_scale: 1.0,
-            gravity_scale_error: 0.0,
-            kinematic_scale: 0.0,
-            kinematic_scale_error: 0.0,
-            predicted: f64::NAN,
-            predicted_error: f64::NAN,
-            predicted_r2_fit: f64::NAN,
-            predicted_r2_fit_error: f64::NAN,
+            segregation_force: force,
+            segregation_force_stderr: force_error,
+            gravity_force_scale: 1.0,
+            gravity_force_scale_stderr: 0.0,
+            kinematic_force_scale: 0.0,
+            kinematic_force_scale_stderr: 0.0,
+            predicted_force: f64::NAN,
+            predicted_force_stderr: f64::NAN,
+            predicted_force_r2_fit: f64::NAN,
+            predicted_force_r2_fit_stderr: f64::NAN,
             inertial_number: 0.1,
             friction: 0.4,
             weight,
             intruder_volume: 1.0,
             shear_rate_gradient: 0.0,
-            shear_rate_gradient_error: 0.0,
-            inertial_number_error: f64::NAN,
-            friction_error: f64::NAN,
+            shear_rate_gradient_stderr: 0.0,
+            inertial_number_stderr: f64::NAN,
+            friction_stderr: f64::NAN,
             pressure: f64::NAN,
             pressure_gradient: f64::NAN,
             shear_rate: f64::NAN,
@@ -1314,7 +1320,7 @@ pub(crate) mod tests {
                 // A slope with a little scatter, so the jackknife has something to measure.
                 let wobble = 1.0 + 0.01 * ((number * 7 + k as i64) % 5 - 2) as f64;
                 let mut r = row(number, 2.0, slope * x * wobble, 0.01, 1.0);
-                r.kinematic_scale = x;
+                r.kinematic_force_scale = x;
                 rows.push(r);
             }
             cases.push(case);
@@ -1371,7 +1377,7 @@ pub(crate) mod tests {
                 let p = (k as f64 + 0.5) / 200.0;
                 let noise = std::f64::consts::SQRT_2 * inverse_erf(2.0 * ((p * 7.3) % 1.0) - 1.0);
                 let mut r = row(k, 2.0, 0.5 * x + 0.1 * noise, 0.1, 1.0);
-                r.kinematic_scale = x;
+                r.kinematic_force_scale = x;
                 r
             })
             .collect();
