@@ -312,7 +312,12 @@ pub fn validate(
             });
         }
     }
+    let mut rise_sink: BTreeMap<&str, RiseSink> = BTreeMap::new();
     if let Some(c) = done.get(CHUTE) {
+        rise_sink.insert(
+            "rise_sink_chute",
+            rise_sink_points(c, &fits, "the chute at θ = 24°", &relative),
+        );
         match chute_crossings(&c.rows) {
             Ok((measured, model)) => {
                 let points = sweep_points(&c.rows);
@@ -385,6 +390,9 @@ pub fn validate(
     for (name, fit) in &fits {
         all_entries[*name] = serde_json::to_value(fit)?;
     }
+    for (name, sweep) in &rise_sink {
+        all_entries[*name] = serde_json::to_value(sweep)?;
+    }
     let results = json!({
         "schema": "segforce-validation",
         "schema_version": 1,
@@ -425,6 +433,119 @@ pub fn validate(
     )?;
     segforce_samplers::write_atomically(report_path, report.as_bytes())?;
     Ok(())
+}
+
+/// One size ratio of a rise-sink sweep: F_seg/(m_i g_z) measured, and the law's at the
+/// run's own local values with the paper's coefficients (`law`), with f_k refitted to the
+/// P₀ ≥ 1000 Pa cases (`law_P0ge1000`) and with segforce's own refit of both factors
+/// (`law_refit`), each null until its fit exists (five size ratios measured).
+#[derive(Serialize)]
+struct RiseSinkPoint {
+    #[serde(rename = "R")]
+    size_ratio: f64,
+    value: f64,
+    stderr: f64,
+    law: f64,
+    /// The law's error from the run's local values' (the paper's coefficients have none).
+    law_stderr: f64,
+    #[serde(rename = "law_P0ge1000")]
+    law_p0_ge_1000: Option<f64>,
+    law_refit: Option<f64>,
+}
+
+/// A rise-sink sweep over R (fig. 10), as `results.json` holds it.
+#[derive(Serialize)]
+struct RiseSink {
+    points: Vec<RiseSinkPoint>,
+    about: String,
+    source: String,
+    runs: usize,
+    core_hours: f64,
+}
+
+/// The sweep `c`'s points against the law's three versions at each run's own local
+/// values: F = f_g(R) (−∂p/∂z)V_i + f_k(R) (p/γ̇)(∂γ̇/∂z)V_i over m_i g_z, the scales the
+/// run measured at z_eq.
+fn rise_sink_points(
+    c: &Done,
+    fits: &BTreeMap<&'static str, FitEntry>,
+    flow: &str,
+    relative: &dyn Fn(&Path) -> String,
+) -> RiseSink {
+    let factor = |name: &str| -> Option<[f64; 4]> {
+        let fit = &fits.get(name)?.fit;
+        Some(std::array::from_fn(|i| fit.parameters[&fit.names[i]].value))
+    };
+    let (f_g, f_k, f_k_1000) = (
+        factor("f_g_fit"),
+        factor("f_k_fit"),
+        factor("f_k_fit_P0ge1000"),
+    );
+    let paper = Coefficients::jing2021();
+    let mut rows: Vec<&Row> = c
+        .rows
+        .iter()
+        .filter(|r| r.weight > 0.0 && r.segregation_force_stderr > 0.0)
+        .collect();
+    rows.sort_by(|a, b| a.size_ratio.total_cmp(&b.size_ratio));
+    let ratio = |r: &Row, f_g: f64, f_k: f64| {
+        (f_g * r.gravity_force_scale + f_k * r.kinematic_force_scale) / r.weight
+    };
+    let points = rows
+        .iter()
+        .map(|r| {
+            let big_r = r.size_ratio;
+            RiseSinkPoint {
+                size_ratio: big_r,
+                value: r.segregation_force / r.weight,
+                stderr: r.segregation_force_stderr / r.weight,
+                law: r.predicted_force / r.weight,
+                law_stderr: r.predicted_force_stderr / r.weight,
+                law_p0_ge_1000: f_k_1000.map(|k| {
+                    ratio(
+                        r,
+                        paper.f_g.value(big_r),
+                        KinematicFactor::evaluate(&k, big_r),
+                    )
+                }),
+                law_refit: f_g.zip(f_k).map(|(g, k)| {
+                    ratio(
+                        r,
+                        GravityFactor::evaluate(&g, big_r),
+                        KinematicFactor::evaluate(&k, big_r),
+                    )
+                }),
+            }
+        })
+        .collect::<Vec<RiseSinkPoint>>();
+    let within = |p: &&RiseSinkPoint| (p.value - p.law).abs() <= 2.0 * p.stderr.hypot(p.law_stderr);
+    let agree: Vec<String> = points
+        .iter()
+        .filter(within)
+        .map(|p| p.size_ratio.to_string())
+        .collect();
+    let apart: Vec<String> = points
+        .iter()
+        .filter(|p| !within(p))
+        .map(|p| {
+            format!(
+                "R = {} ({:+.1} σ)",
+                p.size_ratio,
+                (p.value - p.law) / p.stderr.hypot(p.law_stderr)
+            )
+        })
+        .collect();
+    RiseSink {
+        about: format!(
+            "F_seg/(m_i g_z) in {flow} at each R (one bed each), against the law at that run's own local values at z_eq; with the paper's coefficients (law) it agrees within 2σ (both errors) at R = {}, not at {}; the law with f_k refitted to the P₀ ≥ 1000 Pa cases (law_P0ge1000: the paper's own such refit is not printed, so segforce's, null until five size ratios are measured), and with segforce's refit of both factors (law_refit, likewise)",
+            if agree.is_empty() { "none".into() } else { agree.join(", ") },
+            if apart.is_empty() { "none".into() } else { apart.join(", ") },
+        ),
+        points,
+        source: relative(&c.dir),
+        runs: c.runs,
+        core_hours: c.core_hours,
+    }
 }
 
 /// A form of eq. (3.4) or (3.5) fitted across R, as `results.json` holds it.
