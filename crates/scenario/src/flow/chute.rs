@@ -1,17 +1,43 @@
 //! The free-surface chute (paper §2.1; docs/walls-and-flows.md): a bed on a rough base
 //! inclined by θ, driven by gravity alone, no lid.
 
-use super::controlled_velocity::refuse_profile_keys;
-use super::{tilted, FlowSpec};
+use super::controlled_velocity::PROFILE_KEYS;
+use super::{tilted, FlowSpec, OwnKeys};
 use crate::raw::RawFlow;
-use crate::resolve::{not_for, positive, within};
+use crate::resolve::{positive, within};
 use crate::ScenarioError;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// g [m/s²].
 pub const GRAVITY: f64 = 9.81;
 /// θ [degrees].
 pub const ANGLE: f64 = 24.0;
+
+/// A chute's keys of `[flow]`, as written.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ChuteKeys {
+    /// g [m/s²].
+    pub gravity: Option<f64>,
+    /// θ [degrees].
+    pub angle: Option<f64>,
+}
+
+impl OwnKeys for ChuteKeys {
+    const NAME: &'static str = Chute::NAME;
+
+    fn foreign(key: &str) -> String {
+        if PROFILE_KEYS.contains(&key) {
+            "a chute flow is driven by gravity alone; the stabilizing force and imposed \
+             profile belong to controlled-velocity flows"
+                .into()
+        } else {
+            "a chute flow has a free surface: there is no top wall to hold a pressure or to \
+             drive the flow"
+                .into()
+        }
+    }
+}
 
 /// Free surface on a rough base inclined by θ.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -25,11 +51,7 @@ pub struct Chute {
 impl Chute {
     pub const NAME: &'static str = "chute";
 
-    pub(crate) fn resolve(raw: &RawFlow) -> Result<Self, ScenarioError> {
-        let why = "a chute flow has a free surface: there is no top wall to hold a pressure or to drive the flow";
-        not_for("flow.overburden_pressure", raw.overburden_pressure, why)?;
-        not_for("flow.shear_rate", raw.shear_rate, why)?;
-        refuse_profile_keys(raw, "a chute flow is driven by gravity alone")?;
+    pub(crate) fn resolve(raw: &ChuteKeys) -> Result<Self, ScenarioError> {
         Ok(Chute {
             gravity: positive("flow.gravity", raw.gravity.unwrap_or(GRAVITY))?,
             angle: within(
@@ -57,11 +79,9 @@ impl FlowSpec for Chute {
     }
 
     fn to_raw(&self) -> RawFlow {
-        RawFlow {
-            kind: Some(Self::NAME.into()),
+        RawFlow::of(&ChuteKeys {
             gravity: Some(self.gravity),
             angle: Some(self.angle),
-            ..Default::default()
-        }
+        })
     }
 }

@@ -2,11 +2,11 @@
 //! moving at u(h), a velocity profile u(z) imposed by a stabilizing force on every
 //! particle, gravity along −z only.
 
-use super::{tilted, FlowSpec};
+use super::{confined, tilted, FlowSpec, OwnKeys};
 use crate::raw::RawFlow;
 use crate::resolve::{not_for, positive, within};
 use crate::ScenarioError;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// P₀ [Pa].
 pub const OVERBURDEN_PRESSURE: f64 = 1000.0;
@@ -35,6 +35,47 @@ pub enum ProfileShape {
     },
 }
 
+/// A controlled-velocity flow's keys of `[flow]`, as written.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControlledVelocityKeys {
+    /// P₀ [Pa].
+    pub overburden_pressure: Option<f64>,
+    /// γ̇₀ [1/s] at mid-depth.
+    pub shear_rate: Option<f64>,
+    /// C₀ h / γ̇₀ [-].
+    pub normalized_curvature: Option<f64>,
+    /// `quadratic` (eq. 2.1), `linear`, `power-law` or `exponential`.
+    pub profile: Option<String>,
+    /// n of the power-law profile [-].
+    pub exponent: Option<f64>,
+    /// λ / d of the exponential profile [-].
+    pub length: Option<f64>,
+    /// A [N s/m].
+    pub stabilizing_coefficient: Option<f64>,
+    /// g [m/s²], along −z.
+    pub gravity: Option<f64>,
+}
+
+/// The keys of the imposed profile and its stabilizing force, which only this flow has.
+pub(crate) const PROFILE_KEYS: [&str; 5] = [
+    "stabilizing_coefficient",
+    "profile",
+    "normalized_curvature",
+    "exponent",
+    "length",
+];
+
+impl OwnKeys for ControlledVelocityKeys {
+    const NAME: &'static str = ControlledVelocity::NAME;
+
+    fn foreign(_: &str) -> String {
+        "a controlled-velocity flow keeps gravity along −z (g_x = 0); tilt gravity in a \
+         wall-driven flow"
+            .into()
+    }
+}
+
 /// Imposed u(z) by a stabilizing force on every particle; gravity along −z only.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct ControlledVelocity {
@@ -54,9 +95,11 @@ pub struct ControlledVelocity {
 impl ControlledVelocity {
     pub const NAME: &'static str = "controlled-velocity";
 
-    pub(crate) fn resolve(raw: &RawFlow) -> Result<Self, ScenarioError> {
-        not_for("flow.angle", raw.angle, "a controlled-velocity flow keeps gravity along −z (g_x = 0); tilt gravity in a wall-driven flow")?;
-        let (overburden_pressure, shear_rate) = raw.confined(OVERBURDEN_PRESSURE, SHEAR_RATE)?;
+    pub(crate) fn resolve(raw: &ControlledVelocityKeys) -> Result<Self, ScenarioError> {
+        let (overburden_pressure, shear_rate) = confined(
+            (raw.overburden_pressure, raw.shear_rate),
+            (OVERBURDEN_PRESSURE, SHEAR_RATE),
+        )?;
         let profile = match raw.profile.as_deref().unwrap_or("quadratic") {
             "quadratic" => ProfileShape::Quadratic,
             "linear" => ProfileShape::Linear,
@@ -142,22 +185,6 @@ impl ControlledVelocity {
     }
 }
 
-/// Refuses the keys of the imposed profile in a flow `driven` otherwise.
-pub(crate) fn refuse_profile_keys(raw: &RawFlow, driven: &str) -> Result<(), ScenarioError> {
-    let why = format!(
-        "{driven}; the stabilizing force and imposed profile belong to controlled-velocity flows"
-    );
-    not_for(
-        "flow.stabilizing_coefficient",
-        raw.stabilizing_coefficient,
-        &why,
-    )?;
-    not_for("flow.profile", raw.profile.as_deref(), &why)?;
-    not_for("flow.normalized_curvature", raw.normalized_curvature, &why)?;
-    not_for("flow.exponent", raw.exponent, &why)?;
-    not_for("flow.length", raw.length, &why)
-}
-
 impl FlowSpec for ControlledVelocity {
     fn name(&self) -> &'static str {
         Self::NAME
@@ -178,8 +205,7 @@ impl FlowSpec for ControlledVelocity {
             ProfileShape::PowerLaw { exponent } => ("power-law", Some(exponent), None, None),
             ProfileShape::Exponential { length } => ("exponential", None, Some(length), None),
         };
-        RawFlow {
-            kind: Some(Self::NAME.into()),
+        RawFlow::of(&ControlledVelocityKeys {
             overburden_pressure: Some(self.overburden_pressure),
             shear_rate: Some(self.shear_rate),
             normalized_curvature: curvature,
@@ -188,7 +214,6 @@ impl FlowSpec for ControlledVelocity {
             length,
             stabilizing_coefficient: Some(self.stabilizing_coefficient),
             gravity: Some(self.gravity),
-            angle: None,
-        }
+        })
     }
 }
