@@ -355,6 +355,26 @@ fn fit(table: PathBuf) -> PyResult<String> {
     serde_json::to_string(&fits).map_err(value_error)
 }
 
+/// The paper's figures (`segforce plot`) of the run directory `path` (`run`) or of the
+/// campaign table `path`, into the folder `output` in each of `formats`: the files written.
+#[pyfunction]
+fn figures(
+    path: PathBuf,
+    output: PathBuf,
+    formats: Vec<String>,
+    run: bool,
+) -> PyResult<Vec<String>> {
+    let formats: Vec<&str> = formats.iter().map(String::as_str).collect();
+    std::fs::create_dir_all(&output).map_err(value_error)?;
+    let written = if run {
+        segforce_study::paper_figures::run_figures(&path, &output, &formats)
+    } else {
+        segforce_study::paper_figures::table_figures(&path, &output, &formats)
+    }
+    .map_err(|e| value_error(format!("{e:#}")))?;
+    Ok(written.iter().map(|p| p.display().to_string()).collect())
+}
+
 #[pymodule]
 fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
@@ -366,5 +386,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(predict, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(figures, m)?)?;
     Ok(())
 }

@@ -307,3 +307,21 @@ def test_fit_gives_what_the_cli_fit_writes(tmp_path):
     subprocess.run([binary, "fit", str(table), "-o", str(tmp_path / "fits.json")],
                    check=True, capture_output=True)
     assert json.loads((tmp_path / "fits.json").read_text()) == fits
+
+
+def test_plot_draws_a_campaigns_figures_as_the_cli_does(tmp_path):
+    """segforce.plot reaches the study's figures: the committed flows table gives fig. 6a
+    and fig. 7's breakdown, each file written, the same files `segforce plot` lists."""
+    table = REPOSITORY / "validation" / "flows"
+    paths = segforce.plot(table, tmp_path / "py", formats=["svg"])
+    names = sorted(Path(p).name for p in paths)
+    assert "fig6a-predicted.svg" in names and "fig7-breakdown.svg" in names, names
+    assert all(Path(p).stat().st_size > 0 for p in paths)
+    with pytest.raises(FileNotFoundError, match="campaign collect"):
+        segforce.plot(tmp_path / "nothing")
+    binary = os.environ.get("SEGFORCE_BIN")
+    if binary is None:
+        pytest.skip("SEGFORCE_BIN not set: no CLI to compare with")
+    out = subprocess.run([binary, "plot", str(table), "-o", str(tmp_path / "cli"),
+                          "--format", "svg"], check=True, capture_output=True, text=True)
+    assert sorted(Path(p).name for p in out.stdout.split()) == names

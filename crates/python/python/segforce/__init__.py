@@ -17,7 +17,7 @@ SI units throughout (m, kg, s, N, Pa); every table's units are in ``Run.units`` 
 
 from ._native import __version__
 from ._law import coefficient_sets, f_g, f_k, friction, predict
-from ._tables import Run, fit, read_run, read_table
+from ._tables import Run, fit, plot, read_run, read_table
 from ._run import run
 
 __all__ = [
@@ -27,6 +27,7 @@ __all__ = [
     "f_k",
     "fit",
     "friction",
+    "plot",
     "predict",
     "Run",
     "read_run",

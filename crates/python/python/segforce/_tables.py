@@ -169,3 +169,28 @@ def fit(path):
     if not path.exists():
         raise FileNotFoundError(f"{path}: no table (segforce campaign collect writes it)")
     return json.loads(_native.fit(os.fspath(path)))
+
+
+def plot(path, output=None, formats=("png", "svg")):
+    """The paper's figures of a finished run directory (its depth profiles, F_seg(t)) or of
+    a campaign's table (``results.csv``, or the campaign directory: figs. 4-8, 10, μ(I)),
+    drawn by the same functions as ``segforce plot``, into ``output`` (default:
+    ``figures/`` beside them) in each of ``formats``; returns the paths written.
+
+    >>> paths = segforce.plot(finished_run, "figs", formats=["png"])
+    >>> "figs/profiles.png" in paths
+    True
+    """
+    from . import _native
+
+    path = Path(path)
+    run = (path / "summary.json").exists() and (path / "run_info.json").exists()
+    table = path / "results.csv" if path.is_dir() and not run else path
+    if not run and not table.exists():
+        raise FileNotFoundError(
+            f"{path}: neither a run directory nor a campaign's table (segforce campaign collect "
+            "writes it)")
+    home = path if path.is_dir() else path.parent
+    output = Path(output) if output is not None else home / "figures"
+    return _native.figures(os.fspath(path if run else table), os.fspath(output),
+                           list(formats), run)
