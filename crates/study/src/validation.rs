@@ -250,6 +250,66 @@ pub fn validate(
             }
             None => notes.push("f_k(2): too few g = 0 rows of R = 2 to fit".into()),
         }
+        // f_k(2) by window (the 2 s cases against the 8 s ones) and by weighting (each row by
+        // its errors, as f_k_R2, against every row alike: the slope Σxy/Σx²), each with the
+        // jackknife over cases; the windows' beds are distinct, so their errors are
+        // independent.
+        let in_parts = |parts: &[&str]| -> Vec<&Row> {
+            no_gravity
+                .iter()
+                .copied()
+                .filter(|r| {
+                    usize::try_from(r.case)
+                        .ok()
+                        .and_then(|k| c.cases.get(k))
+                        .and_then(|case| case.part.as_deref())
+                        .is_some_and(|part| parts.contains(&part))
+                })
+                .collect()
+        };
+        let windows = [
+            (
+                "f_k_R2_window_2s",
+                in_parts(&["no-gravity"]),
+                "the 2 s windows (no-gravity)",
+            ),
+            (
+                "f_k_R2_window_8s",
+                in_parts(&[THREE_INTRUDERS, ONE_INTRUDER]),
+                "the 8 s windows (no-gravity-long and no-gravity-lone)",
+            ),
+        ];
+        let mut by_window = Vec::new();
+        for (name, rows, which) in &windows {
+            if let Some((slope, stderr, fit)) = jackknifed(rows, kinematic_slope) {
+                by_window.push((slope, stderr));
+                let cases: Vec<i64> = rows.iter().map(|r| r.case).collect();
+                add(name, slope, stderr, [Some(PAPER_F_K_R2), None], &format!(
+                    "f_k(2) fitted as f_k_R2 is, on {which} alone: {} rows; error a jackknife over cases (χ²/dof {:.2})",
+                    fit.points, fit.reduced_chi_squared), &cases);
+            }
+        }
+        if let [(short, short_error), (long, long_error)] = by_window[..] {
+            let error = short_error.hypot(long_error);
+            add("f_k_R2_window_difference", short - long, error, [None, None], &format!(
+                "f_k_R2_window_2s − f_k_R2_window_8s, {:+.1} σ (distinct beds: the errors add in quadrature)",
+                (short - long) / error), &no_gravity_cases);
+        }
+        let alike: Vec<Row> = no_gravity
+            .iter()
+            .map(|&r| Row {
+                segregation_force_stderr: 1.0,
+                kinematic_force_scale_stderr: 0.0,
+                ..r.clone()
+            })
+            .collect();
+        if let Some((slope, stderr, fit)) =
+            jackknifed(&alike.iter().collect::<Vec<_>>(), kinematic_slope)
+        {
+            add("f_k_R2_unweighted", slope, stderr, [Some(PAPER_F_K_R2), None], &format!(
+                "f_k(2) from the same {} g = 0 rows as f_k_R2, every row weighted alike (Σxy/Σx² through the origin) instead of by its errors; error a jackknife over cases",
+                fit.points), &no_gravity_cases);
+        }
         match matched_fits(&c.cases, &no_gravity, ONE_INTRUDER, THREE_INTRUDERS) {
             Some((lone, three)) => add("f_k_R2_lone", lone.slope, lone.stderr, [Some(PAPER_F_K_R2), None], &format!(
                 "f_k(2) fitted as f_k_R2 is, on the {} beds of one intruder ({ONE_INTRUDER}) alone; the {} beds of three intruders at the same P₀, γ̇₀, C₀ and window ({THREE_INTRUDERS}) give {:.3} ± {:.3}, {:+.1} σ from it (runs and core-hours count both)",
