@@ -228,10 +228,11 @@ def main(work, out):
             keep = (t >= t0 - 1e-9) & (t <= t1 + 1e-9)
             series_of[name].append(-f[keep] - intruder["mass"] * g_z)
         own = summary["intruders"][intruder["intruder"]]["segregation_force"]
+        own_value = own["value"] if summary["schema_version"] >= 3 else own["mean"]
         forces.append({
             "intruder": intruder["intruder"],
             "segforce": [float(a[0]), float(a[1])],
-            "segforce_own_estimate": [own["mean"], own["stderr"]],
+            "segforce_own_estimate": [own_value, own["stderr"]],
             "liggghts": [float(b[0]), float(b[1])],
             "difference_sigma": float((a[0] - b[0]) / math.hypot(a[1], b[1])),
         })

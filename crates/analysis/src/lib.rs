@@ -30,7 +30,7 @@ pub use recorder::{each_global_sample, each_intruder_sample, each_profile, OnDis
 pub use run_dir::{IntruderInfo, RunDir, RunInfo, SampleCounts, TargetOutcome};
 pub use statistics::{mean_estimate, MeanEstimate};
 pub use summary::{
-    analyze, pooled_series, read_summary, AnalysisOptions, IntruderSummary, Local, PooledForce,
-    PredictionSummary, SegregationForce, Summary, SummaryRecord, STEADY_KINETIC_ENERGY_DRIFT,
-    STEADY_LID_DRIFT, SUMMARY_SCHEMA, SUMMARY_SCHEMA_VERSION,
+    analyze, pooled_series, read_summary, AnalysisOptions, ForceScale, IntruderSummary, Local,
+    PooledForce, PredictionSummary, SegregationForce, Summary, SummaryRecord,
+    STEADY_KINETIC_ENERGY_DRIFT, STEADY_LID_DRIFT, SUMMARY_SCHEMA, SUMMARY_SCHEMA_VERSION,
 };

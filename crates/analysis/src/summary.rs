@@ -56,7 +56,7 @@ pub struct SegregationForce {
     pub estimator: String,
     /// `F_seg` [N].
     #[serde(deserialize_with = "crate::nullable::f64")]
-    pub mean: f64,
+    pub value: f64,
     /// The standard error [N]: the larger of Zhang's and the blocking estimate, since
     /// neither has been shown to cover the spread of independent runs' means by itself.
     #[serde(deserialize_with = "crate::nullable::f64")]
@@ -132,14 +132,21 @@ pub struct Local {
 }
 
 /// The model's two force scales at `z_eq` [N].
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct ForceScales {
+struct ForceScales {
     /// `−(∂p/∂z) V_i`.
-    #[serde(deserialize_with = "crate::nullable::f64")]
-    pub gravity: f64,
+    gravity: f64,
     /// `(p/γ̇)(∂γ̇/∂z) V_i`.
+    kinematic: f64,
+}
+
+/// One of the model's force scales at `z_eq` and its standard error, from the same blocks
+/// as `local_stderr` [N].
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct ForceScale {
     #[serde(deserialize_with = "crate::nullable::f64")]
-    pub kinematic: f64,
+    pub value: f64,
+    #[serde(deserialize_with = "crate::nullable::f64")]
+    pub stderr: f64,
 }
 
 /// The scaling law's prediction from the measured local flow; numbers are null where the
@@ -160,18 +167,18 @@ pub struct PredictionSummary {
     pub kinematic: f64,
     /// `F_g + F_k` [N].
     #[serde(deserialize_with = "crate::nullable::f64")]
-    pub total: f64,
+    pub value: f64,
     /// The model's `m_i g_z` [N] (nominal intruder mass).
     #[serde(deserialize_with = "crate::nullable::f64")]
     pub weight: f64,
     pub ratio: Option<f64>,
-    /// Rise or sink where `total − weight` is beyond 2 of `stderr` (the sign alone where
+    /// Rise or sink where `value − weight` is beyond 2 of `stderr` (the sign alone where
     /// the blocks give no error), else undecided.
     pub verdict: Option<Verdict>,
-    /// The standard error of `total` [N], from the blocks' local values.
+    /// The standard error of `value` [N], from the blocks' local values.
     #[serde(deserialize_with = "crate::nullable::f64")]
     pub stderr: f64,
-    /// The measured `F_seg` less `total` [N].
+    /// The measured `F_seg` less `value` [N].
     #[serde(deserialize_with = "crate::nullable::f64")]
     pub difference: f64,
     /// Its standard error, both errors in quadrature [N].
@@ -187,14 +194,14 @@ impl PredictionSummary {
     /// in the verdict and the comparison.
     fn weigh(&mut self, stderr: f64, measured: &SegregationForce) {
         self.stderr = stderr;
-        if !self.total.is_finite() {
+        if !self.value.is_finite() {
             return;
         }
         self.verdict = Some(Verdict::of(
-            self.total - self.weight,
+            self.value - self.weight,
             if stderr.is_finite() { stderr } else { 0.0 },
         ));
-        self.difference = measured.mean - self.total;
+        self.difference = measured.value - self.value;
         self.difference_stderr = measured.stderr.hypot(stderr);
         self.agreement = if !self.difference_stderr.is_finite() {
             "unknown"
@@ -295,15 +302,17 @@ pub struct IntruderSummary {
     /// The standard error of each local value (`z_eq`'s is null: it is where they are
     /// taken), from [`ERROR_BLOCKS`] consecutive blocks of the window's snapshots.
     pub local_stderr: Local,
-    pub force_scales: ForceScales,
-    /// Their standard errors, from the same blocks.
-    pub force_scales_stderr: ForceScales,
-    /// With the coefficient set's forms f_g(R), f_k(R) (the default: the paper's, `jing2021`).
-    pub prediction: PredictionSummary,
+    /// `−(∂p/∂z) V_i`.
+    pub gravity_force_scale: ForceScale,
+    /// `(p/γ̇)(∂γ̇/∂z) V_i`.
+    pub kinematic_force_scale: ForceScale,
+    /// The law's F_seg with the coefficient set's forms f_g(R), f_k(R) (the default: the
+    /// paper's, `jing2021`).
+    pub predicted_force: PredictionSummary,
     /// For an R = 2 intruder, with the paper's fits to its R = 2 data alone
     /// (`segforce_model::R2_FIT`); absent otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub prediction_r2_fit: Option<PredictionSummary>,
+    pub predicted_force_r2_fit: Option<PredictionSummary>,
 }
 
 /// The intruders of one tether height taken together: the mean of their F_seg series at
@@ -556,15 +565,18 @@ pub fn analyze(run: &RunDir, options: &AnalysisOptions) -> Result<Summary, Analy
 
 /// What `summary.json` names itself by.
 pub const SUMMARY_SCHEMA: &str = "segforce-summary";
-/// Its version: 2 added the schema, segforce's version, the units and the scenario.
-pub const SUMMARY_SCHEMA_VERSION: u32 = 2;
+/// Its version: 2 added the schema, segforce's version, the units and the scenario; 3 named
+/// each quantity a campaign's table takes as its column (`predicted_force_r2_fit.value`,
+/// was `prediction_r2_fit.total`), each with its `value` and `stderr`. Version 2 is read
+/// too ([`upgrade_from_version_2`]).
+pub const SUMMARY_SCHEMA_VERSION: u32 = 3;
 
 /// The unit of every number of `summary.json`, by its path (`[]` for each element of a
 /// list), written out in the file by [`resolved_units`]: here `*` stands for each of
 /// [`ESTIMATOR_NAMES`] and `as P` for the entries of `P`. Counts have none.
 const UNITS: &[(&str, &str)] = &[
     ("intruders[].tether_height", "1"),
-    ("intruders[].segregation_force.mean", "N"),
+    ("intruders[].segregation_force.value", "N"),
     ("intruders[].segregation_force.stderr", "N"),
     ("intruders[].segregation_force.zhang_stderr", "N"),
     ("intruders[].segregation_force.block_stderr", "N"),
@@ -592,23 +604,26 @@ const UNITS: &[(&str, &str)] = &[
     ("intruders[].local.inertial_number", "1"),
     ("intruders[].local.friction", "1"),
     ("intruders[].local_stderr", "as intruders[].local"),
-    ("intruders[].force_scales.gravity", "N"),
-    ("intruders[].force_scales.kinematic", "N"),
+    ("intruders[].gravity_force_scale.value", "N"),
+    ("intruders[].gravity_force_scale.stderr", "N"),
     (
-        "intruders[].force_scales_stderr",
-        "as intruders[].force_scales",
+        "intruders[].kinematic_force_scale",
+        "as intruders[].gravity_force_scale",
     ),
-    ("intruders[].prediction.f_g", "1"),
-    ("intruders[].prediction.f_k", "1"),
-    ("intruders[].prediction.gravity", "N"),
-    ("intruders[].prediction.kinematic", "N"),
-    ("intruders[].prediction.total", "N"),
-    ("intruders[].prediction.weight", "N"),
-    ("intruders[].prediction.ratio", "1"),
-    ("intruders[].prediction.stderr", "N"),
-    ("intruders[].prediction.difference", "N"),
-    ("intruders[].prediction.difference_stderr", "N"),
-    ("intruders[].prediction_r2_fit", "as intruders[].prediction"),
+    ("intruders[].predicted_force.f_g", "1"),
+    ("intruders[].predicted_force.f_k", "1"),
+    ("intruders[].predicted_force.gravity", "N"),
+    ("intruders[].predicted_force.kinematic", "N"),
+    ("intruders[].predicted_force.value", "N"),
+    ("intruders[].predicted_force.weight", "N"),
+    ("intruders[].predicted_force.ratio", "1"),
+    ("intruders[].predicted_force.stderr", "N"),
+    ("intruders[].predicted_force.difference", "N"),
+    ("intruders[].predicted_force.difference_stderr", "N"),
+    (
+        "intruders[].predicted_force_r2_fit",
+        "as intruders[].predicted_force",
+    ),
     ("pooled[].tether_height", "1"),
     ("pooled[].z_eq", "m"),
     (
@@ -729,12 +744,13 @@ pub fn read_summary(run: &RunDir) -> Result<SummaryRecord, AnalysisError> {
         take("units"),
         take("scenario").unwrap_or_default(),
     );
+    let version_number = version.as_ref().and_then(serde_json::Value::as_u64);
     if schema.as_ref().and_then(|s| s.as_str()) != Some(SUMMARY_SCHEMA)
-        || version.as_ref().and_then(|v| v.as_u64()) != Some(SUMMARY_SCHEMA_VERSION.into())
+        || !matches!(version_number, Some(2 | 3))
     {
         let shown = |v: Option<serde_json::Value>| v.map_or("(none)".into(), |v| v.to_string());
         return Err(refuse(format!(
-            "a summary of schema {} version {}, not {SUMMARY_SCHEMA} version \
+            "a summary of schema {} version {}, not {SUMMARY_SCHEMA} version 2 or \
              {SUMMARY_SCHEMA_VERSION}: rerun `segforce analyze` on the run",
             shown(schema),
             shown(version),
@@ -747,14 +763,74 @@ pub fn read_summary(run: &RunDir) -> Result<SummaryRecord, AnalysisError> {
             e.inner()
         ))
     };
+    let units = if version_number == Some(2) {
+        upgrade_from_version_2(&mut value);
+        resolved_units()
+            .into_iter()
+            .map(|(path, unit)| (path, unit.to_string()))
+            .collect()
+    } else {
+        serde_path_to_error::deserialize(units.unwrap_or_default()).map_err(typed)?
+    };
     Ok(SummaryRecord {
         segforce_version: segforce_version
             .and_then(|v| v.as_str().map(str::to_string))
             .unwrap_or_default(),
-        units: serde_path_to_error::deserialize(units.unwrap_or_default()).map_err(typed)?,
+        units,
         scenario,
         summary: serde_path_to_error::deserialize(value).map_err(typed)?,
     })
+}
+
+/// A version-2 summary under version 3's names, its numbers untouched: `mean` of
+/// `segregation_force` and `total` of a prediction become `value`, `prediction` and
+/// `prediction_r2_fit` become `predicted_force` and `predicted_force_r2_fit`, and
+/// `force_scales` with `force_scales_stderr` become `gravity_force_scale` and
+/// `kinematic_force_scale`, each a value and its error. The units are version 3's.
+fn upgrade_from_version_2(summary: &mut serde_json::Value) {
+    use serde_json::{Map, Value};
+    fn rename(entry: &mut Map<String, Value>, from: &str, to: &str) {
+        if let Some(v) = entry.remove(from) {
+            entry.insert(to.into(), v);
+        }
+    }
+    fn rename_in(entry: &mut Map<String, Value>, table: &str, from: &str, to: &str) {
+        if let Some(table) = entry.get_mut(table).and_then(Value::as_object_mut) {
+            rename(table, from, to);
+        }
+    }
+    let mut entries = |key: &str, upgrade: &dyn Fn(&mut Map<String, Value>)| {
+        if let Some(Value::Array(list)) = summary.get_mut(key) {
+            list.iter_mut()
+                .filter_map(Value::as_object_mut)
+                .for_each(upgrade);
+        }
+    };
+    entries("intruders", &|entry| {
+        rename_in(entry, "segregation_force", "mean", "value");
+        for (from, to) in [
+            ("prediction", "predicted_force"),
+            ("prediction_r2_fit", "predicted_force_r2_fit"),
+        ] {
+            rename(entry, from, to);
+            rename_in(entry, to, "total", "value");
+        }
+        let scales = entry.remove("force_scales");
+        let errors = entry.remove("force_scales_stderr");
+        for (name, column) in [
+            ("gravity", "gravity_force_scale"),
+            ("kinematic", "kinematic_force_scale"),
+        ] {
+            let of = |table: &Option<Value>| table.as_ref().and_then(|t| t.get(name)).cloned();
+            if let (Some(value), Some(stderr)) = (of(&scales), of(&errors)) {
+                let scale = serde_json::json!({ "value": value, "stderr": stderr });
+                entry.insert(column.into(), scale);
+            }
+        }
+    });
+    entries("pooled", &|entry| {
+        rename_in(entry, "segregation_force", "mean", "value");
+    });
 }
 
 /// What every intruder's analysis shares.
@@ -792,7 +868,7 @@ fn segregation_force(
     };
     SegregationForce {
         estimator: estimator.into(),
-        mean: chosen.mean,
+        value: chosen.mean,
         stderr,
         zhang_stderr: chosen.stderr,
         block_stderr: chosen.block_stderr,
@@ -1038,7 +1114,7 @@ fn intruder_summary(
             &mut Vec::new(),
         );
         let scales = self::force_scales(&local, volume);
-        (local, scales, main.total, r2.map_or(f64::NAN, |p| p.total))
+        (local, scales, main.value, r2.map_or(f64::NAN, |p| p.value))
     });
     prediction.weigh(errors.prediction, &segregation_force);
     if let Some(r2) = prediction_r2_fit.as_mut() {
@@ -1052,10 +1128,16 @@ fn intruder_summary(
         z_eq,
         local,
         local_stderr: errors.local,
-        force_scales,
-        force_scales_stderr: errors.force_scales,
-        prediction,
-        prediction_r2_fit,
+        gravity_force_scale: ForceScale {
+            value: force_scales.gravity,
+            stderr: errors.force_scales.gravity,
+        },
+        kinematic_force_scale: ForceScale {
+            value: force_scales.kinematic,
+            stderr: errors.force_scales.kinematic,
+        },
+        predicted_force: prediction,
+        predicted_force_r2_fit: prediction_r2_fit,
     })
 }
 
@@ -1281,7 +1363,7 @@ fn prediction(
                 f_k: f64::NAN,
                 gravity: f64::NAN,
                 kinematic: f64::NAN,
-                total: f64::NAN,
+                value: f64::NAN,
                 weight: f64::NAN,
                 ratio: None,
                 verdict: None,
@@ -1305,7 +1387,7 @@ fn summarize(coefficients: String, p: &Prediction) -> PredictionSummary {
         f_k: p.f_k,
         gravity: p.gravity,
         kinematic: p.kinematic,
-        total: p.total,
+        value: p.total,
         weight: p.weight,
         ratio: p.ratio,
         verdict: Some(p.verdict),

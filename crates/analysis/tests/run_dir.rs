@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use segforce_analysis::{
-    analyze, mean_estimate, AnalysisOptions, IntruderInfo, Recorder, RunDir, RunInfo,
+    analyze, mean_estimate, read_summary, AnalysisOptions, IntruderInfo, Recorder, RunDir, RunInfo,
     STEADY_KINETIC_ENERGY_DRIFT,
 };
 use segforce_model::{predict, Bed, Coefficients, Intruder, LocalConditions, LocalFlow, R2_FIT};
@@ -166,14 +166,14 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     );
     std::fs::write(
         run.summary_path(),
-        written.replacen("\"schema_version\": 2", "\"schema_version\": 1", 1),
+        written.replacen("\"schema_version\": 3", "\"schema_version\": 1", 1),
     )
     .unwrap();
     let error = segforce_analysis::read_summary(&run)
         .unwrap_err()
         .to_string();
     assert!(
-        error.contains("version 1, not segforce-summary version 2"),
+        error.contains("version 1, not segforce-summary version 2 or 3"),
         "{error}"
     );
     std::fs::write(run.summary_path(), &written).unwrap();
@@ -188,7 +188,7 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     let force = &summary.intruders[0].segregation_force;
     assert_eq!(force.estimator, "spring");
     assert_eq!(
-        (force.mean, force.zhang_stderr, force.samples),
+        (force.value, force.zhang_stderr, force.samples),
         (expected.mean, expected.stderr, window.len())
     );
     // The reported error is the conservative one.
@@ -222,32 +222,35 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         &conditions,
         &Intruder::new(2.0, 1.0).unwrap(),
     );
-    assert_eq!(summary.intruders[0].prediction.total, model.total);
+    assert_eq!(summary.intruders[0].predicted_force.value, model.total);
     // Every snapshot is the same closed form: the blocks agree, and every error is zero.
     for e in [
         summary.intruders[0].local_stderr.pressure,
         summary.intruders[0].local_stderr.pressure_gradient,
         summary.intruders[0].local_stderr.shear_rate,
         summary.intruders[0].local_stderr.shear_rate_gradient,
-        summary.intruders[0].force_scales_stderr.gravity,
-        summary.intruders[0].force_scales_stderr.kinematic,
-        summary.intruders[0].prediction.stderr,
+        summary.intruders[0].gravity_force_scale.stderr,
+        summary.intruders[0].kinematic_force_scale.stderr,
+        summary.intruders[0].predicted_force.stderr,
     ] {
         assert!(e.abs() < 1e-9, "{e}");
     }
     // An R = 2 intruder is also predicted with the paper's R = 2 fits.
-    let fits = summary.intruders[0].prediction_r2_fit.as_ref().unwrap();
+    let fits = summary.intruders[0]
+        .predicted_force_r2_fit
+        .as_ref()
+        .unwrap();
     assert_eq!((fits.f_g, fits.f_k), R2_FIT);
     assert_eq!(
-        fits.total,
+        fits.value,
         R2_FIT.0 * model.gravity_scale + R2_FIT.1 * model.kinematic_scale
     );
     assert_eq!(
-        summary.intruders[0].force_scales.gravity,
+        summary.intruders[0].gravity_force_scale.value,
         model.gravity_scale
     );
     close(
-        summary.intruders[0].force_scales.kinematic,
+        summary.intruders[0].kinematic_force_scale.value,
         model.kinematic_scale,
         "kinematic scale",
     );
@@ -261,7 +264,7 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     // Each intruder's entry has the fields of a single-intruder summary; one intruder has
     // nothing to pool.
     for key in [
-        "intruders.0.segregation_force.mean",
+        "intruders.0.segregation_force.value",
         "intruders.0.segregation_force.stderr",
         "intruders.0.segregation_force.effective_samples",
         "intruders.0.segregation_force.correlation_time",
@@ -272,10 +275,13 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
         "intruders.0.local.shear_rate_gradient",
         "intruders.0.local.inertial_number",
         "intruders.0.local.friction",
-        "intruders.0.prediction.gravity",
-        "intruders.0.prediction.kinematic",
-        "intruders.0.prediction.total",
-        "intruders.0.prediction.difference",
+        "intruders.0.gravity_force_scale.value",
+        "intruders.0.kinematic_force_scale.stderr",
+        "intruders.0.predicted_force.gravity",
+        "intruders.0.predicted_force.kinematic",
+        "intruders.0.predicted_force.value",
+        "intruders.0.predicted_force.difference",
+        "intruders.0.predicted_force_r2_fit.value",
         "intruders.0.z_eq",
         "window.start",
         "window.end",
@@ -289,6 +295,41 @@ fn a_run_directory_round_trips_and_analyses_to_the_closed_forms() {
     }
     assert_eq!(json["pooled"], serde_json::json!([]));
     assert!(json["global"]["top_wall_pressure"].is_null());
+
+    // A summary of version 2, whose names were not yet the table's columns, reads as the
+    // same summary: here this one with its keys as version 2 wrote them.
+    let mut old = json.clone();
+    old["schema_version"] = 2.into();
+    old["units"] = serde_json::json!({ "intruders[].prediction.total": "N" });
+    for entry in old["intruders"].as_array_mut().unwrap() {
+        let e = entry.as_object_mut().unwrap();
+        let force = e["segregation_force"].as_object_mut().unwrap();
+        let value = force.remove("value").unwrap();
+        force.insert("mean".into(), value);
+        for (new, was) in [
+            ("predicted_force", "prediction"),
+            ("predicted_force_r2_fit", "prediction_r2_fit"),
+        ] {
+            let mut prediction = e.remove(new).unwrap();
+            let value = prediction.as_object_mut().unwrap().remove("value").unwrap();
+            prediction["total"] = value;
+            e.insert(was.into(), prediction);
+        }
+        let (g, k) = (
+            e.remove("gravity_force_scale").unwrap(),
+            e.remove("kinematic_force_scale").unwrap(),
+        );
+        let pair = |what: &str| serde_json::json!({ "gravity": g[what], "kinematic": k[what] });
+        e.insert("force_scales".into(), pair("value"));
+        e.insert("force_scales_stderr".into(), pair("stderr"));
+    }
+    std::fs::write(run.summary_path(), old.to_string()).unwrap();
+    let read = read_summary(&run).unwrap();
+    assert_eq!(
+        serde_json::to_value(&read.summary).unwrap(),
+        serde_json::to_value(&summary).unwrap()
+    );
+    assert_eq!(read.units["intruders[].predicted_force_r2_fit.value"], "N");
 
     // Wider bins: only whole multiples of the raw width.
     let twice = AnalysisOptions {
@@ -498,7 +539,7 @@ fn pooled_force_of_correlated_intruders_covers_the_truth() {
         let pooled = &s.pooled[0];
         assert_eq!(pooled.intruders, vec![0, 1]);
         let f = &pooled.segregation_force;
-        within += usize::from((f.mean - truth).abs() <= f.stderr);
+        within += usize::from((f.value - truth).abs() <= f.stderr);
         let single = 0.5
             * (s.intruders[0].segregation_force.stderr + s.intruders[1].segregation_force.stderr);
         ratios.push(f.stderr / single);

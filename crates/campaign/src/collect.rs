@@ -11,17 +11,18 @@ use std::path::Path;
 pub const COLLECTED: &str = "results";
 
 /// What a row takes from an intruder's entry of `summary.json`: its column, unit and value.
+/// A quantity's column is its key in the entry, and `<key>_stderr` its `stderr`.
 type Field = (&'static str, &'static str, fn(&IntruderSummary) -> f64);
 
 /// The R = 2 fits' prediction, written for R = 2 intruders only: NaN for the others.
 fn r2_fit(i: &IntruderSummary) -> Option<&PredictionSummary> {
-    i.prediction_r2_fit.as_ref()
+    i.predicted_force_r2_fit.as_ref()
 }
 
 const FIELDS: [Field; 16] = [
     ("tether_height", "1", |i| i.tether_height),
     ("z_eq", "m", |i| i.z_eq),
-    ("segregation_force", "N", |i| i.segregation_force.mean),
+    ("segregation_force", "N", |i| i.segregation_force.value),
     ("segregation_force_stderr", "N", |i| {
         i.segregation_force.stderr
     }),
@@ -29,20 +30,22 @@ const FIELDS: [Field; 16] = [
     ("effective_samples", "1", |i| {
         i.segregation_force.effective_samples
     }),
-    ("gravity_force_scale", "N", |i| i.force_scales.gravity),
-    ("kinematic_force_scale", "N", |i| i.force_scales.kinematic),
+    ("gravity_force_scale", "N", |i| i.gravity_force_scale.value),
+    ("kinematic_force_scale", "N", |i| {
+        i.kinematic_force_scale.value
+    }),
     ("gravity_force_scale_stderr", "N", |i| {
-        i.force_scales_stderr.gravity
+        i.gravity_force_scale.stderr
     }),
     ("kinematic_force_scale_stderr", "N", |i| {
-        i.force_scales_stderr.kinematic
+        i.kinematic_force_scale.stderr
     }),
-    ("f_g", "1", |i| i.prediction.f_g),
-    ("f_k", "1", |i| i.prediction.f_k),
-    ("predicted_force", "N", |i| i.prediction.total),
-    ("predicted_force_stderr", "N", |i| i.prediction.stderr),
+    ("f_g", "1", |i| i.predicted_force.f_g),
+    ("f_k", "1", |i| i.predicted_force.f_k),
+    ("predicted_force", "N", |i| i.predicted_force.value),
+    ("predicted_force_stderr", "N", |i| i.predicted_force.stderr),
     ("predicted_force_r2_fit", "N", |i| {
-        r2_fit(i).map_or(f64::NAN, |p| p.total)
+        r2_fit(i).map_or(f64::NAN, |p| p.value)
     }),
     ("predicted_force_r2_fit_stderr", "N", |i| {
         r2_fit(i).map_or(f64::NAN, |p| p.stderr)

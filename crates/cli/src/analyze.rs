@@ -96,7 +96,7 @@ fn intruder_report(s: &IntruderSummary) -> String {
     };
     out += &format!(
         "F_seg         {:+.4e} ± {:.2e} N ({} estimator, the larger of its two errors; weight m_i g_z = {:.4e} N, {ratio})\n",
-        f.mean, f.stderr, f.estimator, f.weight
+        f.value, f.stderr, f.estimator, f.weight
     );
     if let Some(e) = &s.estimators.spring {
         out += &estimate_line("spring", e);
@@ -119,17 +119,17 @@ fn intruder_report(s: &IntruderSummary) -> String {
     );
     out += &format!(
         "force scales  gravity -(dp/dz) V_i {:+.4e} N, kinematic (p/shear rate)(d shear rate/dz) V_i {:+.4e} N\n",
-        s.force_scales.gravity, s.force_scales.kinematic
+        s.gravity_force_scale.value, s.kinematic_force_scale.value
     );
-    let p = &s.prediction;
+    let p = &s.predicted_force;
     out += &format!(
         "prediction    ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} ± {:.2e} N\n",
-        p.coefficients, p.gravity, p.kinematic, p.total, p.stderr
+        p.coefficients, p.gravity, p.kinematic, p.value, p.stderr
     );
-    if let Some(r2) = &s.prediction_r2_fit {
+    if let Some(r2) = &s.predicted_force_r2_fit {
         out += &format!(
             "              ({}) F_g {:+.4e} N + F_k {:+.4e} N = {:+.4e} ± {:.2e} N\n",
-            r2.coefficients, r2.gravity, r2.kinematic, r2.total, r2.stderr
+            r2.coefficients, r2.gravity, r2.kinematic, r2.value, r2.stderr
         );
     }
     let predicted = p.verdict.map_or("none".to_string(), |v| v.to_string());
@@ -171,7 +171,7 @@ pub fn report(s: &Summary, run: &RunDir) -> String {
         let f = &p.segregation_force;
         out += &format!(
             "pooled        z0/h = {}, intruders {:?}: F_seg {:+.4e} ± {:.2e} N (n_eff {:.1}), z_eq {:.5} m, measured {}\n",
-            p.tether_height, p.intruders, f.mean, f.stderr, f.effective_samples, p.z_eq, f.verdict
+            p.tether_height, p.intruders, f.value, f.stderr, f.effective_samples, p.z_eq, f.verdict
         );
     }
     for warning in &s.warnings {

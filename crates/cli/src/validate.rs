@@ -38,15 +38,11 @@ pub struct ValidateArgs {
 
 pub fn run(args: ValidateArgs) -> Result<()> {
     let root = std::env::current_dir()?;
-    let campaigns_dir = root.join(if args.quick {
-        "campaigns/validation/quick"
-    } else {
-        "campaigns/validation"
-    });
-    if !campaigns_dir.is_dir() {
+    let paths = Paths::of_repository(&root, args.quick, args.output.as_deref());
+    if !paths.campaigns.is_dir() {
         bail!(
             "{}: no validation campaigns here (run segforce validate from the repository's root)",
-            campaigns_dir.display()
+            paths.campaigns.display()
         );
     }
     if let Some(option) = args.slurm_options.first_given().filter(|_| !args.slurm) {
@@ -60,20 +56,6 @@ pub fn run(args: ValidateArgs) -> Result<()> {
             );
         }
     }
-    let (out, report_path) = match (&args.output, args.quick) {
-        (Some(dir), _) => (dir.clone(), dir.join("VALIDATION.md")),
-        (None, true) => {
-            let dir = root.join("target/validation-quick");
-            (dir.clone(), dir.join("VALIDATION.md"))
-        }
-        (None, false) => (root.join("validation"), root.join("VALIDATION.md")),
-    };
-    let paths = Paths {
-        root,
-        campaigns: campaigns_dir,
-        out,
-        report: report_path,
-    };
     validation::validate(&paths, args.quick, |name, campaign, dir| {
         let selected = args.only.is_empty() || args.only.iter().any(|o| o == name);
         if selected && args.slurm {

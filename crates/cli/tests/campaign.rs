@@ -163,7 +163,7 @@ fn one_bad_case_refuses_the_campaign_before_anything_runs() {
         ),
         (
             "[vary]\n\"flow.overburdn_pressure\" = [1000]\n",
-            vec!["case `overburdn_pressure=1000`", "unknown field"],
+            vec!["case `overburdn_pressure=1000`", "an unknown key"],
         ),
         (
             "[vary]\n\"intruder.size_ratio\" = [2, 0.2]\n",

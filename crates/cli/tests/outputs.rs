@@ -177,7 +177,7 @@ fn the_summary_says_what_it_is_and_the_unit_of_every_number() {
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["schema"], "segforce-summary");
-    assert_eq!(summary["schema_version"], 2);
+    assert_eq!(summary["schema_version"], 3);
     assert_eq!(summary["segforce_version"], env!("CARGO_PKG_VERSION"));
     assert_eq!(summary["scenario"]["seed"], 7);
     assert_eq!(summary["scenario"]["flow"]["normalized_curvature"], 2.0);

@@ -450,7 +450,7 @@ fn several_intruders_are_placed_sampled_and_summarized_each() {
     assert_eq!(each.len(), 2);
     for (k, entry) in each.iter().enumerate() {
         assert_eq!(entry["intruder"], k);
-        assert!(entry["segregation_force"]["mean"].is_f64());
+        assert!(entry["segregation_force"]["value"].is_f64());
         assert!(entry["local"]["pressure"].is_f64());
     }
     assert_eq!(summary["pooled"][0]["intruders"], serde_json::json!([0, 1]));

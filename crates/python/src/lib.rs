@@ -355,6 +355,26 @@ fn fit(table: PathBuf) -> PyResult<String> {
     serde_json::to_string(&fits).map_err(value_error)
 }
 
+/// The validation report (`segforce validate --report-only`) of the repository at `root`
+/// from the cases finished so far, into `output` (default: the repository's `validation/`
+/// and `VALIDATION.md`; `quick`: the smoke campaigns, into `target/validation-quick`):
+/// `results.json`'s text.
+#[pyfunction]
+#[pyo3(signature = (root, output=None, quick=false))]
+fn validate(root: PathBuf, output: Option<PathBuf>, quick: bool) -> PyResult<String> {
+    use segforce_study::validation::{self, Paths};
+    let paths = Paths::of_repository(&root, quick, output.as_deref());
+    if !paths.campaigns.is_dir() {
+        return Err(value_error(format!(
+            "{}: no validation campaigns (root must be a segforce repository)",
+            paths.campaigns.display()
+        )));
+    }
+    validation::validate(&paths, quick, |_, _, _| Ok(()))
+        .map_err(|e| value_error(format!("{e:#}")))?;
+    std::fs::read_to_string(paths.out.join("results.json")).map_err(value_error)
+}
+
 /// The paper's figures (`segforce plot`) of the run directory `path` (`run`) or of the
 /// campaign table `path`, into the folder `output` in each of `formats`: the files written.
 #[pyfunction]
@@ -387,5 +407,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(figures, m)?)?;
+    m.add_function(wrap_pyfunction!(validate, m)?)?;
     Ok(())
 }

@@ -4,6 +4,7 @@ environment (scripts/test-python), never against the source tree."""
 import json
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -325,3 +326,18 @@ def test_plot_draws_a_campaigns_figures_as_the_cli_does(tmp_path):
     out = subprocess.run([binary, "plot", str(table), "-o", str(tmp_path / "cli"),
                           "--format", "svg"], check=True, capture_output=True, text=True)
     assert sorted(Path(p).name for p in out.stdout.split()) == names
+
+
+def test_validate_reports_as_the_cli_did(tmp_path):
+    """segforce.validate reaches the study's validation: over a copy of the repository's
+    force-scales campaign it gives f_k(2) and f_g(2) as the committed results.json (which
+    `segforce validate` wrote) has them, and writes the report."""
+    for part in ["campaigns", "scenarios", "validation/force-scales"]:
+        shutil.copytree(REPOSITORY / part, tmp_path / part)
+    results = segforce.validate(tmp_path)
+    committed = json.loads((REPOSITORY / "validation" / "results.json").read_text())
+    for name in ["f_k_R2", "f_g_R2"]:
+        assert results["entries"][name] == committed["entries"][name], name
+    assert (tmp_path / "VALIDATION.md").stat().st_size > 0
+    with pytest.raises(ValueError, match="no validation campaigns"):
+        segforce.validate(tmp_path / "validation")

@@ -108,8 +108,8 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
             .values
             .push(other.summary.global.top_wall_pressure / p0);
         force_change.values.push(
-            other.summary.intruders[0].segregation_force.mean
-                - f.summary.intruders[0].segregation_force.mean,
+            other.summary.intruders[0].segregation_force.value
+                - f.summary.intruders[0].segregation_force.value,
         );
         slope_ratio.values.push(pressure_slope_ratio(&f, gravity));
     }
@@ -157,7 +157,7 @@ fn pressure_slope_ratio(f: &Finished, gravity: f64) -> f64 {
     let area = f.scenario.domain[0] * d * f.scenario.domain[1] * d;
     // The tether's mean force on the bed over the window, from the intruder's own record.
     let force = &f.summary.intruders[0].segregation_force;
-    let spring = (force.mean - force.weight) / area;
+    let spring = (force.value - force.weight) / area;
     let below = |k: usize| f64::from(u8::from(z[k] < z_eq));
     let heights: Vec<f64> = fitted.iter().map(|&k| z[k]).collect();
     let values: Vec<f64> = fitted.iter().map(|&k| p[k] - spring * below(k)).collect();

@@ -1,6 +1,6 @@
 //! The long tier: physics checks bin by bin over windows long enough that every bin's
 //! average is well resolved. Minutes each, so outside CI: `scripts/test-long` runs them
-//! (`cargo test --release -p segforce-run --test long -- --ignored`).
+//! (`cargo test --workspace --profile tests --test long -- --ignored`).
 
 mod common;
 use common::*;

@@ -65,31 +65,17 @@ pub struct RawDomain {
     pub depth: Option<f64>,
 }
 
-/// `[flow]`: the configuration and its parameters; which keys apply depends on `type`.
+/// `[flow]`: the configuration and its keys. Which keys apply depends on `type`; each flow
+/// reads them into a type of its own (`flow/`), which refuses the keys it does not have.
 #[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields, expecting = "the table [flow]")]
+#[serde(expecting = "the table [flow]")]
 pub struct RawFlow {
     /// `controlled-velocity` (default), `wall-driven` or `chute`.
     #[serde(rename = "type")]
     pub kind: Option<String>,
-    /// Overburden pressure P₀ held by the top wall [Pa].
-    pub overburden_pressure: Option<f64>,
-    /// γ̇₀ [1/s]: shear rate at mid-depth (controlled velocity) or u₀/h (wall-driven).
-    pub shear_rate: Option<f64>,
-    /// C₀ h / γ̇₀ [-], the normalized shear-rate gradient of eq. (2.1).
-    pub normalized_curvature: Option<f64>,
-    /// Imposed profile: `quadratic` (eq. 2.1, default), `linear`, `power-law`, `exponential`.
-    pub profile: Option<String>,
-    /// Exponent n of the power-law profile u ∝ zⁿ [-].
-    pub exponent: Option<f64>,
-    /// Length λ / d of the exponential profile u ∝ e^{z/λ} − 1 [-].
-    pub length: Option<f64>,
-    /// Stabilizing-force coefficient A [N s/m].
-    pub stabilizing_coefficient: Option<f64>,
-    /// Magnitude of gravity g [m/s²].
-    pub gravity: Option<f64>,
-    /// Tilt θ of gravity from −z in the xz-plane [degrees].
-    pub angle: Option<f64>,
+    /// The flow's keys, as written.
+    #[serde(flatten)]
+    pub keys: toml::Table,
 }
 
 /// `[lid]`: the top wall's z-dynamics, `M z̈ = F_bed − P₀ A − c ż` (confined flows only).

@@ -117,6 +117,34 @@ pub struct Paths {
     pub report: PathBuf,
 }
 
+impl Paths {
+    /// The validation of the repository at `root`: its campaign files in
+    /// `campaigns/validation` (`quick`: `campaigns/validation/quick`), written into `output`
+    /// (the report as `output/VALIDATION.md`), by default the repository's `validation/`
+    /// and `VALIDATION.md` (`quick`: `target/validation-quick`).
+    pub fn of_repository(root: &Path, quick: bool, output: Option<&Path>) -> Self {
+        let campaigns = root.join(if quick {
+            "campaigns/validation/quick"
+        } else {
+            "campaigns/validation"
+        });
+        let (out, report) = match (output, quick) {
+            (Some(dir), _) => (dir.to_path_buf(), dir.join("VALIDATION.md")),
+            (None, true) => {
+                let dir = root.join("target/validation-quick");
+                (dir.clone(), dir.join("VALIDATION.md"))
+            }
+            (None, false) => (root.join("validation"), root.join("VALIDATION.md")),
+        };
+        Paths {
+            root: root.to_path_buf(),
+            campaigns,
+            out,
+            report,
+        }
+    }
+}
+
 /// The validation's figures: PNG to look at, SVG for a paper.
 const FIGURE_FORMATS: &[&str] = &["png", "svg"];
 

@@ -17,7 +17,7 @@ SI units throughout (m, kg, s, N, Pa); every table's units are in ``Run.units`` 
 
 from ._native import __version__
 from ._law import coefficient_sets, f_g, f_k, friction, predict
-from ._tables import Run, fit, plot, read_run, read_table
+from ._tables import Run, fit, plot, read_run, read_table, validate
 from ._run import run
 
 __all__ = [
@@ -33,4 +33,5 @@ __all__ = [
     "read_run",
     "read_table",
     "run",
+    "validate",
 ]

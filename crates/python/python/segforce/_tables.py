@@ -194,3 +194,18 @@ def plot(path, output=None, formats=("png", "svg")):
     output = Path(output) if output is not None else home / "figures"
     return _native.figures(os.fspath(path if run else table), os.fspath(output),
                            list(formats), run)
+
+
+def validate(root=".", output=None, quick=False):
+    """The validation report of the segforce repository at ``root`` from the cases of its
+    validation campaigns finished so far, written and computed by the same functions as
+    ``segforce validate --report-only``: ``results.json``, ``VALIDATION.md`` and the
+    figures go into ``output`` (default: the repository's ``validation/`` and its
+    ``VALIDATION.md``); returns ``results.json`` as a dict. Each entry of
+    ``results["entries"]`` (``f_k_R2``, ``f_g_R2``, ``chute_crossover_R``, ...) holds
+    ``value`` and ``stderr``, ``paper`` (only what the paper reports) and ``law``. The
+    cases themselves run with ``segforce validate`` or ``segforce campaign run``."""
+    from . import _native
+
+    return json.loads(_native.validate(os.fspath(root),
+                                       None if output is None else os.fspath(output), quick))

@@ -12,6 +12,10 @@ pub use chute::Chute;
 pub use controlled_velocity::{ControlledVelocity, ProfileShape};
 pub use wall_driven::WallDriven;
 
+use chute::ChuteKeys;
+use controlled_velocity::ControlledVelocityKeys;
+use wall_driven::WallDrivenKeys;
+
 use crate::raw::RawFlow;
 use crate::resolve::positive;
 use crate::ScenarioError;
@@ -82,11 +86,47 @@ pub trait OwnKeys: Serialize + DeserializeOwned + Default {
     fn foreign(key: &str) -> String;
 }
 
-/// The keys `raw` sets, each as a one-key TOML table, with its value as segforce writes it
-/// (`type` aside).
-fn set_keys(raw: &RawFlow) -> Vec<(String, toml::Value)> {
-    let table = toml::Table::try_from(raw).expect("[flow] serializes as a table");
-    table.into_iter().filter(|(key, _)| key != "type").collect()
+/// The field names serde gives type `T`: a deserializer that is asked for a struct, keeps
+/// the names it is told and returns nothing, so that a flow's keys are written once, as
+/// its type's fields.
+fn field_names<T: DeserializeOwned>() -> &'static [&'static str] {
+    use serde::de::{Error, Visitor};
+    struct FieldNames<'a>(&'a mut &'static [&'static str]);
+    impl<'de> serde::Deserializer<'de> for FieldNames<'_> {
+        type Error = serde::de::value::Error;
+        fn deserialize_any<V: Visitor<'de>>(self, _: V) -> Result<V::Value, Self::Error> {
+            Err(Self::Error::custom("not a struct"))
+        }
+        fn deserialize_struct<V: Visitor<'de>>(
+            self,
+            _: &'static str,
+            fields: &'static [&'static str],
+            _: V,
+        ) -> Result<V::Value, Self::Error> {
+            *self.0 = fields;
+            Err(Self::Error::custom("only the field names were asked for"))
+        }
+        serde::forward_to_deserialize_any! {
+            bool i8 i16 i32 i64 i128 u8 u16 u32 u64 u128 f32 f64 char str string bytes
+            byte_buf option unit unit_struct newtype_struct seq tuple tuple_struct map enum
+            identifier ignored_any
+        }
+    }
+    let mut fields: &'static [&'static str] = &[];
+    let _ = T::deserialize(FieldNames(&mut fields));
+    fields
+}
+
+/// Every flow's keys of `[flow]`, `type` aside.
+fn every_flow_key() -> impl Iterator<Item = &'static str> {
+    [
+        field_names::<ControlledVelocityKeys>(),
+        field_names::<WallDrivenKeys>(),
+        field_names::<ChuteKeys>(),
+    ]
+    .into_iter()
+    .flatten()
+    .copied()
 }
 
 /// A value of `[flow]` as error messages show it (a float as Rust writes it, `10` not `10.0`).
@@ -99,33 +139,41 @@ fn shown(value: &toml::Value) -> String {
 }
 
 impl RawFlow {
-    /// The keys of `[flow]` as those of flow `K`: a key that is not one of `K`'s fields is
-    /// refused, naming it with the reason `K` gives.
+    /// The keys of `[flow]` as those of flow `K`: a key of another flow is refused with the
+    /// reason `K` gives, a key of no flow as unknown, and a value of the wrong type naming
+    /// its key.
     fn own_keys<K: OwnKeys>(&self) -> Result<K, ScenarioError> {
-        let mut own = toml::Table::new();
-        for (key, value) in set_keys(self) {
-            let alone = toml::Table::from_iter([(key.clone(), value.clone())]);
-            if toml::Value::Table(alone).try_into::<K>().is_err() {
-                return Err(ScenarioError::invalid(
-                    &format!("flow.{key}"),
-                    shown(&value),
-                    K::foreign(&key),
-                ));
+        let own = field_names::<K>();
+        for (key, value) in &self.keys {
+            let field = format!("flow.{key}");
+            if !own.contains(&key.as_str()) {
+                let reason = if every_flow_key().any(|k| k == key) {
+                    K::foreign(key)
+                } else {
+                    format!(
+                        "an unknown key; a {} flow's keys are {}",
+                        K::NAME,
+                        own.join(", ")
+                    )
+                };
+                return Err(ScenarioError::invalid(&field, shown(value), reason));
             }
-            own.insert(key, value);
+            let alone = toml::Table::from_iter([(key.clone(), value.clone())]);
+            if let Err(e) = toml::Value::Table(alone).try_into::<K>() {
+                return Err(ScenarioError::invalid(&field, shown(value), e.to_string()));
+            }
         }
-        Ok(toml::Value::Table(own)
+        Ok(toml::Value::Table(self.keys.clone())
             .try_into::<K>()
             .expect("each key was accepted alone"))
     }
 
     /// `[flow]` written out from flow `K`'s own keys.
     pub(crate) fn of<K: OwnKeys>(keys: &K) -> RawFlow {
-        let mut table = toml::Table::try_from(keys).expect("a flow's keys serialize");
-        table.insert("type".into(), toml::Value::String(K::NAME.into()));
-        toml::Value::Table(table)
-            .try_into()
-            .expect("a flow's keys are keys of [flow]")
+        RawFlow {
+            kind: Some(K::NAME.into()),
+            keys: toml::Table::try_from(keys).expect("a flow's keys serialize"),
+        }
     }
 
     pub(crate) fn resolve(&self) -> Result<Flow, ScenarioError> {
@@ -174,77 +222,63 @@ fn tilted(g: f64, angle: f64) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use controlled_velocity::PROFILE_KEYS;
 
-    /// `[flow]` of type `kind` (none: the default) setting `key` alone, to the value it
-    /// has in `all`.
-    fn one_key(all: &RawFlow, kind: Option<&str>, key: &str) -> RawFlow {
-        let mut table: toml::Table = set_keys(all)
-            .into_iter()
-            .filter(|(k, _)| k == key)
-            .collect();
-        if let Some(kind) = kind {
-            table.insert("type".into(), toml::Value::String(kind.into()));
+    /// `[flow]` of type `kind` setting `key` alone to `value`.
+    fn one_key(kind: &str, key: &str, value: toml::Value) -> RawFlow {
+        RawFlow {
+            kind: Some(kind.into()),
+            keys: toml::Table::from_iter([(key.to_string(), value)]),
         }
-        toml::Value::Table(table).try_into().unwrap()
     }
 
-    /// The keys of `all` that flow `K`'s own type has.
-    fn own<K: OwnKeys>(all: &RawFlow) -> Vec<String> {
-        set_keys(all)
-            .into_iter()
-            .map(|(key, _)| key)
-            .filter(|key| one_key(all, None, key).own_keys::<K>().is_ok())
-            .collect()
+    /// Why flow `kind` refuses `key` = `value`, or "" where it takes it.
+    fn refusal(kind: &str, key: &str, value: impl Into<toml::Value>) -> String {
+        one_key(kind, key, value.into())
+            .resolve()
+            .map(|_| String::new())
+            .unwrap_or_else(|e| e.to_string())
     }
 
-    /// Every key of `[flow]` is some flow's own, and each flow refuses each key that is not,
-    /// naming it with that flow's reason; a flow's own keys pass to its type unchanged.
+    /// Each flow's keys are its type's fields; each flow refuses the other flows' keys with
+    /// its own reason, a key of no flow as unknown, and a value of the wrong type by its key.
     #[test]
     fn each_flow_takes_its_own_keys_and_refuses_the_others() {
-        let all = RawFlow {
-            kind: None,
-            overburden_pressure: Some(1000.0),
-            shear_rate: Some(20.0),
-            normalized_curvature: Some(1.0),
-            profile: Some("linear".into()),
-            exponent: Some(0.5),
-            length: Some(3.0),
-            stabilizing_coefficient: Some(0.1),
-            gravity: Some(9.81),
-            angle: Some(10.0),
-        };
-        let every: Vec<String> = set_keys(&all).into_iter().map(|(k, _)| k).collect();
-        let owners = [
-            own::<controlled_velocity::ControlledVelocityKeys>(&all),
-            own::<wall_driven::WallDrivenKeys>(&all),
-            own::<chute::ChuteKeys>(&all),
-        ];
-        for key in &every {
-            assert!(owners.iter().any(|o| o.contains(key)), "{key} is no flow's");
+        assert_eq!(field_names::<ChuteKeys>(), ["gravity", "angle"]);
+        assert_eq!(
+            field_names::<WallDrivenKeys>(),
+            ["overburden_pressure", "shear_rate", "gravity", "angle"]
+        );
+        for key in PROFILE_KEYS {
+            assert!(field_names::<ControlledVelocityKeys>().contains(&key));
         }
-        assert_eq!(owners[2], ["angle", "gravity"]);
-        let refusal = |kind: &str, key: &str| -> String {
-            one_key(&all, Some(kind), key)
-                .resolve()
-                .map(|_| String::new())
-                .unwrap_or_else(|e| e.to_string())
-        };
-        let chute = refusal(Chute::NAME, "shear_rate");
+        assert_eq!(refusal(WallDriven::NAME, "angle", 10.0), "");
+        let chute = refusal(Chute::NAME, "shear_rate", 20.0);
         assert!(
             chute.contains("flow.shear_rate") && chute.contains("free surface"),
             "{chute}"
         );
-        let chute = refusal(Chute::NAME, "profile");
+        let chute = refusal(Chute::NAME, "profile", "linear");
         assert!(
             chute.contains("`flow.profile` = linear") && chute.contains("gravity alone"),
             "{chute}"
         );
-        let cv = refusal(ControlledVelocity::NAME, "angle");
+        let cv = refusal(ControlledVelocity::NAME, "angle", 10.0);
         assert!(
             cv.contains("`flow.angle` = 10:") && cv.contains("along −z"),
             "{cv}"
         );
-        let wall = refusal(WallDriven::NAME, "stabilizing_coefficient");
+        let wall = refusal(WallDriven::NAME, "stabilizing_coefficient", 0.1);
         assert!(wall.contains("top wall alone"), "{wall}");
+        let typo = refusal(WallDriven::NAME, "shear_rat", 20.0);
+        assert!(
+            typo.contains("`flow.shear_rat` = 20") && typo.contains("an unknown key"),
+            "{typo}"
+        );
+        let text = refusal(ControlledVelocity::NAME, "shear_rate", "fast");
+        assert!(
+            text.contains("`flow.shear_rate` = fast") && text.contains("invalid type"),
+            "{text}"
+        );
     }
 }
