@@ -265,12 +265,12 @@ fn an_override_sets_a_key_with_the_checks_of_the_file() {
     };
     let typed = generated("flow.shear_rate", "\"x\"");
     assert!(
-        typed.contains("`flow.shear_rate`: invalid type") && !typed.contains("line"),
+        typed.contains("`flow.shear_rate` = x: invalid type") && !typed.contains("line"),
         "{typed}"
     );
     let unknown = generated("flow.bogus", "1");
     assert!(
-        unknown.contains("`flow.bogus`: unknown field") && !unknown.contains("line"),
+        unknown.contains("`flow.bogus` = 1: an unknown key") && !unknown.contains("line"),
         "{unknown}"
     );
     assert!(set("flow.", "5")

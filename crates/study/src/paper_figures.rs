@@ -2,7 +2,7 @@
 //! F_seg(t)) or from a campaign's table (figs. 4b, 5b, 6a, 8, 10 and the local μ(I) against
 //! the reference curve): what `segforce plot` and `segforce validate` draw.
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use plotters::style::{RGBColor, BLACK, CYAN, GREEN, MAGENTA, RED};
 use segforce_analysis::table::Table;
 use segforce_campaign::fits::{self, Fits, Row, SizeRatioFits, Slope};
@@ -644,14 +644,9 @@ pub fn run_figures(dir: &Path, out: &Path, formats: &[&str]) -> Result<Vec<PathB
     let column = |name: &str| profiles.require(name, &profiles_path);
     let z = column("z")?;
     let in_bed = column("in_bed")?;
-    let record = segforce_analysis::read_summary(&run)?;
-    let summary = record.summary;
+    let summary = segforce_analysis::read_summary(&run)?.summary;
     // Heights in bed diameters, as the paper draws them.
-    let d = record
-        .scenario
-        .pointer("/bed/diameter")
-        .and_then(serde_json::Value::as_f64)
-        .context("summary.json: the scenario has no bed.diameter")?;
+    let d = run.read_run_info()?.bed_diameter;
     // The bins next to a wall or the surface, where smoothing and differencing are not exact
     // (`edge_bins` at each end of the bed), are left out.
     let bed: Vec<usize> = (0..z.len()).filter(|&i| in_bed[i] > 0.0).collect();

@@ -160,7 +160,7 @@ impl RawFlow {
             }
             let alone = toml::Table::from_iter([(key.clone(), value.clone())]);
             if let Err(e) = toml::Value::Table(alone).try_into::<K>() {
-                return Err(ScenarioError::invalid(&field, shown(value), e.to_string()));
+                return Err(ScenarioError::invalid(&field, shown(value), e.message()));
             }
         }
         Ok(toml::Value::Table(self.keys.clone())
