@@ -31,7 +31,6 @@ SCENARIO = {
         "gravity": 9.81,
     },
     "intruder": {"size_ratio": 2.0},
-    "engine": {"threads": 1},
 }
 
 

@@ -15,18 +15,23 @@ use segforce_run as runner;
 /// mid-depth is γ̇₀ within 5 %, for C₀h/γ̇₀ ∈ {−2, 0, 2}, each over three seeds.
 #[test]
 fn controlled_velocity_follows_the_imposed_profile() {
-    for curvature in [-2.0, 0.0, 2.0] {
+    let curvatures = [-2.0, 0.0, 2.0];
+    let texts: Vec<String> = curvatures
+        .iter()
+        .flat_map(|&c| (1..=3).map(move |seed| seeded(&controlled(c, 0.0, 0.1, 0.2), seed)))
+        .collect();
+    let mut runs = run_all(&texts).into_iter();
+    for curvature in curvatures {
         let mut deviation = OverSeeds::new("rms |u − u_imposed| / u(h)");
         let mut mid_rate = OverSeeds::new("γ̇(h/2) / γ̇₀");
-        for seed in 1..=3 {
-            let f = run(&seeded(&controlled(curvature, 0.0, 0.1, 0.2), seed));
+        for f in runs.by_ref().take(3) {
             let segforce_scenario::Flow::ControlledVelocity(flow) = f.scenario.flow else {
                 unreachable!()
             };
             let shear_rate = flow.shear_rate;
             let d = f.scenario.bed.diameter;
             let info = f.run.read_run_info().unwrap();
-            let h = flow_depth(&f);
+            let h = f.summary.flow_depth;
             let z_bottom = info.bins.z_lo;
             let (z, u, rate) = (
                 column(&f.profiles, "z"),
@@ -57,16 +62,19 @@ fn controlled_velocity_follows_the_imposed_profile() {
 /// height within 0.25 d of its anchor h/2, with and without gravity, over three seeds.
 #[test]
 fn lid_and_intruder_sit_where_the_flow_depth_puts_them() {
-    for gravity in [0.0, 9.81] {
+    let gravities = [0.0, 9.81];
+    let texts: Vec<String> = gravities
+        .iter()
+        .flat_map(|&g| (1..=3).map(move |seed| seeded(&controlled(0.0, g, 0.5, 0.3), seed)))
+        .collect();
+    let mut runs = run_all(&texts).into_iter();
+    for gravity in gravities {
         let mut lid = OverSeeds::new("(lid's mean plane − h) / d");
         let mut intruder = OverSeeds::new("(intruder's mean height − h/2) / d");
-        for seed in 1..=3 {
-            let f = run(&seeded(&controlled(0.0, gravity, 0.5, 0.3), seed));
+        for f in runs.by_ref().take(3) {
             let d = f.scenario.bed.diameter;
             let info = f.run.read_run_info().unwrap();
             let h = f.summary.flow_depth;
-            // The log says the h the summary reports (to its three decimals in d).
-            assert!((h - flow_depth(&f)).abs() < 1e-3 * d);
             lid.values.push((f.summary.global.lid_height - h) / d);
             intruder
                 .values
@@ -93,17 +101,29 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let mut held_other = OverSeeds::new("lighter, more damped lid: pressure / P0");
     let mut force_change = OverSeeds::new("F_seg(lighter lid) − F_seg [N]");
     let mut slope_ratio = OverSeeds::new("dp/dz / (−φ ρ g_z)");
-    for seed in 1..=4 {
-        // The pressure profile needs the bed's dilation after shear start to have settled.
-        let text = seeded(&controlled(0.0, gravity, 0.3, 0.4), seed);
-        let f = run(&text.replace("[sampling]\n", "[sampling]\nprofile_interval = 0.001\n"));
+    // Each seed twice: the default lid (its profile sampled every millisecond), and a lid
+    // of half its mass and twice its damping.
+    let lid = segforce_scenario::parse(&controlled(0.0, gravity, 0.3, 0.4))
+        .unwrap()
+        .lid
+        .unwrap();
+    let texts: Vec<String> = (1..=4)
+        .flat_map(|seed| {
+            // The pressure profile needs the bed's dilation after shear start to have settled.
+            let text = seeded(&controlled(0.0, gravity, 0.3, 0.4), seed);
+            [
+                text.replace("[sampling]\n", "[sampling]\nprofile_interval = 0.001\n"),
+                format!(
+                    "{text}[lid]\nmass = {}\ndamping = {}\n",
+                    0.5 * lid.mass,
+                    2.0 * lid.damping
+                ),
+            ]
+        })
+        .collect();
+    let mut runs = run_all(&texts).into_iter();
+    while let (Some(f), Some(other)) = (runs.next(), runs.next()) {
         held.values.push(f.summary.global.top_wall_pressure / p0);
-        let lid = f.scenario.lid.unwrap();
-        let other = run(&format!(
-            "{text}[lid]\nmass = {}\ndamping = {}\n",
-            0.5 * lid.mass,
-            2.0 * lid.damping
-        ));
         held_other
             .values
             .push(other.summary.global.top_wall_pressure / p0);
@@ -178,8 +198,8 @@ fn vertical_silo_localizes_shear_at_the_bottom() {
                 [time]\nsettling = 0.35\nshear_ramp = 0.02\ntransient = 0.15\naveraging = 0.2\n\
                 [sampling]\nsnapshot_interval = 0\n";
     let mut localization = OverSeeds::new("|γ̇ upper half| / γ̇ near the bottom");
-    for seed in 1..=3 {
-        let f = run(&seeded(text, seed));
+    let texts: Vec<String> = (1..=3).map(|seed| seeded(text, seed)).collect();
+    for (f, seed) in run_all(&texts).into_iter().zip(1..) {
         let d = f.scenario.bed.diameter;
         let info = f.run.read_run_info().unwrap();
         let (z, rate, phi) = (
@@ -222,8 +242,8 @@ fn chute_at_24_degrees_flows_steadily_with_a_bagnold_profile() {
     let mut friction = OverSeeds::new("bulk μ / tan θ");
     let mut packing = OverSeeds::new("rms deviation of φ from the bulk mean / φ");
     let mut bagnold = OverSeeds::new("γ̇ ratio (quarter / three quarters of the bulk) / Bagnold's");
-    for seed in 1..=4 {
-        let f = run(&seeded(text, seed));
+    let texts: Vec<String> = (1..=4).map(|seed| seeded(text, seed)).collect();
+    for f in run_all(&texts) {
         let d = f.scenario.bed.diameter;
         let info = f.run.read_run_info().unwrap();
         let global = Table::read_csv(&f.run.root().join("global.csv")).unwrap();

@@ -57,7 +57,7 @@ fn controlled_velocity_profile_bin_by_bin() {
     };
     let d = f.scenario.bed.diameter;
     let info = f.run.read_run_info().unwrap();
-    let h = flow_depth(&f);
+    let h = f.summary.flow_depth;
     let (z, u) = (column(&f.profiles, "z"), column(&f.profiles, "velocity_x"));
     let imposed = quadratic_profile(flow.shear_rate, 2.0, h);
     for k in 0..z.len() {

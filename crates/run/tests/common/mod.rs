@@ -14,7 +14,18 @@ pub struct Finished {
     pub run: RunDir,
 }
 
+/// Runs the scenario `text` to its end on every core.
 pub fn run(text: &str) -> Finished {
+    run_on(
+        text,
+        std::thread::available_parallelism().map_or(1, |n| n.get()),
+    )
+}
+
+/// Runs the scenario `text` to its end on `threads` engine threads of a pool of its own (as
+/// the command line runs it, not on rayon's global pool, whose idle workers a run outside
+/// a pool wakes for every pass).
+fn run_on(text: &str, threads: usize) -> Finished {
     let scenario = segforce_scenario::parse(text).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let (run, mut system, mut state, _lock) = runner::start(
@@ -23,19 +34,26 @@ pub fn run(text: &str) -> Finished {
         &runner::Limits::for_this_machine(),
     )
     .unwrap();
-    let outcome = runner::run(
-        &scenario,
-        &run,
-        &mut system,
-        &mut state,
-        RunControl {
-            interrupt: &AtomicBool::new(false),
-            stop_at_step: None,
-            deadline: None,
-            progress: &mut |_| {},
-        },
-    )
-    .unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
+    let outcome = pool
+        .install(|| {
+            runner::run(
+                &scenario,
+                &run,
+                &mut system,
+                &mut state,
+                RunControl {
+                    interrupt: &AtomicBool::new(false),
+                    stop_at_step: None,
+                    deadline: None,
+                    progress: &mut |_| {},
+                },
+            )
+        })
+        .unwrap();
     let Outcome::Finished(summary) = outcome else {
         panic!("stopped early")
     };
@@ -49,17 +67,21 @@ pub fn run(text: &str) -> Finished {
     }
 }
 
-/// The flow depth h the run held through its averaging window, as its log says [m].
-pub fn flow_depth(f: &Finished) -> f64 {
-    let log = std::fs::read_to_string(f.run.root().join("log.txt")).unwrap();
-    let h = log
-        .split("flow depth h = ")
-        .nth(1)
-        .unwrap()
-        .split(' ')
-        .next()
-        .unwrap();
-    h.parse::<f64>().unwrap() * f.scenario.bed.diameter
+/// Runs every scenario of `texts` at once, each on a thread of its own (small beds: one
+/// engine thread a run keeps the cores busier than two), in the order given.
+pub fn run_all(texts: &[String]) -> Vec<Finished> {
+    std::thread::scope(|scope| {
+        let runs: Vec<_> = texts
+            .iter()
+            .map(|text| scope.spawn(move || run_on(text, 1)))
+            .collect();
+        runs.into_iter()
+            .map(|r| {
+                r.join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
+            })
+            .collect()
+    })
 }
 
 /// u(z) of eq. (2.1) with γ̇₀ = `shear_rate`, C₀h/γ̇₀ = `curvature`, depth `h` [m/s].
