@@ -32,6 +32,16 @@ pub const GLOBAL: &str = "global";
 pub const PROFILES: &str = "profiles";
 /// The run's resolved scenario (written by the runner, read into the summary).
 pub const SCENARIO_FILE: &str = "scenario.resolved.toml";
+/// What the analysis needs beyond the tables ([`RunInfo`]).
+pub const RUN_INFO_FILE: &str = "run_info.json";
+/// The analysis' summary (`crate::Summary`).
+pub const SUMMARY_FILE: &str = "summary.json";
+/// The runner's checkpoint: the engine's state and the run's, to resume from.
+pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+/// The runner's log, one line per event.
+pub const LOG_FILE: &str = "log.txt";
+/// Locked by the process that writes the run directory, for as long as it does.
+pub const LOCK_FILE: &str = "run.lock";
 
 /// What the analysis needs to know about a run that is not in its tables (SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -142,12 +152,17 @@ impl RunDir {
 
     /// `run_info.json`.
     pub fn run_info_path(&self) -> PathBuf {
-        self.root.join("run_info.json")
+        self.root.join(RUN_INFO_FILE)
     }
 
     /// `summary.json`.
     pub fn summary_path(&self) -> PathBuf {
-        self.root.join("summary.json")
+        self.root.join(SUMMARY_FILE)
+    }
+
+    /// Whether the run has been analyzed: its summary and run information are there.
+    pub fn is_finished(&self) -> bool {
+        self.summary_path().exists() && self.run_info_path().exists()
     }
 
     /// `STEM.csv` of a table.

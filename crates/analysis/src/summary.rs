@@ -684,8 +684,8 @@ fn resolved_units() -> BTreeMap<String, &'static str> {
 struct SummaryFile<'a> {
     schema: &'static str,
     schema_version: u32,
-    segforce_version: &'static str,
-    units: BTreeMap<String, &'static str>,
+    segforce_version: &'a str,
+    units: BTreeMap<String, String>,
     /// `scenario.resolved.toml`, every key written out; null where the run has none.
     scenario: serde_json::Value,
     #[serde(flatten)]
@@ -712,11 +712,19 @@ impl<'a> SummaryFile<'a> {
             schema: SUMMARY_SCHEMA,
             schema_version: SUMMARY_SCHEMA_VERSION,
             segforce_version: env!("CARGO_PKG_VERSION"),
-            units: resolved_units(),
+            units: owned_units(),
             scenario,
             summary,
         })
     }
+}
+
+/// [`resolved_units`] as a reader holds them.
+fn owned_units() -> BTreeMap<String, String> {
+    resolved_units()
+        .into_iter()
+        .map(|(path, unit)| (path, unit.to_string()))
+        .collect()
 }
 
 /// `summary.json` as a reader takes it: what [`SummaryFile`] wrote, typed.
@@ -765,10 +773,7 @@ pub fn read_summary(run: &RunDir) -> Result<SummaryRecord, AnalysisError> {
     };
     let units = if version_number == Some(2) {
         upgrade_from_version_2(&mut value);
-        resolved_units()
-            .into_iter()
-            .map(|(path, unit)| (path, unit.to_string()))
-            .collect()
+        owned_units()
     } else {
         serde_path_to_error::deserialize(units.unwrap_or_default()).map_err(typed)?
     };
@@ -780,6 +785,21 @@ pub fn read_summary(run: &RunDir) -> Result<SummaryRecord, AnalysisError> {
         scenario,
         summary: serde_path_to_error::deserialize(value).map_err(typed)?,
     })
+}
+
+impl SummaryRecord {
+    /// The record as `summary.json` of this version has it: a file of an older version,
+    /// read in, comes out under this version's names and units.
+    pub fn to_json(&self) -> Result<String, serde_json::Error> {
+        serde_json::to_string(&SummaryFile {
+            schema: SUMMARY_SCHEMA,
+            schema_version: SUMMARY_SCHEMA_VERSION,
+            segforce_version: &self.segforce_version,
+            units: self.units.clone(),
+            scenario: self.scenario.clone(),
+            summary: &self.summary,
+        })
+    }
 }
 
 /// A version-2 summary under version 3's names, its numbers untouched: `mean` of

@@ -165,7 +165,7 @@ impl Case {
 
     pub fn state(&self, campaign_dir: &Path) -> CaseState {
         let dir = self.dir(campaign_dir);
-        if dir.join("summary.json").exists() && dir.join("run_info.json").exists() {
+        if segforce_analysis::RunDir::new(&dir).is_finished() {
             CaseState::Done
         } else if is_locked(&dir.join(LOCK_FILE)) {
             CaseState::Running

@@ -32,8 +32,7 @@ pub fn run(args: PlotArgs) -> Result<()> {
         Format::Svg => &["svg"],
         Format::Both => &["png", "svg"],
     };
-    let is_run =
-        args.path.join("summary.json").exists() && args.path.join("run_info.json").exists();
+    let is_run = segforce_analysis::RunDir::new(&args.path).is_finished();
     let home = if args.path.is_dir() {
         args.path.clone()
     } else {

@@ -355,6 +355,20 @@ fn fit(table: PathBuf) -> PyResult<String> {
     serde_json::to_string(&fits).map_err(value_error)
 }
 
+/// The `summary.json` of the run directory `run`, read as every segforce reader reads it
+/// (refused, naming the file and the field, where it does not match; an older version under
+/// this version's names): its JSON text; `None` where the run has not been analyzed (no
+/// summary or run information).
+#[pyfunction]
+fn read_summary(run: PathBuf) -> PyResult<Option<String>> {
+    let run = segforce_analysis::RunDir::new(run);
+    if !run.is_finished() {
+        return Ok(None);
+    }
+    let record = segforce_analysis::read_summary(&run).map_err(value_error)?;
+    record.to_json().map(Some).map_err(value_error)
+}
+
 /// The validation report (`segforce validate --report-only`) of the repository at `root`
 /// from the cases finished so far, into `output` (default: the repository's `validation/`
 /// and `VALIDATION.md`; `quick`: the smoke campaigns, into `target/validation-quick`):
@@ -408,5 +422,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(figures, m)?)?;
     m.add_function(wrap_pyfunction!(validate, m)?)?;
+    m.add_function(wrap_pyfunction!(read_summary, m)?)?;
     Ok(())
 }

@@ -139,6 +139,17 @@ def test_a_run_from_a_dict_finishes_reports_progress_and_reads_back(finished):
     assert np.isfinite(force).sum() > 10 and np.isfinite(force.iloc[-1])
 
 
+def test_a_summary_that_does_not_match_is_refused_naming_its_field(finished, tmp_path):
+    run, _ = finished
+    broken = tmp_path / "broken"
+    shutil.copytree(run.path, broken)
+    summary = json.loads((broken / "summary.json").read_text())
+    del summary["flow_depth"]
+    (broken / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(ValueError, match="summary.json.*`flow_depth`"):
+        segforce.read_run(broken)
+
+
 def test_pandas_and_polars_read_a_run_alike(finished):
     run, _ = finished
     polars_run = segforce.read_run(run.path, backend="polars")

@@ -12,12 +12,9 @@ use segforce_scenario::Scenario;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
-/// File names in the run directory besides the analysis' own.
-pub use segforce_analysis::run_dir::SCENARIO_FILE;
-pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
-pub const LOG_FILE: &str = "log.txt";
-/// Locked by the process that writes the run directory, for as long as it does.
-pub const LOCK_FILE: &str = "run.lock";
+/// The run directory's files that the runner writes (their names belong to the directory's
+/// layout, `segforce_analysis::run_dir`).
+pub use segforce_analysis::run_dir::{CHECKPOINT_FILE, LOCK_FILE, LOG_FILE, SCENARIO_FILE};
 
 /// A run directory held by this process: an advisory lock on its lock file, which the
 /// operating system releases when the process ends, however it ends (a kill included).

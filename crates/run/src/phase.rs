@@ -170,7 +170,12 @@ pub fn start_shear(scenario: &Scenario, state: &mut RunState, system: &mut Syste
         // The strong settling damping would hold P₀ + c ż while the bed dilates under shear.
         zc.damping = lid.damping * l.x * l.y;
     }
-    physics(&scenario.flow).start_shear(system, state.z_bottom, depth, scenario.bed.diameter);
+    physics(&scenario.flow).start_shear(
+        &mut system.particles,
+        state.z_bottom,
+        depth,
+        scenario.bed.diameter,
+    );
 }
 
 /// Through the transient, at each profile snapshot: relaxes h towards the bed's depth with

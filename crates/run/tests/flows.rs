@@ -87,19 +87,20 @@ fn lid_and_intruder_sit_where_the_flow_depth_puts_them() {
 }
 
 /// The lid holds P₀ (docs/walls-and-flows.md §4) within 1 % on average, whatever its mass
-/// and damping, which leave the segregation force unchanged (the difference over seeds is
-/// consistent with zero); and with g_z > 0 the pressure grows linearly with depth at
-/// φ ρ g_z within 3 %. The tethered intruder is a point force on the bed: the pressure
-/// steps by its spring force over the box's area across it, so the slope is fitted to p
-/// with that step (known from the intruder's record) taken off. The profile is sampled
-/// every 1 ms (400 snapshots); at 10 ms (40) one run's slope came out up to 6 % off.
+/// and damping; and with g_z > 0 the pressure grows linearly with depth at φ ρ g_z within
+/// 3 %. The tethered intruder is a point force on the bed: the pressure steps by its spring
+/// force over the box's area across it, so the slope is fitted to p with that step (known
+/// from the intruder's record) taken off. The profile is sampled every 1 ms (400
+/// snapshots); at 10 ms (40) one run's slope came out up to 6 % off. Whether the lid's mass
+/// and damping leave the segregation force unchanged is not judged here: over these 0.4 s
+/// windows one intruder's F_seg differs between the two lids with a standard error over the
+/// seeds of about 1.5 times the intruder's weight, too wide to resolve a change that matters.
 #[test]
 fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
     let gravity = 9.81;
     let p0 = 1000.0;
     let mut held = OverSeeds::new("lid pressure / P0");
     let mut held_other = OverSeeds::new("lighter, more damped lid: pressure / P0");
-    let mut force_change = OverSeeds::new("F_seg(lighter lid) − F_seg [N]");
     let mut slope_ratio = OverSeeds::new("dp/dz / (−φ ρ g_z)");
     // Each seed twice: the default lid (its profile sampled every millisecond), and a lid
     // of half its mass and twice its damping.
@@ -127,15 +128,10 @@ fn lid_holds_the_overburden_and_pressure_grows_with_depth() {
         held_other
             .values
             .push(other.summary.global.top_wall_pressure / p0);
-        force_change.values.push(
-            other.summary.intruders[0].segregation_force.value
-                - f.summary.intruders[0].segregation_force.value,
-        );
         slope_ratio.values.push(pressure_slope_ratio(&f, gravity));
     }
     held.assert_within(1.0, 0.01);
     held_other.assert_within(1.0, 0.01);
-    force_change.assert_consistent(0.0, 3.0);
     slope_ratio.assert_within(1.0, 0.03);
 }
 

@@ -1018,8 +1018,9 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
             .get(usize::try_from(case).unwrap_or(usize::MAX))
             .with_context(|| format!("{}: no case {case}", c.dir.display()))?
             .dir(&c.dir);
-        let profiles = Table::read_csv(&run.join("profiles.csv"))?;
         let run_dir = segforce_analysis::RunDir::new(&run);
+        let profiles_path = run_dir.csv_path(segforce_analysis::run_dir::PROFILES);
+        let profiles = Table::read_csv(&profiles_path)?;
         let summary = segforce_analysis::read_summary(&run_dir)?.summary;
         let info = run_dir.read_run_info()?;
         let (d, floor, lid) = (info.bed_diameter, info.bins.z_lo, summary.global.lid_height);
@@ -1033,7 +1034,7 @@ fn friction_deviation(c: &Done) -> Result<FrictionDeviation> {
             .map(|i| i.z_eq)
             .filter(|z| z.is_finite())
             .collect();
-        let column = |name: &str| profiles.require(name, &run.join("profiles.csv"));
+        let column = |name: &str| profiles.require(name, &profiles_path);
         let (z, mu, mu_err, i, i_err) = (
             column("z")?,
             column("friction")?,

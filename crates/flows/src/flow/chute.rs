@@ -2,7 +2,7 @@
 //! (docs/walls-and-flows.md).
 
 use super::FlowPhysics;
-use segforce_engine::{System, Vec3};
+use segforce_engine::{Particles, Vec3};
 use segforce_model::rheology::MuIRheology;
 use segforce_scenario::{Chute, FlowSpec};
 
@@ -17,7 +17,7 @@ impl FlowPhysics for Chute {
     /// μ(I_θ) = tan θ: a bed settled at rest is denser than a flowing one and, below its
     /// starting angle, would not start to flow by itself. Beyond the rheology's range it is
     /// left at rest.
-    fn start_shear(&self, system: &mut System, z_bottom: f64, depth: f64, d: f64) {
+    fn start_shear(&self, p: &mut Particles, z_bottom: f64, depth: f64, d: f64) {
         let theta = self.angle.to_radians();
         let Ok(inertial_number) = MuIRheology::default().inertial_number_at(theta.tan()) else {
             return;
@@ -25,7 +25,6 @@ impl FlowPhysics for Chute {
         // φ of a flowing bed; the profile only needs to be close, the flow then finds its own.
         let scale = 2.0 / 3.0 * inertial_number / d * (0.6 * self.gravity * theta.cos()).sqrt();
         let h = depth;
-        let p = &mut system.particles;
         for i in 0..p.len() {
             if p.is_free(i) {
                 let below_surface = (h - (p.position[i].z - z_bottom)).clamp(0.0, h);

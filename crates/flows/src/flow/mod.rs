@@ -9,7 +9,7 @@ mod controlled_velocity;
 mod wall_driven;
 
 use crate::profile::VelocityProfile;
-use segforce_engine::System;
+use segforce_engine::Particles;
 use segforce_scenario::Flow;
 
 /// The physics of one flow configuration. Called when a run is built, at phase changes and
@@ -31,9 +31,9 @@ pub trait FlowPhysics {
         None
     }
 
-    /// What the flow does to the settled bed (bottom wall plane at `z_bottom`, depth
-    /// `depth` [m]) when the shear starts, after gravity has turned to the flow's.
-    fn start_shear(&self, _system: &mut System, _z_bottom: f64, _depth: f64, _d: f64) {}
+    /// What the flow does to the settled bed's particles (bottom wall plane at `z_bottom`,
+    /// depth `depth` [m]) when the shear starts, after gravity has turned to the flow's.
+    fn start_shear(&self, _particles: &mut Particles, _z_bottom: f64, _depth: f64, _d: f64) {}
 }
 
 /// The physics of `flow`.

@@ -66,14 +66,15 @@ class Run:
         if backend not in BACKENDS:
             raise ValueError(f"backend {backend!r}: must be one of {', '.join(BACKENDS)}")
         self.backend = backend
-        summary = self.path / "summary.json"
-        if not summary.exists():
+        from . import _native
+
+        summary = _native.read_summary(os.fspath(self.path))
+        if summary is None:
             raise FileNotFoundError(
-                f"{summary}: no summary: {self.path} is not a finished segforce run "
+                f"{self.path}: no summary.json or run_info.json: not a finished segforce run "
                 "(an unfinished one continues with segforce.run(resume=...))"
             )
-        with open(summary, encoding="utf-8") as f:
-            self.summary = json.load(f)
+        self.summary = json.loads(summary)
         self._tables = {}
 
     @property
@@ -184,7 +185,7 @@ def plot(path, output=None, formats=("png", "svg")):
     from . import _native
 
     path = Path(path)
-    run = (path / "summary.json").exists() and (path / "run_info.json").exists()
+    run = _native.read_summary(os.fspath(path)) is not None if path.is_dir() else False
     table = path / "results.csv" if path.is_dir() and not run else path
     if not run and not table.exists():
         raise FileNotFoundError(

@@ -168,20 +168,4 @@ impl OverSeeds {
             self.name
         );
     }
-
-    /// The mean is consistent with `expected` within `k` standard errors (a quantity that
-    /// should show no effect at all, judged against the spread alone).
-    pub fn assert_consistent(&self, expected: f64, k: f64) {
-        let (mean, stderr) = (self.mean(), self.stderr());
-        eprintln!(
-            "{}: {mean:.4e} ± {stderr:.2e} over {} seeds; expected {expected:.4e}",
-            self.name,
-            self.values.len()
-        );
-        assert!(
-            (mean - expected).abs() <= k * stderr,
-            "{}: {mean} ± {stderr} is more than {k} standard errors from {expected}",
-            self.name
-        );
-    }
 }
