@@ -43,6 +43,10 @@ pub const LOG_FILE: &str = "log.txt";
 /// Locked by the process that writes the run directory, for as long as it does.
 pub const LOCK_FILE: &str = "run.lock";
 
+/// The version of `run_info.json`'s layout (a file without one, written before there were
+/// versions, is version 1).
+pub const RUN_INFO_SCHEMA_VERSION: u32 = 1;
+
 /// What the analysis needs to know about a run that is not in its tables (SI units).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunInfo {
@@ -206,18 +210,48 @@ impl RunDir {
         self.root.join("snapshots").join("particles.pvd")
     }
 
-    /// Writes `run_info.json` (atomically).
+    /// Writes `run_info.json` (atomically), with its schema version.
     pub fn write_run_info(&self, info: &RunInfo) -> Result<(), AnalysisError> {
-        write_json(&self.run_info_path(), info)
+        #[derive(Serialize)]
+        struct RunInfoFile<'a> {
+            schema_version: u32,
+            #[serde(flatten)]
+            info: &'a RunInfo,
+        }
+        write_json(
+            &self.run_info_path(),
+            &RunInfoFile {
+                schema_version: RUN_INFO_SCHEMA_VERSION,
+                info,
+            },
+        )
     }
 
-    /// Reads `run_info.json`.
+    /// Reads `run_info.json`, refusing one of another version, or one whose fields do not
+    /// match, naming the file and the field.
     pub fn read_run_info(&self) -> Result<RunInfo, AnalysisError> {
         let path = self.run_info_path();
         let text = std::fs::read_to_string(&path).map_err(|e| AnalysisError::io(&path, e))?;
-        serde_json::from_str(&text).map_err(|source| AnalysisError::Json {
-            path: path.display().to_string(),
-            source,
+        let refuse = |why: String| AnalysisError::table(&path, why);
+        let mut value: serde_json::Value = serde_json::from_str(&text)
+            .map_err(|e| refuse(format!("not a run's information (JSON): {e}")))?;
+        // Written before the file had a version: version 1.
+        let version = value
+            .as_object_mut()
+            .and_then(|o| o.remove("schema_version"))
+            .unwrap_or(serde_json::Value::from(1));
+        if version.as_u64() != Some(u64::from(RUN_INFO_SCHEMA_VERSION)) {
+            return Err(refuse(format!(
+                "run information of version {version}, not {RUN_INFO_SCHEMA_VERSION}: \
+                 not a run this segforce reads"
+            )));
+        }
+        serde_path_to_error::deserialize(value).map_err(|e| {
+            refuse(format!(
+                "`{}`: {}; not a run this segforce reads",
+                e.path(),
+                e.inner()
+            ))
         })
     }
 }
